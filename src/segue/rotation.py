@@ -1,0 +1,336 @@
+"""Rotations as unit quaternions over NumPy arrays: the conventions of segue, stated once.
+
+Conventions
+-----------
+* **Quaternion order** is scalar first, ``(w, x, y, z)``, shaped ``(..., 4)``. Quaternions are unit length
+  and describe *active* rotations of column vectors: ``quat_rotate(q, v) = q v q*``. The product
+  ``quat_mul(a, b)`` is the Hamilton product, so ``quat_mul(a, b)`` rotates first by ``b``, then by ``a``.
+* **Euler angles** follow BVH: a channel order such as ``"ZXY"`` means *intrinsic* rotations in the listed
+  order, ``R = Rz(a) · Rx(b) · Ry(c)`` (scipy's upper-case sequences). Angles are in degrees unless a
+  function says otherwise. Orders of one, two or three axes are allowed (BVH joints may have fewer than
+  three rotation channels); consecutive axes must differ.
+* **Rotation vectors** (log map) are ``axis * angle`` in radians, shaped ``(..., 3)``.
+
+All functions are pure and broadcast over leading dimensions.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+AXES = "XYZ"
+
+
+def check_order(order: str) -> str:
+    """Return ``order`` upper-cased after checking it is a valid Euler order (1–3 axes, no axis twice in a row)."""
+    order = order.upper()
+    if not 1 <= len(order) <= 3 or any(a not in AXES for a in order):
+        raise ValueError(f"Euler order {order!r}: expected 1 to 3 of the axes X, Y, Z")
+    if any(a == b for a, b in zip(order, order[1:])):
+        raise ValueError(f"Euler order {order!r}: the same axis twice in a row")
+    return order
+
+
+def quat_identity(shape: tuple[int, ...] = ()) -> np.ndarray:
+    """Identity quaternions shaped ``shape + (4,)``."""
+    q = np.zeros(tuple(shape) + (4,))
+    q[..., 0] = 1.0
+    return q
+
+
+def mul_components(a, b):
+    """Hamilton product on quaternion components: ``a = (w, x, y, z)`` and ``b`` tuples of arrays or scalars.
+
+    The kernel behind :func:`quat_mul`, exposed for component-first layouts (see :mod:`segue.kinematics`).
+    """
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def rotate_components(q, v):
+    """Rotate vector components ``v = (x, y, z)`` by quaternion components ``q = (w, x, y, z)``: ``q v q*``."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx))
+
+
+def _components(a: np.ndarray) -> tuple[np.ndarray, ...]:
+    a = np.asarray(a, dtype=float)
+    return tuple(a[..., i] for i in range(a.shape[-1]))
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of quaternions ``(..., 4)`` (rotate by ``b`` first, then ``a``)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for i, component in enumerate(mul_components(_components(a), _components(b))):
+        out[..., i] = component
+    return out
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v (..., 3)`` by unit quaternions ``q (..., 4)``: ``q v q*``."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    out = np.empty(np.broadcast_shapes(q.shape[:-1], v.shape[:-1]) + (3,))
+    for i, component in enumerate(rotate_components(_components(q), _components(v))):
+        out[..., i] = component
+    return out
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    """Conjugate (the inverse of a unit quaternion), ``(..., 4)``."""
+    return np.asarray(q) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Scale quaternions ``(..., 4)`` to unit length."""
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions ``(..., 4)`` for rotations by ``angle`` (radians, ``(...)``) about unit ``axis (..., 3)``."""
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate((np.cos(half), np.sin(half) * axis), axis=-1)
+
+
+def quat_from_euler(angles: np.ndarray, order: str, degrees: bool = True) -> np.ndarray:
+    """Quaternions ``(..., 4)`` from Euler angles ``(..., len(order))`` in the BVH (intrinsic) convention."""
+    order = check_order(order)
+    angles = np.asarray(angles, dtype=float)
+    if angles.shape[-1] != len(order):
+        raise ValueError(f"Euler order {order!r} needs {len(order)} angles, got shape {angles.shape}")
+    out = np.empty(angles.shape[:-1] + (4,))
+    for i, component in enumerate(euler_components([angles[..., n] for n in range(len(order))], order, degrees)):
+        out[..., i] = component
+    return out
+
+
+def _cos_sin_half(angle: np.ndarray, degrees: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``cos(angle / 2)`` and ``sin(angle / 2)`` from one ``tan(angle / 4)`` (one transcendental call, not two).
+
+    With ``t = tan(angle / 4)``: ``cos(angle / 2) = (1 - t²) / (1 + t²)``, ``sin(angle / 2) = 2t / (1 + t²)``;
+    angles are first reduced to one period of the quaternion (720°), so ``|angle / 4| <= 90°``.
+    """
+    period = 720.0 if degrees else 4.0 * np.pi
+    angle = np.asarray(angle, dtype=float)
+    if angle.size and np.abs(angle).max() >= period / 2:
+        angle = np.remainder(angle + period / 2, period) - period / 2
+    t = np.tan(angle * (np.pi / period))
+    t2 = t * t
+    inverse = 1.0 / (1.0 + t2)
+    return (1.0 - t2) * inverse, (2.0 * t) * inverse
+
+
+def euler_components(angles: list[np.ndarray], order: str, degrees: bool = True) -> tuple[np.ndarray, ...]:
+    """Quaternion components ``(w, x, y, z)`` from one array of angles per axis of ``order``.
+
+    Multiplies the elementary rotations ``q_1 * q_2 * q_3`` directly, skipping the components known to be
+    zero: the same result as scipy's ``Rotation.from_euler(order.upper(), angles)`` (checked in the tests),
+    many times faster, which the BVH reader needs.
+    """
+    order = check_order(order)
+    w = None  # None stands for the scalar part of the identity, 1
+    v: list[np.ndarray | None] = [None, None, None]  # None: exactly zero
+    for angle, axis in zip(angles, order):
+        k = AXES.index(axis)
+        c, s = _cos_sin_half(angle, degrees)
+        if w is None:
+            w, v[k] = c, s
+            continue
+        # (w, v) * (c, s e_k) = (w c - s v_k, c v + s w e_k + s v x e_k); (v x e_k)_a = epsilon_{abk} v_b.
+        new_v: list[np.ndarray | None] = [None, None, None]
+        new_w = w * c if v[k] is None else w * c - s * v[k]
+        new_v[k] = s * w if v[k] is None else v[k] * c + s * w
+        for a in range(3):
+            if a == k:
+                continue
+            b = 3 - a - k
+            positive = (a - b) * (b - k) * (k - a) > 0  # the sign of epsilon_{abk}
+            if v[b] is None:
+                new_v[a] = None if v[a] is None else v[a] * c
+            elif v[a] is None:
+                new_v[a] = s * v[b] if positive else -(s * v[b])
+            else:
+                new_v[a] = v[a] * c + s * v[b] if positive else v[a] * c - s * v[b]
+        w, v = new_w, new_v
+    zero = np.zeros(np.shape(w))
+    return (w, *(zero if x is None else x for x in v))
+
+
+def _euler_pair(q: np.ndarray, order: str) -> tuple[np.ndarray, np.ndarray]:
+    """The two Euler solutions ``(..., 3)`` (radians) of a three-axis order for each quaternion."""
+    flat = np.asarray(q, dtype=float).reshape(-1, 4)
+    with warnings.catch_warnings():
+        # At gimbal lock scipy sets the third angle to zero: a valid solution, continuity is handled after.
+        warnings.simplefilter("ignore", UserWarning)
+        first = Rotation.from_quat(flat, scalar_first=True).as_euler(order, degrees=False)
+    second = first + np.pi
+    # Tait-Bryan orders (three distinct axes): (a + pi, pi - b, c + pi); proper Euler (i, j, i): (a + pi, -b, c + pi).
+    second[:, 1] = (np.pi - first[:, 1]) if order[0] != order[2] else -first[:, 1]
+    shape = np.shape(q)[:-1] + (3,)
+    return first.reshape(shape), second.reshape(shape)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles (radians) wrapped into ``[-pi, pi)``."""
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def quat_to_euler(q: np.ndarray, order: str, degrees: bool = True) -> np.ndarray:
+    """Euler angles ``(F, ..., len(order))`` of quaternions ``(F, ..., 4)``, continuous along the first axis.
+
+    Every frame takes, among the equivalent solutions (the two Euler families and all multiples of 360°), the
+    one nearest the previous frame's, so a turn of more than 360° is written as a growing angle, never as a
+    jump. The first frame takes scipy's solution (middle angle within ±90°). For orders of fewer than three
+    axes, the rotation is expressed in a completed three-axis order and the family whose extra angles are
+    nearest zero is taken; a rotation the order cannot express is projected onto it.
+    """
+    order = check_order(order)
+    q = np.asarray(q, dtype=float)
+    full = order
+    for axis in AXES:
+        if len(full) == 3:
+            break
+        if axis != full[-1]:
+            full += axis
+    first, second = _euler_pair(q, full)
+    n = len(order)
+    if n < 3:
+        # Keep the family whose dropped angles are nearest zero; the kept angles then express the rotation.
+        drop_first = np.abs(_wrap(first[..., n:])).sum(-1)
+        drop_second = np.abs(_wrap(second[..., n:])).sum(-1)
+        chosen = np.where((drop_second < drop_first)[..., None], second, first)[..., :n]
+    else:
+        chosen = _continuous_family(first, second)
+    chosen = np.unwrap(chosen, axis=0) if chosen.shape[0] > 1 else chosen
+    return np.degrees(chosen) if degrees else chosen
+
+
+def _continuous_family(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Per frame, the Euler family nearest the family chosen on the previous frame (greedy along axis 0)."""
+
+    def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.abs(_wrap(a - b)).sum(-1)
+
+    # The choice at frame t depends only on the family held at t - 1. Where neither family would switch,
+    # the family is kept, so only the frames where one would switch are visited in order (usually none).
+    leave_first = distance(second[1:], first[:-1]) < distance(first[1:], first[:-1])
+    leave_second = distance(first[1:], second[:-1]) < distance(second[1:], second[:-1])
+    use_second = np.zeros(first.shape[:-1], dtype=bool)
+    for index in np.ndindex(*first.shape[1:-1]):
+        column = (slice(None),) + index
+        state, start = False, 0
+        for k in np.flatnonzero(leave_first[column] | leave_second[column]):
+            use_second[column][start : k + 1] = state
+            state = bool(leave_first[column][k]) if not state else not bool(leave_second[column][k])
+            start = k + 1
+        use_second[column][start:] = state
+    return np.where(use_second[..., None], second, first)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)``."""
+    q = np.asarray(q, dtype=float)
+    flat = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix()
+    return flat.reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_from_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` of rotation matrices ``(..., 3, 3)``, with ``w >= 0``."""
+    m = np.asarray(m, dtype=float)
+    flat = Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    flat *= np.where(flat[:, :1] < 0, -1.0, 1.0)
+    return flat.reshape(m.shape[:-2] + (4,))
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Log map: rotation vectors ``(..., 3)`` (radians) of unit quaternions ``(..., 4)``; angle in ``[0, pi]``."""
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., :1] < 0, -q, q)
+    sin_half = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(sin_half, q[..., :1])
+    # angle / sin(angle / 2) -> 2 as the angle goes to zero.
+    scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-300), 2.0)
+    return scale * q[..., 1:]
+
+
+def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
+    """Exp map: unit quaternions ``(..., 4)`` of rotation vectors ``(..., 3)`` (radians)."""
+    v = np.asarray(v, dtype=float)
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    # sin(angle / 2) / angle -> 1/2 as the angle goes to zero.
+    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5 - angle**2 / 48.0)
+    return np.concatenate((np.cos(half), scale * v), axis=-1)
+
+
+def quat_unroll(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Flip signs along ``axis`` so that neighbouring quaternions lie in the same hemisphere (``dot >= 0``)."""
+    q = np.moveaxis(np.array(q, dtype=float), axis, 0)
+    if len(q) > 1:
+        dots = np.sum(q[1:] * q[:-1], axis=-1)
+        flips = np.cumsum(dots < 0, axis=0) % 2 == 1
+        q[1:] = np.where(flips[..., None], -q[1:], q[1:])
+    return np.moveaxis(q, 0, axis)
+
+
+def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical linear interpolation from ``a`` to ``b`` (``(..., 4)``) at ``t`` (``(...)``, broadcast).
+
+    Takes the shorter arc; ``t = 0`` returns ``a`` exactly and ``t = 1`` returns ``b`` (up to sign).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    t = np.asarray(t, dtype=float)[..., None]
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(dot < 0, -b, b)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    close = sin_theta < 1e-9
+    safe = np.where(close, 1.0, sin_theta)
+    wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(close, t, np.sin(t * theta) / safe)
+    out = wa * a + wb * b
+    out = np.where(t == 0, a, out)
+    return quat_normalize(out)
+
+
+def quat_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Shortest-arc rotations ``(..., 4)`` taking directions ``u`` to ``v`` (``(..., 3)``, any length).
+
+    For opposite directions the rotation is by 180° about an axis perpendicular to ``u``.
+    """
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    w = 1.0 + np.sum(u * v, axis=-1, keepdims=True)
+    axis = np.cross(u, v)
+    # Opposite directions: any axis perpendicular to u.
+    helper = np.where(np.abs(u[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    perp = np.cross(u, helper)
+    opposite = w < 1e-12
+    q = np.concatenate((np.where(opposite, 0.0, w), np.where(opposite, perp, axis)), axis=-1)
+    return quat_normalize(q)
+
+
+def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle (radians, ``[0, pi]``) of the rotation between unit quaternions ``a`` and ``b``."""
+    dot = np.abs(np.sum(np.asarray(a) * np.asarray(b), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))

@@ -1,0 +1,41 @@
+"""Every shared file reads, and write → read keeps skeleton, channel layout and world positions."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from segue import read_bvh, world_positions
+from segue.bvh import BVHError, format_bvh, parse_bvh
+from segue.scene import infer_scene
+
+from .conftest import MALFORMED, corpus_params, shared
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_round_trip(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = read_bvh(path)
+    again = parse_bvh(format_bvh(motion))
+    a, b = motion.skeleton, again.skeleton
+    assert a.names == b.names
+    assert np.array_equal(a.parents, b.parents)
+    assert a.channels == b.channels
+    assert np.array_equal(a.offsets, b.offsets)
+    assert np.array_equal(a.end_site_offsets, b.end_site_offsets)
+    assert a.end_site_headers == b.end_site_headers
+    assert again.fps == motion.fps
+    before = world_positions(motion, end_sites=True)
+    after = world_positions(again, end_sites=True)
+    height = infer_scene(motion).height
+    assert np.abs(before - after).max() <= 1e-6 * height
+
+
+def test_malformed_file_names_its_line():
+    with pytest.raises(BVHError) as caught:
+        read_bvh(shared(f"odd/{MALFORMED}"))
+    assert caught.value.line == 7
+    assert "second OFFSET" in str(caught.value)
