@@ -202,6 +202,78 @@ def demo(
         )
 
 
+def _flatten(data: dict, prefix: str = "") -> list[tuple[str, object]]:
+    """``[("a.b", value), ...]`` of a nested dict, for tables."""
+    rows: list[tuple[str, object]] = []
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            rows += _flatten(value, name + ".")
+        else:
+            rows.append((name, value))
+    return rows
+
+
+def print_report(report: dict, title: str) -> None:
+    """A report of named sections as one table per section."""
+    console.print(title, markup=False, highlight=False)
+    for section, values in report.items():
+        table = Table(title=section, show_header=False, title_justify="left")
+        for key, value in _flatten(values):
+            table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
+        if not values:
+            table.add_row("(nothing to report)", "")
+        console.print(table)
+
+
+@app.command()
+@user_errors
+def contacts(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Optional[Path] = typer.Option(
+        None, "-o", "--output", help="Write the contacts (.json intervals or .csv rows)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the contacts as JSON."),
+) -> None:
+    """Detect foot contacts (heel and toe of each foot); the file can be edited and given to cleanup/metrics."""
+    from .contacts import detect_contacts, write_contacts
+
+    motion = read_bvh(source)
+    found = detect_contacts(motion)
+    if output is not None:
+        write_contacts(found, output, inputs=(source,))
+    if as_json:
+        print(json.dumps(found.as_dict()))
+    elif output is None:
+        for name, spans in found.intervals().items():
+            console.print(f"{name}: " + (", ".join(f"{a}:{b}" for a, b in spans) or "none"))
+    else:
+        console.print(f"wrote {output}")
+
+
+@app.command()
+@user_errors
+def metrics(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    seam: list[int] = typer.Option([], "--seam", help="A seam frame (the first frame after a cut); repeatable."),
+    contacts_file: Optional[Path] = typer.Option(
+        None, "--contacts", help="Contacts file (JSON or CSV) instead of detection."
+    ),
+) -> None:
+    """Foot skate, ground penetration and floating, jerk, seam jumps and bone-length drift of a clip."""
+    from .contacts import read_contacts
+    from .metrics import measure
+
+    motion = read_bvh(source)
+    given = read_contacts(contacts_file, motion.num_frames) if contacts_file is not None else None
+    report = measure(motion, contacts=given, seams=seam)
+    if as_json:
+        print(json.dumps(report, indent=2))
+    else:
+        print_report(report, str(source))
+
+
 def run() -> None:
     """Console entry point."""
     app()

@@ -1,0 +1,184 @@
+"""Metrics against answers known in closed form on synthetic motion, and on real clips."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from segue import read_bvh, world_positions
+from segue.contacts import Contacts
+from segue.metrics import CM_PER_BODY_HEIGHT, SECTIONS, measure
+from segue.motion import concatenate
+
+from .conftest import shared
+from .synthetic import HEIGHT, stick_motion, stick_scene
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+STAND = np.array([0.0, 0.95, 0.0])
+
+
+def all_down(frames: int) -> Contacts:
+    return Contacts.from_array(np.ones((frames, 4), dtype=bool))
+
+
+def report(motion, contacts=None, **kwargs):
+    return measure(motion, contacts=contacts or all_down(motion.num_frames), scene=stick_scene(), **kwargs)
+
+
+@pytest.mark.parametrize("speed", [0.2, 0.45])  # body heights per second, either side of 0.5/1.7
+def test_constant_slide_has_known_skate(speed):
+    fps, frames = 30.0, 40
+    path = STAND + np.outer(np.arange(frames) / fps, [speed * HEIGHT, 0.0, 0.0])
+    skate = report(stick_motion(path, fps))["foot_skate"]
+    for point in ("left_heel", "right_toe", "all"):
+        assert skate[point]["pairs"] == (frames - 1) * (4 if point == "all" else 1)
+        assert skate[point]["mean"] == pytest.approx(speed / fps, rel=1e-9)
+        assert skate[point]["max"] == pytest.approx(speed / fps, rel=1e-9)
+        assert skate[point]["mean_per_s"] == pytest.approx(speed, rel=1e-9)
+        assert skate[point]["mean_cm"] == pytest.approx(speed / fps * CM_PER_BODY_HEIGHT, rel=1e-9)
+    assert skate["skate_ratio"] == (1.0 if speed > 0.5 / 1.7 else 0.0)
+
+
+def test_skate_counts_only_pairs_in_contact():
+    fps, frames = 30.0, 40
+    path = STAND + np.outer(np.arange(frames) / fps, [0.3 * HEIGHT, 0.0, 0.0])
+    masks = np.zeros((frames, 4), dtype=bool)
+    masks[:10, 0] = True  # left heel: frames 0..9, nine pairs
+    skate = report(stick_motion(path, fps), Contacts.from_array(masks))["foot_skate"]
+    assert skate["left_heel"]["pairs"] == 9
+    assert skate["right_heel"]["pairs"] == 0 and skate["right_heel"]["mean"] == 0.0
+    assert skate["all"]["pairs"] == 9
+
+
+def test_vertical_motion_is_not_skate():
+    fps, frames = 30.0, 30
+    path = STAND + np.outer(np.sin(np.arange(frames) / 3.0), [0.0, 0.01, 0.0])
+    assert report(stick_motion(path, fps))["foot_skate"]["all"]["max"] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_straight_line_at_constant_velocity_has_zero_jerk():
+    fps, frames = 60.0, 50
+    path = STAND + np.outer(np.arange(frames) / fps, [0.7, 0.0, 0.3])
+    jerk = report(stick_motion(path, fps))["jerk"]
+    assert jerk["frames"] == frames - 3
+    assert jerk["max_per_s3"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_cubic_path_has_its_analytic_jerk():
+    fps, frames, c = 50.0, 40, 0.8  # x(t) = c t^3: jerk 6c in file units per s^3, the same for every joint
+    t = np.arange(frames) / fps
+    path = STAND + np.outer(c * t**3, [1.0, 0.0, 0.0])
+    jerk = report(stick_motion(path, fps))["jerk"]
+    assert jerk["mean_per_s3"] == pytest.approx(6 * c / HEIGHT, rel=1e-6)
+    assert jerk["max_per_s3"] == pytest.approx(6 * c / HEIGHT, rel=1e-6)
+
+
+def test_duplicated_frame_at_a_seam_is_a_velocity_jump():
+    fps, frames, v = 30.0, 60, 0.5
+    path = STAND + np.outer(np.arange(frames) / fps, [v, 0.0, 0.0])
+    motion = stick_motion(path, fps)
+    seam = 30
+    doubled = concatenate([motion[:seam], motion[seam - 1 : seam], motion[seam:]])
+    entry = report(doubled, seams=[seam])["seams"][str(seam)]
+    # The velocity drops from v to 0 and returns to v: a change of v either way.
+    assert entry["velocity_jump"]["per_s"] == pytest.approx(v / HEIGHT, rel=1e-9)
+    assert entry["velocity_jump"]["typical_per_s"] == pytest.approx(0.0, abs=1e-9)
+    assert entry["velocity_jump"]["ratio"] > 1e6
+    smooth = report(motion, seams=[seam])["seams"][str(seam)]
+    assert smooth["velocity_jump"]["per_s"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_seam_in_a_real_clip_stands_out_only_when_frames_are_dropped():
+    motion = read_bvh(shared("bandai__dataset-1_walk_normal_001.bvh"))
+    seam = 100
+    cut = concatenate([motion[:seam], motion[seam + 6 :]])  # six frames dropped: a visible pop
+    jumped = measure(cut, seams=[seam])["seams"][str(seam)]
+    plain = measure(motion, seams=[seam])["seams"][str(seam)]
+    assert jumped["velocity_jump"]["ratio"] > 3
+    assert jumped["acceleration_jump"]["ratio"] > 3
+    assert plain["velocity_jump"]["ratio"] < 2
+    assert plain["acceleration_jump"]["ratio"] < 2
+
+
+def test_penetration_and_floating_have_their_depths():
+    fps, frames, depth, hover = 30.0, 40, 0.03, 0.02
+    path = np.tile(STAND, (frames, 1))
+    path[10:20, 1] -= depth  # the whole figure sunk below the floor for ten frames
+    path[25:30, 1] += hover  # raised while still counted as in contact
+    ground = report(stick_motion(path, fps))["ground"]
+    assert ground["penetration"]["max"] == pytest.approx(depth / HEIGHT, rel=1e-9)
+    assert ground["penetration"]["mean"] == pytest.approx(10 * depth / frames / HEIGHT, rel=1e-9)
+    assert ground["penetration"]["share"] == pytest.approx(10 / frames)
+    # Floating is measured from each point's resting level (the 5th percentile of its planted heights, here
+    # the sunk frames): the raised frames hover depth + hover above it.
+    assert ground["floating"]["max"] == pytest.approx((depth + hover) / HEIGHT, rel=1e-9)
+
+
+def test_bone_length_drift_is_measured_from_world_positions():
+    frames = 20
+    motion = stick_motion(np.tile(STAND, (frames, 1)))
+    translations = motion.translations.copy()
+    knee = motion.skeleton.index("LeftLeg")
+    translations[5, knee, 1] -= 0.045  # the thigh stretched by 10 % at one frame
+    bones = report(motion.with_arrays(translations=translations))["bones"]
+    assert bones["bone"] == "LeftLeg"
+    assert bones["max_drift"] == pytest.approx(0.045 / HEIGHT, rel=1e-9)
+    assert bones["max_relative_drift"] == pytest.approx(0.045 / 0.45, rel=1e-9)
+    assert report(motion)["bones"]["max_drift"] == 0.0
+
+
+def test_sections_are_named_and_extensible(monkeypatch):
+    motion = stick_motion(np.tile(STAND, (10, 1)))
+    assert list(report(motion)) == list(SECTIONS)
+    assert list(report(motion, sections=["jerk"])) == ["jerk"]
+    monkeypatch.setitem(SECTIONS, "frames_twice", lambda clip: {"value": 2 * clip.motion.num_frames})
+    assert report(motion)["frames_twice"] == {"value": 20}
+    with pytest.raises(ValueError, match="unknown metrics section"):
+        report(motion, sections=["balance_of_nature"])
+
+
+def test_bad_seams_and_contacts_are_refused():
+    motion = stick_motion(np.tile(STAND, (10, 1)))
+    with pytest.raises(ValueError, match="seam frame 10"):
+        report(motion, seams=[10])
+    with pytest.raises(ValueError, match="contacts cover 5 frames"):
+        report(motion, contacts=all_down(5))
+
+
+@pytest.mark.parametrize(
+    "name", ["games105__walk60.bvh", "cmu-cgspeed__01_01.bvh", "bandai__dataset-1_kick_normal_001.bvh"]
+)
+def test_real_clip_report_agrees_with_direct_computations(name):
+    motion = read_bvh(shared(name))
+    result = measure(motion)
+    assert json.loads(json.dumps(result)) == result  # plain JSON
+    height = result["clip"]["height"]
+    positions = world_positions(motion)
+    jerk = np.linalg.norm(np.diff(positions, n=3, axis=0), axis=-1).mean(axis=1) * motion.fps**3 / height
+    assert result["jerk"]["mean_per_s3"] == pytest.approx(jerk.mean(), rel=1e-9)
+    # Real captures: BVH bones keep their lengths; planted feet move far less than walking speed.
+    assert result["bones"]["max_relative_drift"] < 1e-9
+    assert result["foot_skate"]["all"]["mean_per_s"] < 0.15
+    assert 0.0 <= result["foot_skate"]["skate_ratio"] < 0.2
+
+
+def test_cli_metrics_json_and_bad_input(tmp_path):
+    from segue.data import bundled_path
+
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    clip = bundled_path("games105__walk60")
+    command = [sys.executable, "-m", "segue", "metrics", str(clip), "--json", "--seam", "90"]
+    done = subprocess.run(command, capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert set(data) == set(SECTIONS) and "90" in data["seams"]
+    for args in (["metrics", str(tmp_path / "missing.bvh")], ["metrics", str(clip), "--seam", "5000"]):
+        done = subprocess.run([sys.executable, "-m", "segue", *args], capture_output=True, text=True, env=env)
+        assert done.returncode == 2
+        assert done.stderr.count("\n") == 1 and done.stderr.startswith("segue: error:")
