@@ -592,6 +592,16 @@ def test_limit_violation_matches_scipy_euler_angles(order):
     assert np.allclose(JointLimits(lower, upper).violation(motion)[:, 0], expected, atol=1e-9)
 
 
+def test_limits_must_be_ranges():
+    for lower, upper, message in [([[0.0, 0.0, 5.0]], [[1.0, 1.0, 4.0]], "no higher"),
+                                  ([[-np.inf, 0.0, 0.0]], [[30.0, 1.0, 1.0]], "both sides"),
+                                  ([[np.nan, 0.0, 0.0]], [[1.0, 1.0, 1.0]], "a number")]:
+        with pytest.raises(ValueError, match=message):
+            JointLimits(np.array(lower), np.array(upper))
+    wide = JointLimits(np.array([[-200.0, 0.0, 0.0]]), np.array([[200.0, 1.0, 1.0]]))
+    assert not np.isfinite(wide.lower[0, 0]) and np.isfinite(wide.lower[0, 1])
+
+
 def test_limits_file_errors_name_the_problem(tmp_path):
     sk = load("games105__walk60.bvh").skeleton
     path = tmp_path / "limits.json"

@@ -1,6 +1,7 @@
 """segue: motion transitions with balance control, for motion-capture clips (BVH)."""
 
 from .bvh import BVHError, BVHWarning, read_bvh, write_bvh
+from .ik import IKResult, JointLimits, LimbChain, limb_chain, solve_limb
 from .kinematics import fk, forward_kinematics, world_positions
 from .motion import Motion, concatenate, resample
 from .skeleton import Skeleton
@@ -10,13 +11,18 @@ __version__ = "0.1.0"
 __all__ = [
     "BVHError",
     "BVHWarning",
+    "IKResult",
+    "JointLimits",
+    "LimbChain",
     "Motion",
     "Skeleton",
     "concatenate",
     "fk",
     "forward_kinematics",
+    "limb_chain",
     "read_bvh",
     "resample",
+    "solve_limb",
     "world_positions",
     "write_bvh",
 ]

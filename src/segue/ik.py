@@ -66,7 +66,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -177,7 +177,7 @@ def limb_chain(
     except ValueError as error:
         raise ValueError(f"limb {point_name(skeleton, upper)}-{point_name(skeleton, middle)}-"
                          f"{point_name(skeleton, end)}: {error}") from None
-    if middle == upper or end_parent == middle and end_joint is not None:
+    if middle == upper or (end_parent == middle and end_joint is not None):
         raise ValueError(f"limb {upper, middle, end}: upper, middle and end must be three different points")
     lower = lower_path[1:] if end_joint is None else lower_path[1:-1]
     chain = LimbChain(skeleton, int(upper), int(middle), int(end), end_joint, tuple(upper_path[1:-1]), tuple(lower))
@@ -186,19 +186,11 @@ def limb_chain(
         norm = np.linalg.norm(hinge)
         if hinge.shape != (3,) or not np.isfinite(norm) or norm == 0:
             raise ValueError(f"hinge axis must be a non-zero vector (3,), got {hinge!r}")
-        chain = _with(chain, hinge_axis=hinge / norm)
+        chain = replace(chain, hinge_axis=hinge / norm)
     if motion is not None:
-        pose = _limb_pose(motion, chain)
-        if chain.hinge_axis is None:
-            chain = _with(chain, hinge_axis=_estimate_hinge(pose))
-        chain = _with(chain, **dict(zip(("reference_axis", "reference"), _estimate_reference(pose, chain.hinge_axis))))
+        _, hinge, reference_axis, reference = _model(motion, chain)
+        chain = replace(chain, hinge_axis=hinge, reference_axis=reference_axis, reference=reference)
     return chain
-
-
-def _with(chain: LimbChain, **changes) -> LimbChain:
-    fields = {name: getattr(chain, name) for name in LimbChain.__dataclass_fields__}
-    fields.update(changes)
-    return LimbChain(**fields)
 
 
 # --- the limb's geometry per frame --------------------------------------------------------------------------
@@ -294,7 +286,7 @@ def hinge_axis(motion: Motion, chain: LimbChain) -> np.ndarray:
     """The limb's hinge axis ``(3,)`` in the middle joint's parent frame: the chain's, else estimated from
     ``motion`` (the normalised sum of the bend-plane normals of all frames, most bent frames weighing most;
     an axis perpendicular to the thigh when the limb is straight in every frame)."""
-    return chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(_limb_pose(motion, chain))
+    return _model(motion, chain)[1]
 
 
 def _bend_direction(axis: np.ndarray, hinge: np.ndarray, knee: np.ndarray) -> np.ndarray:
@@ -308,16 +300,16 @@ def _bend_direction(axis: np.ndarray, hinge: np.ndarray, knee: np.ndarray) -> np
     return bend
 
 
-def _source_frame(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Limb axis, bend direction and knee vector of the source pose, in the upper joint's parent frame."""
+def _source_frame(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Limb axis and bend direction of the source pose ``(F, 3)``, in the upper joint's parent frame."""
     hinge_upper = quat_rotate(pose.upper_to_middle, hinge)
     axis = _unit(quat_rotate(pose.upper_rot, pose.thigh + pose.shin_in_upper()))
     knee = quat_rotate(pose.upper_rot, pose.thigh)
-    return axis, _bend_direction(axis, quat_rotate(pose.upper_rot, hinge_upper), knee), knee
+    return axis, _bend_direction(axis, quat_rotate(pose.upper_rot, hinge_upper), knee)
 
 
 def _estimate_reference(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    axis, bend, _ = _source_frame(pose, hinge)
+    axis, bend = _source_frame(pose, hinge)
     reference_axis = axis.mean(axis=0)
     if np.linalg.norm(reference_axis) < 1e-6:
         reference_axis = axis[0]
@@ -331,13 +323,19 @@ def _estimate_reference(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray,
     return reference_axis, _unit(reference)
 
 
+def _model(motion: Motion, chain: LimbChain) -> tuple[_LimbPose, np.ndarray, np.ndarray, np.ndarray]:
+    """The limb's pose in ``motion``, its hinge axis and swivel reference (the chain's, else estimated)."""
+    pose = _limb_pose(motion, chain)
+    hinge = chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(pose)
+    if chain.reference is not None:
+        return pose, hinge, chain.reference_axis, chain.reference
+    return pose, hinge, *_estimate_reference(pose, hinge)
+
+
 def swivel_reference(motion: Motion, chain: LimbChain) -> tuple[np.ndarray, np.ndarray]:
     """``(n_ref, u_ref)`` ``(3,)`` each, in the upper joint's parent frame: the chain's, else estimated from
     ``motion`` (mean limb direction, and mean bend direction carried to it)."""
-    if chain.reference is not None:
-        return chain.reference_axis, chain.reference
-    pose = _limb_pose(motion, chain)
-    return _estimate_reference(pose, chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(pose))
+    return _model(motion, chain)[2:]
 
 
 def _swivel_basis(axis: np.ndarray, reference_axis: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -353,13 +351,8 @@ def _swivel_of(axis: np.ndarray, bend: np.ndarray, reference_axis: np.ndarray, r
 
 def swivel_angle(motion: Motion, chain: LimbChain) -> np.ndarray:
     """The swivel angle ``(F,)`` (radians, ``[-π, π)``) of the limb in every frame of ``motion``."""
-    pose = _limb_pose(motion, chain)
-    hinge = chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(pose)
-    reference_axis, reference = (
-        (chain.reference_axis, chain.reference) if chain.reference is not None else _estimate_reference(pose, hinge)
-    )
-    axis, bend, _ = _source_frame(pose, hinge)
-    return _wrap(_swivel_of(axis, bend, reference_axis, reference))
+    pose, hinge, reference_axis, reference = _model(motion, chain)
+    return _wrap(_swivel_of(*_source_frame(pose, hinge), reference_axis, reference))
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -376,8 +369,8 @@ class JointLimits:
 
     Column ``k`` of joint ``j`` is the angle about the ``k``-th axis of ``skeleton.rotation_order(j)``, in the
     BVH (intrinsic) convention of :mod:`segue.rotation`, on the branch scipy returns: the middle angle within
-    ±90°, the outer angles compared modulo 360°, so a range may cross ±180° (``[170, 190]``). ``-inf``/``inf`` (or a span of 360° or more)
-    leaves an angle free. Only joints with three rotation channels can be limited.
+    ±90°, the outer angles compared modulo 360°, so a range may cross ±180° (``[170, 190]``). ``-inf``/``inf``
+    (or a span of 360° or more) leaves an angle free. Only joints with three rotation channels can be limited.
 
     Attributes:
         lower: ``(J, 3)`` lowest angles.
@@ -394,6 +387,8 @@ class JointLimits:
             raise ValueError(f"joint limits must be two arrays shaped (J, 3), got {lower.shape} and {upper.shape}")
         if np.isnan(lower).any() or np.isnan(upper).any() or np.any(lower > upper):
             raise ValueError("joint limits: every lower bound must be a number no higher than its upper bound")
+        if np.any(np.isfinite(lower) != np.isfinite(upper)):
+            raise ValueError("joint limits: an angle is limited on both sides or on neither (a range on a circle)")
         free = (upper - lower) >= 360.0
         lower[free], upper[free] = -np.inf, np.inf
         for value in (lower, upper):
@@ -881,14 +876,8 @@ def solve_limb(
     if limits is not None:
         limits._check(motion.skeleton)
 
-    everywhere = _limb_pose(motion, chain)
-    hinge = chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(everywhere)
-    if chain.reference is not None:
-        reference_axis, reference = chain.reference_axis, chain.reference
-    else:
-        reference_axis, reference = _estimate_reference(everywhere, hinge)
-    source_axis, source_bend, _ = _source_frame(everywhere, hinge)
-    swivel_used = _wrap(_swivel_of(source_axis, source_bend, reference_axis, reference))
+    everywhere, hinge, reference_axis, reference = _model(motion, chain)
+    swivel_used = _wrap(_swivel_of(*_source_frame(everywhere, hinge), reference_axis, reference))
     reached = everywhere.upper_pos + quat_rotate(
         quat_mul(everywhere.parent_rot, everywhere.upper_rot), everywhere.thigh + everywhere.shin_in_upper())
     unreachable = np.zeros(count, dtype=bool)
