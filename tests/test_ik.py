@@ -15,13 +15,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
-from segue.bodymap import LIMBS, Limb, find_body_map
+from segue.bodymap import LIMBS, BodyMapError, Limb, find_body_map
 from segue.ik import JointLimits, hinge_axis, limb_chain, solve_limb, swivel_angle, swivel_reference
 from segue.kinematics import forward_kinematics
 from segue.motion import Motion
 from segue.skeleton import Skeleton
 
-from .conftest import shared
+from .conftest import corpus_params, shared
 
 # Six rigs: CMU (ZYX), Bandai (6 channels per joint, zero pose not upright), Mixamo Beta (mixed per-joint Euler
 # orders), GAMES-105 (XYZ, metres), iClone (twist bones), MakeHuman (joints between hip and knee and between
@@ -49,9 +49,11 @@ def world(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """World rotations and positions, End Sites appended to the positions (point indices)."""
     rot, pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations)
     sk = motion.skeleton
+    if not sk.num_end_sites:
+        return rot, pos
+    offsets = np.tile(sk.end_site_offsets, (len(pos), 1))
     sites = pos[:, sk.end_site_parents] + Rotation.from_quat(
-        rot[:, sk.end_site_parents].reshape(-1, 4), scalar_first=True
-    ).apply(np.tile(sk.end_site_offsets, (len(pos), 1))).reshape(len(pos), -1, 3)
+        rot[:, sk.end_site_parents].reshape(-1, 4), scalar_first=True).apply(offsets).reshape(len(pos), -1, 3)
     return rot, np.concatenate((pos, sites), axis=1)
 
 
@@ -147,6 +149,44 @@ def test_reaches_random_targets_with_orientations_on_every_limb(name):
         assert np.abs(bone_lengths(new_points, skeleton) - bone_lengths(points, skeleton)).max() <= 1e-9 * (l1 + l2).max()
         assert np.isfinite(result.motion.rotations).all() and np.isfinite(result.swivel).all()
         assert np.allclose(np.linalg.norm(result.motion.rotations, axis=-1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_every_shared_rig_solves_exactly_within_its_limits(path):
+    """Every shared clip with a body map (at most 120 frames of it): random targets and the source's end
+    orientations are met exactly, with and without the data's joint limits, which hold wherever feasible."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = read_bvh(path)
+    try:
+        body = find_body_map(motion.skeleton)
+    except BodyMapError:
+        pytest.skip("no human body map (not a human skeleton)")
+    motion = motion[np.unique(np.linspace(0, motion.num_frames - 1, 120).astype(int))]
+    sk = motion.skeleton
+    rot, points = world(motion)
+    limits = JointLimits.from_motions(motion, margin=5.0)
+    rng = np.random.default_rng(11)
+    for limb_name in LIMBS:
+        limb = body.limb(limb_name)
+        chain = limb_chain(sk, limb, motion)
+        targets = targets_within_reach(points, limb, rng)
+        goals = None if chain.end_joint is None else rot[:, chain.end_joint]
+        scale = sum(segment_lengths(points, limb)).max()
+        for chosen in (None, limits):
+            result = solve_limb(motion, chain, targets, goals, limits=chosen)
+            new_rot, new_points = world(result.motion)
+            assert np.isfinite(result.motion.rotations).all() and not result.unreachable.any()
+            assert np.abs(new_points[:, limb.end] - targets).max() <= 1e-9 * scale, limb_name
+            if goals is not None:
+                assert rotation_angle(new_rot[:, chain.end_joint], goals).max() <= 1e-9
+            if chosen is None:
+                continue
+            feasible = ~result.limits_violated
+            for joint in (chain.upper, chain.end_joint):
+                if joint is not None and len(sk.rotation_order(joint)) == 3:
+                    angles = euler(result.motion.rotations[feasible, joint], sk.rotation_order(joint))
+                    assert outside(angles, limits.lower[joint], limits.upper[joint]).max(initial=0.0) <= 1e-7
 
 
 @pytest.mark.parametrize("name", ["cmu-cgspeed__walk.bvh", "bandai__dataset-1_walk_normal_001.bvh", "games105__walk60.bvh"])
