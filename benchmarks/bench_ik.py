@@ -62,9 +62,16 @@ def ikpy_leg():
         return URDFLink(name, origin_translation=offset, origin_orientation=np.zeros(3), rotation=np.eye(3)[axis])
 
     zero = np.zeros(3)
-    links = [OriginLink(), revolute("hip_x", HIP, 0), revolute("hip_y", zero, 1), revolute("hip_z", zero, 2),
-             revolute("knee", THIGH, 0), revolute("ankle_x", SHIN, 0), revolute("ankle_y", zero, 1),
-             revolute("ankle_z", zero, 2)]
+    links = [
+        OriginLink(),
+        revolute("hip_x", HIP, 0),
+        revolute("hip_y", zero, 1),
+        revolute("hip_z", zero, 2),
+        revolute("knee", THIGH, 0),
+        revolute("ankle_x", SHIN, 0),
+        revolute("ankle_y", zero, 1),
+        revolute("ankle_z", zero, 2),
+    ]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return Chain(links, active_links_mask=[False] + [True] * 7)
@@ -111,8 +118,13 @@ def measure_segue(start_pose: np.ndarray, goal_angles: np.ndarray, orientation: 
     new_rot, new_pos = forward_kinematics(source.skeleton, result.motion.rotations, result.motion.translations)
     position = np.linalg.norm(new_pos[:, 3] - goal_pos[:, 3], axis=-1) / LIMB_LENGTH
     angle = rotation_error(new_rot[:, 3], goal_rot[:, 3]) if orientation else np.zeros(1)
-    return {"count": len(goal_angles), "seconds": seconds, "position": position, "angle": angle,
-            "unreachable": int(result.unreachable.sum())}
+    return {
+        "count": len(goal_angles),
+        "seconds": seconds,
+        "position": position,
+        "angle": angle,
+        "unreachable": int(result.unreachable.sum()),
+    }
 
 
 def measure_ikpy(start_pose: np.ndarray, goal_angles: np.ndarray, orientation: bool) -> dict:
@@ -124,14 +136,25 @@ def measure_ikpy(start_pose: np.ndarray, goal_angles: np.ndarray, orientation: b
         warnings.simplefilter("ignore")
         start = time.perf_counter()
         for frame in frames:
-            solutions.append(leg.inverse_kinematics(
-                frame[:3, 3], frame[:3, :3] if orientation else None, orientation_mode="all" if orientation else None,
-                initial_position=initial))
+            solutions.append(
+                leg.inverse_kinematics(
+                    frame[:3, 3],
+                    frame[:3, :3] if orientation else None,
+                    orientation_mode="all" if orientation else None,
+                    initial_position=initial,
+                )
+            )
         seconds = time.perf_counter() - start
     reached = [leg.forward_kinematics(s) for s in solutions]
     position = np.array([np.linalg.norm(r[:3, 3] - f[:3, 3]) for r, f in zip(reached, frames)]) / LIMB_LENGTH
-    angle = (Rotation.from_matrix(np.array([f[:3, :3] for f in frames])).inv()
-             * Rotation.from_matrix(np.array([r[:3, :3] for r in reached]))).magnitude() if orientation else np.zeros(1)
+    angle = (
+        (
+            Rotation.from_matrix(np.array([f[:3, :3] for f in frames])).inv()
+            * Rotation.from_matrix(np.array([r[:3, :3] for r in reached]))
+        ).magnitude()
+        if orientation
+        else np.zeros(1)
+    )
     return {"count": len(goal_angles), "seconds": seconds, "position": position, "angle": angle}
 
 
@@ -143,7 +166,11 @@ def chains_agree(angles: np.ndarray) -> float:
     worst = 0.0
     for a, p, q in zip(angles, pos[:, 3], rot[:, 3]):
         frame = leg.forward_kinematics(np.concatenate(([0.0], a)))
-        worst = max(worst, np.abs(frame[:3, 3] - p).max(), np.abs(frame[:3, :3] - Rotation.from_quat(q, scalar_first=True).as_matrix()).max())
+        worst = max(
+            worst,
+            np.abs(frame[:3, 3] - p).max(),
+            np.abs(frame[:3, :3] - Rotation.from_quat(q, scalar_first=True).as_matrix()).max(),
+        )
     return worst
 
 
@@ -157,15 +184,19 @@ def machine() -> str:
     import ikpy
     import scipy
 
-    return (f"{model}, {os.cpu_count()} logical CPUs (shared), Python {platform.python_version()}, "
-            f"NumPy {np.__version__}, SciPy {scipy.__version__}, ikpy {ikpy.__version__}")
+    return (
+        f"{model}, {os.cpu_count()} logical CPUs (shared), Python {platform.python_version()}, "
+        f"NumPy {np.__version__}, SciPy {scipy.__version__}, ikpy {ikpy.__version__}"
+    )
 
 
 def _row(name: str, stats: dict, orientation: bool) -> str:
     rate = stats["count"] / stats["seconds"]
     angle = f"{stats['angle'].max():.1e}" if orientation else "–"
-    return (f"| {name} | {stats['count']:,} | {rate:,.0f} | {np.median(stats['position']):.1e} | "
-            f"{stats['position'].max():.1e} | {angle} |")
+    return (
+        f"| {name} | {stats['count']:,} | {rate:,.0f} | {np.median(stats['position']):.1e} | "
+        f"{stats['position'].max():.1e} | {angle} |"
+    )
 
 
 def run() -> str:
@@ -188,7 +219,8 @@ def run() -> str:
         ratio = (ours["count"] / ours["seconds"]) / (theirs["count"] / theirs["seconds"])
         lines += [
             f"**{mode}** — segue is {ratio:,.0f}× faster"
-            + (f"; {ours['unreachable']} targets reported unreachable" if ours["unreachable"] else "") + ".",
+            + (f"; {ours['unreachable']} targets reported unreachable" if ours["unreachable"] else "")
+            + ".",
             "",
             "| solver | solves | solves/s | median position error | max position error | max orientation error (rad) |",
             "|---|---:|---:|---:|---:|---:|",
@@ -205,7 +237,8 @@ def main() -> None:
         "# Benchmark: analytic limb IK\n\n"
         f"Machine: {machine()}. The CPUs are shared with other work, so solves per second vary by about 2× "
         "between runs; the ratios have stayed far above 1000×.\n\n"
-        + section + "\nRun: `python -m benchmarks.bench_ik` (writes this file).\n"
+        + section
+        + "\nRun: `python -m benchmarks.bench_ik` (writes this file).\n"
     )
     print(text)
     from segue.files import atomic_write

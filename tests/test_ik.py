@@ -53,13 +53,16 @@ def world(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
         return rot, pos
     offsets = np.tile(sk.end_site_offsets, (len(pos), 1))
     sites = pos[:, sk.end_site_parents] + Rotation.from_quat(
-        rot[:, sk.end_site_parents].reshape(-1, 4), scalar_first=True).apply(offsets).reshape(len(pos), -1, 3)
+        rot[:, sk.end_site_parents].reshape(-1, 4), scalar_first=True
+    ).apply(offsets).reshape(len(pos), -1, 3)
     return rot, np.concatenate((pos, sites), axis=1)
 
 
 def segment_lengths(points: np.ndarray, limb: Limb) -> tuple[np.ndarray, np.ndarray]:
-    return (np.linalg.norm(points[:, limb.middle] - points[:, limb.upper], axis=-1),
-            np.linalg.norm(points[:, limb.end] - points[:, limb.middle], axis=-1))
+    return (
+        np.linalg.norm(points[:, limb.middle] - points[:, limb.upper], axis=-1),
+        np.linalg.norm(points[:, limb.end] - points[:, limb.middle], axis=-1),
+    )
 
 
 def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -77,7 +80,11 @@ def euler(q: np.ndarray, order: str) -> np.ndarray:
     """Euler angles (degrees) on scipy's branch, the branch :class:`JointLimits` states."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_euler(order, degrees=True).reshape(q.shape[:-1] + (3,))
+        return (
+            Rotation.from_quat(q.reshape(-1, 4), scalar_first=True)
+            .as_euler(order, degrees=True)
+            .reshape(q.shape[:-1] + (3,))
+        )
 
 
 def outside(angles: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -108,8 +115,10 @@ def targets_within_reach(points: np.ndarray, limb: Limb, rng: np.random.Generato
 def bends_backwards(motion: Motion, chain, rot: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``(F,)`` True where the source limb bends against the chain's hinge axis (a hyperextended knee)."""
     parent = Rotation.from_quat(rot[:, motion.skeleton.parents[chain.middle]], scalar_first=True).inv()
-    normal = np.cross(parent.apply(points[:, chain.middle] - points[:, chain.upper]),
-                      parent.apply(points[:, chain.end] - points[:, chain.middle]))
+    normal = np.cross(
+        parent.apply(points[:, chain.middle] - points[:, chain.upper]),
+        parent.apply(points[:, chain.end] - points[:, chain.middle]),
+    )
     return normal @ hinge_axis(motion, chain) < 0
 
 
@@ -146,7 +155,9 @@ def test_reaches_random_targets_with_orientations_on_every_limb(name):
         assert np.array_equal(result.motion.translations, motion.translations)
         others = np.setdiff1d(np.arange(skeleton.num_joints), chain.joints)
         assert np.array_equal(result.motion.rotations[:, others], motion.rotations[:, others])
-        assert np.abs(bone_lengths(new_points, skeleton) - bone_lengths(points, skeleton)).max() <= 1e-9 * (l1 + l2).max()
+        assert (
+            np.abs(bone_lengths(new_points, skeleton) - bone_lengths(points, skeleton)).max() <= 1e-9 * (l1 + l2).max()
+        )
         assert np.isfinite(result.motion.rotations).all() and np.isfinite(result.swivel).all()
         assert np.allclose(np.linalg.norm(result.motion.rotations, axis=-1), 1.0, atol=1e-12)
 
@@ -189,7 +200,9 @@ def test_every_shared_rig_solves_exactly_within_its_limits(path):
                     assert outside(angles, limits.lower[joint], limits.upper[joint]).max(initial=0.0) <= 1e-7
 
 
-@pytest.mark.parametrize("name", ["cmu-cgspeed__walk.bvh", "bandai__dataset-1_walk_normal_001.bvh", "games105__walk60.bvh"])
+@pytest.mark.parametrize(
+    "name", ["cmu-cgspeed__walk.bvh", "bandai__dataset-1_walk_normal_001.bvh", "games105__walk60.bvh"]
+)
 def test_source_targets_give_back_the_source(name):
     """With the source's own end positions and orientations, the solve changes nothing (φ stays the source's)."""
     motion = load(name)
@@ -207,7 +220,10 @@ def test_source_targets_give_back_the_source(name):
         _, new_points = world(result.motion)
         scale = sum(segment_lengths(points, limb)).max()
         assert np.abs(new_points[kept] - points[kept]).max() <= 1e-9 * scale, limb_name
-        assert np.abs(new_points[result.unreachable, limb.end] - points[result.unreachable, limb.end]).max(initial=0) <= 1e-6 * scale
+        assert (
+            np.abs(new_points[result.unreachable, limb.end] - points[result.unreachable, limb.end]).max(initial=0)
+            <= 1e-6 * scale
+        )
         assert np.abs(wrapped(result.swivel - swivel_angle(motion, chain))).max() <= 1e-9
 
 
@@ -228,7 +244,9 @@ def test_wished_swivel_turns_the_limb_about_its_axis(name):
         assert kept.mean() > 0.75
         axis = target - points[:, limb.upper]
         axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-        expected = points[:, limb.upper] + Rotation.from_rotvec(axis * delta[:, None]).apply(points[:, limb.middle] - points[:, limb.upper])
+        expected = points[:, limb.upper] + Rotation.from_rotvec(axis * delta[:, None]).apply(
+            points[:, limb.middle] - points[:, limb.upper]
+        )
         _, new_points = world(result.motion)
         scale = sum(segment_lengths(points, limb)).max()
         assert np.abs(new_points[kept, limb.middle] - expected[kept]).max() <= 1e-9 * scale
@@ -279,7 +297,9 @@ def largest_step(rotations: np.ndarray) -> float:
     return float(rotation_angle(rotations[:-1], rotations[1:]).max())
 
 
-@pytest.mark.parametrize("name", ["cmu-cgspeed__walk.bvh", "bandai__dataset-1_walk_normal_001.bvh", "games105__walk60.bvh"])
+@pytest.mark.parametrize(
+    "name", ["cmu-cgspeed__walk.bvh", "bandai__dataset-1_walk_normal_001.bvh", "games105__walk60.bvh"]
+)
 def test_continuity_for_smoothly_moving_targets(name):
     """No flips: φ and every joint of the limb move per frame about as much as in the source, with and without
     limits that cut the wished swivel."""
@@ -298,8 +318,14 @@ def test_continuity_for_smoothly_moving_targets(name):
         cut = solve_limb(motion, chain, targets, limits=limits, swivel=source_swivel + 0.8)
         assert not cut.limits_violated.any()
         assert (np.abs(wrapped(cut.swivel - source_swivel - 0.8)) > 1e-6).mean() > 0.5, "the limits must cut the wish"
-        assert outside(euler(cut.motion.rotations[:, limb.upper], motion.skeleton.rotation_order(limb.upper)),
-                       limits.lower[limb.upper], limits.upper[limb.upper]).max() <= 1e-7
+        assert (
+            outside(
+                euler(cut.motion.rotations[:, limb.upper], motion.skeleton.rotation_order(limb.upper)),
+                limits.lower[limb.upper],
+                limits.upper[limb.upper],
+            ).max()
+            <= 1e-7
+        )
         source_phi_step = np.abs(wrapped(np.diff(source_swivel))).max()
         for result in (free, cut):
             assert np.abs(wrapped(np.diff(result.swivel))).max() <= 2.0 * source_phi_step + 0.05, limb_name
@@ -313,18 +339,25 @@ def brute_force_feasible(motion, chain, targets, goals, limits, frames, samples=
     count = len(frames)
     repeated = motion[np.repeat(frames, samples)]
     phi = np.tile(np.arange(samples) * 2 * np.pi / samples, count)
-    result = solve_limb(repeated, chain, np.repeat(targets[frames], samples, axis=0),
-                        np.repeat(goals[frames], samples, axis=0), swivel=phi)
+    result = solve_limb(
+        repeated,
+        chain,
+        np.repeat(targets[frames], samples, axis=0),
+        np.repeat(goals[frames], samples, axis=0),
+        swivel=phi,
+    )
     sk = motion.skeleton
     excess = np.zeros(len(phi))
     for joint in (chain.upper, chain.end_joint):
-        excess += outside(euler(result.motion.rotations[:, joint], sk.rotation_order(joint)),
-                          limits.lower[joint], limits.upper[joint]).sum(-1)
+        excess += outside(
+            euler(result.motion.rotations[:, joint], sk.rotation_order(joint)), limits.lower[joint], limits.upper[joint]
+        ).sum(-1)
     return (excess.reshape(count, samples) <= 1e-9).any(axis=1)
 
 
-@pytest.mark.parametrize(("name", "margin"), [("games105__walk60.bvh", 5.0), ("mixamo-beta__jump.bvh", 3.0),
-                                              ("iclone-cmu__002_01.bvh", 5.0)])
+@pytest.mark.parametrize(
+    ("name", "margin"), [("games105__walk60.bvh", 5.0), ("mixamo-beta__jump.bvh", 3.0), ("iclone-cmu__002_01.bvh", 5.0)]
+)
 def test_limits_are_respected_exactly_whenever_a_swivel_is_feasible(name, margin):
     motion = load(name)
     sk = motion.skeleton
@@ -345,20 +378,29 @@ def test_limits_are_respected_exactly_whenever_a_swivel_is_feasible(name, margin
             angles = euler(result.motion.rotations[:, joint], sk.rotation_order(joint))
             assert outside(angles[ok], limits.lower[joint], limits.upper[joint]).max() <= 1e-7, (limb_name, joint)
             # How near each frame's angles come to a bound: a cut swivel sits exactly on one (exact intervals).
-            near = np.min(np.abs(wrapped(np.radians(angles[..., None] - np.stack(
-                (limits.lower[joint], limits.upper[joint]), axis=-1)))), axis=-1)
+            near = np.min(
+                np.abs(
+                    wrapped(
+                        np.radians(angles[..., None] - np.stack((limits.lower[joint], limits.upper[joint]), axis=-1))
+                    )
+                ),
+                axis=-1,
+            )
             active = np.maximum(active, (near <= 1e-9).any(axis=-1))
         moved = ok & (np.abs(wrapped(result.swivel - free.swivel)) > 1e-9)
         assert moved.any() and active[moved].all()
         # The positions are still met exactly whatever the limits do.
         _, new_points = world(result.motion)
         reached = ~result.unreachable
-        assert np.abs(new_points[reached, limb.end] - targets[reached]).max() <= 1e-9 * sum(segment_lengths(points, limb)).max()
+        assert (
+            np.abs(new_points[reached, limb.end] - targets[reached]).max()
+            <= 1e-9 * sum(segment_lengths(points, limb)).max()
+        )
         # Frames reported infeasible have no feasible swivel; a sample of feasible frames has one.
         sample = np.concatenate((np.flatnonzero(result.limits_violated)[:12], np.flatnonzero(ok)[:4]))
         feasible = brute_force_feasible(motion, chain, targets, goals, limits, sample)
         assert not feasible[: min(12, result.limits_violated.sum())].any()
-        assert feasible[-min(4, ok.sum()):].all()
+        assert feasible[-min(4, ok.sum()) :].all()
 
 
 def test_first_frame_takes_the_feasible_swivel_nearest_the_wish():
@@ -373,10 +415,14 @@ def test_first_frame_takes_the_feasible_swivel_nearest_the_wish():
     samples = 3600
     phi = np.arange(samples) * 2 * np.pi / samples
     single = motion[np.zeros(samples, dtype=int)]
-    sweep = solve_limb(single, chain, np.repeat(points[:1, limb.end], samples, 0), np.repeat(rot[:1, limb.end], samples, 0), swivel=phi)
+    sweep = solve_limb(
+        single, chain, np.repeat(points[:1, limb.end], samples, 0), np.repeat(rot[:1, limb.end], samples, 0), swivel=phi
+    )
     sk = motion.skeleton
-    excess = sum(outside(euler(sweep.motion.rotations[:, j], sk.rotation_order(j)), limits.lower[j], limits.upper[j]).sum(-1)
-                 for j in (chain.upper, chain.end_joint))
+    excess = sum(
+        outside(euler(sweep.motion.rotations[:, j], sk.rotation_order(j)), limits.lower[j], limits.upper[j]).sum(-1)
+        for j in (chain.upper, chain.end_joint)
+    )
     feasible = phi[excess <= 1e-9]
     assert len(feasible) and not result.limits_violated[0]
     nearest = feasible[np.argmin(np.abs(wrapped(feasible - wish[0])))]
@@ -392,8 +438,10 @@ def test_hinge_axis_is_the_bend_normal_of_a_true_hinge():
         chain = limb_chain(sk, limb)
         axis = hinge_axis(motion, chain)
         parent = Rotation.from_quat(rot[:, sk.parents[limb.middle]], scalar_first=True).inv()
-        normal = np.cross(parent.apply(points[:, limb.middle] - points[:, limb.upper]),
-                          parent.apply(points[:, limb.end] - points[:, limb.middle]))
+        normal = np.cross(
+            parent.apply(points[:, limb.middle] - points[:, limb.upper]),
+            parent.apply(points[:, limb.end] - points[:, limb.middle]),
+        )
         bent = np.linalg.norm(normal, axis=1) > 0.3 * np.linalg.norm(normal, axis=1).max()
         normal = normal[bent] / np.linalg.norm(normal[bent], axis=1, keepdims=True)
         assert np.abs(normal @ axis - 1.0).max() <= 1e-6
@@ -444,6 +492,7 @@ def test_targets_beyond_reach_are_pulled_back_softly():
     ray = np.cross(new_points[:, limb.end] - points[:, limb.upper], direction)
     assert np.linalg.norm(ray, axis=-1).max() <= 1e-9 * full
     assert np.all(np.diff(reach) >= -1e-12)
+
     # Soft: the knee straightens in smaller and smaller steps once in the soft zone; a hard stop makes its last
     # steps the largest (the pop), several times larger than the soft zone's largest.
     def knee_steps(motion):
@@ -520,6 +569,25 @@ def test_non_finite_input_names_the_frame(bad):
     swivel[11] = bad
     with pytest.raises(ValueError, match="swivel: frame 11"):
         solve_limb(motion, chain, points[:, limb.end], swivel=swivel)
+
+
+def test_orientations_as_matrices():
+    motion = load("games105__walk60.bvh")
+    limb = find_body_map(motion.skeleton).right_leg
+    chain = limb_chain(motion.skeleton, limb, motion)
+    rot, points = world(motion)
+    targets = targets_within_reach(points, limb, np.random.default_rng(8))
+    turn = Rotation.from_rotvec(np.random.default_rng(9).normal(scale=0.3, size=(motion.num_frames, 3)))
+    goals = turn * Rotation.from_quat(rot[:, limb.end], scalar_first=True)
+    by_matrix = solve_limb(motion, chain, targets, goals.as_matrix())
+    by_quaternion = solve_limb(motion, chain, targets, goals.as_quat(scalar_first=True))
+    assert rotation_angle(by_matrix.motion.rotations, by_quaternion.motion.rotations).max() <= 1e-9
+    new_rot, _ = world(by_matrix.motion)
+    assert rotation_angle(new_rot[:, limb.end], goals.as_quat(scalar_first=True)).max() <= 1e-9
+    squashed = goals.as_matrix()
+    squashed[5] *= 0.5
+    with pytest.raises(ValueError, match="orientations: frame 5 is not a rotation matrix"):
+        solve_limb(motion, chain, targets, squashed)
 
 
 def test_bad_input_is_rejected_clearly():
@@ -633,9 +701,11 @@ def test_limit_violation_matches_scipy_euler_angles(order):
 
 
 def test_limits_must_be_ranges():
-    for lower, upper, message in [([[0.0, 0.0, 5.0]], [[1.0, 1.0, 4.0]], "no higher"),
-                                  ([[-np.inf, 0.0, 0.0]], [[30.0, 1.0, 1.0]], "both sides"),
-                                  ([[np.nan, 0.0, 0.0]], [[1.0, 1.0, 1.0]], "a number")]:
+    for lower, upper, message in [
+        ([[0.0, 0.0, 5.0]], [[1.0, 1.0, 4.0]], "no higher"),
+        ([[-np.inf, 0.0, 0.0]], [[30.0, 1.0, 1.0]], "both sides"),
+        ([[np.nan, 0.0, 0.0]], [[1.0, 1.0, 1.0]], "a number"),
+    ]:
         with pytest.raises(ValueError, match=message):
             JointLimits(np.array(lower), np.array(upper))
     wide = JointLimits(np.array([[-200.0, 0.0, 0.0]]), np.array([[200.0, 1.0, 1.0]]))

@@ -12,6 +12,8 @@ Goswami, Badler 2000), vectorised over frames:
    joint's frame), ``|a + R(h, δ) c|² = |a|² + |c|² + 2K + 2ρ cos(δ − δ0)`` (the paper's ``a cos θ4 + b sin θ4
    = c``, eq. 4), so the distance hip → target fixes ``θ = δ − δ0 ∈ [0, π]``, the flexion from the straightest
    pose; ``θ >= 0`` (bending towards the side ``h`` says the limb bends to in the data) is the anatomical root.
+   A source frame whose knee bends backwards by a few degrees comes out bent forwards by as much: no continuous
+   choice could keep the backward side (the sign of θ can change only at full extension).
 2. **Swivel.** The limb axis is ``n = t / |t|`` (``t`` the target relative to the hip, in the frame of the hip's
    parent). The knee circle (eq. 5–7) is parameterised by the swivel angle ``φ`` of the limb's *bend direction*
    ``n × h`` about ``n``, measured from a reference ``u ⟂ n`` (``φ = 0``) towards ``v = n × u``. For a true hinge
@@ -36,29 +38,45 @@ by the identity above every entry of their rotation matrices is ``ξ + β sin φ
 values where an Euler angle meets a bound are roots of such sinusoids (Tolani: ``sin θ = …`` for the middle
 angle, ``atan2`` of two such expressions for the outer ones; plus the extrema of the middle angle, where a
 Tait–Bryan decomposition passes its pole). Between consecutive roots feasibility is constant and is tested at
-the midpoint, which gives exact intervals. Continuity (paper §1): each frame takes the wished ``φ`` if it
-lies in the feasible interval that holds the previous frame's ``φ`` (or, once the intervals have moved off
-it, the interval nearest it), else the point of that interval nearest the wish. So the swivel never jumps
-across an infeasible gap unless its interval vanishes. The first frame takes the feasible point nearest its
-wish. The recurrence visits only the frames where the
-wish is cut or changes interval; all the others are vectorised. A frame with no feasible ``φ`` takes the one
-that minimises the summed excess over the bounds and is flagged.
+the midpoint, which gives exact intervals (no sampling, no bisection). The knee's flexion follows from the
+target distance alone, so limits of the middle joint are not used.
+
+**Continuity** (paper §1). Each frame takes the wished ``φ`` if it lies in the feasible interval that holds the
+previous frame's ``φ`` (or, once the intervals have moved off it, the interval nearest it), else the point of
+that interval nearest the wish; so the swivel never jumps across an infeasible gap unless its interval
+vanishes. The first frame takes the feasible point nearest its wish. A frame with no feasible ``φ`` takes the
+one minimising the summed excess over the bounds plus ``CONTINUITY_WEIGHT`` times its distance from the
+previous frame's ``φ`` (a grid, then golden-section refinement), and is flagged. The recurrence visits only
+the frames where the wish is cut or changes interval; everything else is vectorised over frames.
 
 **Degenerate cases.** ``reach`` is the longest distance the limb spans about its hinge axis. A target farther
 than ``(1 − m − s)·reach`` (``m = reach_margin``, ``s = softness``) and farther than the source frame's own
 hip–end distance is pulled back along the limb axis by an exponential soft limit that tends to
 ``(1 − m)·reach`` (C¹: as a target sweeps through full extension the knee slows down and straightens smoothly
 instead of stopping dead, the "pop" Kovar et al. 2002 avoid by stretching bones, which segue never does). The
-zone never starts nearer than the source's distance, so the source's own end positions (a straight stance leg)
-are met exactly, and beyond an already straight source limb the knee has little left to straighten. A target
-nearer the hip than the folded limb reaches is pushed out. Both are flagged ``unreachable``; every other target is met
-exactly. A target at the hip keeps the current limb direction. NaN or infinite input raises ValueError naming
-the frame. No output is ever NaN.
+zone never starts nearer than the source's distance, so the source's own end positions (a straight stance
+leg) are met exactly, and beyond an already straight source limb the knee has little left to straighten. A
+target nearer the hip than the folded limb reaches is pushed out. Both are flagged ``unreachable`` (and
+``reached`` says where the end went); every other target is met to rounding. A target at the hip keeps the
+current limb direction. NaN or infinite input raises ValueError naming the frame. No output is ever NaN.
 
-Results are in :class:`IKResult`: ``motion`` (the input with only the limb's upper, middle and end rotations
-changed, on the solved frames), ``swivel`` ``(F,)`` radians in ``[-π, π)`` (the source's on frames not
-solved), ``unreachable`` and ``limits_violated`` ``(F,)`` bools, and ``reached`` ``(F, 3)``: the world
-position the end reaches (the target, unless pulled back).
+API
+---
+* ``limb_chain(skeleton, limb, motion=None, *, hinge=None) -> LimbChain``: the unchanging model of one limb
+  (joint indices, the joints carried between, and — from ``motion``, once — the hinge axis and swivel
+  reference; without ``motion`` each solve estimates them from the motion it is given).
+* ``solve_limb(motion, chain, targets, orientations=None, *, frames=None, limits=None, swivel=None,
+  reach_margin=1e-6, softness=0.01) -> IKResult``: targets ``(F, 3)`` world positions of the end;
+  orientations ``(F, 4)`` quaternions or ``(F, 3, 3)`` matrices (world), None keeps the end's local rotation;
+  ``frames`` a bool mask or indices (the others untouched, their targets ignored); ``swivel`` ``(F,)`` radians.
+* ``IKResult``: ``motion`` (only the limb's upper, middle and end rotations changed, on the solved frames),
+  ``swivel (F,)`` radians in ``[-π, π)`` (the source's on frames not solved), ``unreachable (F,)``,
+  ``limits_violated (F,)`` and ``reached (F, 3)``, the world position the end reaches.
+* ``JointLimits(lower, upper)`` ``(J, 3)`` degrees; ``JointLimits.from_motions(motions, margin=10.0)`` (the
+  data's ranges, widened), ``JointLimits.read(path, skeleton, base=None)`` (a JSON file overriding ``base``),
+  ``.write(path, skeleton)``, ``.violation(motion) -> (F, J, 3)`` degrees.
+* ``swivel_angle(motion, chain) -> (F,)``, ``hinge_axis(motion, chain) -> (3,)``,
+  ``swivel_reference(motion, chain) -> (n_ref, u_ref)``: what the solver measures.
 """
 
 from __future__ import annotations
@@ -79,6 +97,7 @@ from .rotation import (
     quat_between,
     quat_conj,
     quat_from_axis_angle,
+    quat_from_matrix,
     quat_identity,
     quat_mul,
     quat_rotate,
@@ -175,8 +194,9 @@ def limb_chain(
         upper_path = skeleton.chain(upper, middle)
         lower_path = skeleton.chain(middle, end_parent)
     except ValueError as error:
-        raise ValueError(f"limb {point_name(skeleton, upper)}-{point_name(skeleton, middle)}-"
-                         f"{point_name(skeleton, end)}: {error}") from None
+        raise ValueError(
+            f"limb {point_name(skeleton, upper)}-{point_name(skeleton, middle)}-{point_name(skeleton, end)}: {error}"
+        ) from None
     if middle == upper or (end_parent == middle and end_joint is not None):
         raise ValueError(f"limb {upper, middle, end}: upper, middle and end must be three different points")
     lower = lower_path[1:] if end_joint is None else lower_path[1:-1]
@@ -273,8 +293,10 @@ def _estimate_hinge(pose: _LimbPose) -> np.ndarray:
     # a × c in the middle joint's parent frame; |a × c| / (|a| |c|) = sin(bend) weighs the most bent frames most.
     thigh = quat_rotate(quat_conj(pose.upper_to_middle), pose.thigh)
     shin = quat_rotate(pose.middle_rot, pose.shin)
-    normals = np.cross(thigh, shin) / np.maximum(
-        np.linalg.norm(thigh, axis=-1) * np.linalg.norm(shin, axis=-1), 1e-300)[:, None]
+    normals = (
+        np.cross(thigh, shin)
+        / np.maximum(np.linalg.norm(thigh, axis=-1) * np.linalg.norm(shin, axis=-1), 1e-300)[:, None]
+    )
     total = normals.sum(axis=0)
     if np.linalg.norm(normals, axis=-1).max(initial=0.0) < 1e-6:
         # The limb is straight in every frame: any axis perpendicular to the thigh bends it.
@@ -454,7 +476,7 @@ class JointLimits:
             if len(order) != 3:
                 raise ValueError(f"{source}: joint {name!r} has {len(order)} rotation channels; only 3 can be limited")
             if not isinstance(ranges, dict):
-                raise ValueError(f"{source}: joint {name!r}: expected an object of axis ranges like {{\"X\": [-30, 30]}}")
+                raise ValueError(f'{source}: joint {name!r}: expected an object of axis ranges like {{"X": [-30, 30]}}')
             for axis, bounds in ranges.items():
                 if axis.upper() not in order:
                     raise ValueError(f"{source}: joint {name!r}: axis {axis!r} is not one of its channels {order}")
@@ -462,9 +484,15 @@ class JointLimits:
                 if bounds is None:
                     lower[j, k], upper[j, k] = -np.inf, np.inf
                     continue
-                if (not isinstance(bounds, list) or len(bounds) != 2
-                        or not all(isinstance(b, (int, float)) and np.isfinite(b) for b in bounds) or bounds[0] > bounds[1]):
-                    raise ValueError(f"{source}: joint {name!r} axis {axis}: expected [lowest, highest] degrees, got {bounds!r}")
+                if (
+                    not isinstance(bounds, list)
+                    or len(bounds) != 2
+                    or not all(isinstance(b, (int, float)) and np.isfinite(b) for b in bounds)
+                    or bounds[0] > bounds[1]
+                ):
+                    raise ValueError(
+                        f"{source}: joint {name!r} axis {axis}: expected [lowest, highest] degrees, got {bounds!r}"
+                    )
                 lower[j, k], upper[j, k] = bounds
         return cls(lower, upper)
 
@@ -476,7 +504,9 @@ class JointLimits:
             order = skeleton.rotation_order(j)
             if len(order) == 3 and np.isfinite(self.lower[j]).any():
                 joints[name] = {
-                    axis: None if not np.isfinite(self.lower[j, k]) else [float(self.lower[j, k]), float(self.upper[j, k])]
+                    axis: None
+                    if not np.isfinite(self.lower[j, k])
+                    else [float(self.lower[j, k]), float(self.upper[j, k])]
                     for k, axis in enumerate(order)
                 }
         with atomic_write(path, encoding="utf-8") as handle:
@@ -491,7 +521,7 @@ class JointLimits:
             if len(order) != 3 or not np.isfinite(self.lower[j]).any():
                 continue
             angles = _euler_angles(_matrix_entries(quat_to_matrix(motion.rotations[:, j])), _euler_formulas(order))
-            out[:, j] = np.degrees(_excess(angles, np.radians(self.lower[j]), np.radians(self.upper[j])))
+            out[:, j] = np.degrees(_excess(angles, *self.radians(j)))
         return out
 
     def _check(self, skeleton: Skeleton) -> None:
@@ -499,7 +529,12 @@ class JointLimits:
             raise ValueError(f"joint limits for {self.lower.shape[0]} joints, the skeleton has {skeleton.num_joints}")
 
     def limited(self, joint: int, skeleton: Skeleton) -> bool:
+        """Whether any Euler angle of ``joint`` is limited (it must have three rotation channels)."""
         return len(skeleton.rotation_order(joint)) == 3 and bool(np.isfinite(self.lower[joint]).any())
+
+    def radians(self, joint: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds ``(3,)`` of ``joint`` in radians."""
+        return np.radians(self.lower[joint]), np.radians(self.upper[joint])
 
 
 def _covering_arc(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -531,8 +566,11 @@ def _excess(angles: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
 def _euler_formulas(order: str) -> list[tuple[str, list[tuple[int, int, int]], list[tuple[int, int, int]] | None]]:
     i, j, k = (AXES.index(a) for a in order)
     sign = 1 if (j - i) % 3 == 1 else -1
-    return [("atan2", [(-sign, j, k)], [(1, k, k)]), ("asin", [(sign, i, k)], None),
-            ("atan2", [(-sign, i, j)], [(1, i, i)])]
+    return [
+        ("atan2", [(-sign, j, k)], [(1, k, k)]),
+        ("asin", [(sign, i, k)], None),
+        ("atan2", [(-sign, i, j)], [(1, i, i)]),
+    ]
 
 
 def _matrix_entries(matrix: np.ndarray):
@@ -569,12 +607,16 @@ class _SwivelFamily:
     upper: np.ndarray
 
     def take(self, rows: np.ndarray) -> _SwivelFamily:
-        return _SwivelFamily(self.fixed[rows], self.sine[rows], self.cosine[rows], self.formulas, self.lower, self.upper)
+        return _SwivelFamily(
+            self.fixed[rows], self.sine[rows], self.cosine[rows], self.formulas, self.lower, self.upper
+        )
 
     def entry_at(self, phi: np.ndarray):
         """Entry accessor of ``M(φ)`` for swivel values ``phi (N, P)``: entries ``(N, P)``."""
         sin, cos = np.sin(phi), np.cos(phi)
-        return lambda r, c: self.fixed[:, r, c, None] + self.sine[:, r, c, None] * sin + self.cosine[:, r, c, None] * cos
+        return lambda r, c: (
+            self.fixed[:, r, c, None] + self.sine[:, r, c, None] * sin + self.cosine[:, r, c, None] * cos
+        )
 
     def excess(self, phi: np.ndarray) -> np.ndarray:
         """Summed radians outside the limits ``(N, P)`` at swivel values ``phi (N, P)``."""
@@ -656,7 +698,6 @@ class _Intervals:
         index = np.where(self.full, 0, index)
         return self.clamp(phi, index), index
 
-
     def take(self, rows: np.ndarray) -> _Intervals:
         return _Intervals(self.start[rows], self.stop[rows], self.full[rows])
 
@@ -712,8 +753,9 @@ def _excess_of(families: list[_SwivelFamily], phi: np.ndarray) -> np.ndarray:
     return sum(f.excess(phi) for f in families)
 
 
-def _refine_least_violating(families: list[_SwivelFamily], phi: np.ndarray, anchor: np.ndarray, step: float,
-                            iterations: int = 48) -> np.ndarray:
+def _refine_least_violating(
+    families: list[_SwivelFamily], phi: np.ndarray, anchor: np.ndarray, step: float, iterations: int = 48
+) -> np.ndarray:
     """Golden-section search of ``excess + CONTINUITY_WEIGHT · |φ − anchor|`` on ``[phi − step, phi + step]``."""
     low, high = phi - step, phi + step
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
@@ -726,8 +768,9 @@ def _refine_least_violating(families: list[_SwivelFamily], phi: np.ndarray, anch
     return 0.5 * (low + high)
 
 
-def _choose_swivel(desired: np.ndarray, intervals: _Intervals, families: list[_SwivelFamily],
-                   samples: int = 360) -> tuple[np.ndarray, np.ndarray]:
+def _choose_swivel(
+    desired: np.ndarray, intervals: _Intervals, families: list[_SwivelFamily], samples: int = 360
+) -> tuple[np.ndarray, np.ndarray]:
     """The swivel of every frame ``(N,)`` by the continuity rule (module docstring), and the frames without a
     feasible swivel ``(N,)``."""
     count = len(desired)
@@ -737,7 +780,9 @@ def _choose_swivel(desired: np.ndarray, intervals: _Intervals, families: list[_S
     grid = np.arange(samples) * step
     grid_excess = np.zeros((count, samples))
     if violated.any():
-        grid_excess[violated] = _excess_of([f.take(violated) for f in families], np.broadcast_to(grid, (violated.sum(), samples)))
+        grid_excess[violated] = _excess_of(
+            [f.take(violated) for f in families], np.broadcast_to(grid, (violated.sum(), samples))
+        )
     anchor = desired.copy()
     home = intervals.locate(desired)
     previous_home = intervals.locate(np.concatenate((desired[:1], desired[:-1])))
@@ -760,12 +805,14 @@ def _choose_swivel(desired: np.ndarray, intervals: _Intervals, families: list[_S
                 holder = row.nearest(previous)[1]
             phi[frame] = row.clamp(desired[frame : frame + 1], holder)[0]
         if phi[frame] == desired[frame]:  # back on the wish: skip ahead to the next frame that needs work
-            later = pending[np.searchsorted(pending, frame, side="right"):]
+            later = pending[np.searchsorted(pending, frame, side="right") :]
             frame = int(later[0]) if len(later) else count
         else:
             frame += 1
     if violated.any():
-        phi[violated] = _refine_least_violating([f.take(violated) for f in families], phi[violated], anchor[violated], step)
+        phi[violated] = _refine_least_violating(
+            [f.take(violated) for f in families], phi[violated], anchor[violated], step
+        )
     return phi, violated
 
 
@@ -783,8 +830,12 @@ def _end_family(before: np.ndarray, axis: np.ndarray, after: np.ndarray, order: 
     square = skew @ skew
     left, right = quat_to_matrix(before), quat_to_matrix(after)
     return _SwivelFamily(
-        left @ right + left @ square @ right, -(left @ skew @ right), -(left @ square @ right),
-        _euler_formulas(order), lower, upper,
+        left @ right + left @ square @ right,
+        -(left @ skew @ right),
+        -(left @ square @ right),
+        _euler_formulas(order),
+        lower,
+        upper,
     )
 
 
@@ -821,6 +872,45 @@ def _checked(values, shape: tuple[int, ...], what: str, frames: np.ndarray) -> n
     return values
 
 
+def _goal_rotations(orientations, count: int, frames: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(F, 4)`` from quaternions ``(F, 4)`` or rotation matrices ``(F, 3, 3)``, checked on
+    ``frames`` (ValueError naming the first bad frame)."""
+    orientations = np.asarray(orientations, dtype=float)
+    if orientations.shape == (count, 3, 3):
+        matrices = _checked(orientations, (count, 3, 3), "orientations", frames)
+        error = np.zeros(count)
+        error[frames] = np.abs(np.linalg.det(matrices[frames]) - 1.0)
+        if error.max() > 1e-6:
+            frame = int(np.argmax(error))
+            raise ValueError(
+                f"orientations: frame {frame} is not a rotation matrix (determinant "
+                f"{np.linalg.det(matrices[frame]):.6g})"
+            )
+        orientations = quat_identity((count,))
+        orientations[frames] = quat_from_matrix(matrices[frames])
+    orientations = _checked(orientations, (count, 4), "orientations", frames)
+    norms = np.ones(count)
+    norms[frames] = np.linalg.norm(orientations[frames], axis=-1)
+    if norms.min() < 1e-9:
+        raise ValueError(f"orientations: frame {int(np.argmin(norms))} is not a rotation (zero quaternion)")
+    return orientations / norms[:, None]
+
+
+def _reached_distance(distance, reach, fold, source, reach_margin: float, softness: float) -> np.ndarray:
+    """The hip–end distance ``(N,)`` the limb is solved for, given the target's (module docstring).
+
+    Beyond the start of the soft zone the distance follows ``soft + width·(1 − exp(−excess / width))``: C¹,
+    tending to the hard limit, so the knee slows down before full extension instead of stopping dead (the
+    pop). The zone starts no nearer than the source's own distance, so the source's end positions are met.
+    Targets inside the folded limb's reach are pushed out to it.
+    """
+    hard = (1.0 - reach_margin) * reach
+    soft = np.maximum(hard - softness * reach, np.minimum(source, hard))
+    width = np.maximum(hard - soft, 1e-12 * reach)  # a zone of no width is a hard stop
+    pulled = np.where(distance > soft, soft - width * np.expm1(-np.maximum(distance - soft, 0.0) / width), distance)
+    return np.maximum(pulled, np.minimum(fold + reach_margin * reach, soft))
+
+
 def _same_sign(q: np.ndarray, like: np.ndarray) -> np.ndarray:
     """Quaternions ``q`` with their sign flipped where they point away from ``like`` (same rotations)."""
     return np.where((_dot(q, like) < 0)[:, None], -q, q)
@@ -845,7 +935,8 @@ def solve_limb(
             ``orientations``) change, on the solved frames.
         chain: the limb (:func:`limb_chain`).
         targets: ``(F, 3)`` world positions for the end, file units (frames not solved are ignored).
-        orientations: ``(F, 4)`` world rotations wished for the end joint, or None to keep its local rotation.
+        orientations: world rotations wished for the end joint, quaternions ``(F, 4)`` or matrices
+            ``(F, 3, 3)``, or None to keep its local rotation.
         frames: bool mask ``(F,)`` or frame indices to solve; None: every frame.
         limits: joint limits of the hip (and of the end joint with ``orientations``), or None.
         swivel: ``(F,)`` wished swivel angles (radians), or None for the source motion's own.
@@ -864,22 +955,22 @@ def solve_limb(
     if orientations is not None:
         if chain.end_joint is None:
             raise ValueError(f"limb {chain.name()}: the end is an End Site; its orientation cannot be prescribed")
-        orientations = _checked(orientations, (count, 4), "orientations", index)
-        norms = np.linalg.norm(orientations[index], axis=-1)
-        if len(index) and norms.min() < 1e-9:
-            raise ValueError(f"orientations: frame {int(index[np.argmin(norms)])} is not a rotation (zero quaternion)")
+        orientations = _goal_rotations(orientations, count, index)
     if swivel is not None:
         swivel = _checked(swivel, (count,), "swivel", index)
     if not (0.0 < reach_margin < 0.5 and 0.0 <= softness < 0.5 and reach_margin + softness < 0.5):
-        raise ValueError(f"reach_margin must lie in (0, 0.5) and softness in [0, 0.5), together below 0.5; "
-                         f"got {reach_margin} and {softness}")
+        raise ValueError(
+            f"reach_margin must lie in (0, 0.5) and softness in [0, 0.5), together below 0.5; "
+            f"got {reach_margin} and {softness}"
+        )
     if limits is not None:
         limits._check(motion.skeleton)
 
     everywhere, hinge, reference_axis, reference = _model(motion, chain)
     swivel_used = _wrap(_swivel_of(*_source_frame(everywhere, hinge), reference_axis, reference))
     reached = everywhere.upper_pos + quat_rotate(
-        quat_mul(everywhere.parent_rot, everywhere.upper_rot), everywhere.thigh + everywhere.shin_in_upper())
+        quat_mul(everywhere.parent_rot, everywhere.upper_rot), everywhere.thigh + everywhere.shin_in_upper()
+    )
     unreachable = np.zeros(count, dtype=bool)
     violated = np.zeros(count, dtype=bool)
     rotations = motion.rotations.copy()
@@ -898,20 +989,10 @@ def solve_limb(
     reach = np.sqrt(base + 2.0 * rho)
     fold = np.sqrt(np.maximum(base - 2.0 * rho, 0.0))
 
-    # Reach: pull far targets back along the limb axis, push targets inside the folded limb out. Beyond the
-    # start of the soft zone the distance follows soft + width·(1 − exp(−excess / width)): C¹, tending to the
-    # hard limit, so the knee slows down before full extension instead of stopping dead (the pop). The zone
-    # starts no nearer than the source's own distance, so the source's end positions are always met.
+    # Reach: far targets pulled back, near ones pushed out, along the limb axis.
     offset = quat_rotate(quat_conj(pose.parent_rot), targets[index] - pose.upper_pos)
     distance = np.linalg.norm(offset, axis=-1)
-    hard = (1.0 - reach_margin) * reach
-    source = np.minimum(np.linalg.norm(thigh + shin, axis=-1), hard)
-    soft = np.maximum(hard - softness * reach, source)
-    width = hard - soft
-    width = np.maximum(width, 1e-12 * reach)  # a zone of no width is a hard stop
-    pulled = np.where(distance > soft, soft - width * np.expm1(-np.maximum(distance - soft, 0.0) / width), distance)
-    inner = np.minimum(fold + reach_margin * reach, soft)
-    length = np.maximum(pulled, inner)
+    length = _reached_distance(distance, reach, fold, np.linalg.norm(thigh + shin, axis=-1), reach_margin, softness)
     unreachable[index] = np.abs(length - distance) > 1e-10 * reach
     flex = np.arccos(np.clip((length**2 - base) / np.maximum(2.0 * rho, 1e-300), -1.0, 1.0))
     middle_new = quat_mul(quat_from_axis_angle(hinge, np.arctan2(sin_part, cos_part) + flex), pose.middle_rot)
@@ -929,15 +1010,22 @@ def solve_limb(
     families = []
     skeleton = motion.skeleton
     if limits is not None and limits.limited(chain.upper, skeleton):
-        families.append(_upper_family(zero_rot, axis, skeleton.rotation_order(chain.upper),
-                                      np.radians(limits.lower[chain.upper]), np.radians(limits.upper[chain.upper])))
+        families.append(
+            _upper_family(zero_rot, axis, skeleton.rotation_order(chain.upper), *limits.radians(chain.upper))
+        )
     if orientations is not None:
-        goal_local = quat_mul(quat_conj(pose.parent_rot), orientations[index] / np.linalg.norm(orientations[index], axis=-1, keepdims=True))
+        goal_local = quat_mul(quat_conj(pose.parent_rot), orientations[index])
         below = quat_mul(quat_mul(pose.upper_to_middle, middle_new), pose.middle_to_end)
         if limits is not None and limits.limited(chain.end_joint, skeleton):
-            families.append(_end_family(quat_conj(quat_mul(zero_rot, below)), axis, goal_local,
-                                        skeleton.rotation_order(chain.end_joint),
-                                        np.radians(limits.lower[chain.end_joint]), np.radians(limits.upper[chain.end_joint])))
+            families.append(
+                _end_family(
+                    quat_conj(quat_mul(zero_rot, below)),
+                    axis,
+                    goal_local,
+                    skeleton.rotation_order(chain.end_joint),
+                    *limits.radians(chain.end_joint),
+                )
+            )
     if families:
         phi, violated[index] = _choose_swivel(desired, _intervals(families, len(index)), families)
     else:
