@@ -11,11 +11,13 @@ import functools
 import json
 import sys
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Iterator, Optional
 
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from . import __version__
@@ -183,6 +185,142 @@ def convert(
         motion = resample(motion, fps)
     write_bvh(motion, output, precision=precision, inputs=(source,))
     console.print(f"wrote {output}: {motion.num_frames} frames at {motion.fps:.6g} fps")
+
+
+def parse_size(text: str | None) -> tuple[int, int] | None:
+    """An image size ``(width, height)`` in pixels from ``WxH``, e.g. ``1280x720``."""
+    if text is None:
+        return None
+    pieces = text.lower().split("x")
+    try:
+        width, height = (int(p) for p in pieces)
+    except ValueError:
+        raise ValueError(f"size {text!r}: expected WIDTHxHEIGHT in pixels, as in 1280x720") from None
+    if width <= 0 or height <= 0:
+        raise ValueError(f"size {text!r}: width and height must be positive")
+    return width, height
+
+
+@contextmanager
+def progress_bar(description: str, quiet: bool = False) -> Iterator[Optional[Callable[[int, int], None]]]:
+    """A rich progress bar on stderr, shown from the first update and gone when done.
+
+    Yields a ``progress(done, total)`` callback, or None when ``quiet`` or when stderr is not a terminal.
+    """
+    if quiet or not errors.is_terminal:
+        yield None
+        return
+    columns = (TextColumn(description), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    bar = Progress(*columns, console=errors, transient=True)
+    task = bar.add_task(description, total=None)
+
+    def update(done: int, total: int) -> None:
+        if not bar.live.is_started:
+            bar.start()
+        bar.update(task, completed=done, total=total)
+
+    try:
+        yield update
+    finally:
+        if bar.live.is_started:
+            bar.stop()
+
+
+def read_inputs(files: list[Path], frames: Optional[str] = None, overlays: list[Path] = ()) -> tuple:
+    """BVH files, a frame selection and overlay files, read for a command.
+
+    Returns ``({name: Motion}, slice or None, {name: Overlays} or None)``: motions named by file stem (by path
+    where stems repeat), ``frames`` parsed against the first motion, one ``.npz`` overlay file per motion.
+    """
+    from .render import load_overlays
+
+    stems = [path.stem for path in files]
+    names = [stem if stems.count(stem) == 1 else str(path) for stem, path in zip(stems, files)]
+    if len(set(names)) != len(names):
+        raise ValueError("the same file is given twice")
+    motions = {name: read_bvh(path) for name, path in zip(names, files)}
+    chosen = parse_frames(frames, motions[names[0]].num_frames) if frames else None
+    if overlays and len(overlays) != len(names):
+        raise ValueError(f"{len(overlays)} --overlays files for {len(names)} motions: give one per motion, in order")
+    loaded = {name: load_overlays(path) for name, path in zip(names, overlays)} if overlays else None
+    return motions, chosen, loaded
+
+
+OVERLAYS_HELP = "Overlays .npz per input file, in order (arrays com (F,3), support (F,V,3), contacts (F,P), contact_points (P,))."
+
+
+@app.command("render")
+@user_errors
+def render_command(
+    files: list[Path] = typer.Argument(..., help="BVH files: one row of a strip or one panel of an animation each."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output: .png (strip of poses), .gif or .mp4 (animation)."),
+    frames: Optional[str] = typer.Option(
+        None, "--frames", help="Frames A:B:STEP (0-based, B excluded). Default: 8 poses (strip), every frame near 30 fps (animation)."
+    ),
+    size: Optional[str] = typer.Option(None, "--size", help="Image size WxH in pixels (MP4: even numbers)."),
+    overlay: bool = typer.Option(False, "--overlay", help="Strip: poses overlaid, fading. Animation: a fading trail."),
+    layout: str = typer.Option("auto", "--layout", help="Strip layout: auto, spread, path or overlay."),
+    view: str = typer.Option("side", "--view", help="Camera: side or three-quarter."),
+    poses: int = typer.Option(8, "--poses", help="Poses of a strip when --frames is not given."),
+    overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Draw motions as a paper-style strip of poses (PNG) or an animation (GIF, MP4), side by side."""
+    from .render import render
+
+    motions, chosen, loaded = read_inputs(files, frames, overlays)
+    with progress_bar(f"rendering {output.name}", quiet) as progress:
+        drawn = render(motions, output, frames=chosen, view=view, size=parse_size(size), overlay=overlay,
+                       layout=layout, poses=poses, overlays=loaded, inputs=files, progress=progress)
+    if not quiet:
+        width, height = drawn.figure.canvas.get_width_height()
+        what = f"{len(drawn)} frames at {drawn.fps:.4g} fps" if hasattr(drawn, "fps") else f"{len(drawn.frames[0])} poses"
+        console.print(f"wrote {output}: {what}, {width}x{height}", highlight=False, soft_wrap=True)
+
+
+@app.command()
+@user_errors
+def report(
+    files: list[Path] = typer.Argument(..., help="BVH files, e.g. the original then the result."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output folder (index.html and report.json)."),
+    title: Optional[str] = typer.Option(None, "--title", help="Page title (default: the file names)."),
+    frames: Optional[str] = typer.Option(None, "--frames", help="Frames of the strips, A:B:STEP (default 8 poses)."),
+    overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Write a self-contained HTML report of motions: facts, foot heights, strips and a player."""
+    from .render import foot_height_plots, write_report
+
+    motions, chosen, loaded = read_inputs(files, frames, overlays)
+    plots = foot_height_plots(motions, loaded)
+    settings = {"files": [str(f) for f in files]}
+    with progress_bar(f"writing {output}", quiet) as progress:
+        page = write_report(output, title or " vs ".join(motions), motions, settings=settings, plots=plots,
+                            overlays=loaded, strip_frames=chosen, inputs=files, progress=progress)
+    if not quiet:
+        console.print(f"wrote {page}", highlight=False, soft_wrap=True)
+
+
+@app.command()
+@user_errors
+def view(
+    files: list[Path] = typer.Argument(..., help="BVH files to show together."),
+    overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to serve on (127.0.0.1: this machine only)."),
+    port: int = typer.Option(8080, "--port", help="Port (taken: the next free one; 0: any free port)."),
+) -> None:
+    """Serve an interactive 3D viewer in the browser (needs segue[viewer]); Ctrl-C stops it."""
+    try:
+        from .render.viewer import Viewer
+    except ImportError as error:
+        fail(str(error))
+    motions, _, loaded = read_inputs(files, overlays=overlays)
+    try:
+        viewer = Viewer(motions, loaded, host=host, port=port)
+    except ImportError as error:
+        fail(str(error))
+    console.print(f"segue viewer at {viewer.url} (Ctrl-C stops it)")
+    viewer.serve_forever()
 
 
 @app.command()

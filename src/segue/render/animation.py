@@ -1,0 +1,207 @@
+"""Animations of one or more motions side by side, written as GIF (Pillow) or MP4 (H.264 through imageio-ffmpeg).
+
+Each motion gets a panel (left to right) with the same camera and scale. Motions play on one clock, the
+first motion's: at its frame ``k`` motion ``i`` shows frame ``round(k · fps_i / fps_0)``, and a shorter one
+holds its last pose (:func:`~segue.render.drawing.timeline`). When the root travels far along screen right
+(more than :data:`FOLLOW_FRACTION` body heights) the panels follow it, smoothed over about a second, so a
+long walk stays large on screen; otherwise the whole motion is framed once. An optional trail (onion skin)
+shows earlier poses fading behind the current one.
+
+Both writers run offline: GIF through Pillow, MP4 through the ffmpeg binary that the imageio-ffmpeg wheel
+ships. Frames are drawn one at a time with matplotlib on an Agg canvas by moving the artists, not by
+rebuilding the figure.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from typing import Callable, Iterator, Sequence
+
+import imageio.v2 as iio2
+import imageio.v3 as iio
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from ..files import atomic_write
+from ..scene import Scene
+from .camera import make_camera
+from .drawing import (
+    MARGIN_FRACTION,
+    PALETTE,
+    Motions,
+    OverlaysArg,
+    PoseArtist,
+    bounds,
+    draw_floor,
+    fit_panels,
+    label,
+    line_width,
+    make_subjects,
+    new_figure,
+    new_panel,
+    pixels,
+    timeline,
+)
+
+FORMATS = (".gif", ".mp4")
+#: default size of one panel, pixels (even, as H.264 needs).
+PANEL_SIZE = (640, 480)
+#: frame rate the default frame step aims at.
+TARGET_FPS = 30.0
+#: follow the root when it travels more than this many body heights along screen right.
+FOLLOW_FRACTION = 1.0
+#: poses in a trail and the seconds between them.
+TRAIL_POSES = 5
+TRAIL_SECONDS = 0.12
+
+Progress = Callable[[int, int], None]
+
+
+class Animation:
+    """An animation of motions side by side, drawn one time step at a time.
+
+    Attributes:
+        subjects: the motions drawn (:class:`~segue.render.drawing.Subject`), one panel each, left to right.
+        camera: the camera of every panel.
+        frames: per subject, the frame shown at each time step ``(T,)``.
+        fps: time steps per second of the output.
+        axes: one axes per subject; after :meth:`image` ``(t)`` their limits and transforms are those of step ``t``.
+        follow: whether the panels follow the root.
+    """
+
+    def __init__(
+        self,
+        motions: Motions,
+        *,
+        frames: slice | Sequence[int] | None = None,
+        view: str = "side",
+        size: tuple[int, int] | None = None,
+        overlays: OverlaysArg = None,
+        scene: Scene | None = None,
+        trail: bool = False,
+        follow: bool | None = None,
+        fps: float | None = None,
+        labels: bool = True,
+    ):
+        """Prepare the panels.
+
+        Args:
+            motions: a Motion, a sequence or ``{name: Motion}``.
+            frames: frames of the first motion's clock to play (a slice or indices; the clock runs on past
+                its end while a longer motion plays); default every frame, with a step that brings the rate
+                near 30 fps.
+            view: ``side`` or ``three-quarter``.
+            size: ``(width, height)`` of the whole image in pixels; default 640x480 per panel.
+            overlays: COM, support polygons, contacts (one :class:`~segue.render.overlays.Overlays` per motion).
+            scene: overrides the inferred scene of every motion.
+            trail: draw earlier poses fading behind the current one.
+            follow: follow the root (default: when it travels far, see the module docstring).
+            fps: output frame rate; default the first motion's rate divided by the frame step.
+            labels: write each motion's name in its panel.
+        """
+        self.subjects = make_subjects(motions, overlays, scene)
+        first = self.subjects[0]
+        self.camera = make_camera(first.scene, first.points[:, first.root], view)
+        clock = timeline(self.subjects)
+        if frames is None:
+            frames = slice(None, None, max(1, int(round(first.motion.fps / TARGET_FPS))))
+        steps = np.arange(len(clock))[frames] if isinstance(frames, slice) else np.asarray(frames, dtype=np.intp)
+        if steps.size == 0 or steps.min() < 0 or steps.max() >= len(clock):
+            raise ValueError(f"frames must select some of the frames 0 to {len(clock) - 1} (of {first.name})")
+        self.frames = list(clock[steps].T)
+        step = float(np.median(np.diff(steps))) if len(steps) > 1 else 1.0
+        self.fps = fps or first.motion.fps / max(step, 1.0)
+        count = len(self.subjects)
+        size = size or (PANEL_SIZE[0] * count, PANEL_SIZE[1])
+        self.size = size
+        self.figure, self.canvas = new_figure(size)
+        panel = (size[0] / count, size[1])
+        width = line_width(panel[1])
+        trail_step = max(1, int(round(TRAIL_SECONDS * first.motion.fps)))
+        self.axes, self._artists, boxes = [], [], []
+        screens = []
+        for index, (subject, chosen) in enumerate(zip(self.subjects, self.frames)):
+            axes = new_panel(self.figure, (index / count, 0.0, 1.0 / count, 1.0))
+            colour = PALETTE[index % len(PALETTE)]
+            artists = [PoseArtist(axes, subject, self.camera, colour, width, zorder=10.0)]
+            if trail:
+                artists += [PoseArtist(axes, subject, self.camera, colour, width * 0.8, zorder=2.0 + k)
+                            for k in range(TRAIL_POSES)]
+            self._artists.append(artists)
+            draw_floor(axes, subject.scene, self.camera, subject.points[chosen].reshape(-1, 3))
+            if labels:
+                label(axes, subject.name, max(8.0, panel[1] / 30))
+            screens.append(self.camera.project(subject.points[chosen]))
+            boxes.append(bounds(np.concatenate([artists[0].screen_points(f) for f in np.unique(chosen)])))
+            self.axes.append(axes)
+        self._trail_step = trail_step
+        margin = MARGIN_FRACTION * first.scene.height
+        travel = max(np.ptp(screen[:, s.root, 0]) for screen, s in zip(screens, self.subjects))
+        self.follow = travel > FOLLOW_FRACTION * first.scene.height if follow is None else follow
+        if self.follow:
+            self._limits = self._following_limits(screens, panel, margin)
+        else:
+            still = fit_panels(boxes, panel, margin)
+            self._limits = [[limits] * len(steps) for limits in still]
+
+    def _following_limits(self, screens: list[np.ndarray], panel: tuple[float, float], margin: float) -> list[list]:
+        """Per panel and step, limits that follow the root's screen position, smoothed over about a second."""
+        relative_boxes, centres = [], []
+        for screen, subject in zip(screens, self.subjects):
+            root = uniform_filter1d(screen[:, subject.root], size=max(1, int(round(self.fps))), axis=0, mode="nearest")
+            box = bounds(screen - root[:, None])
+            relative_boxes.append(box + np.array([-1.0, 1.0, 0.0, 0.0]) * 4 * margin)
+            centres.append(root)
+        window = fit_panels(relative_boxes, panel, margin)
+        return [[((x + x0, x + x1), (y + y0, y + y1)) for x, y in centre]
+                for centre, ((x0, x1), (y0, y1)) in zip(centres, window)]
+
+    def __len__(self) -> int:
+        return len(self.frames[0])
+
+    def image(self, step: int) -> np.ndarray:
+        """RGB pixels ``(H, W, 3)`` of time step ``step``."""
+        for axes, subject, artists, chosen, limits in zip(self.axes, self.subjects, self._artists, self.frames,
+                                                           self._limits):
+            frame = int(chosen[step])
+            artists[0].show(frame)
+            for k, artist in enumerate(artists[1:]):
+                earlier = frame - (len(artists) - 1 - k) * self._trail_step
+                artist.show(max(earlier, 0), alpha=0.12 + 0.4 * k / max(len(artists) - 2, 1))
+            (x0, x1), (y0, y1) = limits[step]
+            axes.set_xlim(x0, x1)
+            axes.set_ylim(y0, y1)
+        return pixels(self.canvas)
+
+    def images(self, progress: Progress | None = None) -> Iterator[np.ndarray]:
+        """Every time step's pixels in order; ``progress(done, total)`` is called after each."""
+        for step in range(len(self)):
+            yield self.image(step)
+            if progress:
+                progress(step + 1, len(self))
+
+    def save(self, path: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (),
+             progress: Progress | None = None) -> None:
+        """Write a ``.gif`` or ``.mp4`` file (atomically; never over one of ``inputs``)."""
+        suffix = os.path.splitext(str(path))[1].lower()
+        if suffix not in FORMATS:
+            raise ValueError(f"{path}: an animation is written as {' or '.join(FORMATS)}")
+        width, height = self.size
+        if suffix == ".mp4" and (width % 2 or height % 2):
+            raise ValueError(f"{path}: MP4 (H.264) needs an even width and height, got {width}x{height}")
+        if suffix == ".gif":
+            frames = np.stack(list(self.images(progress)))
+            with atomic_write(path, "wb", inputs=inputs) as handle:
+                iio.imwrite(handle, frames, extension=".gif", duration=1000.0 / self.fps, loop=0)
+            return
+        # ffmpeg writes to a path of its own; the finished file is then copied in atomically.
+        with tempfile.TemporaryDirectory(prefix="segue-") as folder:
+            encoded = os.path.join(folder, "animation.mp4")
+            with iio2.get_writer(encoded, format="FFMPEG", mode="I", fps=self.fps, codec="libx264", quality=7,
+                                 pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error") as writer:
+                for image in self.images(progress):
+                    writer.append_data(image)
+            with open(encoded, "rb") as source, atomic_write(path, "wb", inputs=inputs) as handle:
+                shutil.copyfileobj(source, handle)

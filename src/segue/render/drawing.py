@@ -1,0 +1,317 @@
+"""Skeletons drawn with matplotlib: subjects, pose artists, the floor grid and panel framing.
+
+A *subject* is one motion ready to draw: its world points (joints then End Sites, the point indices of
+:mod:`segue.bodymap`), its bones (parent → child point pairs), which bones belong to the left or right limbs
+(drawn darker and lighter than the subject's colour), its scene and its overlays. A *panel* is one
+matplotlib axes showing one subject through a :class:`~segue.render.camera.Camera`; all panels of a figure
+share one scale (file units per pixel), so before and after compare at the same size.
+
+Figures are made with :class:`matplotlib.figure.Figure` on the Agg canvas, never through pyplot, so no
+global backend or window is involved and rendering is the same with or without a display.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Mapping, Optional, Sequence, Union
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from ..bodymap import BodyMap, BodyMapError, find_body_map
+from ..kinematics import world_positions
+from ..motion import Motion
+from ..scene import Scene, infer_scene
+from ..skeleton import Skeleton
+from .camera import Camera
+from .overlays import Overlays
+
+#: subject colours in order (matplotlib's tab10 blue, orange, green, red, purple).
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd")
+COM_COLOUR = "#d62728"
+SUPPORT_COLOUR = "#2ca02c"
+CONTACT_COLOUR = "#17becf"
+FLOOR_COLOUR = "#d0d0d0"
+BACKGROUND = "white"
+DPI = 100
+#: spacing of the floor grid and the margin around what is drawn, as fractions of the body height.
+GRID_FRACTION = 0.5
+MARGIN_FRACTION = 0.08
+
+#: what the renderers accept as motions: one, a sequence, or a mapping by name.
+Motions = Union[Motion, Sequence[Motion], Mapping[str, Motion]]
+#: what the renderers accept as overlays: one (for one motion), a sequence aligned with the motions, a mapping.
+OverlaysArg = Union[Overlays, Sequence[Optional[Overlays]], Mapping[str, Overlays], None]
+
+
+@dataclass(frozen=True)
+class Subject:
+    """One motion ready to draw.
+
+    Attributes:
+        name: label of the motion.
+        motion: the motion.
+        points: world positions ``(F, P, 3)`` of joints then End Sites, file units.
+        bones: point index pairs ``(B, 2)``, parent first.
+        sides: ``(B,)`` 0 for the trunk and head, 1 for the left limbs, 2 for the right limbs.
+        scene: up axis, floor and body height.
+        overlays: COM, support polygon and contacts (validated against ``points``).
+    """
+
+    name: str
+    motion: Motion
+    points: np.ndarray
+    bones: np.ndarray
+    sides: np.ndarray
+    scene: Scene
+    overlays: Overlays
+
+    @property
+    def root(self) -> int:
+        return int(self.motion.skeleton.roots[0])
+
+
+def bone_pairs(skeleton: Skeleton) -> np.ndarray:
+    """Parent → child point index pairs ``(B, 2)``: every non-root joint, then every End Site."""
+    joints = np.flatnonzero(skeleton.parents >= 0)
+    pairs = [np.stack((skeleton.parents[joints], joints), axis=1)]
+    sites = np.arange(skeleton.num_end_sites)
+    pairs.append(np.stack((skeleton.end_site_parents, skeleton.num_joints + sites), axis=1))
+    return np.concatenate(pairs).astype(np.intp)
+
+
+def bone_sides(skeleton: Skeleton, body: BodyMap | None, bones: np.ndarray) -> np.ndarray:
+    """Side of each bone ``(B,)`` (0 trunk, 1 left, 2 right), from the limb its child point hangs in."""
+    sides = np.zeros(len(bones), dtype=np.intp)
+    if body is None:
+        return sides
+    joints = skeleton.num_joints
+    for code, limbs in ((1, ("left_leg", "left_arm")), (2, ("right_leg", "right_arm"))):
+        mask = np.zeros(joints, dtype=bool)
+        for limb in map(body.limb, limbs):
+            start = limb.girdle if limb.girdle is not None else limb.upper
+            mask |= skeleton.descendants(start)
+        point_mask = np.concatenate((mask, mask[skeleton.end_site_parents]))
+        sides[point_mask[bones[:, 1]]] = code
+    return sides
+
+
+def make_subjects(motions: Motions, overlays: OverlaysArg = None, scene: Scene | None = None) -> list[Subject]:
+    """Subjects from one motion, a sequence or a ``{name: Motion}`` mapping, with optional overlays.
+
+    ``overlays`` is one :class:`Overlays` (for a single motion), a sequence aligned with the motions, or a
+    mapping by name. ``scene`` overrides the inferred scene of every motion.
+    """
+    if isinstance(motions, Motion):
+        motions = [motions]
+    if isinstance(motions, Mapping):
+        named = list(motions.items())
+    else:
+        named = [(_default_name(m, i), m) for i, m in enumerate(motions)]
+    if not named:
+        raise ValueError("nothing to draw: no motions given")
+    if isinstance(overlays, Overlays) or overlays is None:
+        overlays = [overlays] + [None] * (len(named) - 1)
+    if isinstance(overlays, Mapping):
+        unknown = set(overlays) - {n for n, _ in named}
+        if unknown:
+            raise KeyError(f"overlays for unknown motions {sorted(unknown)}")
+        overlays = [overlays.get(n) for n, _ in named]
+    if len(overlays) != len(named):
+        raise ValueError(f"{len(overlays)} overlays for {len(named)} motions")
+    result = []
+    for (name, motion), extra in zip(named, overlays):
+        if motion.num_frames == 0:
+            raise ValueError(f"{name}: the motion has no frames")
+        try:
+            body = find_body_map(motion.skeleton)
+        except BodyMapError:
+            body = None
+        points = world_positions(motion, end_sites=True)
+        bones = bone_pairs(motion.skeleton)
+        checked = (extra or Overlays()).check(motion.num_frames, points.shape[1], name)
+        result.append(
+            Subject(name, motion, points, bones, bone_sides(motion.skeleton, body, bones),
+                    scene or infer_scene(motion, body), checked)
+        )
+    return result
+
+
+def timeline(subjects: Sequence[Subject]) -> np.ndarray:
+    """Frame of each subject ``(T, S)`` at each step of the first subject's clock, holding last frames.
+
+    At step ``k`` (time ``k / fps_0``) subject ``i`` shows frame ``round(k · fps_i / fps_0)``, halves rounded
+    up (as the report player's script does); ``T`` covers the longest subject.
+    """
+    clock = subjects[0].motion.fps
+    steps = max(int(np.floor(s.motion.duration * clock + 0.5)) + 1 for s in subjects)
+    times = np.arange(steps) / clock
+    return np.stack([np.minimum(np.floor(times * s.motion.fps + 0.5 + 1e-9).astype(np.intp), s.motion.num_frames - 1)
+                     for s in subjects], axis=1)
+
+
+def _default_name(motion: Motion, index: int) -> str:
+    return os.path.splitext(os.path.basename(motion.source))[0] if motion.source else f"motion {index + 1}"
+
+
+def shade(colour: str, amount: float) -> tuple[float, float, float]:
+    """``colour`` mixed towards black (``amount < 0``) or white (``amount > 0``) by ``|amount|``."""
+    rgb = np.array(to_rgb(colour))
+    target = 1.0 if amount > 0 else 0.0
+    return tuple(rgb + (target - rgb) * abs(amount))
+
+
+def new_figure(size: tuple[int, int]) -> tuple[Figure, FigureCanvasAgg]:
+    """A figure of exactly ``size = (width, height)`` pixels on an Agg canvas."""
+    width, height = size
+    if width < 16 or height < 16:
+        raise ValueError(f"image size {width}x{height}: expected at least 16x16 pixels")
+    figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI, facecolor=BACKGROUND)
+    return figure, FigureCanvasAgg(figure)
+
+
+def new_panel(figure: Figure, rect: Sequence[float]):
+    """An axes filling ``rect`` (figure fractions left, bottom, width, height) with nothing but the drawing."""
+    axes = figure.add_axes(rect)
+    axes.set_axis_off()
+    axes.set_facecolor(BACKGROUND)
+    return axes
+
+
+def pixels(canvas: FigureCanvasAgg) -> np.ndarray:
+    """The drawn canvas as an RGB array ``(H, W, 3)`` of ``uint8``."""
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def line_width(panel_height: float) -> float:
+    """Bone width in points for a panel ``panel_height`` pixels tall."""
+    return float(np.clip(panel_height / 160.0, 1.5, 5.0))
+
+
+class PoseArtist:
+    """The artists of one pose of a subject on an axes: bones, joints and overlays; :meth:`show` moves them."""
+
+    def __init__(self, axes, subject: Subject, camera: Camera, colour: str, width: float, zorder: float = 2.0):
+        self.subject = subject
+        self.camera = camera
+        self.colours = np.array([shade(colour, -0.15), shade(colour, -0.5), shade(colour, 0.35)])[subject.sides]
+        self.bones = LineCollection([], linewidths=width, capstyle="round", zorder=zorder)
+        axes.add_collection(self.bones)
+        (self.joints,) = axes.plot([], [], "o", color=shade(colour, -0.5), markersize=width * 1.3,
+                                   linestyle="none", zorder=zorder + 0.1)
+        overlays = subject.overlays
+        self.com = self.drop = self.ground = self.support = self.contacts = None
+        if overlays.com is not None:
+            (self.drop,) = axes.plot([], [], "--", color=COM_COLOUR, linewidth=1.0, zorder=zorder + 0.2)
+            (self.com,) = axes.plot([], [], "o", color=COM_COLOUR, markersize=width * 2.2, zorder=zorder + 0.3)
+            (self.ground,) = axes.plot([], [], "x", color=COM_COLOUR, markersize=width * 3.0,
+                                       markeredgewidth=2.0, zorder=zorder + 0.3)
+        if overlays.support is not None:
+            self.support = Polygon(np.zeros((1, 2)), closed=True, facecolor=(*to_rgb(SUPPORT_COLOUR), 0.25),
+                                   edgecolor=SUPPORT_COLOUR, linewidth=2.0, zorder=zorder - 0.5)
+            axes.add_patch(self.support)
+        if overlays.contacts is not None:
+            (self.contacts,) = axes.plot([], [], "o", markerfacecolor="none", markeredgecolor=CONTACT_COLOUR,
+                                         markeredgewidth=2.0, markersize=width * 4.0, zorder=zorder + 0.2)
+
+    def show(self, frame: int, offset: np.ndarray = np.zeros(2), alpha: float = 1.0) -> None:
+        """Draw frame ``frame`` of the subject, shifted by ``offset`` (screen units), with opacity ``alpha``."""
+        subject, camera = self.subject, self.camera
+        points = subject.points[frame]
+        screen = camera.project(points) + offset
+        order = np.argsort(camera.depth(points[subject.bones].mean(axis=1)))  # far bones first
+        self.bones.set_segments(screen[subject.bones[order]])
+        self.bones.set_color(np.concatenate((self.colours[order], np.full((len(order), 1), alpha)), axis=1))
+        self.joints.set_data(screen[:, 0], screen[:, 1])
+        self.joints.set_alpha(alpha)
+        overlays = subject.overlays
+        if self.com is not None:
+            com = overlays.com[frame]
+            ground = com - subject.scene.height_of(com) * subject.scene.up
+            both = camera.project(np.stack((com, ground))) + offset
+            self.com.set_data(both[:1, 0], both[:1, 1])
+            self.ground.set_data(both[1:, 0], both[1:, 1])
+            self.drop.set_data(both[:, 0], both[:, 1])
+            for artist in (self.com, self.ground, self.drop):
+                artist.set_alpha(alpha)
+        if self.support is not None:
+            polygon = overlays.polygon(frame)
+            self.support.set_visible(len(polygon) > 0)
+            if len(polygon):
+                self.support.set_xy(camera.project(polygon) + offset)
+                self.support.set_alpha(alpha)
+        if self.contacts is not None:
+            touching = screen[overlays.touching(frame)]
+            self.contacts.set_data(touching[:, 0], touching[:, 1])
+            self.contacts.set_alpha(alpha)
+
+    def screen_points(self, frame: int, offset: np.ndarray = np.zeros(2)) -> np.ndarray:
+        """Screen coordinates ``(Q, 2)`` of everything :meth:`show` draws at ``frame`` (for framing)."""
+        subject = self.subject
+        world = [subject.points[frame]]
+        overlays = subject.overlays
+        if overlays.com is not None:
+            com = overlays.com[frame]
+            world.append(np.stack((com, com - subject.scene.height_of(com) * subject.scene.up)))
+        world.append(overlays.polygon(frame))
+        return self.camera.project(np.concatenate(world)) + offset
+
+
+def floor_grid(scene: Scene, points: np.ndarray) -> np.ndarray:
+    """Floor grid segments ``(S, 2, 3)`` covering the ground projections of ``points`` ``(N, 3)`` plus one body height.
+
+    Lines run along both ground axes, :data:`GRID_FRACTION` body heights apart, at the floor's height.
+    """
+    spacing = GRID_FRACTION * scene.height
+    axes = scene.ground_axes
+    ground = np.asarray(points, dtype=float).reshape(-1, 3)[:, list(axes)]
+    low = np.floor((ground.min(axis=0) - scene.height) / spacing) * spacing
+    high = np.ceil((ground.max(axis=0) + scene.height) / spacing) * spacing
+    segments = []
+    for along, across in ((0, 1), (1, 0)):
+        for value in np.arange(low[across], high[across] + spacing / 2, spacing):
+            pair = np.zeros((2, 3))
+            pair[:, scene.up_axis] = scene.floor * scene.up_sign
+            pair[:, axes[across]] = value
+            pair[:, axes[along]] = (low[along], high[along])
+            segments.append(pair)
+    return np.array(segments)
+
+
+def draw_floor(axes, scene: Scene, camera: Camera, points: np.ndarray) -> None:
+    """The floor grid under ``points`` ``(N, 3)`` (:func:`floor_grid`), drawn behind everything."""
+    segments = camera.project(floor_grid(scene, points))
+    axes.add_collection(LineCollection(segments, colors=FLOOR_COLOUR, linewidths=1.0, zorder=0.5))
+
+
+def bounds(points: np.ndarray) -> np.ndarray:
+    """``(xmin, xmax, ymin, ymax)`` of screen points ``(..., 2)``."""
+    flat = np.asarray(points).reshape(-1, 2)
+    return np.array([flat[:, 0].min(), flat[:, 0].max(), flat[:, 1].min(), flat[:, 1].max()])
+
+
+def fit_panels(boxes: Sequence[np.ndarray], panel: tuple[float, float], margin: float) -> list[tuple]:
+    """Axes limits ``((x0, x1), (y0, y1))`` per panel: each box centred, one scale for all, equal aspect.
+
+    Args:
+        boxes: per panel, ``(xmin, xmax, ymin, ymax)`` in screen units.
+        panel: panel size ``(width, height)`` in pixels (the same for every panel).
+        margin: screen units left free around every box.
+    """
+    boxes = np.asarray(boxes, dtype=float)
+    spans = np.stack((boxes[:, 1] - boxes[:, 0], boxes[:, 3] - boxes[:, 2]), axis=1) + 2 * margin
+    per_pixel = max(float((spans / np.asarray(panel)).max()), 1e-9)
+    half = np.asarray(panel) * per_pixel / 2
+    centres = np.stack(((boxes[:, 0] + boxes[:, 1]) / 2, (boxes[:, 2] + boxes[:, 3]) / 2), axis=1)
+    return [((cx - half[0], cx + half[0]), (cy - half[1], cy + half[1])) for cx, cy in centres]
+
+
+def label(axes, text: str, size: float) -> None:
+    """The subject's name in the top-left corner of its panel."""
+    axes.text(0.01, 0.98, text, transform=axes.transAxes, ha="left", va="top", fontsize=size, color="#333333")

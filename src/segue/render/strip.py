@@ -1,0 +1,193 @@
+"""Paper-style strips: poses of a motion side by side, one row per motion (before and after, or several takes).
+
+Layouts:
+
+* ``spread``: each pose is shifted along screen right so the poses stand side by side at a fixed spacing
+  (the widest pose plus a gap), as in the figures of Xu, Pan and Ge (2002); the motion's own travel along
+  screen right is removed, the rest is kept.
+* ``path``: each pose is drawn where it is in the world, so a walk spreads along its path by itself.
+* ``overlay``: every pose where it is, older poses fading (onion skin).
+* ``auto``: ``path`` when the root moves at least a pose width between the shown frames, else ``spread``.
+
+Every row uses the same camera, frames and scale, and the same spacing, so pose ``k`` of one motion stands
+above pose ``k`` of the next. Overlays (COM projection, support polygon, contacts) follow their pose.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Sequence
+
+import imageio.v3 as iio
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..files import atomic_write
+from ..scene import Scene
+from .camera import Camera, make_camera
+from .drawing import (
+    MARGIN_FRACTION,
+    PALETTE,
+    Motions,
+    OverlaysArg,
+    PoseArtist,
+    Subject,
+    bounds,
+    draw_floor,
+    fit_panels,
+    label,
+    line_width,
+    make_subjects,
+    new_figure,
+    new_panel,
+    pixels,
+)
+
+LAYOUTS = ("auto", "spread", "path", "overlay")
+#: default size of one row, pixels.
+ROW_SIZE = (1600, 400)
+#: poses shown when no frames are given.
+DEFAULT_POSES = 8
+#: gap between spread poses, as a fraction of the body height.
+GAP_FRACTION = 0.15
+#: the faintest pose of an overlay strip.
+FADE_FROM = 0.15
+
+
+@dataclass
+class Strip:
+    """A rendered strip: the figure and everything needed to find where things were drawn.
+
+    Attributes:
+        figure, canvas: the matplotlib figure on its Agg canvas.
+        axes: one axes per subject (row), top to bottom.
+        camera: the camera of every row.
+        subjects: the motions drawn (see :class:`~segue.render.drawing.Subject`).
+        frames: per subject, the frame indices of the poses shown ``(N,)``.
+        offsets: per subject, the world offset ``(N, 3)`` added to each pose (horizontal; zero except in ``spread``).
+        layout: the layout used (``auto`` resolved).
+    """
+
+    figure: Figure
+    canvas: object
+    axes: list
+    camera: Camera
+    subjects: list[Subject]
+    frames: list[np.ndarray]
+    offsets: list[np.ndarray]
+    layout: str
+
+    def image(self) -> np.ndarray:
+        """The strip as RGB pixels ``(H, W, 3)``, ``uint8``."""
+        return pixels(self.canvas)
+
+    def save(self, path: str | os.PathLike, inputs: Sequence[str | os.PathLike] = ()) -> None:
+        """Write the strip as a PNG file (atomically; never over one of ``inputs``)."""
+        if os.path.splitext(str(path))[1].lower() != ".png":
+            raise ValueError(f"{path}: a strip is written as .png")
+        image = self.image()
+        with atomic_write(path, "wb", inputs=inputs) as handle:
+            iio.imwrite(handle, image, extension=".png")
+
+
+def pick_frames(count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES) -> np.ndarray:
+    """Frame indices ``(N,)`` to show of a motion of ``count`` frames: ``frames`` if given, else ``poses`` evenly spaced."""
+    if frames is None:
+        return np.unique(np.linspace(0, count - 1, min(poses, count)).round().astype(np.intp))
+    chosen = np.arange(count)[frames] if isinstance(frames, slice) else np.asarray(frames, dtype=np.intp)
+    if chosen.size == 0:
+        raise ValueError(f"no frames selected (the clip has frames 0 to {count - 1})")
+    if chosen.min() < -count or chosen.max() >= count:
+        raise ValueError(f"frames {chosen.min()} to {chosen.max()}: the clip has frames 0 to {count - 1}")
+    return chosen % count
+
+
+def render_strip(
+    motions: Motions,
+    *,
+    frames: slice | Sequence[int] | None = None,
+    poses: int = DEFAULT_POSES,
+    layout: str = "auto",
+    view: str = "side",
+    size: tuple[int, int] | None = None,
+    overlays: OverlaysArg = None,
+    scene: Scene | None = None,
+    labels: bool = True,
+) -> Strip:
+    """Draw a strip of poses of each motion, one row per motion.
+
+    Args:
+        motions: a Motion, a sequence, or ``{name: Motion}`` (names label the rows).
+        frames: frame indices (or a slice) to show, the same for every motion; default ``poses`` evenly spaced.
+        poses: number of poses when ``frames`` is not given.
+        layout: ``auto``, ``spread``, ``path`` or ``overlay`` (module docstring).
+        view: ``side`` or ``three-quarter`` (:mod:`segue.render.camera`).
+        size: ``(width, height)`` of the whole image in pixels; default 1600 wide, 400 per row.
+        overlays: COM, support polygons and contacts (:class:`~segue.render.overlays.Overlays`), one per motion.
+        scene: overrides the inferred scene (up axis, floor, height) of every motion.
+        labels: write each motion's name in its row.
+    """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r}: expected one of {', '.join(LAYOUTS)}")
+    subjects = make_subjects(motions, overlays, scene)
+    first = subjects[0]
+    camera = make_camera(first.scene, first.points[:, first.root], view)
+    shown = [pick_frames(s.motion.num_frames, frames, poses) for s in subjects]
+    if layout == "auto":
+        layout = _auto_layout(camera.project(first.points[shown[0]]), first)
+    offsets = _offsets(subjects, shown, camera, layout)
+    rows = len(subjects)
+    size = size or (ROW_SIZE[0], ROW_SIZE[1] * rows)
+    figure, canvas = new_figure(size)
+    panel = (size[0], size[1] / rows)
+    width = line_width(panel[1])
+    axes_list, artists, boxes = [], [], []
+    for row, (subject, chosen, offset) in enumerate(zip(subjects, shown, offsets)):
+        axes = new_panel(figure, (0.0, 1.0 - (row + 1) / rows, 1.0, 1.0 / rows))
+        colour = PALETTE[row % len(PALETTE)]
+        depth_rank = np.argsort(np.argsort(camera.depth(subject.points[chosen, subject.root] + offset)))
+        fades = np.linspace(FADE_FROM, 1.0, len(chosen)) if layout == "overlay" and len(chosen) > 1 else np.ones(len(chosen))
+        row_artists = []
+        screen_offset = camera.project(offset)
+        for k, frame in enumerate(chosen):
+            artist = PoseArtist(axes, subject, camera, colour, width, zorder=2.0 + depth_rank[k])
+            artist.show(frame, screen_offset[k], fades[k])
+            row_artists.append(artist)
+        draw_floor(axes, subject.scene, camera, (subject.points[chosen] + offset[:, None]).reshape(-1, 3))
+        boxes.append(bounds(np.concatenate([a.screen_points(f, o) for a, f, o in zip(row_artists, chosen, screen_offset)])))
+        if labels:
+            label(axes, subject.name, max(8.0, panel[1] / 30))
+        axes_list.append(axes)
+        artists.append(row_artists)
+    limits = fit_panels(boxes, panel, MARGIN_FRACTION * first.scene.height)
+    for axes, (xlim, ylim) in zip(axes_list, limits):
+        axes.set_xlim(*xlim)
+        axes.set_ylim(*ylim)
+    return Strip(figure, canvas, axes_list, camera, subjects, shown, offsets, layout)
+
+
+def _auto_layout(screen: np.ndarray, subject: Subject) -> str:
+    """``path`` when the root moves at least the median pose width between shown poses, else ``spread``."""
+    if len(screen) < 2:
+        return "path"
+    widths = screen[..., 0].max(axis=1) - screen[..., 0].min(axis=1)
+    steps = np.abs(np.diff(screen[:, subject.root, 0]))
+    return "path" if steps.min() >= np.median(widths) else "spread"
+
+
+def _offsets(subjects: list[Subject], shown: list[np.ndarray], camera: Camera, layout: str) -> list[np.ndarray]:
+    """Per subject, the world offsets ``(N, 3)`` of its poses for ``layout`` (horizontal; zero unless ``spread``).
+
+    Spread poses stand ``spacing`` apart along screen right, with the root's horizontal travel removed.
+    """
+    if layout != "spread":
+        return [np.zeros((len(f), 3)) for f in shown]
+    screens = [camera.project(s.points[f]) for s, f in zip(subjects, shown)]
+    widths = [(screen[..., 0].max(axis=1) - screen[..., 0].min(axis=1)).max() for screen in screens]
+    spacing = max(widths) + GAP_FRACTION * subjects[0].scene.height
+    result = []
+    for subject, chosen in zip(subjects, shown):
+        travel = subject.scene.horizontal(subject.points[chosen, subject.root] - subject.points[chosen[0], subject.root])
+        result.append(np.arange(len(chosen))[:, None] * spacing * camera.right - travel)
+    return result
