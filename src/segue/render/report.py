@@ -12,7 +12,7 @@ The player (``assets/player.js``) draws every motion's bones on a canvas with th
 as the strips (:mod:`segue.render.camera`): world point ``p`` lands at pixel
 ``(origin_x + scale · p·right, origin_y − scale · p·up)``. Motions play on one clock; motion ``i`` shows
 frame ``round(t · fps_i)`` at time ``t``, holding its last frame. For tests and scripts the page exposes
-``window.seguePlayer`` (``frame()``, ``setFrame(k)``, ``play()``, ``pause()``, ``setView(name)``,
+``window.seguePlayer`` (``count()``, ``steps()``, ``frame()``, ``frameOf(i)``, ``setFrame(k)``, ``play()``, ``pause()``, ``setView(name)``,
 ``camera()``, ``drawn(i)`` — the pixel coordinates of motion ``i``'s points as last drawn).
 """
 
@@ -27,6 +27,7 @@ import math
 import os
 import warnings
 from dataclasses import dataclass, field
+from functools import partial
 from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence, Union
@@ -175,10 +176,10 @@ def write_report(
     folder.mkdir(parents=True, exist_ok=True)
     subjects = make_subjects(dict(motions), overlays)
     steps: list[Callable[[], str]] = [
-        lambda: _player_section(subjects),
-        *[lambda v=view: _strip_section(motions, overlays, strip_frames, v) for view in VIEWS],
-        *[lambda p=plot: _figure(_draw_plot(p), p.title) for plot in plots],
-        *[lambda c=caption, i=image: _figure(_png_bytes(i), c) for caption, i in (images or {}).items()],
+        partial(_player_section, subjects),
+        *[partial(_strip_section, motions, overlays, strip_frames, view) for view in VIEWS],
+        *[partial(_plot_section, plot) for plot in plots],
+        *[partial(_figure, image, caption) for caption, image in (images or {}).items()],
     ]
     parts = []
     for done, step in enumerate(steps, 1):
@@ -265,6 +266,10 @@ def _strip_section(motions, overlays, frames, view: str) -> str:
     return _figure(_png_bytes(strip.image()), f"{view} view, frames {', '.join(map(str, strip.frames[0]))}")
 
 
+def _plot_section(plot: Plot) -> str:
+    return _figure(_draw_plot(plot), plot.title)
+
+
 def _draw_plot(plot: Plot) -> np.ndarray:
     figure, canvas = new_figure(PLOT_SIZE)
     axes = figure.add_axes((0.07, 0.17, 0.78, 0.72))
@@ -306,7 +311,7 @@ def _png_bytes(image: np.ndarray | bytes | str | os.PathLike) -> bytes:
     return buffer.getvalue()
 
 
-def _figure(png: np.ndarray | bytes, caption: str) -> str:
+def _figure(png: np.ndarray | bytes | str | os.PathLike, caption: str) -> str:
     data = base64.b64encode(_png_bytes(png)).decode("ascii")
     return (f'<figure><img alt="{_escape(caption)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{_escape(caption)}</figcaption></figure>")

@@ -253,6 +253,7 @@
   frameCamera();
   draw();
   window.seguePlayer = {
+    count: function () { return motions.length; },
     steps: function () { return steps; },
     frame: function () { return state.step; },
     frameOf: function (index) { return frameOf(motions[index], state.step); },
