@@ -1,4 +1,4 @@
-"""Animations of one or more motions side by side, written as GIF (Pillow) or MP4 (H.264 through imageio-ffmpeg).
+"""Animations of one or more motions side by side, written as GIF or MP4 (H.264).
 
 Each motion gets a panel (left to right) with the same camera and scale. Motions play on one clock, the
 first motion's: at its frame ``k`` motion ``i`` shows frame ``round(k · fps_i / fps_0)``, and a shorter one
@@ -7,8 +7,9 @@ holds its last pose (:func:`~segue.render.drawing.timeline`). When the root trav
 long walk stays large on screen; otherwise the whole motion is framed once. An optional trail (onion skin)
 shows earlier poses fading behind the current one.
 
-Both writers run offline: GIF through Pillow, MP4 through the ffmpeg binary that the imageio-ffmpeg wheel
-ships. Frames are drawn one at a time with matplotlib on an Agg canvas by moving the artists, not by
+Both writers run offline: GIF through Pillow (one palette for all frames, chosen from a few of them, is
+six times quicker than a palette per frame), MP4 through imageio and the ffmpeg binary that the
+imageio-ffmpeg wheel ships. Frames are drawn one at a time with matplotlib on an Agg canvas by moving the artists, not by
 rebuilding the figure.
 """
 
@@ -20,8 +21,8 @@ import tempfile
 from typing import Callable, Iterator, Sequence
 
 import imageio.v2 as iio2
-import imageio.v3 as iio
 import numpy as np
+from PIL import Image
 from scipy.ndimage import uniform_filter1d
 
 from ..files import atomic_write
@@ -55,6 +56,10 @@ FOLLOW_FRACTION = 1.0
 #: poses in a trail and the seconds between them.
 TRAIL_POSES = 5
 TRAIL_SECONDS = 0.12
+
+#: colours of the GIF palette, and frames sampled to choose them.
+GIF_COLOURS = 96
+GIF_PALETTE_SAMPLES = 6
 
 Progress = Callable[[int, int], None]
 
@@ -182,6 +187,12 @@ class Animation:
             if progress:
                 progress(step + 1, len(self))
 
+    def _palette(self) -> Image.Image:
+        """One GIF palette for every frame, from a few frames spread over the animation (quick to apply)."""
+        samples = np.unique(np.linspace(0, len(self) - 1, min(len(self), GIF_PALETTE_SAMPLES)).astype(int))
+        return Image.fromarray(np.concatenate([self.image(int(k)) for k in samples])).quantize(
+            colors=GIF_COLOURS, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+
     def save(self, path: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (),
              progress: Progress | None = None) -> None:
         """Write a ``.gif`` or ``.mp4`` file (atomically; never over one of ``inputs``)."""
@@ -192,9 +203,11 @@ class Animation:
         if suffix == ".mp4" and (width % 2 or height % 2):
             raise ValueError(f"{path}: MP4 (H.264) needs an even width and height, got {width}x{height}")
         if suffix == ".gif":
-            frames = np.stack(list(self.images(progress)))
+            frames = [Image.fromarray(image).quantize(palette=palette, dither=Image.Dither.NONE)
+                      for palette in [self._palette()] for image in self.images(progress)]
             with atomic_write(path, "wb", inputs=inputs) as handle:
-                iio.imwrite(handle, frames, extension=".gif", duration=1000.0 / self.fps, loop=0)
+                frames[0].save(handle, format="GIF", save_all=True, append_images=frames[1:],
+                               duration=1000.0 / self.fps, loop=0)
             return
         # ffmpeg writes to a path of its own; the finished file is then copied in atomically.
         with tempfile.TemporaryDirectory(prefix="segue-") as folder:
