@@ -7,7 +7,8 @@ Layouts:
   screen right is removed, the rest is kept.
 * ``path``: each pose is drawn where it is in the world, so a walk spreads along its path by itself.
 * ``overlay``: every pose where it is, older poses fading (onion skin).
-* ``auto``: ``path`` when the root moves at least a pose width between the shown frames, else ``spread``.
+* ``auto``: ``path`` when the root moves at least the widest pose's width between the shown frames (so the
+  poses cannot overlap), else ``spread``.
 
 Every row uses the same camera, frames and scale, and the same spacing, so pose ``k`` of one motion stands
 above pose ``k`` of the next. Overlays (COM projection, support polygon, contacts) follow their pose.
@@ -91,15 +92,18 @@ class Strip:
             iio.imwrite(handle, image, extension=".png")
 
 
-def pick_frames(count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES) -> np.ndarray:
+def pick_frames(count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES,
+                name: str = "the clip") -> np.ndarray:
     """Frame indices ``(N,)`` to show of a motion of ``count`` frames: ``frames`` if given, else ``poses`` evenly spaced."""
     if frames is None:
+        if poses < 1:
+            raise ValueError(f"poses must be at least 1, got {poses}")
         return np.unique(np.linspace(0, count - 1, min(poses, count)).round().astype(np.intp))
-    chosen = np.arange(count)[frames] if isinstance(frames, slice) else np.asarray(frames, dtype=np.intp)
+    chosen = np.arange(count)[frames] if isinstance(frames, slice) else np.asarray(frames, dtype=np.intp).reshape(-1)
     if chosen.size == 0:
-        raise ValueError(f"no frames selected (the clip has frames 0 to {count - 1})")
+        raise ValueError(f"{name}: no frames selected (it has frames 0 to {count - 1})")
     if chosen.min() < -count or chosen.max() >= count:
-        raise ValueError(f"frames {chosen.min()} to {chosen.max()}: the clip has frames 0 to {count - 1}")
+        raise ValueError(f"{name}: frames {chosen.min()} to {chosen.max()} asked, it has frames 0 to {count - 1}")
     return chosen % count
 
 
@@ -133,7 +137,7 @@ def render_strip(
     subjects = make_subjects(motions, overlays, scene)
     first = subjects[0]
     camera = make_camera(first.scene, first.points[:, first.root], view)
-    shown = [pick_frames(s.motion.num_frames, frames, poses) for s in subjects]
+    shown = [pick_frames(s.motion.num_frames, frames, poses, s.name) for s in subjects]
     if layout == "auto":
         layout = _auto_layout(camera.project(first.points[shown[0]]), first)
     offsets = _offsets(subjects, shown, camera, layout)
@@ -168,12 +172,12 @@ def render_strip(
 
 
 def _auto_layout(screen: np.ndarray, subject: Subject) -> str:
-    """``path`` when the root moves at least the median pose width between shown poses, else ``spread``."""
+    """``path`` when the root moves at least the widest pose along screen right between shown poses, else ``spread``."""
     if len(screen) < 2:
         return "path"
     widths = screen[..., 0].max(axis=1) - screen[..., 0].min(axis=1)
     steps = np.abs(np.diff(screen[:, subject.root, 0]))
-    return "path" if steps.min() >= np.median(widths) else "spread"
+    return "path" if steps.min() >= widths.max() else "spread"
 
 
 def _offsets(subjects: list[Subject], shown: list[np.ndarray], camera: Camera, layout: str) -> list[np.ndarray]:
