@@ -7,6 +7,8 @@ pixels of the written PNG, GIF and MP4 files read back with imageio.
 
 from __future__ import annotations
 
+import warnings
+
 import imageio.v3 as iio
 import numpy as np
 import pytest
@@ -14,13 +16,15 @@ from typer.testing import CliRunner
 
 from segue import read_bvh, world_positions
 from segue.cli import app
-from segue.bodymap import find_body_map
+from segue.bodymap import BodyMapError, find_body_map
 from segue.data import bundled_path
 from segue.motion import resample
 from segue.render import Animation, Overlays, load_overlays, make_camera, render, render_strip
 from segue.render.camera import travel_direction
 from segue.rotation import quat_from_axis_angle, quat_mul, quat_rotate
 from segue.scene import Scene, infer_scene
+
+from .conftest import corpus_params
 
 #: a pixel darker than this (luminance, 0-255) is ink; the background is white and the floor grid 208.
 INK = 185
@@ -52,8 +56,9 @@ def inked(image: np.ndarray, pixels: np.ndarray, radius: int = 2) -> np.ndarray:
     return np.array(result)
 
 
-def assert_skeleton_drawn(image, axes, camera, world, offset=np.zeros(3), radius=2):
-    pixels = expected_pixels(axes, camera, world + offset, image.shape[0])
+def assert_skeleton_drawn(image, axes, camera, world, offset=None, radius=2):
+    """Every point of ``world`` ``(P, 3)`` (plus a world ``offset``) lands on ink in ``image``."""
+    pixels = expected_pixels(axes, camera, world if offset is None else world + offset, image.shape[0])
     assert (pixels[:, 0] >= 0).all() and (pixels[:, 0] < image.shape[0]).all()
     assert (pixels[:, 1] >= 0).all() and (pixels[:, 1] < image.shape[1]).all()
     hits = inked(image, pixels, radius)
@@ -207,3 +212,22 @@ def test_cli_render_and_bad_input(tmp_path):
         assert result.exit_code == 2
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("segue: error:") and message in lines[0], result.stderr
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_every_corpus_file_is_drawn_upright(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = read_bvh(path)
+    strip = render_strip(motion, poses=3, size=(480, 160))
+    image = strip.image()
+    world = world_positions(motion, end_sites=True)
+    for k, frame in enumerate(strip.frames[0]):
+        assert_skeleton_drawn(image, strip.axes[0], strip.camera, world[frame], strip.offsets[0][k])
+    assert np.allclose(strip.camera.up, strip.subjects[0].scene.up)
+    try:
+        body = find_body_map(motion.skeleton)
+    except BodyMapError:
+        return
+    pixels = expected_pixels(strip.axes[0], strip.camera, world[strip.frames[0][0]], image.shape[0])
+    assert pixels[body.head, 0] < pixels[body.left_leg.end, 0]  # the head above the feet (rows grow downwards)

@@ -168,8 +168,7 @@ class Animation:
 
     def image(self, step: int) -> np.ndarray:
         """RGB pixels ``(H, W, 3)`` of time step ``step``."""
-        for axes, subject, artists, chosen, limits in zip(self.axes, self.subjects, self._artists, self.frames,
-                                                           self._limits):
+        for axes, artists, chosen, limits in zip(self.axes, self._artists, self.frames, self._limits):
             frame = int(chosen[step])
             artists[0].show(frame)
             for k, artist in enumerate(artists[1:]):

@@ -220,9 +220,10 @@ class PoseArtist:
             (self.contacts,) = axes.plot([], [], "o", markerfacecolor="none", markeredgecolor=CONTACT_COLOUR,
                                          markeredgewidth=2.0, markersize=width * 4.0, zorder=zorder + 0.2)
 
-    def show(self, frame: int, offset: np.ndarray = np.zeros(2), alpha: float = 1.0) -> None:
-        """Draw frame ``frame`` of the subject, shifted by ``offset`` (screen units), with opacity ``alpha``."""
+    def show(self, frame: int, offset: np.ndarray | None = None, alpha: float = 1.0) -> None:
+        """Draw frame ``frame`` of the subject, shifted by ``offset`` (screen units ``(2,)``), with opacity ``alpha``."""
         subject, camera = self.subject, self.camera
+        offset = np.zeros(2) if offset is None else offset
         points = subject.points[frame]
         screen = camera.project(points) + offset
         order = np.argsort(camera.depth(points[subject.bones].mean(axis=1)))  # far bones first
@@ -251,9 +252,10 @@ class PoseArtist:
             self.contacts.set_data(touching[:, 0], touching[:, 1])
             self.contacts.set_alpha(alpha)
 
-    def screen_points(self, frame: int, offset: np.ndarray = np.zeros(2)) -> np.ndarray:
+    def screen_points(self, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
         """Screen coordinates ``(Q, 2)`` of everything :meth:`show` draws at ``frame`` (for framing)."""
         subject = self.subject
+        offset = np.zeros(2) if offset is None else offset
         world = [subject.points[frame]]
         overlays = subject.overlays
         if overlays.com is not None:

@@ -130,7 +130,7 @@ def foot_height_plots(motions: Mapping[str, Motion], overlays: Mapping[str, Over
         try:
             plots.append(foot_height_plot(name, motion, contacts))
         except BodyMapError as error:
-            warnings.warn(f"{name}: no foot height plot ({error})")
+            warnings.warn(f"{name}: no foot height plot ({error})", stacklevel=2)
     return plots
 
 
