@@ -43,7 +43,7 @@ USER_ERRORS = (BVHError, BodyMapError, OverwriteError, ValueError, KeyError, Fil
 
 def fail(message: str) -> None:
     """Print one line on stderr and exit with code 2."""
-    errors.print(f"segue: error: {message}", markup=False, highlight=False, soft_wrap=True)
+    errors.print(f"segue: error: {message}", markup=False, highlight=False, emoji=False, soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -61,7 +61,8 @@ def user_errors(command: Callable) -> Callable:
                 fail(message)
             finally:
                 for warning in caught:
-                    errors.print(f"segue: warning: {warning.message}", markup=False, highlight=False, soft_wrap=True)
+                    errors.print(f"segue: warning: {warning.message}", markup=False, highlight=False, emoji=False,
+                                 soft_wrap=True)
 
     return wrapper
 
@@ -255,7 +256,7 @@ def render_command(
     files: list[Path] = typer.Argument(..., help="BVH files: one row of a strip or one panel of an animation each."),
     output: Path = typer.Option(..., "-o", "--output", help="Output: .png (strip of poses), .gif or .mp4 (animation)."),
     frames: Optional[str] = typer.Option(
-        None, "--frames", help="Frames A:B:STEP (0-based, B excluded). Default: 8 poses (strip), every frame near 30 fps (animation)."
+        None, "--frames", help="Frames START:STOP:STEP (0-based, STOP excluded). Default: 8 poses (strip), every frame near 30 fps (animation)."
     ),
     size: Optional[str] = typer.Option(None, "--size", help="Image size WxH in pixels (MP4: even numbers)."),
     overlay: bool = typer.Option(False, "--overlay", help="Strip: poses overlaid, fading. Animation: a fading trail."),
@@ -275,7 +276,7 @@ def render_command(
     if not quiet:
         width, height = drawn.figure.canvas.get_width_height()
         what = f"{len(drawn)} frames at {drawn.fps:.4g} fps" if hasattr(drawn, "fps") else f"{len(drawn.frames[0])} poses"
-        console.print(f"wrote {output}: {what}, {width}x{height}", highlight=False, soft_wrap=True)
+        console.print(f"wrote {output}: {what}, {width}x{height}", highlight=False, markup=False, emoji=False, soft_wrap=True)
 
 
 @app.command()
@@ -284,7 +285,7 @@ def report(
     files: list[Path] = typer.Argument(..., help="BVH files, e.g. the original then the result."),
     output: Path = typer.Option(..., "-o", "--output", help="Output folder (index.html and report.json)."),
     title: Optional[str] = typer.Option(None, "--title", help="Page title (default: the file names)."),
-    frames: Optional[str] = typer.Option(None, "--frames", help="Frames of the strips, A:B:STEP (default 8 poses)."),
+    frames: Optional[str] = typer.Option(None, "--frames", help="Frames of the strips, START:STOP:STEP (default 8 poses)."),
     overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
@@ -298,7 +299,7 @@ def report(
         page = write_report(output, title or " vs ".join(motions), motions, settings=settings, plots=plots,
                             overlays=loaded, strip_frames=chosen, inputs=files, progress=progress)
     if not quiet:
-        console.print(f"wrote {page}", highlight=False, soft_wrap=True)
+        console.print(f"wrote {page}", highlight=False, markup=False, emoji=False, soft_wrap=True)
 
 
 @app.command()
@@ -309,7 +310,7 @@ def view(
     host: str = typer.Option("127.0.0.1", "--host", help="Address to serve on (127.0.0.1: this machine only)."),
     port: int = typer.Option(8080, "--port", help="Port (taken: the next free one; 0: any free port)."),
 ) -> None:
-    """Serve an interactive 3D viewer in the browser (needs segue[viewer]); Ctrl-C stops it."""
+    """Serve an interactive 3D viewer in the browser (needs the viewer extra, viser); Ctrl-C stops it."""
     try:
         from .render.viewer import Viewer
     except ImportError as error:
@@ -319,7 +320,7 @@ def view(
         viewer = Viewer(motions, loaded, host=host, port=port)
     except ImportError as error:
         fail(str(error))
-    console.print(f"segue viewer at {viewer.url} (Ctrl-C stops it)")
+    console.print(f"segue viewer at {viewer.url} (Ctrl-C stops it)", highlight=False, markup=False, soft_wrap=True)
     viewer.serve_forever()
 
 
