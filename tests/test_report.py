@@ -52,14 +52,23 @@ def report(pair, tmp_path_factory):
     contacts = scene.height_of(world[:, feet]) < 0.05 * scene.height
     seconds = np.arange(walk.num_frames) / walk.fps
     plots = [
-        Plot("COM height", {"COM": scene.height_of(com) / scene.height}, x=seconds, xlabel="time (s)",
-             ylabel="height (body heights)", spans={"left contact": spans_from_mask(contacts[:, 0], seconds)},
-             marks={"seam": [1.0]}, levels={"zero": 0.0}),
+        Plot(
+            "COM height",
+            {"COM": scene.height_of(com) / scene.height},
+            x=seconds,
+            xlabel="time (s)",
+            ylabel="height (body heights)",
+            spans={"left contact": spans_from_mask(contacts[:, 0], seconds)},
+            marks={"seam": [1.0]},
+            levels={"zero": 0.0},
+        ),
         Plot("own x", {"a": (np.arange(5), np.arange(5) ** 2)}),
     ]
     folder = tmp_path_factory.mktemp("report")
     page = write_report(
-        folder, "Walk <test> & check", pair,
+        folder,
+        "Walk <test> & check",
+        pair,
         settings={"method": "inertialization", "ik": {"swivel": "continuous", "limits": True}},
         metrics_before={"skate": 1.25, "seams": {"jerk": 3}},
         metrics_after={"skate": 0.5, "seams": {"jerk": 3}, "new": "yes"},
@@ -167,8 +176,10 @@ def test_cli_report(tmp_path):
 
 def own_pixels(camera: dict, world: np.ndarray, right: np.ndarray, up: np.ndarray) -> np.ndarray:
     """Pixel (x, y) of world points ``(N, 3)`` by the page's framing and segue's camera axes."""
-    return np.stack((camera["originX"] + camera["scale"] * (world @ right),
-                     camera["originY"] - camera["scale"] * (world @ up)), axis=1)
+    return np.stack(
+        (camera["originX"] + camera["scale"] * (world @ right), camera["originY"] - camera["scale"] * (world @ up)),
+        axis=1,
+    )
 
 
 def test_player_in_chromium(report, pair):

@@ -43,8 +43,14 @@ def test_viewer_serves_on_loopback_and_stops(motions):
     world = world_positions(walk, end_sites=True)
     body = find_body_map(walk.skeleton)
     feet = [body.left_leg.end, body.right_leg.end]
-    overlays = {"walk": Overlays(com=world[:, :20].mean(axis=1), support=world[:, [3, 18, 19, 4]],
-                                 contacts=np.ones((walk.num_frames, 2), bool), contact_points=feet)}
+    overlays = {
+        "walk": Overlays(
+            com=world[:, :20].mean(axis=1),
+            support=world[:, [3, 18, 19, 4]],
+            contacts=np.ones((walk.num_frames, 2), bool),
+            contact_points=feet,
+        )
+    }
     viewer = Viewer(motions, overlays, port=0)
     try:
         host, port = viewer.server.get_host(), viewer.server.get_port()
@@ -60,7 +66,7 @@ def test_viewer_serves_on_loopback_and_stops(motions):
         shifted = viewer._nodes[1]["joints"].points
         idle_world = world_positions(motions["idle"], end_sites=True)[viewer.steps[100, 1]]
         assert np.allclose(shifted, (idle_world + viewer._apart) * viewer.metres, atol=1e-3)
-        viewer.show(10 ** 6)
+        viewer.show(10**6)
         assert int(viewer.slider.value) == len(viewer.steps) - 1
     finally:
         viewer.stop()
@@ -84,8 +90,13 @@ def test_viewer_page_works_offline(motions):
 def test_cli_view_starts_and_stops_on_interrupt():
     source = str(bundled_path("games105__idle"))
     environment = dict(os.environ, PYTHONPATH=str(SOURCE), PYTHONUNBUFFERED="1")
-    process = subprocess.Popen([sys.executable, "-m", "segue", "view", source, "--port", "0"], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, env=environment)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "segue", "view", source, "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=environment,
+    )
     try:
         line = process.stdout.readline()
         match = re.search(r"http://127\.0\.0\.1:(\d+)", line)

@@ -175,7 +175,9 @@ def info(
 def convert(
     source: Path = typer.Argument(..., help="Input BVH file."),
     output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
-    frames: Optional[str] = typer.Option(None, "--frames", help="Frames to keep, A:B or A:B:STEP (0-based, B excluded)."),
+    frames: Optional[str] = typer.Option(
+        None, "--frames", help="Frames to keep, START:STOP or START:STOP:STEP (0-based, STOP excluded)."
+    ),
     fps: Optional[float] = typer.Option(None, "--fps", help="Resample to this frame rate."),
     precision: int = typer.Option(6, "--precision", help="Decimals of the channel values."),
 ) -> None:
@@ -247,7 +249,9 @@ def read_inputs(files: list[Path], frames: Optional[str] = None, overlays: list[
     return motions, chosen, loaded
 
 
-OVERLAYS_HELP = "Overlays .npz per input file, in order (arrays com (F,3), support (F,V,3), contacts (F,P), contact_points (P,))."
+OVERLAYS_HELP = (
+    "Overlays .npz per input file, in order (arrays com (F,3), support (F,V,3), contacts (F,P), contact_points (P,))."
+)
 
 
 @app.command("render")
@@ -256,7 +260,10 @@ def render_command(
     files: list[Path] = typer.Argument(..., help="BVH files: one row of a strip or one panel of an animation each."),
     output: Path = typer.Option(..., "-o", "--output", help="Output: .png (strip of poses), .gif or .mp4 (animation)."),
     frames: Optional[str] = typer.Option(
-        None, "--frames", help="Frames START:STOP:STEP (0-based, STOP excluded). Default: 8 poses (strip), every frame near 30 fps (animation)."
+        None,
+        "--frames",
+        help="Frames START:STOP:STEP (0-based, STOP excluded). Default: 8 poses (strip), every frame near 30 fps "
+        "(animation).",
     ),
     size: Optional[str] = typer.Option(None, "--size", help="Image size WxH in pixels (MP4: even numbers)."),
     overlay: bool = typer.Option(False, "--overlay", help="Strip: poses overlaid, fading. Animation: a fading trail."),
@@ -267,7 +274,7 @@ def render_command(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Draw motions as a paper-style strip of poses (PNG) or an animation (GIF, MP4), side by side."""
-    from .render import render
+    from .render import Animation, render
 
     motions, chosen, loaded = read_inputs(files, frames, overlays)
     with progress_bar(f"rendering {output.name}", quiet) as progress:
@@ -275,8 +282,11 @@ def render_command(
                        layout=layout, poses=poses, overlays=loaded, inputs=files, progress=progress)
     if not quiet:
         width, height = drawn.figure.canvas.get_width_height()
-        what = f"{len(drawn)} frames at {drawn.fps:.4g} fps" if hasattr(drawn, "fps") else f"{len(drawn.frames[0])} poses"
-        console.print(f"wrote {output}: {what}, {width}x{height}", highlight=False, markup=False, emoji=False, soft_wrap=True)
+        animated = isinstance(drawn, Animation)
+        what = f"{len(drawn)} frames at {drawn.fps:.4g} fps" if animated else f"{len(drawn.frames[0])} poses"
+        console.print(
+            f"wrote {output}: {what}, {width}x{height}", highlight=False, markup=False, emoji=False, soft_wrap=True
+        )
 
 
 @app.command()
@@ -285,7 +295,7 @@ def report(
     files: list[Path] = typer.Argument(..., help="BVH files, e.g. the original then the result."),
     output: Path = typer.Option(..., "-o", "--output", help="Output folder (index.html and report.json)."),
     title: Optional[str] = typer.Option(None, "--title", help="Page title (default: the file names)."),
-    frames: Optional[str] = typer.Option(None, "--frames", help="Frames of the strips, START:STOP:STEP (default 8 poses)."),
+    frames: Optional[str] = typer.Option(None, "--frames", help="Strip frames START:STOP:STEP (default 8 poses)."),
     overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:

@@ -73,13 +73,22 @@ def render(
     """
     suffix = os.path.splitext(str(path))[1].lower()
     if suffix == ".png":
-        strip = render_strip(motions, frames=frames, poses=poses, view=view, size=size, overlays=overlays,
-                             scene=scene, layout="overlay" if overlay else layout)
+        strip = render_strip(
+            motions,
+            frames=frames,
+            poses=poses,
+            view=view,
+            size=size,
+            overlays=overlays,
+            scene=scene,
+            layout="overlay" if overlay else layout,
+        )
         strip.save(path, inputs=inputs)
         return strip
     if suffix in ANIMATION_FORMATS:
-        animation = Animation(motions, frames=frames, view=view, size=size, overlays=overlays, scene=scene,
-                              trail=overlay)
+        animation = Animation(
+            motions, frames=frames, view=view, size=size, overlays=overlays, scene=scene, trail=overlay
+        )
         animation.save(path, inputs=inputs, progress=progress)
         return animation
     raise ValueError(f"{path}: expected a .png, .gif or .mp4 file name")

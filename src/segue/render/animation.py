@@ -9,8 +9,8 @@ shows earlier poses fading behind the current one.
 
 Both writers run offline: GIF through Pillow (one palette for all frames, chosen from a few of them, is
 six times quicker than a palette per frame), MP4 through imageio and the ffmpeg binary that the
-imageio-ffmpeg wheel ships. Frames are drawn one at a time with matplotlib on an Agg canvas by moving the artists, not by
-rebuilding the figure.
+imageio-ffmpeg wheel ships. Frames are drawn one at a time with matplotlib on an Agg canvas by moving the
+artists, not by rebuilding the figure.
 """
 
 from __future__ import annotations
@@ -132,8 +132,10 @@ class Animation:
             colour = PALETTE[index % len(PALETTE)]
             artists = [PoseArtist(axes, subject, self.camera, colour, width, zorder=10.0)]
             if trail:
-                artists += [PoseArtist(axes, subject, self.camera, colour, width * 0.8, zorder=2.0 + k)
-                            for k in range(TRAIL_POSES)]
+                artists += [
+                    PoseArtist(axes, subject, self.camera, colour, width * 0.8, zorder=2.0 + k)
+                    for k in range(TRAIL_POSES)
+                ]
             self._artists.append(artists)
             draw_floor(axes, subject.scene, self.camera, subject.points[chosen].reshape(-1, 3))
             if labels:
@@ -160,8 +162,10 @@ class Animation:
             relative_boxes.append(box + np.array([-1.0, 1.0, 0.0, 0.0]) * 4 * margin)
             centres.append(root)
         window = fit_panels(relative_boxes, panel, margin)
-        return [[((x + x0, x + x1), (y + y0, y + y1)) for x, y in centre]
-                for centre, ((x0, x1), (y0, y1)) in zip(centres, window)]
+        return [
+            [((x + x0, x + x1), (y + y0, y + y1)) for x, y in centre]
+            for centre, ((x0, x1), (y0, y1)) in zip(centres, window)
+        ]
 
     def __len__(self) -> int:
         return len(self.frames[0])
@@ -190,10 +194,12 @@ class Animation:
         """One GIF palette for every frame, from a few frames spread over the animation (quick to apply)."""
         samples = np.unique(np.linspace(0, len(self) - 1, min(len(self), GIF_PALETTE_SAMPLES)).astype(int))
         return Image.fromarray(np.concatenate([self.image(int(k)) for k in samples])).quantize(
-            colors=GIF_COLOURS, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+            colors=GIF_COLOURS, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+        )
 
-    def save(self, path: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (),
-             progress: Progress | None = None) -> None:
+    def save(
+        self, path: str | os.PathLike, inputs: Sequence[str | os.PathLike] = (), progress: Progress | None = None
+    ) -> None:
         """Write a ``.gif`` or ``.mp4`` file (atomically; never over one of ``inputs``)."""
         suffix = os.path.splitext(str(path))[1].lower()
         if suffix not in FORMATS:
@@ -202,17 +208,30 @@ class Animation:
         if suffix == ".mp4" and (width % 2 or height % 2):
             raise ValueError(f"{path}: MP4 (H.264) needs an even width and height, got {width}x{height}")
         if suffix == ".gif":
-            frames = [Image.fromarray(image).quantize(palette=palette, dither=Image.Dither.NONE)
-                      for palette in [self._palette()] for image in self.images(progress)]
+            frames = [
+                Image.fromarray(image).quantize(palette=palette, dither=Image.Dither.NONE)
+                for palette in [self._palette()]
+                for image in self.images(progress)
+            ]
             with atomic_write(path, "wb", inputs=inputs) as handle:
-                frames[0].save(handle, format="GIF", save_all=True, append_images=frames[1:],
-                               duration=1000.0 / self.fps, loop=0)
+                frames[0].save(
+                    handle, format="GIF", save_all=True, append_images=frames[1:], duration=1000.0 / self.fps, loop=0
+                )
             return
         # ffmpeg writes to a path of its own; the finished file is then copied in atomically.
         with tempfile.TemporaryDirectory(prefix="segue-") as folder:
             encoded = os.path.join(folder, "animation.mp4")
-            with iio2.get_writer(encoded, format="FFMPEG", mode="I", fps=self.fps, codec="libx264", quality=7,
-                                 pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error") as writer:
+            with iio2.get_writer(
+                encoded,
+                format="FFMPEG",
+                mode="I",
+                fps=self.fps,
+                codec="libx264",
+                quality=7,
+                pixelformat="yuv420p",
+                macro_block_size=1,
+                ffmpeg_log_level="error",
+            ) as writer:
                 for image in self.images(progress):
                     writer.append_data(image)
             with open(encoded, "rb") as source, atomic_write(path, "wb", inputs=inputs) as handle:

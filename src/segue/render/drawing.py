@@ -136,8 +136,15 @@ def make_subjects(motions: Motions, overlays: OverlaysArg = None, scene: Scene |
         bones = bone_pairs(motion.skeleton)
         checked = (extra or Overlays()).check(motion.num_frames, points.shape[1], name)
         result.append(
-            Subject(name, motion, points, bones, bone_sides(motion.skeleton, body, bones),
-                    scene or infer_scene(motion, body), checked)
+            Subject(
+                name,
+                motion,
+                points,
+                bones,
+                bone_sides(motion.skeleton, body, bones),
+                scene or infer_scene(motion, body),
+                checked,
+            )
         )
     return result
 
@@ -151,8 +158,13 @@ def timeline(subjects: Sequence[Subject]) -> np.ndarray:
     clock = subjects[0].motion.fps
     steps = max(int(np.floor(s.motion.duration * clock + 0.5)) + 1 for s in subjects)
     times = np.arange(steps) / clock
-    return np.stack([np.minimum(np.floor(times * s.motion.fps + 0.5 + 1e-9).astype(np.intp), s.motion.num_frames - 1)
-                     for s in subjects], axis=1)
+    return np.stack(
+        [
+            np.minimum(np.floor(times * s.motion.fps + 0.5 + 1e-9).astype(np.intp), s.motion.num_frames - 1)
+            for s in subjects
+        ],
+        axis=1,
+    )
 
 
 def _default_name(motion: Motion, index: int) -> str:
@@ -203,25 +215,41 @@ class PoseArtist:
         self.colours = np.array([shade(colour, -0.15), shade(colour, -0.5), shade(colour, 0.35)])[subject.sides]
         self.bones = LineCollection([], linewidths=width, capstyle="round", zorder=zorder)
         axes.add_collection(self.bones)
-        (self.joints,) = axes.plot([], [], "o", color=shade(colour, -0.5), markersize=width * 1.3,
-                                   linestyle="none", zorder=zorder + 0.1)
+        (self.joints,) = axes.plot(
+            [], [], "o", color=shade(colour, -0.5), markersize=width * 1.3, linestyle="none", zorder=zorder + 0.1
+        )
         overlays = subject.overlays
         self.com = self.drop = self.ground = self.support = self.contacts = None
         if overlays.com is not None:
             (self.drop,) = axes.plot([], [], "--", color=COM_COLOUR, linewidth=1.0, zorder=zorder + 0.2)
             (self.com,) = axes.plot([], [], "o", color=COM_COLOUR, markersize=width * 2.2, zorder=zorder + 0.3)
-            (self.ground,) = axes.plot([], [], "x", color=COM_COLOUR, markersize=width * 3.0,
-                                       markeredgewidth=2.0, zorder=zorder + 0.3)
+            (self.ground,) = axes.plot(
+                [], [], "x", color=COM_COLOUR, markersize=width * 3.0, markeredgewidth=2.0, zorder=zorder + 0.3
+            )
         if overlays.support is not None:
-            self.support = Polygon(np.zeros((1, 2)), closed=True, facecolor=(*to_rgb(SUPPORT_COLOUR), 0.25),
-                                   edgecolor=SUPPORT_COLOUR, linewidth=2.0, zorder=zorder - 0.5)
+            self.support = Polygon(
+                np.zeros((1, 2)),
+                closed=True,
+                facecolor=(*to_rgb(SUPPORT_COLOUR), 0.25),
+                edgecolor=SUPPORT_COLOUR,
+                linewidth=2.0,
+                zorder=zorder - 0.5,
+            )
             axes.add_patch(self.support)
         if overlays.contacts is not None:
-            (self.contacts,) = axes.plot([], [], "o", markerfacecolor="none", markeredgecolor=CONTACT_COLOUR,
-                                         markeredgewidth=2.0, markersize=width * 4.0, zorder=zorder + 0.2)
+            (self.contacts,) = axes.plot(
+                [],
+                [],
+                "o",
+                markerfacecolor="none",
+                markeredgecolor=CONTACT_COLOUR,
+                markeredgewidth=2.0,
+                markersize=width * 4.0,
+                zorder=zorder + 0.2,
+            )
 
     def show(self, frame: int, offset: np.ndarray | None = None, alpha: float = 1.0) -> None:
-        """Draw frame ``frame`` of the subject, shifted by ``offset`` (screen units ``(2,)``), with opacity ``alpha``."""
+        """Draw frame ``frame`` of the subject, shifted by ``offset`` (screen units ``(2,)``), opacity ``alpha``."""
         subject, camera = self.subject, self.camera
         offset = np.zeros(2) if offset is None else offset
         points = subject.points[frame]

@@ -102,7 +102,9 @@ def load_overlays(path: str | os.PathLike) -> Overlays:
         raise ValueError(f"{path}: cannot read overlays ({error})") from None
     unknown = set(arrays) - {"com", "support", "contacts", "contact_points"}
     if unknown:
-        raise ValueError(f"{path}: unknown overlay arrays {sorted(unknown)} (expected com, support, contacts, contact_points)")
+        raise ValueError(
+            f"{path}: unknown overlay arrays {sorted(unknown)} (expected com, support, contacts, contact_points)"
+        )
     if ("contacts" in arrays) != ("contact_points" in arrays):
         raise ValueError(f"{path}: 'contacts' and 'contact_points' go together")
     return Overlays(

@@ -11,9 +11,10 @@ over time, foot heights with contacts, joint curves around the seams, displaceme
 The player (``assets/player.js``) draws every motion's bones on a canvas with the same orthographic cameras
 as the strips (:mod:`segue.render.camera`): world point ``p`` lands at pixel
 ``(origin_x + scale · p·right, origin_y − scale · p·up)``. Motions play on one clock; motion ``i`` shows
-frame ``round(t · fps_i)`` at time ``t``, holding its last frame. For tests and scripts the page exposes
-``window.seguePlayer`` (``count()``, ``steps()``, ``frame()``, ``frameOf(i)``, ``setFrame(k)``, ``play()``, ``pause()``, ``setView(name)``,
-``camera()``, ``drawn(i)`` — the pixel coordinates of motion ``i``'s points as last drawn).
+frame ``round(t · fps_i)`` at time ``t``, holding its last frame (:func:`~segue.render.drawing.timeline`).
+For tests and scripts the page exposes ``window.seguePlayer``: ``count()``, ``steps()``, ``frame()``,
+``frameOf(i)``, ``setFrame(k)``, ``play()``, ``pause()``, ``playing()``, ``setView(name)``, ``camera()`` and
+``drawn(i)``, the pixel coordinates of motion ``i``'s points as last drawn.
 """
 
 from __future__ import annotations
@@ -90,8 +91,9 @@ def spans_from_mask(mask: np.ndarray, x: np.ndarray | None = None) -> list[tuple
     return [(float(x[a]), float(x[b])) for a, b in zip(starts, stops)]
 
 
-def foot_height_plot(name: str, motion: Motion, contacts: Mapping[str, np.ndarray] | None = None,
-                     scene: Scene | None = None) -> Plot:
+def foot_height_plot(
+    name: str, motion: Motion, contacts: Mapping[str, np.ndarray] | None = None, scene: Scene | None = None
+) -> Plot:
     """Heights above the floor of the ankles and toes of ``motion`` over time, in body heights.
 
     Args:
@@ -110,8 +112,15 @@ def foot_height_plot(name: str, motion: Motion, contacts: Mapping[str, np.ndarra
                 series[f"{side} {part}"] = scene.height_of(points[:, point]) / scene.height
     seconds = np.arange(motion.num_frames) / motion.fps
     spans = {label: spans_from_mask(mask, seconds) for label, mask in (contacts or {}).items()}
-    return Plot(f"{name}: foot heights", series, x=seconds, xlabel="time (s)", ylabel="height (body heights)",
-                spans=spans, levels={"floor": 0.0})
+    return Plot(
+        f"{name}: foot heights",
+        series,
+        x=seconds,
+        xlabel="time (s)",
+        ylabel="height (body heights)",
+        spans=spans,
+        levels={"floor": 0.0},
+    )
 
 
 def foot_height_plots(motions: Mapping[str, Motion], overlays: Mapping[str, Overlays] | None = None) -> list[Plot]:
@@ -125,8 +134,10 @@ def foot_height_plots(motions: Mapping[str, Motion], overlays: Mapping[str, Over
         contacts = None
         if extra is not None and extra.contacts is not None:
             checked = extra.check(motion.num_frames, motion.skeleton.num_joints + motion.skeleton.num_end_sites, name)
-            contacts = {f"{point_name(motion.skeleton, p)} contact": checked.contacts[:, k]
-                        for k, p in enumerate(checked.contact_points)}
+            contacts = {
+                f"{point_name(motion.skeleton, p)} contact": checked.contacts[:, k]
+                for k, p in enumerate(checked.contact_points)
+            }
         try:
             plots.append(foot_height_plot(name, motion, contacts))
         except BodyMapError as error:
@@ -195,15 +206,23 @@ def write_report(
         _motions_table(subjects),
         _settings_table(settings) if settings else "",
         _metrics_table(metrics_before, metrics_after) if (metrics_before or metrics_after) else "",
-        '<h2>Player</h2>', player,
-        '<h2>Strips</h2>', *strips,
-        '<h2>Plots</h2>' if figures else "", *figures,
+        "<h2>Player</h2>",
+        player,
+        "<h2>Strips</h2>",
+        *strips,
+        "<h2>Plots</h2>" if figures else "",
+        *figures,
     ]
     page = _page(title, "\n".join(part for part in body if part))
     with atomic_write(folder / "index.html", "w", inputs=inputs, encoding="utf-8") as handle:
         handle.write(page)
-    summary = {"title": title, "settings": _flatten(settings or {}), "metrics_before": _flatten(metrics_before or {}),
-               "metrics_after": _flatten(metrics_after or {}), "motions": list(motions)}
+    summary = {
+        "title": title,
+        "settings": _flatten(settings or {}),
+        "metrics_before": _flatten(metrics_before or {}),
+        "metrics_after": _flatten(metrics_after or {}),
+        "motions": list(motions),
+    }
     with atomic_write(folder / "report.json", "w", inputs=inputs, encoding="utf-8") as handle:
         json.dump(summary, handle, indent=2, default=_json_value)
     return folder / "index.html"
@@ -219,19 +238,22 @@ def player_data(subjects: Sequence[Subject]) -> dict:
     for index, subject in enumerate(subjects):
         overlays = subject.overlays
         frames = subject.motion.num_frames
-        motions.append({
-            "name": subject.name,
-            "colour": PALETTE[index % len(PALETTE)],
-            "fps": subject.motion.fps,
-            "frames": frames,
-            "points": np.round(subject.points, decimals).reshape(frames, -1).tolist(),
-            "bones": subject.bones.tolist(),
-            "sides": subject.sides.tolist(),
-            "com": None if overlays.com is None else np.round(overlays.com, decimals).tolist(),
-            "support": None if overlays.support is None else
-            [np.round(overlays.polygon(f), decimals).tolist() for f in range(frames)],
-            "contacts": None if overlays.contacts is None else [overlays.touching(f) for f in range(frames)],
-        })
+        motions.append(
+            {
+                "name": subject.name,
+                "colour": PALETTE[index % len(PALETTE)],
+                "fps": subject.motion.fps,
+                "frames": frames,
+                "points": np.round(subject.points, decimals).reshape(frames, -1).tolist(),
+                "bones": subject.bones.tolist(),
+                "sides": subject.sides.tolist(),
+                "com": None if overlays.com is None else np.round(overlays.com, decimals).tolist(),
+                "support": None
+                if overlays.support is None
+                else [np.round(overlays.polygon(f), decimals).tolist() for f in range(frames)],
+                "contacts": None if overlays.contacts is None else [overlays.touching(f) for f in range(frames)],
+            }
+        )
     all_points = np.concatenate([s.points.reshape(-1, 3) for s in subjects])
     return {
         "up": scene.up.tolist(),
@@ -261,8 +283,7 @@ def _player_section(subjects: Sequence[Subject]) -> str:
 
 def _strip_section(motions, overlays, frames, view: str) -> str:
     rows = len(motions)
-    strip = render_strip(dict(motions), frames=frames, view=view, overlays=overlays,
-                         size=(STRIP_WIDTH, 300 * rows))
+    strip = render_strip(dict(motions), frames=frames, view=view, overlays=overlays, size=(STRIP_WIDTH, 300 * rows))
     return _figure(_png_bytes(strip.image()), f"{view} view, frames {', '.join(map(str, strip.frames[0]))}")
 
 
@@ -313,8 +334,10 @@ def _png_bytes(image: np.ndarray | bytes | str | os.PathLike) -> bytes:
 
 def _figure(png: np.ndarray | bytes | str | os.PathLike, caption: str) -> str:
     data = base64.b64encode(_png_bytes(png)).decode("ascii")
-    return (f'<figure><img alt="{_escape(caption)}" src="data:image/png;base64,{data}">'
-            f"<figcaption>{_escape(caption)}</figcaption></figure>")
+    return (
+        f'<figure><img alt="{_escape(caption)}" src="data:image/png;base64,{data}">'
+        f"<figcaption>{_escape(caption)}</figcaption></figure>"
+    )
 
 
 def _motions_table(subjects: Sequence[Subject]) -> str:
@@ -324,12 +347,16 @@ def _motions_table(subjects: Sequence[Subject]) -> str:
         f"<td>{s.scene.up_name}</td><td>{s.scene.to_metres(s.scene.height):.2f}</td></tr>"
         for s in subjects
     )
-    return ('<h2>Motions</h2><table><tr><th>motion</th><th>frames</th><th>fps</th><th>seconds</th>'
-            f"<th>joints</th><th>up</th><th>height (m)</th></tr>{rows}</table>")
+    return (
+        "<h2>Motions</h2><table><tr><th>motion</th><th>frames</th><th>fps</th><th>seconds</th>"
+        f"<th>joints</th><th>up</th><th>height (m)</th></tr>{rows}</table>"
+    )
 
 
 def _settings_table(settings: Mapping[str, Any]) -> str:
-    rows = "".join(f"<tr><td>{_escape(k)}</td><td>{_escape(_format(v))}</td></tr>" for k, v in _flatten(settings).items())
+    rows = "".join(
+        f"<tr><td>{_escape(k)}</td><td>{_escape(_format(v))}</td></tr>" for k, v in _flatten(settings).items()
+    )
     return f'<h2>Settings</h2><table class="settings"><tr><th>setting</th><th>value</th></tr>{rows}</table>'
 
 
@@ -344,10 +371,14 @@ def _metrics_table(before: Mapping[str, Any] | None, after: Mapping[str, Any] | 
             change = _format(b - a)
             if a:
                 change += f" ({(b - a) / abs(a):+.1%})"
-        rows.append(f"<tr><td>{_escape(name)}</td><td>{_escape(_format(a))}</td><td>{_escape(_format(b))}</td>"
-                    f"<td>{_escape(change)}</td></tr>")
-    return ('<h2>Metrics</h2><table class="metrics"><tr><th>metric</th><th>before</th><th>after</th>'
-            f"<th>change</th></tr>{''.join(rows)}</table>")
+        rows.append(
+            f"<tr><td>{_escape(name)}</td><td>{_escape(_format(a))}</td><td>{_escape(_format(b))}</td>"
+            f"<td>{_escape(change)}</td></tr>"
+        )
+    return (
+        '<h2>Metrics</h2><table class="metrics"><tr><th>metric</th><th>before</th><th>after</th>'
+        f"<th>change</th></tr>{''.join(rows)}</table>"
+    )
 
 
 def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -362,7 +393,9 @@ def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _is_number(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) and np.isfinite(value)
+    return (
+        isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) and np.isfinite(value)
+    )
 
 
 def _format(value) -> str:

@@ -92,9 +92,10 @@ class Strip:
             iio.imwrite(handle, image, extension=".png")
 
 
-def pick_frames(count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES,
-                name: str = "the clip") -> np.ndarray:
-    """Frame indices ``(N,)`` to show of a motion of ``count`` frames: ``frames`` if given, else ``poses`` evenly spaced."""
+def pick_frames(
+    count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES, name: str = "the clip"
+) -> np.ndarray:
+    """Frame indices ``(N,)`` to show of a motion of ``count`` frames: ``frames``, else ``poses`` evenly spaced."""
     if frames is None:
         if poses < 1:
             raise ValueError(f"poses must be at least 1, got {poses}")
@@ -151,7 +152,11 @@ def render_strip(
         axes = new_panel(figure, (0.0, 1.0 - (row + 1) / rows, 1.0, 1.0 / rows))
         colour = PALETTE[row % len(PALETTE)]
         depth_rank = np.argsort(np.argsort(camera.depth(subject.points[chosen, subject.root] + offset)))
-        fades = np.linspace(FADE_FROM, 1.0, len(chosen)) if layout == "overlay" and len(chosen) > 1 else np.ones(len(chosen))
+        fades = (
+            np.linspace(FADE_FROM, 1.0, len(chosen))
+            if layout == "overlay" and len(chosen) > 1
+            else np.ones(len(chosen))
+        )
         row_artists = []
         screen_offset = camera.project(offset)
         for k, frame in enumerate(chosen):
@@ -159,7 +164,9 @@ def render_strip(
             artist.show(frame, screen_offset[k], fades[k])
             row_artists.append(artist)
         draw_floor(axes, subject.scene, camera, (subject.points[chosen] + offset[:, None]).reshape(-1, 3))
-        boxes.append(bounds(np.concatenate([a.screen_points(f, o) for a, f, o in zip(row_artists, chosen, screen_offset)])))
+        boxes.append(
+            bounds(np.concatenate([a.screen_points(f, o) for a, f, o in zip(row_artists, chosen, screen_offset)]))
+        )
         if labels:
             label(axes, subject.name, max(8.0, panel[1] / 30))
         axes_list.append(axes)
@@ -192,6 +199,8 @@ def _offsets(subjects: list[Subject], shown: list[np.ndarray], camera: Camera, l
     spacing = max(widths) + GAP_FRACTION * subjects[0].scene.height
     result = []
     for subject, chosen in zip(subjects, shown):
-        travel = subject.scene.horizontal(subject.points[chosen, subject.root] - subject.points[chosen[0], subject.root])
+        travel = subject.scene.horizontal(
+            subject.points[chosen, subject.root] - subject.points[chosen[0], subject.root]
+        )
         result.append(np.arange(len(chosen))[:, None] * spacing * camera.right - travel)
     return result

@@ -104,37 +104,49 @@ class Viewer:
         centre = np.zeros(3)
         centre[list(scene.ground_axes)] = (ground.min(axis=0) + ground.max(axis=0)) / 2
         centre[scene.up_axis] = scene.floor * scene.up_sign
-        server.scene.add_grid("/floor", width=size, height=size, plane=_PLANES[scene.up_axis],
-                              cell_size=0.5, section_size=1.0, position=centre * self.metres)
+        server.scene.add_grid(
+            "/floor",
+            width=size,
+            height=size,
+            plane=_PLANES[scene.up_axis],
+            cell_size=0.5,
+            section_size=1.0,
+            position=centre * self.metres,
+        )
         look_at = (points.mean(axis=0)) * self.metres
         server.initial_camera.look_at = tuple(look_at)
-        server.initial_camera.position = tuple(look_at + (camera.toward * 2.5 + scene.up * 0.6) * scene.height * self.metres)
+        server.initial_camera.position = tuple(
+            look_at + (camera.toward * 2.5 + scene.up * 0.6) * scene.height * self.metres
+        )
         self._nodes = []
         for index, subject in enumerate(self.subjects):
             colour = PALETTE[index % len(PALETTE)]
             shades = np.stack([_rgb(shade(colour, a)) for a in (-0.15, -0.5, 0.35)])[subject.sides]
+            name = f"/motion{index}"
             nodes = {
-                "bones": server.scene.add_line_segments(
-                    f"/motion{index}/bones", np.zeros((len(subject.bones), 2, 3)),
-                    np.repeat(shades[:, None], 2, axis=1), thickness=3.0, thickness_units="screen"),
-                "joints": server.scene.add_point_cloud(
-                    f"/motion{index}/joints", np.zeros((subject.points.shape[1], 3)), _rgb(shade(colour, -0.5)),
-                    point_size=0.02, point_shape="circle", point_shading="flat"),
+                "bones": self._lines(f"{name}/bones", len(subject.bones), np.repeat(shades[:, None], 2, axis=1)),
+                "joints": self._points(f"{name}/joints", subject.points.shape[1], shade(colour, -0.5), 0.02),
             }
             overlays = subject.overlays
             if overlays.com is not None:
-                nodes["com"] = server.scene.add_point_cloud(
-                    f"/motion{index}/com", np.zeros((2, 3)), _rgb(COM_COLOUR), point_size=0.05, point_shape="circle",
-                    point_shading="flat")
+                nodes["com"] = self._points(f"{name}/com", 2, COM_COLOUR, 0.05)
             if overlays.support is not None:
-                nodes["support"] = server.scene.add_line_segments(
-                    f"/motion{index}/support", np.zeros((1, 2, 3)), _rgb(SUPPORT_COLOUR), thickness=3.0,
-                    thickness_units="screen")
+                nodes["support"] = self._lines(f"{name}/support", 1, _rgb(SUPPORT_COLOUR))
             if overlays.contacts is not None:
-                nodes["contacts"] = server.scene.add_point_cloud(
-                    f"/motion{index}/contacts", np.zeros((1, 3)), _rgb(CONTACT_COLOUR), point_size=0.06,
-                    point_shape="circle", point_shading="flat")
+                nodes["contacts"] = self._points(f"{name}/contacts", 1, CONTACT_COLOUR, 0.06)
             self._nodes.append(nodes)
+
+    def _points(self, name: str, count: int, colour, size: float):
+        """A point cloud node of ``count`` points of one colour, ``size`` metres across."""
+        return self.server.scene.add_point_cloud(
+            name, np.zeros((count, 3)), _rgb(colour), point_size=size, point_shape="circle", point_shading="flat"
+        )
+
+    def _lines(self, name: str, count: int, colours: np.ndarray):
+        """A line segments node of ``count`` segments, 3 pixels wide; ``colours`` ``(3,)`` or ``(count, 2, 3)``."""
+        return self.server.scene.add_line_segments(
+            name, np.zeros((count, 2, 3)), colours, thickness=3.0, thickness_units="screen"
+        )
 
     def _build_gui(self) -> None:
         gui = self.server.gui
@@ -179,12 +191,16 @@ class Viewer:
             nodes["com"].visible = visible and self.toggles["com"].value
         if "support" in nodes:
             polygon = overlays.polygon(frame)
-            edges = np.stack((polygon, np.roll(polygon, -1, axis=0)), axis=1) if len(polygon) > 1 else np.zeros((1, 2, 3))
+            edges = (
+                np.stack((polygon, np.roll(polygon, -1, axis=0)), axis=1) if len(polygon) > 1 else np.zeros((1, 2, 3))
+            )
             nodes["support"].points = (edges + shift) * self.metres
             nodes["support"].visible = visible and self.toggles["support"].value and len(polygon) > 1
         if "contacts" in nodes:
             touching = subject.points[frame, overlays.touching(frame)]
-            nodes["contacts"].points = ((touching if len(touching) else subject.points[frame, :1]) + shift) * self.metres
+            nodes["contacts"].points = (
+                (touching if len(touching) else subject.points[frame, :1]) + shift
+            ) * self.metres
             nodes["contacts"].visible = visible and self.toggles["contacts"].value and len(touching) > 0
 
     def _play_loop(self) -> None:
@@ -214,4 +230,3 @@ class Viewer:
             pass
         finally:
             self.stop()
-
