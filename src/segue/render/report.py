@@ -303,7 +303,7 @@ def _draw_plot(plot: Plot) -> np.ndarray:
             x = np.arange(len(y)) if plot.x is None else np.asarray(plot.x, dtype=float)
         if x.shape != y.shape:
             raise ValueError(f"plot {plot.title!r}, series {label!r}: x has {x.shape} values, y {y.shape}")
-        axes.plot(x, y, label=label, color=next(colours), linewidth=1.5)
+        axes.plot(x, y, label=label, color=next(colours), linewidth=1.5, marker="o" if len(x) == 1 else None)
     span_colours = iter(("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"))
     for label, intervals in plot.spans.items():
         colour = next(span_colours)
