@@ -139,7 +139,13 @@ class Viewer:
     def _points(self, name: str, count: int, colour, size: float):
         """A point cloud node of ``count`` points of one colour, ``size`` metres across."""
         return self.server.scene.add_point_cloud(
-            name, np.zeros((count, 3)), _rgb(colour), point_size=size, point_shape="circle", point_shading="flat"
+            name,
+            np.zeros((count, 3)),
+            _rgb(colour),
+            point_size=size,
+            point_shape="circle",
+            point_shading="flat",
+            precision="float32",
         )
 
     def _lines(self, name: str, count: int, colours: np.ndarray):
