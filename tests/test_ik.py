@@ -429,6 +429,32 @@ def test_first_frame_takes_the_feasible_swivel_nearest_the_wish():
     assert abs(wrapped(result.swivel[0] - nearest)) <= 2 * np.pi / samples
 
 
+def test_separate_runs_of_frames_are_solved_independently():
+    """Two runs of frames solved in one call give what each gives alone: continuity does not cross the gap.
+
+    Only the hip's middle angle is limited (to the data's range), which leaves two feasible swivel intervals;
+    the first run wishes the opposite swivel, so it ends in the other interval from the second run's wish."""
+    motion = load("games105__walk60.bvh")
+    body = find_body_map(motion.skeleton)
+    _, points = world(motion)
+    limb = body.left_leg
+    chain = limb_chain(motion.skeleton, limb, motion)
+    data = JointLimits.from_motions(motion, margin=3.0)
+    lower, upper = np.full(data.lower.shape, -np.inf), np.full(data.upper.shape, np.inf)
+    lower[limb.upper, 1], upper[limb.upper, 1] = data.lower[limb.upper, 1], data.upper[limb.upper, 1]
+    limits = JointLimits(lower, upper)
+    targets = smooth_targets(motion, points, limb, amplitude=0.04)
+    first, second = np.arange(10, 60), np.arange(100, 150)
+    wish = swivel_angle(motion, chain)
+    wish[first] += np.pi
+    both = solve_limb(motion, chain, targets, frames=np.concatenate((first, second)), limits=limits, swivel=wish)
+    alone = solve_limb(motion, chain, targets, frames=second, limits=limits, swivel=wish)
+    assert not both.limits_violated.any()
+    assert abs(wrapped(both.swivel[first[-1]] - wish[second[0]])) > 0.5, "the runs must end and start apart"
+    assert np.abs(wrapped(both.swivel[second] - alone.swivel[second])).max() <= 1e-12
+    assert rotation_angle(both.motion.rotations[second], alone.motion.rotations[second]).max() <= 1e-9
+
+
 def test_hinge_axis_is_the_bend_normal_of_a_true_hinge():
     """CMU knees and elbows bend about one axis of their parent's frame: the estimate is that axis."""
     motion = load("cmu-cgspeed__walk.bvh")

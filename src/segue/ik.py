@@ -44,7 +44,7 @@ target distance alone, so limits of the middle joint are not used.
 **Continuity** (paper §1). Each frame takes the wished ``φ`` if it lies in the feasible interval that holds the
 previous frame's ``φ`` (or, once the intervals have moved off it, the interval nearest it), else the point of
 that interval nearest the wish; so the swivel never jumps across an infeasible gap unless its interval
-vanishes. The first frame takes the feasible point nearest its wish. A frame with no feasible ``φ`` takes the
+vanishes. The first frame (of each run of consecutive solved frames) takes the feasible point nearest its wish. A frame with no feasible ``φ`` takes the
 one minimising the summed excess over the bounds plus ``CONTINUITY_WEIGHT`` times its distance from the
 previous frame's ``φ`` (a grid, then golden-section refinement), and is flagged. The recurrence visits only
 the frames where the wish is cut or changes interval; everything else is vectorised over frames.
@@ -769,10 +769,15 @@ def _refine_least_violating(
 
 
 def _choose_swivel(
-    desired: np.ndarray, intervals: _Intervals, families: list[_SwivelFamily], samples: int = 360
+    desired: np.ndarray,
+    intervals: _Intervals,
+    families: list[_SwivelFamily],
+    starts: np.ndarray,
+    samples: int = 360,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The swivel of every frame ``(N,)`` by the continuity rule (module docstring), and the frames without a
-    feasible swivel ``(N,)``."""
+    feasible swivel ``(N,)``. ``starts`` ``(N,)`` marks the first frame of each run of consecutive frames: it
+    takes the feasible swivel nearest its wish, whatever the frame solved before."""
     count = len(desired)
     violated = ~intervals.full & np.isnan(intervals.start).all(axis=1)
     # Frames without a feasible swivel: the excess on a grid now, the choice in the recurrence, refinement after.
@@ -785,20 +790,20 @@ def _choose_swivel(
         )
     anchor = desired.copy()
     home = intervals.locate(desired)
-    previous_home = intervals.locate(np.concatenate((desired[:1], desired[:-1])))
+    previous_home = np.where(starts, home, intervals.locate(np.concatenate((desired[:1], desired[:-1]))))
     # On these frames the wish is kept whenever the previous frame kept its own (no sequential work needed).
     keeps = (home >= 0) & (home == previous_home) & ~violated
     phi = desired.copy()
     pending = np.flatnonzero(~keeps)
     frame = int(pending[0]) if len(pending) else count
     while frame < count:
-        previous = phi[frame - 1 : frame] if frame > 0 else desired[:1]
+        previous = desired[frame : frame + 1] if starts[frame] else phi[frame - 1 : frame]
         row = intervals.take([frame])
         if violated[frame]:
             anchor[frame] = previous[0]
             phi[frame] = grid[np.argmin(grid_excess[frame] + CONTINUITY_WEIGHT * _circular_distance(grid, previous[0]))]
-        elif frame == 0:
-            phi[0] = row.nearest(desired[:1])[0][0]
+        elif starts[frame]:
+            phi[frame] = row.nearest(previous)[0][0]
         else:
             holder = row.locate(previous)
             if holder[0] < 0:  # the interval moved off the previous swivel (or vanished): the one nearest it
@@ -1027,7 +1032,8 @@ def solve_limb(
                 )
             )
     if families:
-        phi, violated[index] = _choose_swivel(desired, _intervals(families, len(index)), families)
+        starts = np.concatenate(([True], np.diff(index) > 1))
+        phi, violated[index] = _choose_swivel(desired, _intervals(families, len(index)), families, starts)
     else:
         phi = desired
     upper_new = quat_mul(quat_from_axis_angle(axis, phi), zero_rot)
