@@ -44,9 +44,10 @@ target distance alone, so limits of the middle joint are not used.
 **Continuity** (paper §1). Each frame takes the wished ``φ`` if it lies in the feasible interval that holds the
 previous frame's ``φ`` (or, once the intervals have moved off it, the interval nearest it), else the point of
 that interval nearest the wish; so the swivel never jumps across an infeasible gap unless its interval
-vanishes. The first frame (of each run of consecutive solved frames) takes the feasible point nearest its wish. A frame with no feasible ``φ`` takes the
-one minimising the summed excess over the bounds plus ``CONTINUITY_WEIGHT`` times its distance from the
-previous frame's ``φ`` (a grid, then golden-section refinement), and is flagged. The recurrence visits only
+vanishes. The first frame of each run of consecutive solved frames takes the feasible point nearest its wish.
+A frame with no feasible ``φ`` takes the one minimising the summed excess over the bounds plus
+``CONTINUITY_WEIGHT`` times its distance from the previous frame's ``φ`` (a grid, then golden-section
+refinement), and is flagged. The recurrence visits only
 the frames where the wish is cut or changes interval; everything else is vectorised over frames.
 
 **Degenerate cases.** ``reach`` is the longest distance the limb spans about its hinge axis. A target farther
@@ -626,7 +627,7 @@ class _SwivelFamily:
         """Swivel values ``(N, K)`` where an Euler angle meets a bound, or the middle angle turns (NaN: none)."""
         entry = _matrix_entries
         points = []
-        for (kind, y, x), low, high in zip(self.formulas, self.lower, self.upper):
+        for (kind, y, x), low, high in zip(self.formulas, self.lower, self.upper, strict=True):
             if not np.isfinite(low):
                 continue
             for bound in (low, high):
