@@ -47,8 +47,8 @@ that interval nearest the wish; so the swivel never jumps across an infeasible g
 vanishes. The first frame of each run of consecutive solved frames takes the feasible point nearest its wish.
 A frame with no feasible ``φ`` takes the one minimising the summed excess over the bounds plus
 ``CONTINUITY_WEIGHT`` times its distance from the previous frame's ``φ`` (a grid, then golden-section
-refinement), and is flagged. The recurrence visits only
-the frames where the wish is cut or changes interval; everything else is vectorised over frames.
+refinement), and is flagged. The recurrence visits only the frames where the wish is cut or changes interval;
+everything else is vectorised over frames.
 
 **Degenerate cases.** ``reach`` is the longest distance the limb spans about its hinge axis. A target farther
 than ``(1 − m − s)·reach`` (``m = reach_margin``, ``s = softness``) and farther than the source frame's own
