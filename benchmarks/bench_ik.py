@@ -111,7 +111,7 @@ def measure_segue(start_pose: np.ndarray, goal_angles: np.ndarray, orientation: 
     goals = goal_rot[:, 3] if orientation else None
     solve_limb(source[:1000], chain, goal_pos[:1000, 3], None if goals is None else goals[:1000])  # warm up
     seconds = np.inf
-    for _ in range(3):  # best of three: the machine is shared
+    for _ in range(5):  # best of five: the machine is shared
         start = time.perf_counter()
         result = solve_limb(source, chain, goal_pos[:, 3], goals, softness=0.0)
         seconds = min(seconds, time.perf_counter() - start)
@@ -207,7 +207,7 @@ def run() -> str:
     intro = (
         "Reachable random targets for the ankle (hip ±60°, knee 5–140°, ankle ±40°), one start pose for every "
         f"solve. segue: `solve_limb` on all {SEGUE_TARGETS:,} targets in one call (the forward kinematics of the "
-        "start poses included; best of three calls). ikpy: `Chain.inverse_kinematics` with its defaults, one "
+        "start poses included; best of five calls). ikpy: `Chain.inverse_kinematics` with its defaults, one "
         "target at a time, on the first few hundred of the same targets. Errors by forward kinematics: position "
         f"as a fraction of the limb length ({LIMB_LENGTH} m), orientation in radians. The two chains' forward "
         f"kinematics agree to {chains_agree(goals[:50]):.0e} m."
@@ -236,7 +236,7 @@ def main() -> None:
     text = (
         "# Benchmark: analytic limb IK\n\n"
         f"Machine: {machine()}. The CPUs are shared with other work, so solves per second vary by about 2× "
-        "between runs; the ratios have stayed far above 1000×.\n\n"
+        "between runs (the same call took 0.6–1.1 s for 100,000 solves within a minute).\n\n"
         + section
         + "\nRun: `python -m benchmarks.bench_ik` (writes this file).\n"
     )
