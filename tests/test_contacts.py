@@ -11,10 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import given
+from typer.testing import CliRunner
 from hypothesis import strategies as st
 
 from segue import read_bvh, resample, world_positions
 from segue.bodymap import find_body_map
+from segue.cli import app
 from segue.contacts import (
     CONTACT_POINTS,
     Contacts,
@@ -312,11 +314,12 @@ def test_cli_contacts_writes_a_file_metrics_reads(tmp_path):
     assert done.returncode == 0, done.stderr
     written = read_contacts(out, read_bvh(clip).num_frames)
     assert np.array_equal(written.array, detect_contacts(read_bvh(clip)).array)
-    done = run_cli("metrics", clip, "--contacts", out, "--json")
-    assert done.returncode == 0, done.stderr
+    runner = CliRunner()
+    done = runner.invoke(app, ["metrics", str(clip), "--contacts", str(out), "--json"])
+    assert done.exit_code == 0, done.stderr
     assert json.loads(done.stdout)["contacts"]["source"] == "given"
     bad = tmp_path / "bad.json"
     bad.write_text('{"left": [[0, 100000]]}')
-    done = run_cli("metrics", clip, "--contacts", bad)
-    assert done.returncode == 2
+    done = runner.invoke(app, ["metrics", str(clip), "--contacts", str(bad)])
+    assert done.exit_code == 2
     assert done.stderr.count("\n") == 1 and "bad.json" in done.stderr

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 from segue import read_bvh, world_positions
+from segue.cli import app
 from segue.contacts import Contacts
 from segue.metrics import CM_PER_BODY_HEIGHT, SECTIONS, measure
 from segue.motion import concatenate
@@ -179,6 +181,6 @@ def test_cli_metrics_json_and_bad_input(tmp_path):
     data = json.loads(done.stdout)
     assert set(data) == set(SECTIONS) and "90" in data["seams"]
     for args in (["metrics", str(tmp_path / "missing.bvh")], ["metrics", str(clip), "--seam", "5000"]):
-        done = subprocess.run([sys.executable, "-m", "segue", *args], capture_output=True, text=True, env=env)
-        assert done.returncode == 2
+        done = CliRunner().invoke(app, args)
+        assert done.exit_code == 2
         assert done.stderr.count("\n") == 1 and done.stderr.startswith("segue: error:")

@@ -1,8 +1,11 @@
 """segue: motion transitions with balance control, for motion-capture clips (BVH)."""
 
 from .bvh import BVHError, BVHWarning, read_bvh, write_bvh
+from .contacts import Contacts, detect_contacts, read_contacts, write_contacts
+from .footskate import FootTargets, cleanup, plant_feet
 from .ik import IKResult, JointLimits, LimbChain, limb_chain, solve_limb
 from .kinematics import fk, forward_kinematics, world_positions
+from .metrics import measure
 from .motion import Motion, concatenate, resample
 from .skeleton import Skeleton
 
@@ -11,18 +14,26 @@ __version__ = "0.1.0"
 __all__ = [
     "BVHError",
     "BVHWarning",
+    "Contacts",
+    "FootTargets",
     "IKResult",
     "JointLimits",
     "LimbChain",
     "Motion",
     "Skeleton",
+    "cleanup",
     "concatenate",
+    "detect_contacts",
     "fk",
     "forward_kinematics",
     "limb_chain",
+    "measure",
+    "plant_feet",
     "read_bvh",
+    "read_contacts",
     "resample",
     "solve_limb",
     "world_positions",
     "write_bvh",
+    "write_contacts",
 ]

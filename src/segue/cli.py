@@ -24,6 +24,7 @@ from . import __version__
 from .bodymap import BodyMapError, find_body_map
 from .bvh import BVHError, read_bvh, write_bvh
 from .files import OverwriteError
+from .footskate import BLEND_SECONDS
 from .motion import resample
 from .scene import infer_scene
 
@@ -421,6 +422,46 @@ def metrics(
         print(json.dumps(report, indent=2))
     else:
         print_report(report, str(source))
+
+
+@app.command()
+@user_errors
+def cleanup(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
+    contacts_file: Optional[Path] = typer.Option(
+        None, "--contacts", help="Contacts file (JSON or CSV, see `segue contacts`) instead of detection."
+    ),
+    report_json: Optional[Path] = typer.Option(None, "--report-json", help="Write metrics before and after (JSON)."),
+    blend: float = typer.Option(BLEND_SECONDS, "--blend", help="Seconds over which corrections fade in and out."),
+) -> None:
+    """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
+    from .contacts import detect_contacts, read_contacts
+    from .files import atomic_write, check_not_input
+    from .footskate import cleanup as cleanup_motion
+    from .footskate import cleanup_report
+
+    check_not_input(output, (source,))
+    if report_json is not None:
+        check_not_input(report_json, (source, output))
+    motion = read_bvh(source)
+    body = find_body_map(motion.skeleton)
+    scene = infer_scene(motion, body)
+    if contacts_file is not None:
+        found = read_contacts(contacts_file, motion.num_frames)
+    else:
+        found = detect_contacts(motion, body, scene)
+    cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
+    write_bvh(cleaned, output, inputs=(source,))
+    report = cleanup_report(motion, cleaned, found, body, scene)
+    if report_json is not None:
+        with atomic_write(report_json, inputs=(source, output)) as handle:
+            handle.write(json.dumps(report, indent=2) + "\n")
+    skate = [report[when]["foot_skate"]["all"] for when in ("before", "after")]
+    console.print(
+        f"wrote {output}: foot skate during contacts {skate[0]['mean_cm']:.3g} → {skate[1]['mean_cm']:.3g} cm "
+        f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm"
+    )
 
 
 def run() -> None:
