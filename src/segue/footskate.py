@@ -38,9 +38,12 @@ the goal may lie as far from the hip as the source's ankle did; farther than tha
 goal by what exceeds an eased distance (``tanh``, C²), so the knee straightens gradually instead of locking.
 The pull is weighted by the goal's weight and smoothed over time with a Gaussian of ``blend_frames / 2``
 frames (so changes reach ``2.5 · blend_frames`` frames beyond a plant); planted goals still beyond the limit
-(two legs pulling apart) are then covered by further smoothed steps. A blending foot follows the body in
-proportion to ``1 − weight``, and its goal is eased into reach (it is not planted, so it may give). Each leg
-is then solved on its solved frames in closed form with :func:`segue.ik.solve_limb` (swivel as in the source).
+(two legs pulling apart) are then covered by further smoothed steps. A planted leg that is straight in the
+source is kept :data:`STRAIGHT_MARGIN` short of full extension, where the knee angle would swing with every
+fraction of a millimetre of its goal. A blending foot follows the body in proportion to ``1 − weight``, and
+its goal is eased into reach (it is not planted, so it may give). Each leg is then solved on its solved
+frames in closed form with :func:`segue.ik.solve_limb` (swivel as in the source; the solver's own soft limit
+off, since the goals arrive eased).
 """
 
 from __future__ import annotations
