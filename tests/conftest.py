@@ -7,7 +7,20 @@ from pathlib import Path
 
 import pytest
 
-SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", Path(__file__).resolve().parents[1].parent / "shared" / "mocap"))
+
+
+def _find_shared() -> Path:
+    """``$SEGUE_SHARED_MOCAP``, else ``shared/mocap`` beside the checkout or beside any folder above it."""
+    if "SEGUE_SHARED_MOCAP" in os.environ:
+        return Path(os.environ["SEGUE_SHARED_MOCAP"])
+    checkout = Path(__file__).resolve().parents[1]
+    for folder in checkout.parents:
+        if (folder / "shared" / "mocap").is_dir():
+            return folder / "shared" / "mocap"
+    return checkout.parent / "shared" / "mocap"
+
+
+SHARED = _find_shared()
 MALFORMED = "rgbd__head_malformed.bvh"
 
 

@@ -173,17 +173,47 @@ def euler_components(angles: list[np.ndarray], order: str, degrees: bool = True)
 
 
 def _euler_pair(q: np.ndarray, order: str) -> tuple[np.ndarray, np.ndarray]:
-    """The two Euler solutions ``(..., 3)`` (radians) of a three-axis order for each quaternion."""
+    """The two Euler solutions ``(F, ..., 3)`` (radians) of a three-axis order for quaternions ``(F, ..., 4)``."""
     flat = np.asarray(q, dtype=float).reshape(-1, 4)
     with warnings.catch_warnings():
-        # At gimbal lock scipy sets the third angle to zero: a valid solution, continuity is handled after.
+        # At gimbal lock scipy sets the third angle to zero: a valid solution, continuity is handled below.
         warnings.simplefilter("ignore", UserWarning)
         first = Rotation.from_quat(flat, scalar_first=True).as_euler(order, degrees=False)
+    first = _through_gimbal_lock(first.reshape(np.shape(q)[:-1] + (3,)), q, order)
     second = first + np.pi
     # Tait-Bryan orders (three distinct axes): (a + pi, pi - b, c + pi); proper Euler (i, j, i): (a + pi, -b, c + pi).
-    second[:, 1] = (np.pi - first[:, 1]) if order[0] != order[2] else -first[:, 1]
-    shape = np.shape(q)[:-1] + (3,)
-    return first.reshape(shape), second.reshape(shape)
+    second[..., 1] = (np.pi - first[..., 1]) if order[0] != order[2] else -first[..., 1]
+    return first, second
+
+
+def _through_gimbal_lock(angles: np.ndarray, q: np.ndarray, order: str) -> np.ndarray:
+    """scipy's Euler angles ``(F, ..., 3)`` (radians) with the gimbal-locked frames made continuous.
+
+    At gimbal lock (middle angle at ±90° for Tait-Bryan orders, at 0° or 180° for proper Euler) only the sum
+    or difference of the outer angles is determined, and scipy sets the third angle to zero: a jump when a
+    motion passes through the lock. A locked frame keeps instead the third angle ``c`` of the last unlocked
+    frame before it and solves the first angle for it, from ``q1(a) = q · q3(c)* · q2(b)*``.
+    """
+    middle = angles[..., 1]
+    tilt = np.cos(middle) if order[0] != order[2] else np.sin(middle)
+    locked = (angles[..., 2] == 0.0) & (np.abs(tilt) < 1e-6)
+    if not locked[1:].any():
+        return angles
+    frames = np.arange(len(angles)).reshape((-1,) + (1,) * (locked.ndim - 1))
+    last_unlocked = np.maximum.accumulate(np.where(locked, 0, frames), axis=0)
+    third = np.take_along_axis(angles[..., 2], last_unlocked, axis=0)[locked]
+    q_locked = np.asarray(q, dtype=float)[locked]
+    unit = np.eye(3)
+    rest = quat_mul(
+        quat_from_axis_angle(unit[AXES.index(order[1])], middle[locked]),
+        quat_from_axis_angle(unit[AXES.index(order[2])], third),
+    )
+    first_rotation = quat_mul(q_locked, quat_conj(rest))
+    k = AXES.index(order[0])
+    angles = angles.copy()
+    angles[locked, 0] = 2.0 * np.arctan2(first_rotation[:, k + 1], first_rotation[:, 0])
+    angles[locked, 2] = third
+    return angles
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -196,12 +226,20 @@ def quat_to_euler(q: np.ndarray, order: str, degrees: bool = True) -> np.ndarray
 
     Every frame takes, among the equivalent solutions (the two Euler families and all multiples of 360°), the
     one nearest the previous frame's, so a turn of more than 360° is written as a growing angle, never as a
-    jump. The first frame takes scipy's solution (middle angle within ±90°). For orders of fewer than three
-    axes, the rotation is expressed in a completed three-axis order and the family whose extra angles are
-    nearest zero is taken; a rotation the order cannot express is projected onto it.
+    jump, and a middle angle passing ±90° goes on past it. The first frame takes scipy's solution (middle
+    angle within ±90°), and so does every frame where even the nearest solution moves an angle by more than
+    :data:`EULER_JUMP` (a jump in the data, such as the T-pose first frame of the CMU conversions): there
+    the curve cannot be continuous, and the principal solution keeps the angles of a file as they were read.
+    Near gimbal lock only the sum (or difference) of the outer angles is well determined, and a joint that
+    hovers there (a knee bent to 90° about the middle axis) may wind its outer angles up over several turns,
+    in opposite directions, continuously. For orders of fewer than three axes, the rotation is expressed in
+    a completed three-axis order and the family whose extra angles are nearest zero is taken; a rotation the
+    order cannot express is projected onto it.
     """
     order = check_order(order)
     q = np.asarray(q, dtype=float)
+    if q.ndim == 1:
+        return quat_to_euler(q[None], order, degrees)[0]
     full = order
     for axis in AXES:
         if len(full) == 3:
@@ -215,32 +253,46 @@ def quat_to_euler(q: np.ndarray, order: str, degrees: bool = True) -> np.ndarray
         drop_first = np.abs(_wrap(first[..., n:])).sum(-1)
         drop_second = np.abs(_wrap(second[..., n:])).sum(-1)
         chosen = np.where((drop_second < drop_first)[..., None], second, first)[..., :n]
+        chosen = np.unwrap(chosen, axis=0)
     else:
-        chosen = _continuous_family(first, second)
-    chosen = np.unwrap(chosen, axis=0) if chosen.shape[0] > 1 else chosen
+        chosen = _continuous_euler(first, second)
     return np.degrees(chosen) if degrees else chosen
 
 
-def _continuous_family(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """Per frame, the Euler family nearest the family chosen on the previous frame (greedy along axis 0)."""
+#: the largest change of one Euler angle (radians) from a frame to the next that still counts as continuous.
+EULER_JUMP = np.pi / 2
 
-    def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.abs(_wrap(a - b)).sum(-1)
 
-    # The choice at frame t depends only on the family held at t - 1. Where neither family would switch,
-    # the family is kept, so only the frames where one would switch are visited in order (usually none).
-    leave_first = distance(second[1:], first[:-1]) < distance(first[1:], first[:-1])
-    leave_second = distance(first[1:], second[:-1]) < distance(second[1:], second[:-1])
+def _continuous_euler(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Continuous angles ``(F, ..., 3)`` from the two Euler families of each frame (see :func:`quat_to_euler`).
+
+    A greedy walk along axis 0: each frame keeps the family held on the previous frame unless the other one
+    is nearer; where the step to it is larger than :data:`EULER_JUMP`, the frame takes the principal family
+    ``first`` instead. Only the frames where the family could change or the step is large are visited in
+    order (usually few).
+    """
+
+    families = (first, second)
+    distance, large = {}, {}
+    for held in (0, 1):
+        for taken in (0, 1):
+            step = np.abs(_wrap(families[taken][1:] - families[held][:-1]))
+            distance[held, taken] = step.sum(-1)
+            large[held, taken] = step.max(-1) > EULER_JUMP
+    leave = {0: distance[0, 1] < distance[0, 0], 1: distance[1, 0] < distance[1, 1]}
+    events = leave[0] | leave[1] | large[0, 0] | large[1, 1]
     use_second = np.zeros(first.shape[:-1], dtype=bool)
     for index in np.ndindex(*first.shape[1:-1]):
         column = (slice(None),) + index
-        state, start = False, 0
-        for k in np.flatnonzero(leave_first[column] | leave_second[column]):
-            use_second[column][start : k + 1] = state
-            state = bool(leave_first[column][k]) if not state else not bool(leave_second[column][k])
-            start = k + 1
-        use_second[column][start:] = state
-    return np.where(use_second[..., None], second, first)
+        state, start = 0, 0
+        for k in np.flatnonzero(events[column]):
+            use_second[column][start : k + 1] = bool(state)
+            new = 1 - state if leave[state][column][k] else state
+            if large[state, new][column][k]:
+                new = 0
+            state, start = new, k + 1
+        use_second[column][start:] = bool(state)
+    return np.unwrap(np.where(use_second[..., None], second, first), axis=0)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -306,9 +358,8 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     safe = np.where(close, 1.0, sin_theta)
     wa = np.where(close, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
     wb = np.where(close, t, np.sin(t * theta) / safe)
-    out = wa * a + wb * b
-    out = np.where(t == 0, a, out)
-    return quat_normalize(out)
+    out = quat_normalize(wa * a + wb * b)
+    return np.where(t == 0, a, out)
 
 
 def quat_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
