@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 
-
 def _find_shared() -> Path:
     """``$SEGUE_SHARED_MOCAP``, else ``shared/mocap`` beside the checkout or beside any folder above it."""
     if "SEGUE_SHARED_MOCAP" in os.environ:

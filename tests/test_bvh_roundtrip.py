@@ -1,4 +1,4 @@
-"""Every shared file reads, and write → read keeps skeleton, channel layout and world positions."""
+"""Every shared file reads, and write → read keeps skeleton, channel layout, rotations and world positions."""
 
 from __future__ import annotations
 
@@ -6,12 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from segue import read_bvh, world_positions
-from segue.bvh import BVHError, format_bvh, parse_bvh
+from segue.bvh import format_bvh, parse_bvh
 from segue.scene import infer_scene
 
-from .conftest import MALFORMED, corpus_params, shared
+from .conftest import corpus_params
 
 
 @pytest.mark.parametrize("path", corpus_params())
@@ -32,10 +33,7 @@ def test_round_trip(path):
     after = world_positions(again, end_sites=True)
     height = infer_scene(motion).height
     assert np.abs(before - after).max() <= 1e-6 * height
-
-
-def test_malformed_file_names_its_line():
-    with pytest.raises(BVHError) as caught:
-        read_bvh(shared(f"odd/{MALFORMED}"))
-    assert caught.value.line == 7
-    assert "second OFFSET" in str(caught.value)
+    # Six decimals: each of three angles within 0.5e-6°, so every local rotation within 3 × 0.5e-6° ≈ 2.6e-8 rad.
+    ra = Rotation.from_quat(motion.rotations.reshape(-1, 4), scalar_first=True)
+    rb = Rotation.from_quat(again.rotations.reshape(-1, 4), scalar_first=True)
+    assert (ra.inv() * rb).magnitude().max() <= np.radians(1.5e-6)

@@ -8,10 +8,12 @@ What is read
 * Names are the rest of the ``ROOT``/``JOINT`` line, so ``:`` ``.`` ``-`` and spaces are kept.
 * End Sites are kept (offset, parent and the line that opens them, so ``End LeftToeBase_End`` comes back as
   written). A leaf written ``JOINT Site { OFFSET …; CHANNELS 0 }`` is read as an End Site and written back the
-  same way. A top-level ``JOINT`` is read as a ``ROOT``.
+  same way. A top-level ``JOINT`` is read as a ``ROOT``, a ``ROOT`` inside a joint as a ``JOINT``. Any depth
+  of nesting.
 * Several ROOT blocks: all are read, as a skeleton with several roots (motion rows hold their channels in
   file order); they are written back as several ROOT blocks.
-* CRLF or LF, tabs, blank lines, scientific notation, ``Frame Time: .0083333``.
+* LF, CRLF or CR line ends, tabs, blank lines, scientific notation, ``Frame Time: .0083333``; UTF-8 (with or
+  without a byte order mark), UTF-16 with a byte order mark, else Latin-1 names.
 * Frame count: the rows that follow are the motion. When the ``Frames:`` header disagrees with the number of
   complete rows, a :class:`BVHWarning` says so and the rows are used (a file cut at a row boundary loses
   nothing that is there; a file cut inside a row is an error).
@@ -32,13 +34,14 @@ import numpy as np
 
 from .files import atomic_write
 from .motion import Motion
-from .rotation import check_order, euler_components, quat_angle, quat_from_euler, quat_to_euler
+from .rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from .skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
 
 __all__ = ["BVHError", "BVHWarning", "read_bvh", "parse_bvh", "write_bvh", "format_bvh"]
 
 _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
 _MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t\r]*$", re.MULTILINE | re.IGNORECASE)
+_CONTROL = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")  # bytes no text file has (tab, line ends, FF and VT allowed)
 _FRAMES = re.compile(r"^\s*Frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"^\s*Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
@@ -79,7 +82,7 @@ class _Tokens:
             else:
                 self.items.extend(("WORD", word, number) for word in line.split())
         self.position = 0
-        self.last_line = len(lines)
+        self.last_line = self.items[-1][2] if self.items else 1  # where a hierarchy cut short ends
 
     def peek(self) -> tuple[str, str, int] | None:
         return self.items[self.position] if self.position < len(self.items) else None
@@ -114,7 +117,13 @@ class _Tokens:
         return value
 
 
+#: words that can follow a joint's channel names; anything else there is a misspelt channel name.
+_STRUCTURE_WORDS = {"{", "}", "OFFSET", "CHANNELS"}
+
+
 class _HierarchyParser:
+    """The skeleton arrays from the hierarchy tokens: a loop over a stack of open joints, so any depth."""
+
     def __init__(self, tokens: _Tokens):
         self.t = tokens
         self.path = tokens.path
@@ -133,7 +142,7 @@ class _HierarchyParser:
             kind, text, line = self.t.peek()
             if kind not in ("ROOT", "JOINT"):
                 raise BVHError(self.path, line, f"expected ROOT or MOTION, found {text!r}")
-            self.joint(-1)
+            self.tree()
         if not self.names:
             raise BVHError(self.path, self.t.last_line, "the hierarchy has no joints: expected ROOT")
         return Skeleton(
@@ -150,7 +159,39 @@ class _HierarchyParser:
         self.t.expect("OFFSET")
         return [self.t.number(f"an OFFSET value of {owner}") for _ in range(3)]
 
-    def joint(self, parent: int) -> None:
+    def tree(self) -> None:
+        """One top-level block (``ROOT``, or ``JOINT`` read as a root) and everything below it."""
+        # The open joints, innermost last, each as [index, keyword, number of children so far].
+        stack = [self.open_joint(-1)]
+        while stack:
+            top = stack[-1]
+            index, keyword = top[0], top[1]
+            name = self.names[index]
+            kind, text, line = self.t.next(f"JOINT, End Site or '}}' in joint {name!r}")
+            if kind in ("JOINT", "ROOT"):
+                self.t.position -= 1
+                top[2] += 1
+                stack.append(self.open_joint(index))
+            elif kind == "END":
+                self.end_site(index, text, line)
+                top[2] += 1
+            elif text == "}":
+                stack.pop()
+                self.close_joint(index, keyword, top[2])
+            elif text.upper() in ("OFFSET", "CHANNELS"):
+                raise BVHError(self.path, line, f"a second {text.upper()} line in joint {name!r} (expected one)")
+            elif text.lower() in _CHANNEL_BY_LOWER:
+                raise BVHError(
+                    self.path,
+                    line,
+                    f"joint {name!r}: more channel names than the {len(self.channels[index])} its CHANNELS "
+                    f"line declares (found {text!r})",
+                )
+            else:
+                raise BVHError(self.path, line, f"expected JOINT, End Site or '}}' in joint {name!r}, found {text!r}")
+
+    def open_joint(self, parent: int) -> list:
+        """Read ``JOINT name {``, its OFFSET and CHANNELS; returns the new stack entry."""
         keyword, name, line = self.t.next("a joint")
         if not name:
             raise BVHError(self.path, line, f"{keyword} without a name")
@@ -158,40 +199,26 @@ class _HierarchyParser:
             first = self.lines[self.names.index(name)]
             raise BVHError(self.path, line, f"joint name {name!r} appears twice (first on line {first})")
         self.t.expect("{")
-        index = len(self.names)
         self.names.append(name)
         self.lines.append(line)
         self.parents.append(parent)
         self.offsets.append(self.offset(f"joint {name!r}"))
         self.channels.append(self.channel_list(name))
-        children = 0
-        while True:
-            kind, text, item_line = self.t.next(f"JOINT, End Site or '}}' in joint {name!r}")
-            if kind == "JOINT" or kind == "ROOT":
-                self.t.position -= 1
-                self.joint(index)
-                children += 1
-            elif kind == "END":
-                if not text:
-                    raise BVHError(self.path, item_line, "expected 'End Site', found 'End'")
-                self.t.expect("{")
-                self.site_offsets.append(self.offset(f"the End Site of {name!r}"))
-                self.site_parents.append(index)
-                self.site_headers.append(f"End {text}")
-                self.t.expect("}")
-                children += 1
-            elif text == "}":
-                break
-            elif text.upper() in ("OFFSET", "CHANNELS"):
-                raise BVHError(
-                    self.path, item_line, f"a second {text.upper()} line in joint {name!r} (expected one)"
-                )
-            else:
-                raise BVHError(
-                    self.path, item_line, f"expected JOINT, End Site or '}}' in joint {name!r}, found {text!r}"
-                )
-        if keyword == "JOINT" and children == 0 and not self.channels[index] and name == "Site" and parent >= 0:
-            # ``JOINT Site { OFFSET …; CHANNELS 0 }``: an End Site in another spelling.
+        return [len(self.names) - 1, keyword, 0]
+
+    def end_site(self, joint: int, text: str, line: int) -> None:
+        if not text:
+            raise BVHError(self.path, line, "expected 'End Site', found 'End'")
+        self.t.expect("{")
+        self.site_offsets.append(self.offset(f"the End Site of {self.names[joint]!r}"))
+        self.site_parents.append(joint)
+        self.site_headers.append(f"End {text}")
+        self.t.expect("}")
+
+    def close_joint(self, index: int, keyword: str, children: int) -> None:
+        """After a joint's ``}``: a leaf ``JOINT Site { OFFSET …; CHANNELS 0 }`` is an End Site in another spelling."""
+        parent = self.parents[index]
+        if keyword == "JOINT" and children == 0 and not self.channels[index] and self.names[index] == "Site" and parent >= 0:
             self.site_parents.append(parent)
             self.site_offsets.append(self.offsets.pop())
             self.site_headers.append(f"JOINT {self.names.pop()}")
@@ -203,27 +230,35 @@ class _HierarchyParser:
         item = self.t.peek()
         if item is None or item[0] != "WORD" or item[1].upper() != "CHANNELS":
             return ()
-        self.t.next("CHANNELS")
+        _, _, channels_line = self.t.next("CHANNELS")
         count_text, line = self.t.word("the number of channels")
         if not count_text.isdigit():
             raise BVHError(self.path, line, f"expected the number of channels of {name!r}, found {count_text!r}")
-        channels = []
-        for _ in range(int(count_text)):
-            text, channel_line = self.t.word(f"a channel name of {name!r}")
+        count = int(count_text)
+        if count > len(CHANNEL_NAMES):
+            raise BVHError(
+                self.path, line, f"joint {name!r}: CHANNELS {count_text}, but a joint has at most {len(CHANNEL_NAMES)}"
+            )
+        channels: list[str] = []
+        while len(channels) < count:
+            kind, text, channel_line = self.t.peek() or ("END", "", self.t.last_line)
+            if kind != "WORD" or text.upper() in _STRUCTURE_WORDS:
+                raise BVHError(
+                    self.path,
+                    channels_line,
+                    f"joint {name!r}: CHANNELS {count} but {len(channels)} channel names follow",
+                )
+            self.t.position += 1
             channel = _CHANNEL_BY_LOWER.get(text.lower())
             if channel is None:
                 raise BVHError(
                     self.path,
                     channel_line,
-                    f"joint {name!r}: {text!r} is not a channel (expected {int(count_text)} of "
-                    f"{', '.join(CHANNEL_NAMES)})",
+                    f"joint {name!r}: {text!r} is not a channel (expected {count} of {', '.join(CHANNEL_NAMES)})",
                 )
             if channel in channels:
                 raise BVHError(self.path, channel_line, f"joint {name!r}: channel {channel} listed twice")
             channels.append(channel)
-        order = "".join(c[0] for c in channels if c in ROTATION_CHANNELS)
-        if order:
-            check_order(order)
         return tuple(channels)
 
 
@@ -241,17 +276,27 @@ def read_bvh(path: str | os.PathLike) -> Motion:
 def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
     """Parse the contents of a BVH file (bytes or text); ``path`` is only used in error messages."""
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    if b"\0" in raw:
-        raise BVHError(path, None, "binary data (NUL bytes): not a BVH text file")
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        try:
+            raw = raw.decode("utf-16").encode("utf-8")
+        except UnicodeError:
+            pass  # not UTF-16 text after all: found binary below
+    if b"\0" in raw or _CONTROL.search(raw, 0, 4096):
+        raise BVHError(path, None, "binary data (control bytes): not a BVH text file")
     if not raw or raw.isspace():
         raise BVHError(path, None, "the file is empty: expected HIERARCHY")
+    if b"\n" not in raw:
+        raw = raw.replace(b"\r", b"\n")  # old Mac line ends
     match = _MOTION_LINE.search(raw)
     header_lines = _decode(raw[: match.start()] if match else raw).split("\n")
     if match is None:
         first = next((i for i, line in enumerate(header_lines, 1) if line.strip()), 1)
         if header_lines[first - 1].strip().upper() != "HIERARCHY":
             raise BVHError(path, first, f"expected HIERARCHY, found {header_lines[first - 1].strip()[:40]!r}")
-        raise BVHError(path, len(header_lines), "no MOTION section after the hierarchy")
+        # A hierarchy cut short says so; a whole one is followed by nothing.
+        tokens = _Tokens(header_lines, path)
+        _HierarchyParser(tokens).parse()
+        raise BVHError(path, tokens.last_line, "no MOTION section after the hierarchy")
     header_lines.pop()  # the start of the MOTION line
     skeleton = _HierarchyParser(_Tokens(header_lines, path)).parse()
     fps, rows = _parse_motion(raw, match.end(), len(header_lines) + 1, path, skeleton.num_channels)
@@ -259,11 +304,12 @@ def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
 
 
 def _decode(raw: bytes) -> str:
-    """Text of the header: UTF-8, else Latin-1; CR and CRLF line ends read as LF."""
+    """Text of the header: UTF-8 (a byte order mark dropped), else Latin-1; CRLF line ends read as LF."""
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")
+    text = text.removeprefix("\ufeff")  # a byte order mark
     return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
@@ -277,6 +323,8 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
             end = raw.find(b"\n", position)
             end = len(raw) if end < 0 else end
             line, position, line_number = _decode(raw[position:end]), end + 1, line_number + 1
+        if not line.strip():
+            raise BVHError(path, line_number, f"the file ends early: expected '{what}'")
         found = pattern.match(line)
         if found is None:
             raise BVHError(path, line_number, f"expected '{what}', found {line.strip()[:40]!r}")
@@ -290,6 +338,8 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
         raise BVHError(path, time_line, f"expected the frame time in seconds, found {time_text!r}") from None
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise BVHError(path, time_line, f"the frame time must be a positive number of seconds, found {time_text!r}")
+    if not np.isfinite(1.0 / frame_time):
+        raise BVHError(path, time_line, f"the frame time {time_text!r} is too small to give a frame rate")
     if num_channels == 0:
         raise BVHError(path, motion_line, "the hierarchy has no channels, so there is no motion to read")
     rows_raw = raw[position:]
@@ -323,13 +373,6 @@ def _diagnose_rows(rows_text: str, first_line: int, path: str, num_channels: int
         if not values:
             continue
         number = first_line + i
-        if len(values) != num_channels:
-            hint = " (the file looks truncated)" if i == last and len(values) < num_channels else ""
-            raise BVHError(
-                path,
-                number,
-                f"expected {num_channels} values (one per channel of the hierarchy), found {len(values)}{hint}",
-            )
         for k, value in enumerate(values, start=1):
             try:
                 number_value = float(value)
@@ -337,6 +380,13 @@ def _diagnose_rows(rows_text: str, first_line: int, path: str, num_channels: int
                 raise BVHError(path, number, f"value {k} is {value[:40]!r}: expected a number") from None
             if not np.isfinite(number_value):
                 raise BVHError(path, number, f"value {k} is {value!r}: expected a finite number")
+        if len(values) != num_channels:
+            hint = " (the file looks truncated)" if i == last and len(values) < num_channels else ""
+            raise BVHError(
+                path,
+                number,
+                f"expected {num_channels} values (one per channel of the hierarchy), found {len(values)}{hint}",
+            )
 
 
 def _motion_from_channels(skeleton: Skeleton, data: np.ndarray, fps: float) -> Motion:
