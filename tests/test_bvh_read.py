@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from segue import BVHWarning, read_bvh
-from segue.bvh import parse_bvh
+from segue.bvh import fps_from_frame_time, parse_bvh
 
 from .conftest import SHARED, corpus_params
 from .reference import sources_table
@@ -136,8 +136,32 @@ def test_formatting_variants_read_the_same():
 
 def test_frame_time_without_leading_zero():
     motion = parse_bvh(layout_text().replace("0.0333333", ".0083333"))
-    assert motion.fps == 1 / 0.0083333
-    assert motion.frame_time == pytest.approx(0.0083333)
+    assert motion.fps == 120.0
+
+
+@pytest.mark.parametrize(
+    "text, fps",
+    [
+        (".0083333", 120.0),
+        ("0.0083333", 120.0),
+        ("8.3333e-3", 120.0),
+        ("0.033333", 30.0),
+        ("0.0333333", 30.0),
+        ("0.016667", 60.0),
+        ("0.041667", 24.0),
+        ("0.013888888888888888", 72.0),
+        ("0.010000", 100.0),
+        ("0.04", 25.0),
+        ("0.0333667", 1 / 0.0333667),  # NTSC 29.97 fps is not rounded to 30
+        ("0.0417083", 1 / 0.0417083),  # 23.976 fps
+        ("0.03", 1 / 0.03),  # too few digits to say it was rounded: 33.3 fps
+        ("0.00833", 1 / 0.00833),  # differs from 1/120 in its written digits
+    ],
+)
+def test_frame_rate_from_the_frame_time(text, fps):
+    assert fps_from_frame_time(text) == fps
+    motion = parse_bvh(layout_text().replace("0.0333333", text))
+    assert motion.fps == fps
 
 
 @pytest.mark.parametrize("declared", [1, 5, 250])
@@ -255,7 +279,8 @@ def test_corpus_file_matches_its_listing(path):
     rows = re.search(r"but (\d+) data rows", listed_frames)
     assert motion.num_frames == int(rows.group(1) if rows else listed_frames)
     assert bool(caught) == bool(rows)
-    frame_time = float(listing["frame time (fps)"].split()[0])
-    assert motion.frame_time == pytest.approx(frame_time, rel=1e-12)
+    frame_time, fps = re.match(r"(\S+) \((\S+)\)", listing["frame time (fps)"]).groups()
+    assert motion.fps == pytest.approx(float(fps), rel=1e-12)
+    assert motion.frame_time == pytest.approx(float(frame_time), abs=0.5 * 10.0 ** -len(frame_time.split(".")[1]))
     assert motion.source == str(path)
     assert np.allclose(np.linalg.norm(motion.rotations, axis=-1), 1.0)

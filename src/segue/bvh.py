@@ -14,6 +14,9 @@ What is read
   file order); they are written back as several ROOT blocks.
 * LF, CRLF or CR line ends, tabs, blank lines, scientific notation, ``Frame Time: .0083333``; UTF-8 (with or
   without a byte order mark), UTF-16 with a byte order mark, else Latin-1 names.
+* Frame rate: a frame time rounded from a whole rate (``.0083333``, ``0.033333``) is read as that rate (120,
+  30 fps), see :func:`fps_from_frame_time`; the writer writes the shortest frame time that reads back as the
+  motion's rate.
 * Frame count: the rows that follow are the motion. When the ``Frames:`` header disagrees with the number of
   complete rows, a :class:`BVHWarning` says so and the rows are used (a file cut at a row boundary loses
   nothing that is there; a file cut inside a row is an error).
@@ -37,7 +40,7 @@ from .motion import Motion
 from .rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from .skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
 
-__all__ = ["BVHError", "BVHWarning", "read_bvh", "parse_bvh", "write_bvh", "format_bvh"]
+__all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
 
 _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
 _MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t\r]*$", re.MULTILINE | re.IGNORECASE)
@@ -361,7 +364,7 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
             ),
             stacklevel=4,
         )
-    return 1.0 / frame_time, data
+    return fps_from_frame_time(time_text), data
 
 
 def _diagnose_rows(rows_text: str, first_line: int, path: str, num_channels: int) -> None:
@@ -483,14 +486,31 @@ def _number(value: float) -> str:
     return repr(float(value)) if value != 0 else "0.0" if not np.signbit(value) else "-0.0"
 
 
+def fps_from_frame_time(text: str) -> float:
+    """The frame rate of a ``Frame Time`` value: the whole rate it was rounded from, else its inverse.
+
+    Exporters write 1/120 s as ``.0083333`` and 1/30 s as ``0.033333``: with at least four significant
+    digits, a frame time within half a unit of its last digit of ``1/n`` for a whole ``n`` is read as ``n``
+    fps (so 120 → 30 fps keeps every fourth frame exactly); NTSC's ``0.0333667`` stays 29.97 fps.
+    """
+    frame_time = float(text)
+    mantissa = text.strip().lower().split("e")[0].lstrip("+-")
+    digits = mantissa.replace(".", "").lstrip("0")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    exponent = int(text.strip().lower().split("e")[1]) if "e" in text.lower() else 0
+    whole = round(1.0 / frame_time)
+    if len(digits) >= 4 and whole >= 1 and abs(1.0 / whole - frame_time) <= 0.5 * 10.0 ** (exponent - decimals):
+        return float(whole)
+    return 1.0 / frame_time
+
+
 def _frame_time_text(fps: float) -> str:
     """The shortest frame time that reads back as exactly ``fps``."""
-    frame_time = 1.0 / fps
     for digits in range(6, 18):
-        text = f"{frame_time:.{digits}g}"
-        if 1.0 / float(text) == fps:
+        text = f"{1.0 / fps:.{digits}g}"
+        if fps_from_frame_time(text) == fps:
             return text
-    return repr(frame_time)
+    return repr(1.0 / fps)
 
 
 def format_bvh(motion: Motion, precision: int = 6) -> str:
