@@ -93,10 +93,10 @@ class BodyMap:
         spine: joints from just above the pelvis up to the chest (inclusive).
         neck: joints between the chest and the head.
         head: the head joint.
-        head_top: the End Site above the head, or None.
+        head_top: the End Site above the head, or None (also when it sits on the head joint).
         left_leg, right_leg, left_arm, right_arm: the limbs.
-        method: how the parts were found: ``"names"``, ``"geometry"`` or ``"names and geometry"``, with
-            ``" with a mapping"`` when a mapping overrode some.
+        method: how the limbs and head were found: ``"names"``, ``"geometry"``, ``"names and geometry"``,
+            ``"mapping"`` (all given), or one of the first three followed by ``" and a mapping"``.
     """
 
     pelvis: int
@@ -208,7 +208,7 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
     found["head"] = overrides.get("head", _find_head(skeleton, names))
     if found["head"] is None:
         missing["head"] = "head (a joint named like 'Head')"
-    method = "names"
+    method = "names" if len(overrides.keys() & found.keys()) < len(found) else "mapping"
     if missing:
         try:
             geometric = find_by_geometry(skeleton, source if isinstance(source, Motion) else None)
@@ -225,8 +225,8 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
                 "cannot find the body map: the parts found by name and by geometry disagree (two limbs start at "
                 "one joint). Give a mapping file (see docs/skeletons.md)."
             )
-    if overrides:
-        method += " with a mapping"
+    if overrides and method != "mapping":
+        method += " and a mapping"
     legs = (found["left_leg"], found["right_leg"])
     arms = (found["left_arm"], found["right_arm"])
     head = found["head"]
@@ -239,7 +239,7 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
     )
     spine = overrides.get("spine", tuple(skeleton.chain(pelvis, chest)[1:]) if _is_below(skeleton, chest, pelvis) else ())
     neck = overrides.get("neck", tuple(skeleton.chain(chest, head)[1:-1]) if _is_below(skeleton, head, chest) else ())
-    head_top = overrides.get("head_top", _first_end_site(skeleton, head))
+    head_top = overrides.get("head_top", _head_top(skeleton, head))
     return BodyMap(pelvis, chest, tuple(spine), tuple(neck), head, head_top, *legs, *arms, method=method)
 
 
@@ -274,6 +274,15 @@ def _common_ancestor(skeleton: Skeleton, a: int, b: int) -> int:
         if b < 0:
             raise BodyMapError("the limbs do not hang from one body (no common ancestor)")
     return int(b)
+
+
+def _head_top(skeleton: Skeleton, head: int) -> int | None:
+    """The first End Site of the head that lies away from it (Bandai's sits on the head joint: no top)."""
+    scale = np.abs(skeleton.offsets).max(initial=0.0)
+    for site in np.flatnonzero(skeleton.end_site_parents == head):
+        if np.linalg.norm(skeleton.end_site_offsets[site]) > 1e-6 * scale:
+            return skeleton.num_joints + int(site)
+    return None
 
 
 def _first_end_site(skeleton: Skeleton, joint: int) -> int | None:

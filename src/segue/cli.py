@@ -101,14 +101,16 @@ def main(
     """segue: motion transitions with balance control."""
 
 
-def describe(path: Path) -> dict:
-    """The facts ``segue info`` shows about one BVH file."""
+def describe(path: Path, mapping: Path | None = None) -> dict:
+    """The facts ``segue info`` shows about one BVH file (``mapping``: a body-map file, errors not caught)."""
     motion = read_bvh(path)
     skeleton = motion.skeleton
     try:
-        body = find_body_map(skeleton)
+        body = find_body_map(motion, mapping)
         body_error = None
     except BodyMapError as error:
+        if mapping is not None:
+            raise
         body, body_error = None, str(error)
     scene = infer_scene(motion, body)
     orders: dict[str, int] = {}
@@ -136,9 +138,12 @@ def describe(path: Path) -> dict:
 def info(
     files: list[Path] = typer.Argument(..., help="BVH files.", exists=False),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    mapping: Optional[Path] = typer.Option(
+        None, "--map", help="Body-map file (JSON) naming the joints the name rules and geometry get wrong."
+    ),
 ) -> None:
     """Joints, frames, fps, duration, channel orders, up axis, height and units, and the body map."""
-    facts = [describe(path) for path in files]
+    facts = [describe(path, mapping) for path in files]
     if as_json:
         print(json.dumps(facts if len(facts) > 1 else facts[0], indent=2))
         return

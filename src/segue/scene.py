@@ -117,9 +117,11 @@ def infer_scene(
 
     Up is the mean direction from the feet to the head (with a body map), else the axis along which the body
     extends most in most frames, signed so that most joints lie above the root. The floor is the 5th
-    percentile over frames of the lowest foot point; the height the 95th percentile of the top of the head
-    above it (the End Site above the head, or the head joint plus 8 %). Units are guessed from the height
-    (the unit that makes it closest to 1.7 m). ``sample`` frames at most are used, evenly spaced.
+    percentile over frames of the lowest foot point. The height is the stature of the skeleton standing
+    straight (:func:`_stature`), so that every clip of one skeleton gets the same, whether it walks, runs,
+    jumps or sits; without a body map, the body's extent along up where it is tallest (95th percentile over
+    frames). Units are guessed from the height (the unit that makes it closest to 1.7 m). ``sample`` frames
+    at most are used, evenly spaced.
     """
     frames = np.unique(np.linspace(0, motion.num_frames - 1, min(sample, motion.num_frames)).astype(int))
     points = world_positions(motion[frames], end_sites=True)
@@ -142,14 +144,15 @@ def infer_scene(
                         if motion.skeleton.end_site_parents[e] in foot_points]
     else:
         foot_points = list(range(points.shape[1]))
+    lowest = heights[:, foot_points].min(axis=1)  # per frame
     if floor is None:
-        floor = float(np.percentile(heights[:, foot_points].min(axis=1), 5))
+        floor = float(np.percentile(lowest, 5))
     if height is None:
-        if body is not None:
-            top = heights[:, body.head_top] if body.head_top is not None else floor + 1.08 * (heights[:, body.head] - floor)
+        if body is None:
+            # The body's extent along up in the frames where it is tallest (95th percentile).
+            height = float(np.percentile(heights.max(axis=1) - lowest, 95))
         else:
-            top = heights.max(axis=1)
-        height = float(np.percentile(top, 95) - floor)
+            height = _stature(motion, body, points, heights, up_axis, up_sign)
     if not (np.isfinite(height) and height > 0):
         raise ValueError("cannot infer the body height (the skeleton has no extent along the up axis): give it")
     if unit is None:
@@ -158,6 +161,40 @@ def infer_scene(
         raise ValueError(f"unit {unit!r}: expected one of {', '.join(UNITS)}")
     forward = _forward(points[0], body, up_axis, up_sign, motion)
     return Scene(up_axis, up_sign, floor, height, unit, forward)
+
+
+def _stature(motion: Motion, body: BodyMap, points: np.ndarray, heights: np.ndarray, up_axis: int, up_sign: float) -> float:
+    """Standing height (file units) from bone lengths, not from any one pose.
+
+    The chain from the top of the head (the End Site above the head; else the head joint, plus 8 %) down the
+    neck and spine to the pelvis, straightened (the sum of its bone lengths), plus the drop from the pelvis
+    to the hip joints along the spine, plus the mean straightened leg from hip to ankle, plus the ankle's
+    height above the sole (5th percentile over frames of its height above the lowest point of that foot).
+    """
+    skeleton = motion.skeleton
+    parents = np.concatenate((skeleton.parents, skeleton.end_site_parents))
+
+    def straightened(bottom: int, top: int) -> float:
+        length, point = 0.0, top
+        while point != bottom:
+            parent = parents[point]
+            length += float(np.median(np.linalg.norm(points[:, point] - points[:, parent], axis=-1)))
+            point = parent
+        return length
+
+    top = body.head_top if body.head_top is not None else body.head
+    spine = np.asarray(points[:, body.chest] - points[:, body.pelvis], dtype=float)
+    spine /= np.maximum(np.linalg.norm(spine, axis=-1, keepdims=True), 1e-300)
+    legs = body.legs
+    drop = np.mean([np.median(np.einsum("fi,fi->f", points[:, body.pelvis] - points[:, leg.upper], spine)) for leg in legs])
+    leg_length = np.mean([straightened(leg.upper, leg.end) for leg in legs])
+    ankle = []
+    for leg in legs:
+        foot = [leg.end] + ([leg.tip] if leg.tip is not None else [])
+        foot += [skeleton.num_joints + e for e in np.flatnonzero(np.isin(skeleton.end_site_parents, foot))]
+        ankle.append(np.percentile(heights[:, leg.end] - heights[:, foot].min(axis=1), 5))
+    stature = straightened(body.pelvis, top) + max(float(drop), 0.0) + leg_length + float(np.mean(ankle))
+    return stature * (1.08 if body.head_top is None else 1.0)
 
 
 def _forward(points: np.ndarray, body: BodyMap | None, up_axis: int, up_sign: float, motion: Motion) -> np.ndarray:
