@@ -148,7 +148,7 @@ def test_body_map_of_every_shared_skeleton(path):
     if name in NOT_BODIES:
         with pytest.raises(BodyMapError) as caught:
             find_body_map(motion)
-        assert "by name, no left leg" in str(caught.value)
+        assert "by name, no legs, arms or head" in str(caught.value)
         assert NOT_BODIES[name] in str(caught.value)
         assert "docs/skeletons.md" in str(caught.value)
         return

@@ -213,9 +213,14 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
         try:
             geometric = find_by_geometry(skeleton, source if isinstance(source, Motion) else None)
         except BodyMapError as error:
+            by_name = (
+                "no legs, arms or head (joints named like 'LeftUpLeg', 'LeftArm', 'Head')"
+                if len(missing) == len(found)
+                else "no " + "; no ".join(missing.values())
+            )
             raise BodyMapError(
-                "cannot find the body map: by name, no " + "; no ".join(missing.values())
-                + f"; by geometry, {error}. Give a mapping file (see docs/skeletons.md)."
+                f"cannot find the body map: by name, {by_name}; by geometry, {error}. "
+                "Give a mapping file (see docs/skeletons.md)."
             ) from None
         found.update({key: geometric[key] for key in missing})
         method = "geometry" if len(missing) == len(found) else "names and geometry"

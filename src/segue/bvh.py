@@ -359,8 +359,8 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
     if len(data) != declared:
         warnings.warn(
             BVHWarning(
-                f"{path}, line {count_line}: the header says Frames: {declared} but {len(data)} rows follow; "
-                f"using the {len(data)} rows"
+                f"{path}, line {count_line}: the header says Frames: {declared} but "
+                + (f"{len(data)} rows follow; using them" if len(data) > 1 else "1 row follows; using it")
             ),
             stacklevel=4,
         )

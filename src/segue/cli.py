@@ -78,9 +78,9 @@ def parse_frames(text: str | None, count: int) -> slice:
     if len(values) == 1:
         values = [values[0], None if values[0] is None else values[0] + 1]
     frames = slice(*values)
-    start, stop, step = frames.indices(count)
-    if step <= 0:
+    if frames.step is not None and frames.step <= 0:
         raise ValueError(f"frames {text!r}: the step must be positive")
+    start, stop, step = frames.indices(count)
     if not len(range(start, stop, step)):
         raise ValueError(f"frames {text!r}: no frames selected (the clip has frames 0 to {count - 1})")
     return frames
@@ -154,22 +154,34 @@ def info(
         table.add_row("roots", ", ".join(fact["roots"]))
         table.add_row("frames", f"{fact['frames']} at {fact['fps']:.6g} fps ({fact['duration_s']:.2f} s)")
         table.add_row("rotation orders", ", ".join(f"{o}×{n}" for o, n in fact["rotation_orders"].items()))
-        table.add_row("up axis", scene["up"])
-        table.add_row(
-            "height", f"{scene['height']:.4g} file units ≈ {scene['height_m']:.2f} m (unit guess: {scene['unit']})"
-        )
+        table.add_row("up, facing", f"{scene['up']}, facing {direction_name(scene['forward'])} (frame 0)")
         if fact["body_map"]:
+            table.add_row(
+                "height",
+                f"{scene['height']:.4g} file units ≈ {scene['height_m']:.2f} m (unit guess: {scene['unit']}); "
+                f"floor at {scene['floor']:.3g}",
+            )
             body = fact["body_map"]
+            table.add_row("body map", f"found by {body['method']}")
             for part in ("pelvis", "spine", "neck", "head"):
                 value = body[part]
-                table.add_row(part, ", ".join(value) if isinstance(value, list) else str(value))
+                table.add_row(part, (", ".join(value) or "—") if isinstance(value, list) else str(value))
             for limb in ("left_leg", "right_leg", "left_arm", "right_arm"):
                 members = [v for k, v in body[limb].items() if v is not None and k != "girdle"]
                 girdle = body[limb]["girdle"]
                 table.add_row(limb.replace("_", " "), (f"({girdle}) " if girdle else "") + " → ".join(members))
         else:
+            table.add_row("extent", f"{scene['height']:.4g} file units along the up axis (not a body: no unit guess)")
             table.add_row("body map", fact["body_map_error"])
         console.print(table)
+
+
+def direction_name(vector: list[float]) -> str:
+    """``'+Z'`` for a direction within 18° of an axis, else the rounded vector."""
+    axis = max(range(3), key=lambda i: abs(vector[i]))
+    if abs(vector[axis]) >= 0.95:
+        return ("+" if vector[axis] > 0 else "-") + "XYZ"[axis]
+    return "(" + ", ".join(f"{v:.2f}" for v in vector) + ")"
 
 
 @app.command()
@@ -187,7 +199,7 @@ def convert(
     if fps is not None:
         motion = resample(motion, fps)
     write_bvh(motion, output, precision=precision, inputs=(source,))
-    console.print(f"wrote {output}: {motion.num_frames} frames at {motion.fps:.6g} fps")
+    console.print(f"wrote {output}: {motion.num_frames} frames at {motion.fps:.6g} fps", soft_wrap=True)
 
 
 @app.command()
@@ -203,7 +215,8 @@ def demo(
         fact = describe(path)
         console.print(
             f"{path.name}: {fact['joints']} joints, {fact['frames']} frames at {fact['fps']:.6g} fps, "
-            f"up {fact['scene']['up']}, height ≈ {fact['scene']['height_m']:.2f} m"
+            f"up {fact['scene']['up']}, height ≈ {fact['scene']['height_m']:.2f} m",
+            soft_wrap=True,
         )
 
 

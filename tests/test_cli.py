@@ -1,0 +1,196 @@
+"""The command line: info on every shared skeleton, convert, errors as one line with exit code 2, --version."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from segue import __version__, read_bvh
+from segue.bodymap import BodyMapError, find_body_map
+from segue.cli import app, parse_frames
+from segue.data import bundled, bundled_path
+
+from .conftest import corpus_params, shared
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+runner = CliRunner()
+
+
+def segue(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``python -m segue`` in a subprocess, as a user would."""
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    return subprocess.run(
+        [sys.executable, "-m", "segue", *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=120
+    )
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_info_json_has_the_facts(path):
+    result = runner.invoke(app, ["info", str(path), "--json"])
+    assert result.exit_code == 0, result.stderr
+    facts = json.loads(result.stdout)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = read_bvh(path)
+    skeleton = motion.skeleton
+    assert facts["file"] == str(path)
+    assert facts["joints"] == skeleton.num_joints and facts["end_sites"] == skeleton.num_end_sites
+    assert facts["channels"] == skeleton.num_channels
+    assert facts["frames"] == motion.num_frames and facts["fps"] == motion.fps
+    assert facts["duration_s"] == pytest.approx((motion.num_frames - 1) / motion.fps)
+    assert facts["roots"] == [skeleton.names[r] for r in skeleton.roots]
+    assert sum(facts["rotation_orders"].values()) == skeleton.num_joints
+    assert facts["scene"]["up"] in {"+X", "-X", "+Y", "-Y", "+Z", "-Z"}
+    assert facts["scene"]["height"] > 0
+    try:
+        body = find_body_map(motion)
+    except BodyMapError as error:
+        assert facts["body_map"] is None and facts["body_map_error"] == str(error)
+    else:
+        assert facts["body_map"] == body.named(skeleton) and facts["body_map_error"] is None
+
+
+def test_info_table_is_readable():
+    path = bundled_path("cmu-cgspeed__01_01")
+    result = runner.invoke(app, ["info", str(path)], env={"COLUMNS": "120"})
+    assert result.exit_code == 0
+    text = result.stdout
+    for expected in (
+        "31 (7 End Sites, 96 channels)",
+        "2752 at 120 fps (22.93 s)",
+        "ZYX×31",
+        "+Y, facing +Z",
+        "unit guess: cmu",
+        "found by names",
+        "LeftUpLeg → LeftLeg → LeftFoot → LeftToeBase",
+        "(LeftShoulder) LeftArm → LeftForeArm → LeftHand",
+    ):
+        assert expected in text, expected
+
+
+def test_info_of_several_files_is_a_json_list():
+    paths = [str(p) for p in bundled()[:2]]
+    facts = json.loads(runner.invoke(app, ["info", *paths, "--json"]).stdout)
+    assert [f["file"] for f in facts] == paths
+
+
+def test_info_with_a_mapping_file(tmp_path):
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"head": "Neck1"}))
+    result = runner.invoke(app, ["info", str(bundled_path("cmu-cgspeed__walk")), "--json", "--map", str(mapping)])
+    facts = json.loads(result.stdout)
+    assert facts["body_map"]["head"] == "Neck1"
+    assert facts["body_map"]["method"] == "names and a mapping"
+    mapping.write_text(json.dumps({"head": "Kopf"}))
+    result = runner.invoke(app, ["info", str(bundled_path("cmu-cgspeed__walk")), "--map", str(mapping)])
+    assert result.exit_code == 2
+    assert "no joint named 'Kopf'" in result.stderr
+
+
+def test_convert_trims_resamples_and_sets_precision(tmp_path):
+    source = bundled_path("cmu-cgspeed__01_01")
+    out = tmp_path / "out.bvh"
+    result = runner.invoke(app, ["convert", str(source), "-o", str(out), "--frames", "100:501", "--fps", "30", "--precision", "3"])
+    assert result.exit_code == 0, result.stderr
+    assert f"wrote {out}: 101 frames at 30 fps" in result.stdout
+    original, converted = read_bvh(source), read_bvh(out)
+    assert converted.num_frames == 101 and converted.fps == 30.0
+    assert converted.skeleton.channels == original.skeleton.channels
+    rows = out.read_text().split("Frame Time:")[1].splitlines()[1:]
+    assert all(len(value.split(".")[1]) == 3 for value in rows[0].split())
+    # Kept frames are every fourth of 100..500; positions to the 3 decimals written.
+    assert np.abs(converted.translations[:, 0] - original.translations[100:501:4, 0]).max() <= 5e-4 + 1e-12
+
+
+def test_convert_with_a_step_and_negative_frames(tmp_path):
+    out = tmp_path / "tail.bvh"
+    result = runner.invoke(app, ["convert", str(bundled_path("games105__walk60")), "-o", str(out), "--frames", "-20::2"])
+    assert result.exit_code == 0, result.stderr
+    assert read_bvh(out).num_frames == 10
+
+
+def one_line_error(result: subprocess.CompletedProcess) -> str:
+    assert result.returncode == 2, (result.stdout, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    assert lines[0].startswith("segue: error: ")
+    return lines[0]
+
+
+def test_bad_input_gives_one_line_and_exit_code_2(tmp_path):
+    clip = tmp_path / "clip.bvh"
+    clip.write_bytes(bundled_path("games105__walk60").read_bytes())
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n}\n")
+    cases = {
+        "malformed": (["info", str(bad)], "bad.bvh, line 5: expected an OFFSET value of joint 'Hips', found '}'"),
+        "missing file": (["info", str(tmp_path / "absent.bvh")], "absent.bvh: cannot read the file"),
+        "folder": (["info", str(tmp_path)], "cannot read the file"),
+        "output is input": (["convert", str(clip), "-o", str(clip)], "refusing to overwrite the input file"),
+        "bad frames": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "ten:20"], "frames 'ten:20': expected whole numbers"),
+        "no frames": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "500:600"], "no frames selected (the clip has frames 0 to 181)"),
+        "zero step": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "0:10:0"], "the step must be positive"),
+        "bad fps": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--fps", "0"], "fps must be a positive number"),
+        "bad precision": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--precision", "40"], "precision must be between 0 and 17"),
+        "missing folder": (["convert", str(clip), "-o", str(tmp_path / "no" / "o.bvh")], "does not exist"),
+    }
+    for name, (args, phrase) in cases.items():
+        line = one_line_error(segue(*args))
+        assert phrase in line, (name, line)
+    assert clip.read_bytes() == bundled_path("games105__walk60").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.bvh", "clip.bvh"]
+
+
+def test_shared_malformed_file_on_the_command_line():
+    line = one_line_error(segue("info", str(shared("odd/rgbd__head_malformed.bvh"))))
+    assert "rgbd__head_malformed.bvh, line 7: a second OFFSET line in joint 'head'" in line
+
+
+def test_warnings_are_one_line_each(tmp_path):
+    text = bundled_path("games105__walk60").read_text().replace("Frames: 182", "Frames: 200")
+    clip = tmp_path / "clip.bvh"
+    clip.write_text(text)
+    line = text.splitlines().index("Frames: 200") + 1
+    result = segue("info", str(clip), "--json")
+    assert result.returncode == 0
+    assert result.stderr.strip().splitlines() == [
+        f"segue: warning: {clip}, line {line}: the header says Frames: 200 but 182 rows follow; using them"
+    ]
+    assert json.loads(result.stdout)["frames"] == 182
+
+
+def test_version():
+    result = segue("--version")
+    assert result.returncode == 0
+    assert result.stdout.strip() == f"segue {__version__}"
+
+
+def test_demo_shows_the_bundled_clips(tmp_path):
+    result = runner.invoke(app, ["demo", "-o", str(tmp_path / "demo")])
+    assert result.exit_code == 0, result.stderr
+    for path in bundled():
+        assert path.name in result.stdout
+    assert (tmp_path / "demo").is_dir()
+
+
+def test_no_arguments_shows_help():
+    result = runner.invoke(app, [])
+    assert "info" in result.stdout and "convert" in result.stdout
+
+
+def test_parse_frames():
+    """``--frames`` takes what Python slicing takes."""
+    assert parse_frames("5", 10) == slice(5, 6)
+    assert parse_frames(":3", 10) == slice(None, 3)
+    assert list(range(10))[parse_frames("-3:", 10)] == [7, 8, 9]
+    with pytest.raises(ValueError, match="expected A:B or A:B:STEP"):
+        parse_frames("1:2:3:4", 10)
