@@ -272,7 +272,7 @@ def test_mapping_file_from_the_docs(tmp_path):
     mapping = tmp_path / "german_rig.json"
     mapping.write_text(json.dumps(mapping_from_docs()))
     body = find_body_map(german.skeleton, mapping)
-    assert body.method == "mapping"
+    assert body.method == "a mapping"
     for limb in LIMBS:
         assert asdict(body.limb(limb)) == asdict(reference.limb(limb))
     assert (body.head, body.pelvis, body.chest, body.spine, body.neck) == (

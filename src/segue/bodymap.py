@@ -95,8 +95,8 @@ class BodyMap:
         head: the head joint.
         head_top: the End Site above the head, or None (also when it sits on the head joint).
         left_leg, right_leg, left_arm, right_arm: the limbs.
-        method: how the limbs and head were found: ``"names"``, ``"geometry"``, ``"names and geometry"``,
-            ``"mapping"`` (all given), or one of the first three followed by ``" and a mapping"``.
+        method: how the limbs and the head were found: ``"names"``, ``"geometry"``, ``"a mapping"`` or
+            several of them joined by ``" and "`` (e.g. ``"names and geometry"``).
     """
 
     pelvis: int
@@ -208,7 +208,7 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
     found["head"] = overrides.get("head", _find_head(skeleton, names))
     if found["head"] is None:
         missing["head"] = "head (a joint named like 'Head')"
-    method = "names" if len(overrides.keys() & found.keys()) < len(found) else "mapping"
+    source_of = {key: "a mapping" if key in overrides else "names" for key in found}
     if missing:
         try:
             geometric = find_by_geometry(skeleton, source if isinstance(source, Motion) else None)
@@ -223,15 +223,14 @@ def find_body_map(source: Skeleton | Motion, mapping: dict | str | os.PathLike |
                 "Give a mapping file (see docs/skeletons.md)."
             ) from None
         found.update({key: geometric[key] for key in missing})
-        method = "geometry" if len(missing) == len(found) else "names and geometry"
+        source_of.update({key: "geometry" for key in missing})
         uppers = [found[limb].upper for limb in LIMBS]
         if len(set(uppers)) < len(uppers):
             raise BodyMapError(
                 "cannot find the body map: the parts found by name and by geometry disagree (two limbs start at "
                 "one joint). Give a mapping file (see docs/skeletons.md)."
             )
-    if overrides and method != "mapping":
-        method += " and a mapping"
+    method = " and ".join(kind for kind in ("names", "geometry", "a mapping") if kind in source_of.values())
     legs = (found["left_leg"], found["right_leg"])
     arms = (found["left_arm"], found["right_arm"])
     head = found["head"]
@@ -536,21 +535,21 @@ class _Tree:
     def limb(self, top: int, arm: bool) -> Limb:
         """The upper, middle and end points of the limb whose chain starts at ``top`` (see find_by_geometry)."""
         path = self.main_path(top)
-        branches = [self.branches(path, i) for i in range(len(path))]
+        branching = [self.branches(path, i) for i in range(len(path))]
         splits = []
         for upper, middle, end in combinations(range(len(path)), 3):
             if path[middle] >= self.joints or self.bone[path[upper]] <= 1e-6 * self.scale:
                 continue
             if max(self.deviation(path, upper, middle), self.deviation(path, middle, end)) > STRAIGHT:
                 continue
-            if any(branches[upper + 1 : middle]) or any(branches[middle + 1 : end]):
+            if any(branching[upper + 1 : middle]) or any(branching[middle + 1 : end]):
                 continue  # a stretch runs through the hand (fingers branch off), not along one limb segment
             lengths = [
                 float(np.median(np.linalg.norm(self.points[:, path[b]] - self.points[:, path[a]], axis=-1)))
                 for a, b in ((upper, middle), (middle, end))
             ]
             # Long and even: the shorter stretch times the evenness (shorter / longer). Ties (joints at one
-            # place) go to the lower upper joint and the higher middle and end.
+            # place) go to the upper joint farthest down the chain and the middle and end nearest it.
             splits.append((min(lengths) ** 2 / max(max(lengths), 1e-300), upper, -middle, -end))
         if not splits:
             raise BodyMapError(
@@ -568,6 +567,7 @@ class _Tree:
         return Limb(path[upper], path[middle], end_point, path[end + 1] if end + 1 < len(path) else None)
 
     def subtree(self, point: int) -> list[int]:
+        """``point`` and every point below it."""
         found, todo = [], [point]
         while todo:
             found.append(todo.pop())
@@ -599,7 +599,7 @@ class _Tree:
         return self.points[:, [limb.upper, limb.middle, limb.end]].mean(axis=1)
 
     def left_direction(self, pelvis: int, chest: int, legs: list[Limb]) -> np.ndarray:
-        """Per frame, the body's left ``(S, 3)``: up (pelvis to chest) × forward (toes, else knees)."""
+        """Per frame, the body's left ``(S, 3)``: up (pelvis to chest) × forward (knees, else toes)."""
         up = self.points[:, chest] - self.points[:, pelvis]
         up /= np.maximum(np.linalg.norm(up, axis=-1, keepdims=True), 1e-300)
 
