@@ -491,6 +491,16 @@ def test_frames_mask_solves_only_those_frames():
         assert not result.unreachable[::2].any()
 
 
+def test_an_empty_frames_mask_changes_nothing():
+    motion = load("games105__walk60.bvh")
+    limb = find_body_map(motion.skeleton).left_leg
+    chain = limb_chain(motion.skeleton, limb)
+    targets = np.full((motion.num_frames, 3), np.nan)  # never read: no frame is solved
+    result = solve_limb(motion, chain, targets, frames=np.zeros(motion.num_frames, dtype=bool))
+    assert np.array_equal(result.motion.rotations, motion.rotations)
+    assert not result.unreachable.any() and not result.limits_violated.any()
+
+
 # --- degenerate cases --------------------------------------------------------------------------------------
 
 

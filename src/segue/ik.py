@@ -871,7 +871,7 @@ def _checked(values, shape: tuple[int, ...], what: str, frames: np.ndarray) -> n
     values = np.asarray(values, dtype=float)
     if values.shape != shape:
         raise ValueError(f"{what} must be shaped {shape}, got {values.shape}")
-    finite = np.isfinite(values[frames].reshape(len(frames), -1)).all(axis=1)
+    finite = np.isfinite(values[frames]).all(axis=tuple(range(1, values.ndim)))
     if not finite.all():
         frame = int(frames[np.argmin(finite)])
         raise ValueError(f"{what}: frame {frame} is not finite ({values[frame]})")
