@@ -26,7 +26,6 @@ import io
 import os
 import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 
@@ -40,6 +39,8 @@ __all__ = ["BVHError", "BVHWarning", "read_bvh", "parse_bvh", "write_bvh", "form
 _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
 _MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t\r]*$", re.MULTILINE | re.IGNORECASE)
 _FRAMES = re.compile(r"^\s*Frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
+_NOT_SPACE = re.compile(rb"\S")
+_HEAD_BYTES = 1 << 16  # read at first: more than the header of most files
 _FRAME_TIME = re.compile(r"^\s*Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
 
@@ -231,22 +232,32 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     """Read a BVH file into a :class:`~segue.motion.Motion` (raises :class:`BVHError` if malformed)."""
     path = os.fspath(path)
     try:
-        raw = Path(path).read_bytes()
+        with open(path, "rb") as stream:
+            motion = _parse(stream, path)
     except OSError as error:
         raise BVHError(path, None, f"cannot read the file ({error.strerror or error})") from None
-    motion = parse_bvh(raw, path)
     return Motion(motion.skeleton, motion.rotations, motion.translations, motion.fps, source=path)
 
 
 def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
     """Parse the contents of a BVH file (bytes or text); ``path`` is only used in error messages."""
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    if b"\0" in raw:
+    return _parse(io.BytesIO(raw), path)
+
+
+def _parse(stream: io.BufferedIOBase, path: str) -> Motion:
+    """Parse a BVH file from a binary stream positioned at its start.
+
+    Only the header is held as bytes; the motion rows go from the stream straight into ``np.loadtxt`` (a
+    copy of the rows would be fresh memory, which is slow to touch).
+    """
+    head = _read_head(stream)
+    if b"\0" in head:
         raise BVHError(path, None, "binary data (NUL bytes): not a BVH text file")
-    if not raw or raw.isspace():
+    if not head or head.isspace():
         raise BVHError(path, None, "the file is empty: expected HIERARCHY")
-    match = _MOTION_LINE.search(raw)
-    header_lines = _decode(raw[: match.start()] if match else raw).split("\n")
+    match = _MOTION_LINE.search(head)
+    header_lines = _decode(head[: match.start()] if match else head).split("\n")
     if match is None:
         first = next((i for i, line in enumerate(header_lines, 1) if line.strip()), 1)
         if header_lines[first - 1].strip().upper() != "HIERARCHY":
@@ -254,8 +265,27 @@ def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
         raise BVHError(path, len(header_lines), "no MOTION section after the hierarchy")
     header_lines.pop()  # the start of the MOTION line
     skeleton = _HierarchyParser(_Tokens(header_lines, path)).parse()
-    fps, rows = _parse_motion(raw, match.end(), len(header_lines) + 1, path, skeleton.num_channels)
+    fps, rows = _parse_motion(head, stream, match.end(), len(header_lines) + 1, path, skeleton.num_channels)
     return _motion_from_channels(skeleton, rows, fps)
+
+
+def _read_head(stream: io.BufferedIOBase) -> bytes:
+    """The first bytes of a BVH stream: through the MOTION line, the two lines after it and the start of the
+    first motion row (or the whole stream, if it ends before)."""
+    head = stream.read(_HEAD_BYTES)
+    while True:
+        match = _MOTION_LINE.search(head)
+        if match is not None:
+            position, lines = match.end(), 0
+            while lines < 2 and (end := head.find(b"\n", position)) >= 0:
+                lines += bool(head[position:end].strip())
+                position = end + 1
+            if lines == 2 and _NOT_SPACE.search(head, position) is not None:
+                return head
+        more = stream.read(max(len(head), _HEAD_BYTES))
+        if not more:
+            return head
+        head += more
 
 
 def _decode(raw: bytes) -> str:
@@ -267,8 +297,13 @@ def _decode(raw: bytes) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
-def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_channels: int) -> tuple[float, np.ndarray]:
-    """The fps and the motion rows ``(F, C)`` of a file whose MOTION line ends at byte ``start``."""
+def _parse_motion(
+    raw: bytes, stream: io.BufferedIOBase, start: int, motion_line: int, path: str, num_channels: int
+) -> tuple[float, np.ndarray]:
+    """The fps and the motion rows ``(F, C)`` of a file whose MOTION line ends at byte ``start``.
+
+    ``raw`` is the head of the file (:func:`_read_head`), ``stream`` the whole file.
+    """
     position, line_number = raw.find(b"\n", start) + 1 or len(raw), motion_line
     header = []
     for pattern, what in ((_FRAMES, "Frames: <count>"), (_FRAME_TIME, "Frame Time: <seconds>")):
@@ -292,16 +327,20 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
         raise BVHError(path, time_line, f"the frame time must be a positive number of seconds, found {time_text!r}")
     if num_channels == 0:
         raise BVHError(path, motion_line, "the hierarchy has no channels, so there is no motion to read")
-    rows_raw = raw[position:]
     declared = int(count_text)
-    if not rows_raw or rows_raw.isspace():
+    if _NOT_SPACE.search(raw, position) is None:
         raise BVHError(path, line_number, f"no motion rows after the header (it says Frames: {declared})")
+    stream.seek(position)
     try:
-        data = np.loadtxt(io.BytesIO(rows_raw), dtype=float, ndmin=2, comments=None)
+        data = np.loadtxt(stream, dtype=float, ndmin=2, comments=None)
     except ValueError:
         data = None
     if data is None or data.shape[1] != num_channels or not np.isfinite(data).all():
-        _diagnose_rows(_decode(rows_raw), line_number + 1, path, num_channels)
+        stream.seek(position)
+        rows = stream.read()
+        if b"\0" in rows:
+            raise BVHError(path, None, "binary data (NUL bytes): not a BVH text file")
+        _diagnose_rows(_decode(rows), line_number + 1, path, num_channels)
         raise BVHError(path, line_number + 1, "the motion rows could not be read as numbers")
     if len(data) != declared:
         warnings.warn(
@@ -346,36 +385,55 @@ def _motion_from_channels(skeleton: Skeleton, data: np.ndarray, fps: float) -> M
     translations = np.empty((frames, joints, 3))
     translations[:] = skeleton.offsets
     rotations = np.empty((frames, joints, 4))
-    fixed = [j for j in range(joints) if not skeleton.rotation_order(j)]
-    rotations[:, fixed] = (1.0, 0.0, 0.0, 0.0)
+    # An angle that is zero in every frame rotates by nothing: its axis is left out of the joint's order
+    # (its factor is exactly the identity, so no component changes beyond the sign of a zero; the axes left
+    # are distinct, since a joint lists each channel once).
+    moving = data[:16].any(axis=0)
+    still = np.flatnonzero(~moving)  # only these need a look at every frame
+    moving[still] = data[:, still].any(axis=0)
+    identity = []
     position_columns, position_joints, position_axes = [], [], []
     by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
     for j, channels in enumerate(skeleton.channels):
         start = skeleton.channel_starts[j]
-        rotation_columns = []
+        rotation_columns, order = [], ""
         for k, channel in enumerate(channels):
             if channel in ROTATION_CHANNELS:
                 rotation_columns.append(start + k)
+                order += channel[0]
             else:
                 position_columns.append(start + k)
                 position_joints.append(j)
                 position_axes.append("XYZ".index(channel[0]))
-        if rotation_columns:
-            group = by_order.setdefault(skeleton.rotation_order(j), ([], []))
-            group[0].append(j)
-            group[1].append(rotation_columns)
+        kept = [(column, axis) for column, axis in zip(rotation_columns, order) if moving[column]]
+        rotation_columns, order = [column for column, _ in kept], "".join(axis for _, axis in kept)
+        if not rotation_columns:
+            identity.append(j)
+            continue
+        group = by_order.setdefault(order, ([], []))
+        group[0].append(j)
+        group[1].append(rotation_columns)
+    rotations[:, identity] = (1.0, 0.0, 0.0, 0.0)
     translations[:, position_joints, position_axes] = data[:, position_columns]
     # Convert a block of frames at a time: the temporaries stay in cache (about twice as fast on long clips).
     block = max(64, 8192 // joints)
     for order, (group_joints, columns) in by_order.items():
-        columns = np.array(columns)
-        contiguous = group_joints == list(range(group_joints[0], group_joints[-1] + 1))
-        target = slice(group_joints[0], group_joints[-1] + 1) if contiguous else group_joints
+        target = _index(group_joints)
+        axis_columns = [_index([joint_columns[n] for joint_columns in columns]) for n in range(len(order))]
         for first in range(0, frames, block):
             rows = slice(first, first + block)
-            components = euler_components([data[rows, columns[:, n]] for n in range(len(order))], order)
-            rotations[rows, target] = np.stack(components, axis=-1)
+            components = euler_components([data[rows, axis] for axis in axis_columns], order)
+            for k, component in enumerate(components):
+                rotations[rows, target, k] = component
     return Motion(skeleton, rotations, translations, fps)
+
+
+def _index(indices: list[int]) -> slice | list[int]:
+    """``indices`` as a slice when they are evenly spaced (a view instead of a copy), else as they are."""
+    step = indices[1] - indices[0] if len(indices) > 1 else 1
+    if step > 0 and indices == list(range(indices[0], indices[-1] + 1, step)):
+        return slice(indices[0], indices[-1] + 1, step)
+    return indices
 
 
 def channel_values(motion: Motion) -> np.ndarray:

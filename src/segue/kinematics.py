@@ -29,21 +29,22 @@ def forward_kinematics(
     lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
     joints = skeleton.num_joints
     # Component-first, joint-major copies (J, 4, N): every component of a joint is one contiguous array, so
-    # the loop over joints runs on long vectors.
-    local_rot = np.ascontiguousarray(np.broadcast_to(rotations, lead + (joints, 4)).reshape(-1, joints, 4).transpose(1, 2, 0))
-    local_pos = np.ascontiguousarray(
-        np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3).transpose(1, 2, 0)
+    # the loop over joints runs on long vectors. The loop turns them into world values in place (a joint's
+    # local value is read only when its own world value is computed, after its parent's), so the only
+    # fresh memory is these copies and the results: each new page costs about a microsecond on first touch.
+    # np.array always copies: the inputs are never written to, whatever their layout.
+    world_rot = np.array(
+        np.broadcast_to(rotations, lead + (joints, 4)).reshape(-1, joints, 4).transpose(1, 2, 0), order="C"
     )
-    world_rot = np.empty_like(local_rot)
-    world_pos = np.empty_like(local_pos)
+    world_pos = np.array(
+        np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3).transpose(1, 2, 0), order="C"
+    )
     for j, parent in enumerate(skeleton.parents):
         if parent < 0:
-            world_rot[j] = local_rot[j]
-            world_pos[j] = local_pos[j]
-            continue
+            continue  # a root's world values are its local values
         parent_rot = tuple(world_rot[parent])
-        world_rot[j] = mul_components(parent_rot, tuple(local_rot[j]))
-        offset = rotate_components(parent_rot, tuple(local_pos[j]))
+        offset = rotate_components(parent_rot, tuple(world_pos[j]))
+        world_rot[j] = mul_components(parent_rot, tuple(world_rot[j]))
         np.add(world_pos[parent], offset, out=world_pos[j])
     world_rot = np.ascontiguousarray(world_rot.transpose(2, 0, 1)).reshape(lead + (joints, 4))
     world_pos = np.ascontiguousarray(world_pos.transpose(2, 0, 1)).reshape(lead + (joints, 3))

@@ -123,17 +123,17 @@ def quat_from_euler(angles: np.ndarray, order: str, degrees: bool = True) -> np.
 def _cos_sin_half(angle: np.ndarray, degrees: bool) -> tuple[np.ndarray, np.ndarray]:
     """``cos(angle / 2)`` and ``sin(angle / 2)`` from one ``tan(angle / 4)`` (one transcendental call, not two).
 
-    With ``t = tan(angle / 4)``: ``cos(angle / 2) = (1 - t²) / (1 + t²)``, ``sin(angle / 2) = 2t / (1 + t²)``;
-    angles are first reduced to one period of the quaternion (720°), so ``|angle / 4| <= 90°``.
+    With ``t = tan(angle / 4)`` and ``k = 2 / (1 + t²)``: ``cos(angle / 2) = (1 - t²) / (1 + t²) = k - 1``,
+    ``sin(angle / 2) = 2t / (1 + t²) = t k``; angles are first reduced to one period of the quaternion (720°),
+    so ``|angle / 4| <= 90°``.
     """
     period = 720.0 if degrees else 4.0 * np.pi
     angle = np.asarray(angle, dtype=float)
-    if angle.size and np.abs(angle).max() >= period / 2:
+    if angle.size and (angle.max() >= period / 2 or angle.min() <= -period / 2):
         angle = np.remainder(angle + period / 2, period) - period / 2
     t = np.tan(angle * (np.pi / period))
-    t2 = t * t
-    inverse = 1.0 / (1.0 + t2)
-    return (1.0 - t2) * inverse, (2.0 * t) * inverse
+    k = 2.0 / (1.0 + t * t)
+    return k - 1.0, t * k
 
 
 def euler_components(angles: list[np.ndarray], order: str, degrees: bool = True) -> tuple[np.ndarray, ...]:

@@ -1,0 +1,37 @@
+"""The benchmark harness: section discovery, the document's sections kept across partial runs, interleaving.
+
+Nothing here is timed (speed is measured by ``python -m benchmarks`` itself).
+"""
+
+from __future__ import annotations
+
+import benchmarks
+from benchmarks.__main__ import discover, parse_sections, render
+
+
+def test_sections_are_found_by_module_name_load_first():
+    names = discover()
+    assert names[0] == "load"
+    assert all((benchmarks.REPO / "benchmarks" / f"bench_{name}.py").is_file() for name in names)
+
+
+def test_a_partial_run_keeps_the_other_sections():
+    sections = {"load": "## Load\n\nold table\n", "ik": "## IK\n\nik table\n"}
+    document = render(["load", "ik"], sections)
+    assert document.startswith("# Benchmarks\n") and "## Machine" in document
+    assert parse_sections(document) == sections
+    updated = parse_sections(document) | {"ik": "## IK\n\nnew table\n"}
+    again = parse_sections(render(["load", "ik"], updated))
+    assert again == {"load": "## Load\n\nold table\n", "ik": "## IK\n\nnew table\n"}
+
+
+def test_compare_interleaves_rounds_and_stops_slow_cases_after_their_budget():
+    calls: list[str] = []
+    cases = {name: (lambda name=name: calls.append(name)) for name in ("a", "b", "c")}
+    timings = benchmarks.compare(cases, rounds=4, budget=float("inf"))
+    assert calls[:3] == ["a", "b", "c"]  # the untimed first call of each
+    assert calls[3:] == ["a", "b", "c", "b", "c", "a", "c", "a", "b", "a", "b", "c"]
+    assert all(timing.runs == 4 for timing in timings.values())
+    calls.clear()
+    timings = benchmarks.compare(cases, rounds=10, budget=0.0, min_runs=3)
+    assert all(timing.runs == 3 for timing in timings.values()) and len(calls) == 3 + 9
