@@ -385,55 +385,38 @@ def _motion_from_channels(skeleton: Skeleton, data: np.ndarray, fps: float) -> M
     translations = np.empty((frames, joints, 3))
     translations[:] = skeleton.offsets
     rotations = np.empty((frames, joints, 4))
-    # An angle that is zero in every frame rotates by nothing: its axis is left out of the joint's order
-    # (its factor is exactly the identity, so no component changes beyond the sign of a zero; the axes left
-    # are distinct, since a joint lists each channel once).
-    moving = data[:16].any(axis=0)
-    still = np.flatnonzero(~moving)  # only these need a look at every frame
-    moving[still] = data[:, still].any(axis=0)
-    identity = []
+    fixed = [j for j in range(joints) if not skeleton.rotation_order(j)]
+    rotations[:, fixed] = (1.0, 0.0, 0.0, 0.0)
     position_columns, position_joints, position_axes = [], [], []
     by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
     for j, channels in enumerate(skeleton.channels):
         start = skeleton.channel_starts[j]
-        rotation_columns, order = [], ""
+        rotation_columns = []
         for k, channel in enumerate(channels):
             if channel in ROTATION_CHANNELS:
                 rotation_columns.append(start + k)
-                order += channel[0]
             else:
                 position_columns.append(start + k)
                 position_joints.append(j)
                 position_axes.append("XYZ".index(channel[0]))
-        kept = [(column, axis) for column, axis in zip(rotation_columns, order) if moving[column]]
-        rotation_columns, order = [column for column, _ in kept], "".join(axis for _, axis in kept)
-        if not rotation_columns:
-            identity.append(j)
-            continue
-        group = by_order.setdefault(order, ([], []))
-        group[0].append(j)
-        group[1].append(rotation_columns)
-    rotations[:, identity] = (1.0, 0.0, 0.0, 0.0)
+        if rotation_columns:
+            group = by_order.setdefault(skeleton.rotation_order(j), ([], []))
+            group[0].append(j)
+            group[1].append(rotation_columns)
     translations[:, position_joints, position_axes] = data[:, position_columns]
     # Convert a block of frames at a time: the temporaries stay in cache (about twice as fast on long clips).
-    block = max(64, 8192 // joints)
     for order, (group_joints, columns) in by_order.items():
-        target = _index(group_joints)
-        axis_columns = [_index([joint_columns[n] for joint_columns in columns]) for n in range(len(order))]
+        block = max(64, 8192 // len(group_joints))
+        contiguous = group_joints == list(range(group_joints[0], group_joints[-1] + 1))
+        target = slice(group_joints[0], group_joints[-1] + 1) if contiguous else group_joints
+        columns = np.array(columns).T  # (axes, joints)
         for first in range(0, frames, block):
             rows = slice(first, first + block)
-            components = euler_components([data[rows, axis] for axis in axis_columns], order)
+            angles = data[rows][:, columns]  # one gather: (frames, axes, joints)
+            components = euler_components([angles[:, n] for n in range(len(order))], order)
             for k, component in enumerate(components):
                 rotations[rows, target, k] = component
     return Motion(skeleton, rotations, translations, fps)
-
-
-def _index(indices: list[int]) -> slice | list[int]:
-    """``indices`` as a slice when they are evenly spaced (a view instead of a copy), else as they are."""
-    step = indices[1] - indices[0] if len(indices) > 1 else 1
-    if step > 0 and indices == list(range(indices[0], indices[-1] + 1, step)):
-        return slice(indices[0], indices[-1] + 1, step)
-    return indices
 
 
 def channel_values(motion: Motion) -> np.ndarray:
