@@ -2,7 +2,8 @@
 
 Without names every ``benchmarks/bench_*.py`` runs and ``docs/benchmarks.md`` is written anew. With names
 (``load`` for ``bench_load.py``) only those run, and their sections replace the same sections of the
-existing document; the other sections are kept as they were (each section says when it was run).
+existing document; the other sections are kept as they were (each section says when it was run), also
+those whose module is not in this tree.
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ def discover() -> list[str]:
     The order is each module's ``ORDER`` (default 100), then the name. A module that fails to import keeps
     its place by name; its error is reported when it runs.
     """
-    names = [info.name[len("bench_") :] for info in pkgutil.iter_modules(benchmarks.__path__)
-             if info.name.startswith("bench_")]
+    names = [
+        info.name[len("bench_") :]
+        for info in pkgutil.iter_modules(benchmarks.__path__)
+        if info.name.startswith("bench_")
+    ]
 
     def position(name: str) -> tuple[int, str]:
         try:
@@ -95,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"no benchmark {', '.join(unknown)} (have: {', '.join(order)})")
     chosen = args.names or order
     sections = parse_sections(args.output.read_text()) if args.names and args.output.exists() else {}
+    order += [name for name in sections if name not in order]  # a partial run keeps every section it found
     failed = []
     for name in chosen:
         print(f"running {name} ...", file=sys.stderr, flush=True)

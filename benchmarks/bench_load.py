@@ -23,9 +23,9 @@ import contextlib
 import io
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -40,14 +40,24 @@ LOAD_GOAL = 1.5  # segue's load time at most this times np.loadtxt on the MOTION
 FK_GOAL = 0.5  # segue's FK time at most this times the fastest peer's FK (issue 2)
 AGREE = 1e-4  # positions within this many body heights count as the same result (peers in float32 reach ~1e-6)
 NOTES = (
-    "pymotion's README passes the skeleton offsets to `fk`, which drops position channels below the root; "
-    "here its per-frame local positions go in instead (its `fk` takes them), so that it computes the same "
-    "thing as the others.",
-    "fairmotion adds position channels to the OFFSET, where segue lets them replace it: on Bandai, whose Hips carries the body's motion in position channels below a `joint_Root`, "
-    "its joints land elsewhere.",
-    "pybvh refuses position channels below the root (so every Bandai clip); bvhtools splits header lines on "
-    "single spaces and fails on Bandai's `Frames:<tab>1901`.",
+    (
+        "pymotion's README passes the skeleton offsets to `fk`, which drops position channels below the root; "
+        "here its per-frame local positions go in instead (its `fk` takes them), so that it computes the same "
+        "thing as the others."
+    ),
+    (
+        "fairmotion adds position channels to the OFFSET, where segue lets them replace it: on Bandai, whose "
+        "Hips carries the body's motion in position channels below a `joint_Root`, its joints land elsewhere."
+    ),
+    (
+        "pybvh refuses position channels below the root (so every Bandai clip); bvhtools splits header lines "
+        "on single spaces and fails on Bandai's `Frames:<tab>1901`."
+    ),
     "bvhio computes in float32 (PyGLM), hence its ~1e-7 differences.",
+    (
+        "pybvh's load keeps Euler angles (in radians) and its FK converts them on every call; segue's load "
+        "includes the conversion to quaternions."
+    ),
 )
 
 
@@ -69,7 +79,13 @@ class Peer:
 
 
 def _segue() -> Peer:
-    return Peer("segue", "segue", segue.read_bvh, {"fk": segue.fk}, lambda motion, result: (list(motion.skeleton.names), result[1]))
+    return Peer(
+        "segue",
+        "segue",
+        segue.read_bvh,
+        {"read_bvh, fk": segue.fk},
+        lambda motion, result: (list(motion.skeleton.names), result[1]),
+    )
 
 
 def _pymotion() -> Peer:
@@ -109,7 +125,9 @@ def _pybvh() -> Peer:
     import pybvh
 
     def fk(bvh):  # the uncached computation behind Bvh.joint_positions()
-        return pybvh.frames_to_node_positions(bvh, root_pos=bvh.root_pos, joint_angles=bvh.joint_angles, centered="world")
+        return pybvh.frames_to_node_positions(
+            bvh, root_pos=bvh.root_pos, joint_angles=bvh.joint_angles, centered="world"
+        )
 
     def positions(bvh, nodes):
         keep = [i for i, node in enumerate(bvh.nodes) if not node.is_end_site()]
@@ -162,7 +180,9 @@ def _fairmotion() -> Peer:
     def positions(motion, result):
         return [joint.name for joint in motion.skel.joints], result
 
-    return Peer("fairmotion", "fairmotion", bvh.load, {"positions(local=False)": lambda m: m.positions(local=False)}, positions)
+    return Peer(
+        "fairmotion", "fairmotion", bvh.load, {"positions(local=False)": lambda m: m.positions(local=False)}, positions
+    )
 
 
 LIBRARIES = (_segue, _pymotion, _pybvh, _bvhio, _bvhtools, _fairmotion)
@@ -216,14 +236,16 @@ def _clip_section(path: Path) -> tuple[str, dict[str, object]]:
             loaded = peer.load(text)
             results = {variant: function(loaded) for variant, function in peer.fk.items()}
         except Exception as error:  # a peer that cannot read the clip is reported, not fatal
-            failures[peer.label] = f"cannot read it: {type(error).__name__}: {str(error)[:160]}"
+            failures[peer.label] = f"cannot read it: {type(error).__name__}: {str(error)[:400]}"
             continue
         cases[f"load {peer.label}"] = lambda peer=peer: peer.load(text)
         installed = segue.__version__ if peer.label == "segue" else benchmarks.version(peer.distribution)
         for variant, function in peer.fk.items():
             cases[f"fk {peer.label}: {variant}"] = lambda function=function, loaded=loaded: function(loaded)
-            check = "reference" if peer.label == "segue" else _difference(
-                *peer.positions(loaded, results[variant]), motion.skeleton.names, reference, height
+            check = (
+                "reference"
+                if peer.label == "segue"
+                else _difference(*peer.positions(loaded, results[variant]), motion.skeleton.names, reference, height)
             )
             rows_of_table.append((peer.label, installed, variant, check))
         for variant, function in peer.parse_only.items():
@@ -235,13 +257,18 @@ def _clip_section(path: Path) -> tuple[str, dict[str, object]]:
     os.unlink(rows_file)
 
     floor = min(timings[f"load {name}"].best for name in floors)
-    segue_fk = timings["fk segue: fk"].best
-    peer_fks = {name[3:]: t.best for name, t in timings.items() if name.startswith("fk ") and not name.startswith("fk segue")}
+    segue_fk = min(t.best for name, t in timings.items() if name.startswith("fk segue:"))
+    peer_fks = {
+        name[3:]: t.best for name, t in timings.items() if name.startswith("fk ") and not name.startswith("fk segue")
+    }
 
     def cell(timing):
         return f"{benchmarks.milliseconds(timing.best)} / {benchmarks.milliseconds(timing.median)} ({timing.runs})"
 
-    table = [(name, cell(timings[f"load {name}"]), f"{timings[f'load {name}'].best / floor:.2f}", "", "", "") for name in floors]
+    table = [
+        (name, cell(timings[f"load {name}"]), f"{timings[f'load {name}'].best / floor:.2f}", "", "", "")
+        for name in floors
+    ]
     for library, installed, variant, check in rows_of_table:
         load = timings[f"load {library}"]
         title = library if variant is None else f"**{library}** {installed}: {variant}"
@@ -303,7 +330,7 @@ def run() -> str:
         "FK: world positions of every joint in every frame with the library's own API (segue also returns "
         "the world rotations). `np.loadtxt` reads only the MOTION rows (from an in-memory `BytesIO` of the "
         "bytes after the `Frame Time` line, or from a file holding only those rows). Ratios are of the "
-        "minima; \"FK ÷ segue FK\" above 1 means slower than segue. Peers: "
+        'minima; "FK ÷ segue FK" above 1 means slower than segue. Peers: '
         + ", ".join(
             f"{name} {benchmarks.version(name) or 'not installed'}"
             for name in ("upc-pymotion", "pybvh", "bvhio", "bvhtools", "fairmotion")

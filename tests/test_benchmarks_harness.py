@@ -6,6 +6,7 @@ Nothing here is timed (speed is measured by ``python -m benchmarks`` itself).
 from __future__ import annotations
 
 import benchmarks
+from benchmarks import __main__ as harness
 from benchmarks.__main__ import discover, parse_sections, render
 
 
@@ -35,3 +36,13 @@ def test_compare_interleaves_rounds_and_stops_slow_cases_after_their_budget():
     calls.clear()
     timings = benchmarks.compare(cases, rounds=10, budget=0.0, min_runs=3)
     assert all(timing.runs == 3 for timing in timings.values()) and len(calls) == 3 + 9
+
+
+def test_running_one_section_rewrites_only_that_section(tmp_path, monkeypatch):
+    document = tmp_path / "benchmarks.md"
+    document.write_text(render(["load", "ik"], {"load": "## Load\n\nold\n", "ik": "## IK\n\nkept\n"}))
+    monkeypatch.setattr(harness, "run_section", lambda name: (f"## {name}\n\nnew\n", True))
+    assert harness.main(["load", "-o", str(document)]) == 0
+    assert parse_sections(document.read_text()) == {"load": "## load\n\nnew\n", "ik": "## IK\n\nkept\n"}
+    monkeypatch.setattr(harness, "run_section", lambda name: (f"## {name}\n\nbroken\n", False))
+    assert harness.main(["load", "-o", str(document)]) == 1

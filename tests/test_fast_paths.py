@@ -40,7 +40,9 @@ def _scipy_world_positions(path) -> np.ndarray:
                 angles.append(values[:, start + k])
             else:
                 translation[:, "XYZ".index(channel[0])] = values[:, start + k]
-        local = Rotation.from_euler(axes, np.stack(angles, -1), degrees=True) if axes else Rotation.identity(len(values))
+        local = (
+            Rotation.from_euler(axes, np.stack(angles, -1), degrees=True) if axes else Rotation.identity(len(values))
+        )
         parent = skeleton.parents[j]
         if parent < 0:
             world_rot.append(local)
@@ -88,7 +90,9 @@ def test_fk_never_writes_its_inputs_and_takes_any_layout():
     assert world_rot.flags.c_contiguous and world_pos.flags.c_contiguous
     # Translations broadcast against rotations (one set for every frame).
     broadcast = forward_kinematics(skeleton, rotations, translations[0])[1]
-    assert np.array_equal(broadcast, forward_kinematics(skeleton, rotations, np.broadcast_to(translations[0], translations.shape))[1])
+    assert np.array_equal(
+        broadcast, forward_kinematics(skeleton, rotations, np.broadcast_to(translations[0], translations.shape))[1]
+    )
 
 
 def test_reader_reduces_large_angles_exactly():
@@ -97,7 +101,8 @@ def test_reader_reduces_large_angles_exactly():
     text = (
         "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
         "  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\n"
-        f"Frames: {len(rows)}\nFrame Time: 0.1\n" + "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
+        f"Frames: {len(rows)}\nFrame Time: 0.1\n"
+        + "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
     )
     quaternions = parse_bvh(text).rotations[:, 0]
     expected = Rotation.from_euler("ZXY", rows, degrees=True).as_quat(scalar_first=True)
