@@ -23,6 +23,7 @@ and what was expected.
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import warnings
@@ -110,7 +111,7 @@ class _Tokens:
             value = float(text)
         except ValueError:
             raise BVHError(self.path, line, f"expected {what}, found {text!r}") from None
-        if not np.isfinite(value):
+        if not math.isfinite(value):
             raise BVHError(self.path, line, f"{what} is {text!r}: expected a finite number")
         return value
 
@@ -335,7 +336,13 @@ def _parse_motion(
         data = np.loadtxt(stream, dtype=float, ndmin=2, comments=None)
     except ValueError:
         data = None
-    if data is None or data.shape[1] != num_channels or not np.isfinite(data).all():
+    # NaN and ±inf show in the extremes (min and max pass NaN on): no temporary array the size of the rows.
+    if (
+        data is None
+        or data.shape[1] != num_channels
+        or data.size == 0
+        or not (math.isfinite(data.min()) and math.isfinite(data.max()))
+    ):
         stream.seek(position)
         rows = stream.read()
         if b"\0" in rows:
