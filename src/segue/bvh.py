@@ -28,10 +28,10 @@ and what was expected.
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +46,8 @@ _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
 _MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t\r]*$", re.MULTILINE | re.IGNORECASE)
 _CONTROL = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")  # bytes no text file has (tab, line ends, FF and VT allowed)
 _FRAMES = re.compile(r"^\s*Frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
+_NOT_SPACE = re.compile(rb"\S")
+_HEAD_BYTES = 1 << 16  # read at first: more than the header of most files
 _FRAME_TIME = re.compile(r"^\s*Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
 
@@ -115,7 +117,7 @@ class _Tokens:
             value = float(text)
         except ValueError:
             raise BVHError(self.path, line, f"expected {what}, found {text!r}") from None
-        if not np.isfinite(value):
+        if not math.isfinite(value):
             raise BVHError(self.path, line, f"{what} is {text!r}: expected a finite number")
         return value
 
@@ -269,10 +271,15 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     """Read a BVH file into a :class:`~segue.motion.Motion` (raises :class:`BVHError` if malformed)."""
     path = os.fspath(path)
     try:
-        raw = Path(path).read_bytes()
+        with open(path, "rb") as stream:
+            start = stream.read(4096)
+            stream.seek(0)
+            if _needs_normalising(start):
+                motion = parse_bvh(stream.read(), path)
+            else:
+                motion = _parse(stream, path)
     except OSError as error:
         raise BVHError(path, None, f"cannot read the file ({error.strerror or error})") from None
-    motion = parse_bvh(raw, path)
     return Motion(motion.skeleton, motion.rotations, motion.translations, motion.fps, source=path)
 
 
@@ -284,14 +291,29 @@ def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
             raw = raw.decode("utf-16").encode("utf-8")
         except UnicodeError:
             pass  # not UTF-16 text after all: found binary below
-    if b"\0" in raw or _CONTROL.search(raw, 0, 4096):
-        raise BVHError(path, None, "binary data (control bytes): not a BVH text file")
-    if not raw or raw.isspace():
-        raise BVHError(path, None, "the file is empty: expected HIERARCHY")
     if b"\n" not in raw:
         raw = raw.replace(b"\r", b"\n")  # old Mac line ends
-    match = _MOTION_LINE.search(raw)
-    header_lines = _decode(raw[: match.start()] if match else raw).split("\n")
+    return _parse(io.BytesIO(raw), path)
+
+
+def _needs_normalising(start: bytes) -> bool:
+    """True for files :func:`parse_bvh` must convert first: UTF-16, or old Mac (CR-only) line ends."""
+    return start[:2] in (b"\xff\xfe", b"\xfe\xff") or (b"\r" in start and b"\n" not in start)
+
+
+def _parse(stream: io.BufferedIOBase, path: str) -> Motion:
+    """Parse a BVH file from a binary stream positioned at its start.
+
+    Only the header is held as bytes; the motion rows go from the stream straight into ``np.loadtxt`` (a
+    copy of the rows would be fresh memory, which is slow to touch).
+    """
+    head = _read_head(stream)
+    if b"\0" in head or _CONTROL.search(head, 0, 4096):
+        raise BVHError(path, None, "binary data (control bytes): not a BVH text file")
+    if not head or head.isspace():
+        raise BVHError(path, None, "the file is empty: expected HIERARCHY")
+    match = _MOTION_LINE.search(head)
+    header_lines = _decode(head[: match.start()] if match else head).split("\n")
     if match is None:
         first = next((i for i, line in enumerate(header_lines, 1) if line.strip()), 1)
         if header_lines[first - 1].strip().upper() != "HIERARCHY":
@@ -302,8 +324,27 @@ def parse_bvh(data: bytes | str, path: str = "<string>") -> Motion:
         raise BVHError(path, tokens.last_line, "no MOTION section after the hierarchy")
     header_lines.pop()  # the start of the MOTION line
     skeleton = _HierarchyParser(_Tokens(header_lines, path)).parse()
-    fps, rows = _parse_motion(raw, match.end(), len(header_lines) + 1, path, skeleton.num_channels)
+    fps, rows = _parse_motion(head, stream, match.end(), len(header_lines) + 1, path, skeleton.num_channels)
     return _motion_from_channels(skeleton, rows, fps)
+
+
+def _read_head(stream: io.BufferedIOBase) -> bytes:
+    """The first bytes of a BVH stream: through the MOTION line, the two lines after it and the start of the
+    first motion row (or the whole stream, if it ends before)."""
+    head = stream.read(_HEAD_BYTES)
+    while True:
+        match = _MOTION_LINE.search(head)
+        if match is not None:
+            position, lines = match.end(), 0
+            while lines < 2 and (end := head.find(b"\n", position)) >= 0:
+                lines += bool(head[position:end].strip())
+                position = end + 1
+            if lines == 2 and _NOT_SPACE.search(head, position) is not None:
+                return head
+        more = stream.read(max(len(head), _HEAD_BYTES))
+        if not more:
+            return head
+        head += more
 
 
 def _decode(raw: bytes) -> str:
@@ -316,8 +357,13 @@ def _decode(raw: bytes) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
-def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_channels: int) -> tuple[float, np.ndarray]:
-    """The fps and the motion rows ``(F, C)`` of a file whose MOTION line ends at byte ``start``."""
+def _parse_motion(
+    raw: bytes, stream: io.BufferedIOBase, start: int, motion_line: int, path: str, num_channels: int
+) -> tuple[float, np.ndarray]:
+    """The fps and the motion rows ``(F, C)`` of a file whose MOTION line ends at byte ``start``.
+
+    ``raw`` is the head of the file (:func:`_read_head`), ``stream`` the whole file.
+    """
     position, line_number = raw.find(b"\n", start) + 1 or len(raw), motion_line
     header = []
     for pattern, what in ((_FRAMES, "Frames: <count>"), (_FRAME_TIME, "Frame Time: <seconds>")):
@@ -345,16 +391,26 @@ def _parse_motion(raw: bytes, start: int, motion_line: int, path: str, num_chann
         raise BVHError(path, time_line, f"the frame time {time_text!r} is too small to give a frame rate")
     if num_channels == 0:
         raise BVHError(path, motion_line, "the hierarchy has no channels, so there is no motion to read")
-    rows_raw = raw[position:]
     declared = int(count_text)
-    if not rows_raw or rows_raw.isspace():
+    if _NOT_SPACE.search(raw, position) is None:
         raise BVHError(path, line_number, f"no motion rows after the header (it says Frames: {declared})")
+    stream.seek(position)
     try:
-        data = np.loadtxt(io.BytesIO(rows_raw), dtype=float, ndmin=2, comments=None)
+        data = np.loadtxt(stream, dtype=float, ndmin=2, comments=None)
     except ValueError:
         data = None
-    if data is None or data.shape[1] != num_channels or not np.isfinite(data).all():
-        _diagnose_rows(_decode(rows_raw), line_number + 1, path, num_channels)
+    # NaN and ±inf show in the extremes (min and max pass NaN on): no temporary array the size of the rows.
+    if (
+        data is None
+        or data.shape[1] != num_channels
+        or data.size == 0
+        or not (math.isfinite(data.min()) and math.isfinite(data.max()))
+    ):
+        stream.seek(position)
+        rows = stream.read()
+        if b"\0" in rows:
+            raise BVHError(path, None, "binary data (NUL bytes): not a BVH text file")
+        _diagnose_rows(_decode(rows), line_number + 1, path, num_channels)
         raise BVHError(path, line_number + 1, "the motion rows could not be read as numbers")
     if len(data) != declared:
         warnings.warn(
@@ -419,15 +475,17 @@ def _motion_from_channels(skeleton: Skeleton, data: np.ndarray, fps: float) -> M
             group[1].append(rotation_columns)
     translations[:, position_joints, position_axes] = data[:, position_columns]
     # Convert a block of frames at a time: the temporaries stay in cache (about twice as fast on long clips).
-    block = max(64, 8192 // joints)
     for order, (group_joints, columns) in by_order.items():
-        columns = np.array(columns)
+        block = max(64, 8192 // len(group_joints))
         contiguous = group_joints == list(range(group_joints[0], group_joints[-1] + 1))
         target = slice(group_joints[0], group_joints[-1] + 1) if contiguous else group_joints
+        columns = np.array(columns).T  # (axes, joints)
         for first in range(0, frames, block):
             rows = slice(first, first + block)
-            components = euler_components([data[rows, columns[:, n]] for n in range(len(order))], order)
-            rotations[rows, target] = np.stack(components, axis=-1)
+            angles = data[rows][:, columns]  # one gather: (frames, axes, joints)
+            components = euler_components([angles[:, n] for n in range(len(order))], order)
+            for k, component in enumerate(components):
+                rotations[rows, target, k] = component
     return Motion(skeleton, rotations, translations, fps)
 
 
