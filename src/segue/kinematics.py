@@ -3,14 +3,22 @@
 World rotation of joint ``j``: ``Q_j = Q_parent * q_j``; world position: ``P_j = P_parent + Q_parent · t_j``
 (``q_j``, ``t_j`` local rotation and translation, :mod:`segue.motion`). Roots take their local values as world
 values. The Python loop runs over joints, each step vectorised over all frames.
+
+The second half works on the pose as its channels state it (:class:`EulerDofs`): forward kinematics from
+Euler channel angles that also gives every channel's world axis (:func:`dof_forward_kinematics`), and the
+Jacobian of points fixed to joints with respect to every channel and the root translation
+(:func:`point_jacobian`); the centre-of-mass Jacobian is in :mod:`segue.com`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
+
 import numpy as np
 
 from .motion import Motion
-from .rotation import mul_components, quat_rotate, rotate_components
+from .rotation import mul_components, quat_rotate, quat_to_euler, rotate_components
 from .skeleton import Skeleton
 
 
@@ -67,3 +75,204 @@ def world_positions(motion: Motion, end_sites: bool = False) -> np.ndarray:
     if not end_sites:
         return world_pos
     return np.concatenate((world_pos, end_site_positions(motion.skeleton, world_rot, world_pos)), axis=-2)
+
+
+# --- Degrees of freedom and Jacobians -------------------------------------------------------------------------
+#
+# The pose as the BVH channels state it: every rotation channel is one angle, a 3-DOF Euler joint being three
+# 1-DOF joints at one point (paper §2). Moving channel d of joint j turns everything below j about the world
+# axis mu_d through the joint's position p_j, so a point x below j moves by dx/dtheta_d = mu_d x (x - p_j)
+# (paper eq. 12). The axis of a joint's k-th channel is its k-th elementary axis carried by the parent's world
+# rotation and the joint's earlier channels (the partial products of eq. 13).
+
+
+@dataclass(frozen=True, eq=False)
+class EulerDofs:
+    """The degrees of freedom of a skeleton's pose: one per Euler rotation channel, and a root translation.
+
+    Column ``d < D`` of a Jacobian is rotation channel ``d``: joint ``joint[d]``, about its axis ``axis[d]``
+    (0, 1, 2 for X, Y, Z), ``slot[d]`` its place in the joint's channel order, angles in radians. Channels are in
+    joint order, then in each joint's channel order. Columns ``D, D + 1, D + 2`` are the local X, Y, Z translation
+    of ``translation_joint`` (file units): the position channels that carry the body through the world.
+    """
+
+    skeleton: Skeleton
+    joint: np.ndarray
+    axis: np.ndarray
+    slot: np.ndarray
+    translation_joint: int
+
+    @property
+    def num_rotations(self) -> int:
+        """``D``, the number of rotation channels."""
+        return len(self.joint)
+
+    @property
+    def num_columns(self) -> int:
+        """``D + 3``: rotation channels and the translation."""
+        return len(self.joint) + 3
+
+    def of_joints(self, joints) -> np.ndarray:
+        """Indices ``(d,)`` of the rotation channels of the given joints, in column order."""
+        return np.flatnonzero(np.isin(self.joint, np.asarray(list(joints), dtype=np.intp)))
+
+    def names(self) -> list[str]:
+        """Column names, e.g. ``'Hips.Zrotation'`` … ``'Hips.Xposition'``."""
+        rotations = [f"{self.skeleton.names[j]}.{'XYZ'[a]}rotation" for j, a in zip(self.joint, self.axis)]
+        name = self.skeleton.names[self.translation_joint]
+        return rotations + [f"{name}.{axis}position" for axis in "XYZ"]
+
+    @cached_property
+    def subtree(self) -> np.ndarray:
+        """``subtree[a, b]``: joint ``b`` is ``a`` or lies below it, bool ``(J, J)``."""
+        return np.stack([self.skeleton.descendants(j) for j in range(self.skeleton.num_joints)])
+
+    @cached_property
+    def slot_column(self) -> np.ndarray:
+        """Column of each joint's ``s``-th channel ``(3, J)``, ``D`` where the joint has no such channel."""
+        column = np.full((3, self.skeleton.num_joints), self.num_rotations, dtype=np.intp)
+        column[self.slot, self.joint] = np.arange(self.num_rotations)
+        return column
+
+    @cached_property
+    def slot_axis(self) -> np.ndarray:
+        """Axis of each joint's ``s``-th channel ``(3, J)`` (0 where it has none)."""
+        axis = np.zeros((3, self.skeleton.num_joints), dtype=np.intp)
+        axis[self.slot, self.joint] = self.axis
+        return axis
+
+    @cached_property
+    def levels(self) -> tuple[np.ndarray, ...]:
+        """Joints grouped by depth in the tree (roots first): each group's parents lie in the group before."""
+        depth = np.zeros(self.skeleton.num_joints, dtype=np.intp)
+        for j, parent in enumerate(self.skeleton.parents):
+            depth[j] = 0 if parent < 0 else depth[parent] + 1
+        return tuple(np.flatnonzero(depth == d) for d in range(depth.max() + 1))
+
+
+def euler_dofs(skeleton: Skeleton, translation_joint: int | None = None) -> EulerDofs:
+    """The rotation channels of ``skeleton`` and the translation of ``translation_joint`` (default: the first root)."""
+    joints, axes, slots = [], [], []
+    for j in range(skeleton.num_joints):
+        for k, axis in enumerate(skeleton.rotation_order(j)):
+            joints.append(j)
+            axes.append("XYZ".index(axis))
+            slots.append(k)
+    translation_joint = int(skeleton.roots[0] if translation_joint is None else translation_joint)
+    if not 0 <= translation_joint < skeleton.num_joints:
+        raise ValueError(f"translation joint {translation_joint} out of range (the skeleton has {skeleton.num_joints} joints)")
+    arrays = [np.array(a, dtype=np.intp) for a in (joints, axes, slots)]
+    for array in arrays:
+        array.setflags(write=False)
+    return EulerDofs(skeleton, *arrays, translation_joint)
+
+
+def euler_angles(dofs: EulerDofs, rotations: np.ndarray) -> np.ndarray:
+    """Channel angles ``(F, D)`` in radians of local rotations ``(F, J, 4)``, continuous along frames.
+
+    A joint without rotation channels must have the identity rotation (as BVH gives it).
+    """
+    rotations = np.asarray(rotations, dtype=float)
+    skeleton = dofs.skeleton
+    angles = np.empty(rotations.shape[:1] + (dofs.num_rotations,))
+    for j in range(skeleton.num_joints):
+        order = skeleton.rotation_order(j)
+        if order:
+            angles[:, dofs.joint == j] = quat_to_euler(rotations[:, j], order, degrees=False)
+    return angles
+
+
+@dataclass(frozen=True, eq=False)
+class DofKinematics:
+    """World transforms of a pose given by its channel angles, with the world axis of every channel.
+
+    Shapes (``...`` the leading dimensions of the angles): ``world_rot (..., J, 3, 3)`` rotation matrices,
+    ``world_pos (..., J, 3)``, ``axes (..., D, 3)`` unit world axes of the rotation channels,
+    ``translation_axes (..., 3, 3)`` whose columns are the world directions of the translation joint's local
+    X, Y, Z (its parent's world rotation).
+    """
+
+    dofs: EulerDofs
+    world_rot: np.ndarray
+    world_pos: np.ndarray
+    axes: np.ndarray
+    translation_axes: np.ndarray
+
+
+def _elementary_matrices(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., K, 3, 3)`` by ``angles (..., K)`` (radians) about the coordinate axes ``axis (K,)``."""
+    # Entry (i, k) of the rotation about axis a is fixed[i, k] + cos * cos_part[i, k] + sin * sin_part[i, k].
+    fixed, cos_part, sin_part = np.zeros((3, 3, 3, 3))
+    for a in range(3):
+        i, k = (a + 1) % 3, (a + 2) % 3
+        fixed[a, a, a] = 1.0
+        cos_part[a, i, i] = cos_part[a, k, k] = 1.0
+        sin_part[a, i, k], sin_part[a, k, i] = -1.0, 1.0
+    angles = np.asarray(angles, dtype=float)[..., None, None]
+    return fixed[axis] + np.cos(angles) * cos_part[axis] + np.sin(angles) * sin_part[axis]
+
+
+def dof_forward_kinematics(dofs: EulerDofs, angles: np.ndarray, translations: np.ndarray) -> DofKinematics:
+    """Forward kinematics from channel angles ``(..., D)`` (radians) and local translations ``(..., J, 3)``.
+
+    The same world transforms as :func:`forward_kinematics` (which works from quaternions), computed level by
+    level of the tree with rotation matrices so that the partial products giving each channel's world axis come
+    out on the way; this is what the COM Jacobian and the balance optimiser evaluate many times per pose.
+    """
+    angles = np.asarray(angles, dtype=float)
+    translations = np.asarray(translations, dtype=float)
+    skeleton = dofs.skeleton
+    joints = skeleton.num_joints
+    lead = np.broadcast_shapes(angles.shape[:-1], translations.shape[:-2])
+    angles = np.broadcast_to(angles, lead + angles.shape[-1:]).reshape(-1, dofs.num_rotations)
+    translations = np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3)
+    count = len(angles)
+    # Every joint has three channel slots; an empty slot is a rotation by 0 (column D of the padded angles).
+    padded = np.concatenate((angles, np.zeros((count, 1))), axis=1)
+    slots = _elementary_matrices(dofs.slot_axis.ravel(), padded[:, dofs.slot_column.ravel()]).reshape(count, 3, joints, 3, 3)
+    # prefix[:, s]: the product of a joint's channels before slot s; the local rotation is that of all three.
+    prefix = np.empty_like(slots)
+    prefix[:, 0] = np.eye(3)
+    prefix[:, 1] = slots[:, 0]
+    prefix[:, 2] = slots[:, 0] @ slots[:, 1]
+    local_rot = prefix[:, 2] @ slots[:, 2]
+    world_rot = np.empty_like(local_rot)
+    world_pos = np.empty_like(translations)
+    roots = dofs.levels[0]
+    world_rot[:, roots] = local_rot[:, roots]
+    world_pos[:, roots] = translations[:, roots]
+    parents = skeleton.parents
+    for level in dofs.levels[1:]:
+        parent_rot = world_rot[:, parents[level]]
+        world_rot[:, level] = parent_rot @ local_rot[:, level]
+        world_pos[:, level] = world_pos[:, parents[level]] + (parent_rot @ translations[:, level, :, None])[..., 0]
+    parent_rot = world_rot[:, np.maximum(parents, 0)]
+    parent_rot[:, parents < 0] = np.eye(3)
+    # Channel d turns about column axis[d] of (parent world rotation x its joint's earlier channels).
+    frames = parent_rot[:, dofs.joint] @ prefix[:, dofs.slot, dofs.joint]
+    axes = np.swapaxes(frames, -1, -2)[:, np.arange(dofs.num_rotations), dofs.axis]
+    translation_axes = parent_rot[:, dofs.translation_joint]
+    return DofKinematics(
+        dofs,
+        world_rot.reshape(lead + (joints, 3, 3)),
+        world_pos.reshape(lead + (joints, 3)),
+        axes.reshape(lead + (dofs.num_rotations, 3)),
+        translation_axes.reshape(lead + (3, 3)),
+    )
+
+
+def point_jacobian(kinematics: DofKinematics, joint: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Jacobians ``(..., P, 3, D + 3)`` of world points ``(..., P, 3)`` fixed to joints ``joint (P,)``.
+
+    Column ``d`` is ``mu_d x (x - p_j)`` for the channels of the joints above the point (paper eq. 12), zero for
+    the others; the translation columns are the translation axes for points below the translation joint.
+    """
+    dofs = kinematics.dofs
+    joint = np.asarray(joint, dtype=np.intp)
+    points = np.asarray(points, dtype=float)
+    above = dofs.subtree[dofs.joint][:, joint].T  # (P, D): the channel's joint is above the point
+    arm = points[..., :, None, :] - kinematics.world_pos[..., None, dofs.joint, :]
+    rotation = np.cross(kinematics.axes[..., None, :, :], arm) * above[..., None]
+    moved = dofs.subtree[dofs.translation_joint, joint].astype(float)
+    translation = kinematics.translation_axes[..., None, :, :] * moved[:, None, None]
+    return np.concatenate((np.swapaxes(rotation, -1, -2), translation), axis=-1)

@@ -1,0 +1,62 @@
+"""Centre of mass of a motion and its Jacobian with respect to every Euler channel and the root translation.
+
+With the body model of :mod:`segue.body` (point masses ``m_s`` fixed in joint frames), the whole-body COM is
+``c = Σ m_s x_s / M``. Turning rotation channel ``d`` of joint ``j`` (world axis ``μ_d`` through the joint's
+position ``p_j``) moves every mass below ``j`` about that axis, so (paper eq. 11–13, mass-weighted subtree form)
+
+    ∂c/∂θ_d = (M_j / M) · μ_d × (c_j − p_j),
+
+with ``M_j`` and ``c_j`` the mass and COM of the subtree below ``j`` (``M_j c_j`` is summed once per joint,
+not once per channel). A root translation moves the subtree of the translation joint rigidly:
+``∂c/∂t = (M_t / M) · R_parent``. Angles are in radians, lengths in file units; columns follow
+:class:`segue.kinematics.EulerDofs`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .body import BodyModel, center_of_mass, segment_positions
+from .kinematics import DofKinematics, EulerDofs, dof_forward_kinematics, euler_angles, fk
+from .motion import Motion
+
+
+def motion_com(motion: Motion, body: BodyModel) -> np.ndarray:
+    """Centre of mass ``(F, 3)`` of every frame of ``motion``, file units."""
+    world_rot, world_pos = fk(motion)
+    return center_of_mass(body, world_rot, world_pos)
+
+
+def subtree_mass(body: BodyModel, dofs: EulerDofs) -> np.ndarray:
+    """Mass of the subtree below (and including) each joint ``(J,)``."""
+    return dofs.subtree.astype(float) @ body.joint_mass(dofs.skeleton.num_joints)
+
+
+def com_jacobian(body: BodyModel, kinematics: DofKinematics) -> tuple[np.ndarray, np.ndarray]:
+    """COM ``(..., 3)`` and its Jacobian ``(..., 3, D + 3)`` at the poses of ``kinematics``.
+
+    Column ``d < D`` is the derivative with respect to rotation channel ``d`` (per radian), columns ``D..D+2``
+    with respect to the local X, Y, Z translation of the translation joint (see :class:`segue.kinematics.EulerDofs`).
+    """
+    dofs = kinematics.dofs
+    joints = dofs.skeleton.num_joints
+    total = body.total_mass
+    segments = segment_positions(body, kinematics.world_rot, kinematics.world_pos)
+    # First moment of the masses fixed to each joint, then summed over each joint's subtree.
+    owner = np.zeros((joints, body.num_segments))
+    owner[body.joint, np.arange(body.num_segments)] = body.mass
+    moment = np.einsum("js,...sc->...jc", dofs.subtree.astype(float) @ owner, segments)
+    mass = subtree_mass(body, dofs)
+    com = moment[..., dofs.skeleton.roots, :].sum(axis=-2) / total
+    joint = dofs.joint
+    # (M_j / M) μ × (c_j − p_j) = μ × (M_j c_j − M_j p_j) / M.
+    arm = (moment[..., joint, :] - mass[joint, None] * kinematics.world_pos[..., joint, :]) / total
+    rotation = np.cross(kinematics.axes, arm)
+    translation = kinematics.translation_axes * (mass[dofs.translation_joint] / total)
+    return com, np.concatenate((np.swapaxes(rotation, -1, -2), translation), axis=-1)
+
+
+def motion_com_jacobian(motion: Motion, body: BodyModel, dofs: EulerDofs) -> tuple[np.ndarray, np.ndarray]:
+    """COM ``(F, 3)`` and its Jacobian ``(F, 3, D + 3)`` for every frame of ``motion`` (see :func:`com_jacobian`)."""
+    kinematics = dof_forward_kinematics(dofs, euler_angles(dofs, motion.rotations), motion.translations)
+    return com_jacobian(body, kinematics)
