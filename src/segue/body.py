@@ -199,7 +199,7 @@ def body_model(
         add(f"{side}_thigh", placer.chain(leg.upper, leg.middle), [], table["thigh"][1])
         add(f"{side}_shank", placer.chain(leg.middle, leg.end), [], table["shank"][1])
         foot = [leg.end] if leg.tip is None else placer.chain(leg.end, leg.tip)
-        toe_end = _toe_end(skeleton, leg.tip)
+        toe_end = toe_end_point(skeleton, leg.tip)
         foot_extra = [points[toe_end]] if toe_end is not None and toe_end != leg.tip else []
         add(f"{side}_foot", foot, foot_extra, (table["foot"][1] - HEEL_SHARE) / (1.0 - HEEL_SHARE))
     fractions = {name: table[_segment_kind(name)][0] for name in names}
@@ -298,8 +298,9 @@ def _third_metacarpal(skeleton: Skeleton, points: np.ndarray, arm, hand_length: 
     return points[arm.end] + (direction / norm * hand_length if norm > 1e-12 else 0.0)
 
 
-def _toe_end(skeleton: Skeleton, tip: int | None) -> int | None:
-    """The far end of the toes: the toe joint's End Site or first child joint (the tip itself if it is an End Site)."""
+def toe_end_point(skeleton: Skeleton, tip: int | None) -> int | None:
+    """The far end of the toes as a point index: the toe joint's End Site or first child joint (the tip itself
+    if it is an End Site); None without a tip."""
     if tip is None or tip >= skeleton.num_joints:
         return tip
     sites = np.flatnonzero(skeleton.end_site_parents == tip)

@@ -14,10 +14,12 @@ not once per channel). A root translation moves the subtree of the translation j
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from .body import BodyModel, center_of_mass, segment_positions
-from .kinematics import DofKinematics, EulerDofs, dof_forward_kinematics, euler_angles, fk
+from .kinematics import DofKinematics, EulerDofs, cross, dof_forward_kinematics, euler_angles, fk
 from .motion import Motion
 
 
@@ -29,7 +31,16 @@ def motion_com(motion: Motion, body: BodyModel) -> np.ndarray:
 
 def subtree_mass(body: BodyModel, dofs: EulerDofs) -> np.ndarray:
     """Mass of the subtree below (and including) each joint ``(J,)``."""
-    return dofs.subtree.astype(float) @ body.joint_mass(dofs.skeleton.num_joints)
+    return _mass_layout(body, dofs)[1]
+
+
+@lru_cache(maxsize=256)
+def _mass_layout(body: BodyModel, dofs: EulerDofs) -> tuple[np.ndarray, np.ndarray]:
+    """``(W, M)``: ``W[j, s]`` the mass of segment ``s`` if it lies below joint ``j`` (else 0), ``M = W.sum(1)``."""
+    owner = np.zeros((dofs.skeleton.num_joints, body.num_segments))
+    owner[body.joint, np.arange(body.num_segments)] = body.mass
+    weights = dofs.subtree.astype(float) @ owner
+    return weights, weights.sum(axis=1)
 
 
 def com_jacobian(body: BodyModel, kinematics: DofKinematics) -> tuple[np.ndarray, np.ndarray]:
@@ -39,19 +50,16 @@ def com_jacobian(body: BodyModel, kinematics: DofKinematics) -> tuple[np.ndarray
     with respect to the local X, Y, Z translation of the translation joint (see :class:`segue.kinematics.EulerDofs`).
     """
     dofs = kinematics.dofs
-    joints = dofs.skeleton.num_joints
     total = body.total_mass
     segments = segment_positions(body, kinematics.world_rot, kinematics.world_pos)
-    # First moment of the masses fixed to each joint, then summed over each joint's subtree.
-    owner = np.zeros((joints, body.num_segments))
-    owner[body.joint, np.arange(body.num_segments)] = body.mass
-    moment = np.einsum("js,...sc->...jc", dofs.subtree.astype(float) @ owner, segments)
-    mass = subtree_mass(body, dofs)
+    # First moment M_j c_j of the masses below each joint.
+    weights, mass = _mass_layout(body, dofs)
+    moment = weights @ segments
     com = moment[..., dofs.skeleton.roots, :].sum(axis=-2) / total
     joint = dofs.joint
     # (M_j / M) μ × (c_j − p_j) = μ × (M_j c_j − M_j p_j) / M.
     arm = (moment[..., joint, :] - mass[joint, None] * kinematics.world_pos[..., joint, :]) / total
-    rotation = np.cross(kinematics.axes, arm)
+    rotation = cross(kinematics.axes, arm)
     translation = kinematics.translation_axes * (mass[dofs.translation_joint] / total)
     return com, np.concatenate((np.swapaxes(rotation, -1, -2), translation), axis=-1)
 

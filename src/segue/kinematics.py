@@ -19,7 +19,7 @@ import numpy as np
 
 from .motion import Motion
 from .rotation import mul_components, quat_rotate, quat_to_euler, rotate_components
-from .skeleton import Skeleton
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 
 def forward_kinematics(
@@ -199,25 +199,38 @@ class DofKinematics:
     translation_axes: np.ndarray
 
 
-def _elementary_matrices(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., K, 3, 3)`` by ``angles (..., K)`` (radians) about the coordinate axes ``axis (K,)``."""
-    # Entry (i, k) of the rotation about axis a is fixed[i, k] + cos * cos_part[i, k] + sin * sin_part[i, k].
-    fixed, cos_part, sin_part = np.zeros((3, 3, 3, 3))
+def _rotation_parts() -> np.ndarray:
+    """``(3, 3, 3, 3)``: for each axis a, the constant, cosine and sine parts of the rotation about a."""
+    parts = np.zeros((3, 3, 3, 3))
     for a in range(3):
         i, k = (a + 1) % 3, (a + 2) % 3
-        fixed[a, a, a] = 1.0
-        cos_part[a, i, i] = cos_part[a, k, k] = 1.0
-        sin_part[a, i, k], sin_part[a, k, i] = -1.0, 1.0
+        parts[a, 0, a, a] = 1.0
+        parts[a, 1, i, i] = parts[a, 1, k, k] = 1.0
+        parts[a, 2, i, k], parts[a, 2, k, i] = -1.0, 1.0
+    return parts
+
+
+_ROTATION_PARTS = _rotation_parts()
+
+
+def _elementary_matrices(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., K, 3, 3)`` by ``angles (..., K)`` (radians) about the coordinate axes ``axis (K,)``."""
+    # Entry (i, k) of the rotation about axis a is constant[i, k] + cos * cosine[i, k] + sin * sine[i, k].
+    constant, cosine, sine = np.moveaxis(_ROTATION_PARTS[axis], -3, 0)
     angles = np.asarray(angles, dtype=float)[..., None, None]
-    return fixed[axis] + np.cos(angles) * cos_part[axis] + np.sin(angles) * sin_part[axis]
+    return constant + np.cos(angles) * cosine + np.sin(angles) * sine
 
 
-def dof_forward_kinematics(dofs: EulerDofs, angles: np.ndarray, translations: np.ndarray) -> DofKinematics:
+def dof_forward_kinematics(
+    dofs: EulerDofs, angles: np.ndarray, translations: np.ndarray, pre_rotations: np.ndarray | None = None
+) -> DofKinematics:
     """Forward kinematics from channel angles ``(..., D)`` (radians) and local translations ``(..., J, 3)``.
 
     The same world transforms as :func:`forward_kinematics` (which works from quaternions), computed level by
     level of the tree with rotation matrices so that the partial products giving each channel's world axis come
     out on the way; this is what the COM Jacobian and the balance optimiser evaluate many times per pose.
+    ``pre_rotations (J, 3, 3)``, when given, are constant rotations applied before each joint's channels (local
+    rotation = pre-rotation · channel rotations): a reduced tree uses them for the fixed joints it leaves out.
     """
     angles = np.asarray(angles, dtype=float)
     translations = np.asarray(translations, dtype=float)
@@ -232,9 +245,13 @@ def dof_forward_kinematics(dofs: EulerDofs, angles: np.ndarray, translations: np
     slots = _elementary_matrices(dofs.slot_axis.ravel(), padded[:, dofs.slot_column.ravel()]).reshape(count, 3, joints, 3, 3)
     # prefix[:, s]: the product of a joint's channels before slot s; the local rotation is that of all three.
     prefix = np.empty_like(slots)
-    prefix[:, 0] = np.eye(3)
-    prefix[:, 1] = slots[:, 0]
-    prefix[:, 2] = slots[:, 0] @ slots[:, 1]
+    if pre_rotations is None:
+        prefix[:, 0] = np.eye(3)
+        prefix[:, 1] = slots[:, 0]
+    else:
+        prefix[:, 0] = pre_rotations
+        prefix[:, 1] = pre_rotations @ slots[:, 0]
+    prefix[:, 2] = prefix[:, 1] @ slots[:, 1]
     local_rot = prefix[:, 2] @ slots[:, 2]
     world_rot = np.empty_like(local_rot)
     world_pos = np.empty_like(translations)
@@ -261,6 +278,17 @@ def dof_forward_kinematics(dofs: EulerDofs, angles: np.ndarray, translations: np
     )
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of vectors ``(..., 3)`` (broadcast); :func:`numpy.cross` with less overhead on small arrays."""
+    a = np.asarray(a)
+    b = np.asarray(b)
+    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
+
+
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
+
+
 def point_jacobian(kinematics: DofKinematics, joint: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Jacobians ``(..., P, 3, D + 3)`` of world points ``(..., P, 3)`` fixed to joints ``joint (P,)``.
 
@@ -272,7 +300,104 @@ def point_jacobian(kinematics: DofKinematics, joint: np.ndarray, points: np.ndar
     points = np.asarray(points, dtype=float)
     above = dofs.subtree[dofs.joint][:, joint].T  # (P, D): the channel's joint is above the point
     arm = points[..., :, None, :] - kinematics.world_pos[..., None, dofs.joint, :]
-    rotation = np.cross(kinematics.axes[..., None, :, :], arm) * above[..., None]
+    rotation = cross(kinematics.axes[..., None, :, :], arm) * above[..., None]
     moved = dofs.subtree[dofs.translation_joint, joint].astype(float)
     translation = kinematics.translation_axes[..., None, :, :] * moved[:, None, None]
     return np.concatenate((np.swapaxes(rotation, -1, -2), translation), axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedTree:
+    """A skeleton cut down to the joints that move, the others frozen at one pose (see :func:`reduce_tree`).
+
+    Attributes:
+        dofs: the channels of the reduced skeleton: the kept joints' channels, the translation joint's
+            translation; its joint ``k`` stands for original joint ``joints[k]``.
+        joints: original index of each kept joint ``(K,)``.
+        pre_rotations: constant rotation before each kept joint's channels ``(K, 3, 3)``: the frozen joints
+            between it and its kept parent, and its own rotation when none of its channels is kept.
+        translations: local translations of the kept joints ``(K, 3)`` (the translation joint's is its own
+            local translation, to be replaced by the variable one).
+        columns: original rotation-channel index of each reduced channel ``(D_k,)``.
+        keeper: for each original joint, the kept joint ``(J,)`` (reduced index) it rides on.
+        world_rot, world_pos: the original pose's world transforms ``(J, 3, 3)``, ``(J, 3)``.
+    """
+
+    dofs: EulerDofs
+    joints: np.ndarray
+    pre_rotations: np.ndarray
+    translations: np.ndarray
+    columns: np.ndarray
+    keeper: np.ndarray
+    world_rot: np.ndarray
+    world_pos: np.ndarray
+
+    def attach(self, joint: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points fixed to original joints ``joint (P,)`` at ``offset (P, 3)``, as (kept joint ``(P,)``, offset
+        ``(P, 3)``) in the reduced tree: the same world points at the frozen pose, riding on the kept joint."""
+        joint = np.asarray(joint, dtype=np.intp)
+        world = self.world_pos[joint] + np.einsum("pij,pj->pi", self.world_rot[joint], offset)
+        kept = self.keeper[joint]
+        original = self.joints[kept]
+        local = np.einsum("pji,pj->pi", self.world_rot[original], world - self.world_pos[original])
+        return kept, local
+
+    def kinematics(self, angles: np.ndarray, translation: np.ndarray) -> DofKinematics:
+        """World transforms of the kept joints for reduced channel angles ``(..., D_k)`` and the translation
+        joint's local translation ``(..., 3)``."""
+        translations = np.repeat(self.translations[None], int(np.prod(np.shape(translation)[:-1])), axis=0)
+        translations = translations.reshape(np.shape(translation)[:-1] + self.translations.shape)
+        translations[..., self.dofs.translation_joint, :] = translation
+        return dof_forward_kinematics(self.dofs, angles, translations, self.pre_rotations)
+
+
+def reduce_tree(dofs: EulerDofs, joints, angles: np.ndarray, translations: np.ndarray) -> ReducedTree:
+    """Freeze every joint but ``joints`` at the pose ``angles (D,)``, ``translations (J, 3)``.
+
+    The kept joints are ``joints``, the roots and the joints from the root to the translation joint; every
+    other joint rides rigidly on its nearest kept ancestor. All channels of the given joints stay free.
+    Evaluating the reduced tree gives the same world transforms for the kept joints as the full one, at a
+    fraction of the cost when few joints move (the balance optimiser frees the legs, spine and pelvis only).
+    """
+    skeleton = dofs.skeleton
+    parents = skeleton.parents
+    keep = np.zeros(skeleton.num_joints, dtype=bool)
+    keep[np.asarray(list(joints), dtype=np.intp)] = True
+    keep[skeleton.roots] = True
+    joint = dofs.translation_joint
+    while joint >= 0:
+        keep[joint] = True
+        joint = parents[joint]
+    full = dof_forward_kinematics(dofs, angles, translations)
+    moving = np.asarray(sorted(set(np.asarray(list(joints), dtype=np.intp).tolist())), dtype=np.intp)
+    kept = np.flatnonzero(keep)
+    index = np.full(skeleton.num_joints, -1, dtype=np.intp)
+    index[kept] = np.arange(len(kept))
+    keeper = np.empty(skeleton.num_joints, dtype=np.intp)
+    for j in range(skeleton.num_joints):
+        keeper[j] = index[j] if keep[j] else keeper[parents[j]]
+    local_rot = np.einsum(
+        "jki,jkl->jil", np.where((parents < 0)[:, None, None], np.eye(3), full.world_rot[np.maximum(parents, 0)]), full.world_rot
+    )
+    new_parents = np.where(parents[kept] < 0, -1, keeper[np.maximum(parents[kept], 0)])
+    pre_rotations = np.empty((len(kept), 3, 3))
+    offsets = np.empty((len(kept), 3))
+    channels = []
+    for k, j in enumerate(kept):
+        is_moving = j in moving
+        position = tuple(c for c in skeleton.channels[j] if c in POSITION_CHANNELS) if j == dofs.translation_joint else ()
+        rotation = tuple(c for c in skeleton.channels[j] if c in ROTATION_CHANNELS) if is_moving else ()
+        channels.append(position + rotation)
+        if new_parents[k] < 0:
+            frame_rot, frame_pos = np.eye(3), np.zeros(3)
+            fixed = np.eye(3)
+        else:
+            parent = kept[new_parents[k]]
+            frame_rot, frame_pos = full.world_rot[parent], full.world_pos[parent]
+            fixed = frame_rot.T @ (full.world_rot[parents[j]] if parents[j] >= 0 else np.eye(3))
+        pre_rotations[k] = fixed if is_moving else fixed @ local_rot[j]
+        offsets[k] = frame_rot.T @ (full.world_pos[j] - frame_pos)
+    reduced = Skeleton(tuple(skeleton.names[j] for j in kept), new_parents, offsets, tuple(channels))
+    reduced_dofs = euler_dofs(reduced, int(index[dofs.translation_joint]))
+    columns = dofs.of_joints(moving)
+    return ReducedTree(reduced_dofs, kept, pre_rotations, offsets, columns, keeper, full.world_rot, full.world_pos)
