@@ -18,6 +18,7 @@ from segue.kinematics import (
     euler_dofs,
     forward_kinematics,
     point_jacobian,
+    reduce_tree,
 )
 from segue.rotation import quat_to_matrix
 from segue.scene import infer_scene
@@ -226,3 +227,36 @@ def test_motion_com_jacobian_is_vectorised_over_frames():
         assert np.allclose(one[0], jacobian[frame]) and np.allclose(one_com[0], com[frame])
     world_rot, world_pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations)
     assert np.allclose(com, center_of_mass(body, world_rot, world_pos))
+
+
+@pytest.mark.parametrize("clip,frame", REAL_POSES)
+def test_reduced_tree_moves_like_the_full_one(clip, frame):
+    """Freezing all joints but the pelvis, spine and left leg: the kept joints, their channel axes and points
+    riding on frozen joints move exactly as in the full tree when only the kept channels change."""
+    motion = load(clip)
+    body_map = find_body_map(motion.skeleton)
+    skeleton = motion.skeleton
+    dofs = euler_dofs(skeleton)
+    end = body_map.left_leg.end
+    joints = [body_map.pelvis, *body_map.spine, *skeleton.chain(body_map.left_leg.upper, end)]
+    rotations, translations = motion.rotations[frame], motion.translations[frame]
+    tree = reduce_tree(dofs, joints, rotations, translations)
+    angles = euler_angles(dofs, rotations[None])[0]
+    changed = angles.copy()
+    changed[tree.columns] += np.random.default_rng(5).normal(0.0, 0.3, len(tree.columns))
+    moved = translations.copy()
+    moved[dofs.translation_joint] += np.array([1.0, -2.0, 0.5])
+    full = dof_forward_kinematics(dofs, changed, moved)
+    reduced = tree.kinematics(changed[tree.columns], moved[dofs.translation_joint])
+    scale = np.abs(full.world_pos).max()
+    assert np.allclose(reduced.world_pos, full.world_pos[tree.joints], atol=1e-12 * scale)
+    assert np.allclose(reduced.world_rot, full.world_rot[tree.joints], atol=1e-12)
+    assert np.allclose(reduced.axes, full.axes[tree.columns], atol=1e-12)
+    assert np.allclose(reduced.translation_axes, full.translation_axes, atol=1e-12)
+    frozen = np.array([body_map.head, body_map.right_arm.middle, body_map.right_leg.middle])
+    offsets = np.array([[1.0, 0.5, -0.2], [0.0, 0.0, 0.0], [0.3, 0.3, 0.3]])
+    kept, local = tree.attach(frozen, offsets)
+    expected = full.world_pos[frozen] + np.einsum("pij,pj->pi", full.world_rot[frozen], offsets)
+    got = reduced.world_pos[kept] + np.einsum("pij,pj->pi", reduced.world_rot[kept], local)
+    assert np.allclose(got, expected, atol=1e-12 * scale)
+    assert len(tree.joints) < skeleton.num_joints

@@ -432,7 +432,7 @@ def balance_model(
     scene: Scene | None = None,
     *,
     arms: bool = False,
-    limits: tuple[np.ndarray, np.ndarray] | None = None,
+    limits=None,
     sex: str = "male",
     mass: float = 1.0,
 ) -> BalanceModel:
@@ -442,8 +442,9 @@ def balance_model(
         motion: gives the skeleton and the reference translations of the body model.
         body_map, scene: found from the motion when None.
         arms: also free the arms (clavicle to wrist).
-        limits: ``(lower, upper)`` Euler ranges in degrees of every rotation channel ``(D,)`` in
-            :class:`segue.kinematics.EulerDofs` order (e.g. from ``segue.ik.JointLimits``); unbounded when None.
+        limits: joint limits in degrees: a :class:`segue.ik.JointLimits` (per joint ``(J, 3)`` ranges in
+            each joint's channel order), or ``(lower, upper)`` arrays ``(D,)`` over the rotation channels in
+            :class:`segue.kinematics.EulerDofs` order; unbounded when None.
         sex, mass: passed to :func:`segue.body.body_model`.
     """
     skeleton = motion.skeleton
@@ -457,23 +458,40 @@ def balance_model(
         end = limb.end if limb.end < skeleton.num_joints else int(skeleton.end_site_parents[limb.end - skeleton.num_joints])
         joints.update(skeleton.chain(limb.girdle if limb.girdle is not None else limb.upper, end))
     free = dofs.of_joints(sorted(joints))
+    lower, upper = channel_limits(dofs, limits)
+    return BalanceModel(body_map, scene, body, dofs, free, lower, upper)
+
+
+def channel_limits(dofs: EulerDofs, limits) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds ``(D,)`` in radians of every rotation channel from joint limits in degrees: a
+    ``JointLimits``-like object (``lower``, ``upper`` shaped ``(J, 3)``, column ``k`` the joint's ``k``-th
+    channel), a pair of ``(D,)`` arrays, or None (unbounded)."""
     if limits is None:
-        lower = np.full(dofs.num_rotations, -np.inf)
-        upper = np.full(dofs.num_rotations, np.inf)
+        return np.full(dofs.num_rotations, -np.inf), np.full(dofs.num_rotations, np.inf)
+    if hasattr(limits, "lower") and hasattr(limits, "upper"):
+        per_joint = [np.asarray(v, dtype=float) for v in (limits.lower, limits.upper)]
+        if per_joint[0].shape != (dofs.skeleton.num_joints, 3):
+            raise ValueError(f"joint limits for {per_joint[0].shape[0]} joints, the skeleton has {dofs.skeleton.num_joints}")
+        lower, upper = (np.radians(v[dofs.joint, dofs.slot]) for v in per_joint)
     else:
         lower, upper = (np.radians(np.asarray(v, dtype=float)) for v in limits)
-        if lower.shape != (dofs.num_rotations,) or upper.shape != (dofs.num_rotations,):
-            raise ValueError(f"limits must be two arrays of {dofs.num_rotations} angles (one per rotation channel)")
-    return BalanceModel(body_map, scene, body, dofs, free, lower, upper)
+    if lower.shape != (dofs.num_rotations,) or upper.shape != (dofs.num_rotations,):
+        raise ValueError(f"limits must be two arrays of {dofs.num_rotations} angles (one per rotation channel)")
+    return lower, upper
 
 
 @dataclass(frozen=True)
 class BalanceWeights:
-    """Weights of eq. 10 (lengths in body heights, angles in radians)."""
+    """Weights w1, w2, w3 of eq. 10 (lengths in body heights, angles in radians).
 
-    balance: float = 1e4
+    The defaults hold the support feet to about a millimetre for a 1.7 m person (the leg IK then makes them
+    exact): a stiffer support term makes the problem ill-conditioned for the quasi-Newton method and costs
+    several times the evaluations for no visible gain.
+    """
+
+    balance: float = 1e3
     closeness: float = 1.0
-    support: float = 1e5
+    support: float = 3e2
 
 
 @dataclass(frozen=True, eq=False)
@@ -531,6 +549,7 @@ class _PoseObjective:
     def __init__(
         self,
         model: BalanceModel,
+        rotations: np.ndarray,
         angles: np.ndarray,
         translations: np.ndarray,
         polygon: np.ndarray,
@@ -552,7 +571,7 @@ class _PoseObjective:
         self.height = model.scene.height
         self.ground_axes = list(model.scene.ground_axes)
         self.free = len(model.free)
-        self.tree = reduce_tree(model.dofs, model.free_joints, angles, translations)
+        self.tree = reduce_tree(model.dofs, model.free_joints, rotations, translations)
         joint, offset = self.tree.attach(model.body.joint, model.body.offset)
         self.body = BodyModel(model.body.names, model.body.mass, joint, offset, model.body.sex)
         self.hold_joints, self.hold_offsets = self.tree.attach(*hold)
@@ -660,11 +679,12 @@ def balance_pose(
     polygon = np.asarray(polygon, dtype=float)
     height = model.scene.height
     margin = min(margin, 0.5 * _polygon_depth(polygon) / height)
-    angles = euler_angles(model.dofs, np.asarray(rotations, dtype=float)[None])[0]
+    rotations = np.asarray(rotations, dtype=float)
+    angles = euler_angles(model.dofs, rotations[None], model.free_joints)[0]
     translations = np.asarray(translations, dtype=float)
     offset = np.zeros(2) if target_offset is None else np.asarray(target_offset, dtype=float)
     hold = held_points(model, np.asarray(contacts_row, dtype=bool))
-    objective = _PoseObjective(model, angles, translations, polygon, offset, hold, term, margin, weights)
+    objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights)
     before = objective.distance_of(objective.x0)
 
     def unchanged(reason: str, after: float = before, drift: float = 0.0) -> BalanceResult:
@@ -693,10 +713,18 @@ def balance_pose(
 
 
 def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
-    """Box bounds of the scaled variables: joint limits (widened to contain the current pose), then translation."""
+    """Box bounds of the scaled variables: joint limits, then the translation.
+
+    A range is taken at the multiple of 360° nearest the current angle (limits compare outer Euler angles
+    modulo 360°) and widened to contain it, so a pose outside its limits is never thrown back into them."""
     free = len(model.free)
-    lower = np.minimum(model.lower[model.free], x0[:free])
-    upper = np.maximum(model.upper[model.free], x0[:free])
+    angles = x0[:free]
+    lower, upper = model.lower[model.free], model.upper[model.free]
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    middle = 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0))
+    turns = np.where(finite, np.round((angles - middle) / (2 * np.pi)), 0.0)
+    lower = np.minimum(lower + turns * 2 * np.pi, angles)
+    upper = np.maximum(upper + turns * 2 * np.pi, angles)
     bounds = [(None if np.isinf(lo) else lo, None if np.isinf(hi) else hi) for lo, hi in zip(lower, upper)]
     step = model.max_translation
     bounds += [(value - step, value + step) for value in x0[free:]]

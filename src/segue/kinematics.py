@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .motion import Motion
-from .rotation import mul_components, quat_rotate, quat_to_euler, rotate_components
+from .rotation import mul_components, quat_rotate, quat_to_euler, quat_to_matrix, rotate_components
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 
@@ -135,6 +135,16 @@ class EulerDofs:
         return column
 
     @cached_property
+    def slot_parts(self) -> np.ndarray:
+        """``(3, 3J, 3, 3)``: constant, cosine and sine parts of the rotation of every joint's every slot."""
+        return np.moveaxis(_ROTATION_PARTS[self.slot_axis.ravel()], -3, 0)
+
+    @cached_property
+    def columns_index(self) -> np.ndarray:
+        """``arange(D)``, kept for indexing."""
+        return np.arange(self.num_rotations)
+
+    @cached_property
     def slot_axis(self) -> np.ndarray:
         """Axis of each joint's ``s``-th channel ``(3, J)`` (0 where it has none)."""
         axis = np.zeros((3, self.skeleton.num_joints), dtype=np.intp)
@@ -167,15 +177,16 @@ def euler_dofs(skeleton: Skeleton, translation_joint: int | None = None) -> Eule
     return EulerDofs(skeleton, *arrays, translation_joint)
 
 
-def euler_angles(dofs: EulerDofs, rotations: np.ndarray) -> np.ndarray:
+def euler_angles(dofs: EulerDofs, rotations: np.ndarray, joints=None) -> np.ndarray:
     """Channel angles ``(F, D)`` in radians of local rotations ``(F, J, 4)``, continuous along frames.
 
-    A joint without rotation channels must have the identity rotation (as BVH gives it).
+    With ``joints``, only the channels of those joints are computed (the others are NaN). A joint without
+    rotation channels must have the identity rotation (as BVH gives it).
     """
     rotations = np.asarray(rotations, dtype=float)
     skeleton = dofs.skeleton
-    angles = np.empty(rotations.shape[:1] + (dofs.num_rotations,))
-    for j in range(skeleton.num_joints):
+    angles = np.full(rotations.shape[:1] + (dofs.num_rotations,), np.nan)
+    for j in range(skeleton.num_joints) if joints is None else joints:
         order = skeleton.rotation_order(j)
         if order:
             angles[:, dofs.joint == j] = quat_to_euler(rotations[:, j], order, degrees=False)
@@ -200,7 +211,8 @@ class DofKinematics:
 
 
 def _rotation_parts() -> np.ndarray:
-    """``(3, 3, 3, 3)``: for each axis a, the constant, cosine and sine parts of the rotation about a."""
+    """``(3, 3, 3, 3)``: for each axis a, the constant, cosine and sine parts of the rotation about a (entry
+    ``(i, k)`` of the rotation by θ is ``constant[i, k] + cos θ · cosine[i, k] + sin θ · sine[i, k]``)."""
     parts = np.zeros((3, 3, 3, 3))
     for a in range(3):
         i, k = (a + 1) % 3, (a + 2) % 3
@@ -211,14 +223,6 @@ def _rotation_parts() -> np.ndarray:
 
 
 _ROTATION_PARTS = _rotation_parts()
-
-
-def _elementary_matrices(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., K, 3, 3)`` by ``angles (..., K)`` (radians) about the coordinate axes ``axis (K,)``."""
-    # Entry (i, k) of the rotation about axis a is constant[i, k] + cos * cosine[i, k] + sin * sine[i, k].
-    constant, cosine, sine = np.moveaxis(_ROTATION_PARTS[axis], -3, 0)
-    angles = np.asarray(angles, dtype=float)[..., None, None]
-    return constant + np.cos(angles) * cosine + np.sin(angles) * sine
 
 
 def dof_forward_kinematics(
@@ -236,13 +240,18 @@ def dof_forward_kinematics(
     translations = np.asarray(translations, dtype=float)
     skeleton = dofs.skeleton
     joints = skeleton.num_joints
-    lead = np.broadcast_shapes(angles.shape[:-1], translations.shape[:-2])
-    angles = np.broadcast_to(angles, lead + angles.shape[-1:]).reshape(-1, dofs.num_rotations)
-    translations = np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3)
+    if angles.ndim == 1 and translations.ndim == 2:
+        lead = ()
+        angles, translations = angles[None], translations[None]
+    else:
+        lead = np.broadcast_shapes(angles.shape[:-1], translations.shape[:-2])
+        angles = np.broadcast_to(angles, lead + angles.shape[-1:]).reshape(-1, dofs.num_rotations)
+        translations = np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3)
     count = len(angles)
     # Every joint has three channel slots; an empty slot is a rotation by 0 (column D of the padded angles).
-    padded = np.concatenate((angles, np.zeros((count, 1))), axis=1)
-    slots = _elementary_matrices(dofs.slot_axis.ravel(), padded[:, dofs.slot_column.ravel()]).reshape(count, 3, joints, 3, 3)
+    padded = np.concatenate((angles, np.zeros((count, 1))), axis=1)[:, dofs.slot_column.ravel(), None, None]
+    constant, cosine, sine = dofs.slot_parts
+    slots = (constant + np.cos(padded) * cosine + np.sin(padded) * sine).reshape(count, 3, joints, 3, 3)
     # prefix[:, s]: the product of a joint's channels before slot s; the local rotation is that of all three.
     prefix = np.empty_like(slots)
     if pre_rotations is None:
@@ -264,10 +273,10 @@ def dof_forward_kinematics(
         world_rot[:, level] = parent_rot @ local_rot[:, level]
         world_pos[:, level] = world_pos[:, parents[level]] + (parent_rot @ translations[:, level, :, None])[..., 0]
     parent_rot = world_rot[:, np.maximum(parents, 0)]
-    parent_rot[:, parents < 0] = np.eye(3)
+    parent_rot[:, roots] = np.eye(3)
     # Channel d turns about column axis[d] of (parent world rotation x its joint's earlier channels).
     frames = parent_rot[:, dofs.joint] @ prefix[:, dofs.slot, dofs.joint]
-    axes = np.swapaxes(frames, -1, -2)[:, np.arange(dofs.num_rotations), dofs.axis]
+    axes = np.swapaxes(frames, -1, -2)[:, dofs.columns_index, dofs.axis]
     translation_axes = parent_rot[:, dofs.translation_joint]
     return DofKinematics(
         dofs,
@@ -351,8 +360,8 @@ class ReducedTree:
         return dof_forward_kinematics(self.dofs, angles, translations, self.pre_rotations)
 
 
-def reduce_tree(dofs: EulerDofs, joints, angles: np.ndarray, translations: np.ndarray) -> ReducedTree:
-    """Freeze every joint but ``joints`` at the pose ``angles (D,)``, ``translations (J, 3)``.
+def reduce_tree(dofs: EulerDofs, joints, rotations: np.ndarray, translations: np.ndarray) -> ReducedTree:
+    """Freeze every joint but ``joints`` at the pose of local ``rotations (J, 4)`` and ``translations (J, 3)``.
 
     The kept joints are ``joints``, the roots and the joints from the root to the translation joint; every
     other joint rides rigidly on its nearest kept ancestor. All channels of the given joints stay free.
@@ -368,7 +377,9 @@ def reduce_tree(dofs: EulerDofs, joints, angles: np.ndarray, translations: np.nd
     while joint >= 0:
         keep[joint] = True
         joint = parents[joint]
-    full = dof_forward_kinematics(dofs, angles, translations)
+    quaternions, world_pos = forward_kinematics(skeleton, rotations, translations)
+    world_rot = quat_to_matrix(quaternions)
+    local_rot = quat_to_matrix(rotations)
     moving = np.asarray(sorted(set(np.asarray(list(joints), dtype=np.intp).tolist())), dtype=np.intp)
     kept = np.flatnonzero(keep)
     index = np.full(skeleton.num_joints, -1, dtype=np.intp)
@@ -376,9 +387,6 @@ def reduce_tree(dofs: EulerDofs, joints, angles: np.ndarray, translations: np.nd
     keeper = np.empty(skeleton.num_joints, dtype=np.intp)
     for j in range(skeleton.num_joints):
         keeper[j] = index[j] if keep[j] else keeper[parents[j]]
-    local_rot = np.einsum(
-        "jki,jkl->jil", np.where((parents < 0)[:, None, None], np.eye(3), full.world_rot[np.maximum(parents, 0)]), full.world_rot
-    )
     new_parents = np.where(parents[kept] < 0, -1, keeper[np.maximum(parents[kept], 0)])
     pre_rotations = np.empty((len(kept), 3, 3))
     offsets = np.empty((len(kept), 3))
@@ -393,11 +401,11 @@ def reduce_tree(dofs: EulerDofs, joints, angles: np.ndarray, translations: np.nd
             fixed = np.eye(3)
         else:
             parent = kept[new_parents[k]]
-            frame_rot, frame_pos = full.world_rot[parent], full.world_pos[parent]
-            fixed = frame_rot.T @ (full.world_rot[parents[j]] if parents[j] >= 0 else np.eye(3))
+            frame_rot, frame_pos = world_rot[parent], world_pos[parent]
+            fixed = frame_rot.T @ world_rot[parents[j]]
         pre_rotations[k] = fixed if is_moving else fixed @ local_rot[j]
-        offsets[k] = frame_rot.T @ (full.world_pos[j] - frame_pos)
+        offsets[k] = frame_rot.T @ (world_pos[j] - frame_pos)
     reduced = Skeleton(tuple(skeleton.names[j] for j in kept), new_parents, offsets, tuple(channels))
     reduced_dofs = euler_dofs(reduced, int(index[dofs.translation_joint]))
     columns = dofs.of_joints(moving)
-    return ReducedTree(reduced_dofs, kept, pre_rotations, offsets, columns, keeper, full.world_rot, full.world_pos)
+    return ReducedTree(reduced_dofs, kept, pre_rotations, offsets, columns, keeper, world_rot, world_pos)

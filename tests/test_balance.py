@@ -1,0 +1,383 @@
+"""Support polygons, balance poses, key frames, window balancing and the ZMP."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from matplotlib.path import Path as PolygonPath
+
+from segue import read_bvh
+from segue.balance import (
+    FOOT_WIDTH,
+    BalanceWarning,
+    BalanceWeights,
+    SupportPoint,
+    _PoseObjective,
+    balance_model,
+    balance_pose,
+    balance_window,
+    convex_polygons,
+    held_points,
+    read_support_points,
+    select_key_frames,
+    signed_distance,
+    support_polygons,
+    user_support_points,
+    zmp,
+)
+from segue.com import motion_com
+from segue.data import bundled_path
+from segue.displacement import rotation_offsets
+from segue.kinematics import euler_angles, fk, world_positions
+from segue.motion import Motion
+from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
+from segue.scene import infer_scene
+
+from .conftest import shared
+
+
+def idle():
+    return read_bvh(bundled_path("games105__idle"))
+
+
+def left_foot_only(frames: int) -> np.ndarray:
+    contacts = np.zeros((frames, 4), dtype=bool)
+    contacts[:, :2] = True
+    return contacts
+
+
+def tilt_upper_body(motion: Motion, model, frame: int, degrees: float) -> Motion:
+    """Turn every spine joint forward by ``degrees`` about the world's lateral axis at ``frame``."""
+    lateral = np.cross(model.scene.up, model.scene.forward)
+    rotations = motion.rotations.copy()
+    for joint in model.body_map.spine:
+        world_rot = fk(motion.with_arrays(rotations=rotations)[frame])[0][0]
+        axis = quat_rotate(quat_conj(world_rot[motion.skeleton.parents[joint]]), lateral)
+        rotations[frame, joint] = quat_mul(quat_from_axis_angle(axis, np.radians(degrees)), rotations[frame, joint])
+    return motion.with_arrays(rotations=rotations)
+
+
+def com_distance(motion, model, polygons, frame):
+    com = model.scene.ground(motion_com(motion[frame], model.body))
+    return signed_distance(polygons[frame : frame + 1], com)[0][0] / model.scene.height
+
+
+# --- polygons -----------------------------------------------------------------------------------------------
+
+
+def brute_signed_distance(polygon: np.ndarray, point: np.ndarray) -> float:
+    """Distance to the nearest edge, negative inside (matplotlib's point-in-polygon test)."""
+    best = np.inf
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        edge = b - a
+        t = 0.0 if not edge.any() else min(max(np.dot(point - a, edge) / np.dot(edge, edge), 0.0), 1.0)
+        best = min(best, float(np.linalg.norm(point - (a + t * edge))))
+    inside = len(polygon) >= 3 and PolygonPath(polygon).contains_point(point)
+    return -best if inside else best
+
+
+def test_convex_polygons_hold_their_points_counter_clockwise():
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(40, 9, 2))
+    active = rng.random((40, 9)) < 0.7
+    active[0] = False
+    active[1, :] = [True] + [False] * 8
+    points[2] = np.linspace([0, 0], [3, 1], 9)  # collinear
+    active[2] = True
+    polygons = convex_polygons(points, active)
+    assert polygons.counts[0] == 0 and polygons.counts[1] == 1 and polygons.counts[2] == 2
+    assert np.allclose(np.sort(polygons.polygon(2), axis=0), [[0, 0], [3, 1]])
+    for frame in np.flatnonzero(polygons.counts >= 3):
+        polygon = polygons.polygon(frame)
+        x, y = polygon.T
+        assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0  # counter-clockwise
+        assert all(any(np.allclose(v, p) for p in points[frame, active[frame]]) for v in polygon)
+    distance, _ = signed_distance(polygons, points[:, 0])
+    assert np.isnan(distance[0])
+    for frame in np.flatnonzero(polygons.counts >= 1):
+        frame_points = points[frame, active[frame]]
+        assert np.all(signed_distance(polygons[[frame] * len(frame_points)], frame_points)[0] <= 1e-12)
+
+
+def test_signed_distance_against_brute_force_and_finite_differences():
+    rng = np.random.default_rng(1)
+    frames = 300
+    points = rng.normal(size=(frames, 6, 2))
+    counts = rng.integers(1, 7, size=frames)
+    active = np.arange(6)[None, :] < counts[:, None]
+    polygons = convex_polygons(points, active)
+    queries = rng.normal(scale=1.5, size=(frames, 2))
+    distance, gradient = signed_distance(polygons, queries)
+    expected = np.array([brute_signed_distance(polygons.polygon(f), queries[f]) for f in range(frames)])
+    assert np.allclose(distance, expected, atol=1e-12)
+    assert np.allclose(np.linalg.norm(gradient, axis=1), 1.0)
+    step = 1e-6
+    numeric = np.stack(
+        [(signed_distance(polygons, queries + step * e)[0] - signed_distance(polygons, queries - step * e)[0]) / (2 * step)
+         for e in np.eye(2)],
+        axis=1,
+    )
+    # Away from the medial axis (where the nearest edge changes) the gradient is that of the distance.
+    smooth = np.abs(np.linalg.norm(numeric, axis=1) - 1.0) < 1e-4
+    assert smooth.mean() > 0.9
+    assert np.allclose(numeric[smooth], gradient[smooth], atol=1e-5)
+
+
+def test_sole_polygons_of_a_standing_frame():
+    motion = idle()[100:101]
+    model = balance_model(motion)
+    scene, body = model.scene, model.body_map
+    both = support_polygons(motion, np.ones((1, 4), dtype=bool), body, scene)
+    points = world_positions(motion, end_sites=True)[0]
+    for point in (body.left_leg.end, body.left_leg.tip, body.right_leg.end, body.right_leg.tip):
+        assert signed_distance(both, scene.ground(points[point])[None])[0][0] < 0
+    heel_only = support_polygons(motion, np.array([[True, False, False, False]]), body, scene)
+    assert heel_only.counts[0] == 2
+    assert np.isclose(np.linalg.norm(np.diff(heel_only.polygon(0), axis=0)), FOOT_WIDTH * scene.height)
+    one_foot = support_polygons(motion, left_foot_only(1), body, scene)
+    ankle_to_toe = np.linalg.norm(scene.ground(points[body.left_leg.tip] - points[body.left_leg.end]))
+    extent = np.ptp(one_foot.polygon(0), axis=0).max()
+    assert ankle_to_toe < extent < 0.35 * scene.height
+
+
+def test_user_support_points_from_a_file(tmp_path):
+    motion = idle()[:50]
+    path = tmp_path / "support.json"
+    path.write_text(json.dumps({"points": [{"position": [0.5, 0.0, 0.3], "frames": [[10, 20]]}, {"joint": "lWrist"}]}))
+    points = read_support_points(path)
+    assert points == [SupportPoint((0.5, 0.0, 0.3), None, ((10, 20),)), SupportPoint(None, "lWrist", ())]
+    positions, active = user_support_points(motion, points)
+    assert active[:, 0].sum() == 10 and active[:, 1].all()
+    assert np.allclose(positions[:, 1], world_positions(motion)[:, motion.skeleton.index("lWrist")])
+    polygons = support_polygons(motion, np.zeros((50, 4), dtype=bool), support_points=points)
+    assert polygons.counts[5] == 1 and polygons.counts[15] == 2
+    path.write_text(json.dumps({"points": [{"position": [1, 2]}]}))
+    with pytest.raises(ValueError, match="support.json.*3 coordinates"):
+        read_support_points(path)
+    path.write_text("{")
+    with pytest.raises(ValueError, match="support.json"):
+        read_support_points(path)
+    with pytest.raises(ValueError, match="outside the clip"):
+        user_support_points(motion, [SupportPoint((0, 0, 0), None, ((40, 80),))])
+
+
+# --- key frames ---------------------------------------------------------------------------------------------
+
+
+def test_key_frames_are_the_local_maxima_near_or_outside_the_edge():
+    frames = np.arange(100)
+    distance = -0.05 + 0.04 * np.sin(frames / 100 * 6 * np.pi)  # maxima at 8, 42, 75 (-0.01)
+    distance[60:70] = np.nan  # flight
+    distance[[30, 31]] = [0.02, 0.03]  # a sharp excursion
+    keys = select_key_frames(distance, 0, 99, margin=0.02, max_keys=10)
+    assert set(keys.tolist()) == {8, 31, 42, 75}
+    assert select_key_frames(distance, 0, 99, margin=0.02, max_keys=2).tolist() == [31, 75]  # the two largest
+    # A long stretch outside gets keys at most max_gap apart; none in flight or at the window's ends.
+    plateau = np.full(100, 0.01)
+    plateau[60:70] = np.nan
+    keys = select_key_frames(plateau, 10, 90, max_gap=10, max_keys=50)
+    assert keys.min() >= 12 and keys.max() <= 88 and not np.any((keys >= 60) & (keys < 70))
+    covered = np.array([f for f in range(12, 89) if not 60 <= f < 70])
+    assert np.min(np.abs(covered[:, None] - keys[None, :]), axis=1).max() <= 10
+
+
+# --- balance poses ------------------------------------------------------------------------------------------
+
+
+STANDING = [("bundled:games105__idle", 100), ("bandai__dataset-1_bow_normal_001.bvh", 0)]
+
+
+def load(name):
+    return read_bvh(bundled_path(name.split(":")[1]) if name.startswith("bundled:") else shared(name))
+
+
+@pytest.mark.parametrize("clip,frame", STANDING)
+def test_an_unbalanced_real_pose_is_balanced_close_to_itself(clip, frame):
+    motion = load(clip)
+    model = balance_model(motion)
+    tilted = tilt_upper_body(motion, model, frame, 30.0)
+    contacts = left_foot_only(motion.num_frames)
+    polygons = support_polygons(tilted, contacts, model.body_map, model.scene)
+    assert com_distance(tilted, model, polygons, frame) > 0.005  # the COM is outside the left sole
+    dofs = model.dofs
+    angles = euler_angles(dofs, tilted.rotations[frame : frame + 1])[0]
+    # Joint limits per joint and channel (as segue.ik.JointLimits holds them): the current angles +-5
+    # degrees, given one turn up on every other channel (limits compare outer angles modulo 360 degrees).
+    lower = np.degrees(angles) - 5.0
+    upper = np.degrees(angles) + 5.0
+    turn = 360.0 * (np.arange(dofs.num_rotations) % 2)
+    per_joint = [np.full((motion.skeleton.num_joints, 3), -np.inf), np.full((motion.skeleton.num_joints, 3), np.inf)]
+    per_joint[0][dofs.joint, dofs.slot] = lower + turn
+    per_joint[1][dofs.joint, dofs.slot] = upper + turn
+    model = balance_model(motion, model.body_map, model.scene, limits=SimpleNamespace(lower=per_joint[0], upper=per_joint[1]))
+    result = balance_pose(model, tilted.rotations[frame], tilted.translations[frame], polygons.polygon(frame), contacts[frame])
+    assert result.accepted, result.reason
+    balanced = tilted.with_arrays(
+        rotations=np.concatenate((tilted.rotations[:frame], result.rotations[None], tilted.rotations[frame + 1 :])),
+        translations=np.concatenate((tilted.translations[:frame], result.translations[None], tilted.translations[frame + 1 :])),
+    )
+    assert com_distance(balanced, model, polygons, frame) <= 0.0
+    assert result.distance_after <= 0.0 and result.distance_before > 0.005
+    # The support foot stays (to the tolerance of the support term), the rest of the body moves little.
+    assert result.drift <= 0.003
+    before = world_positions(tilted[frame], end_sites=True)[0]
+    after = world_positions(balanced[frame], end_sites=True)[0]
+    body = model.body_map
+    for point in (body.left_leg.end, body.left_leg.tip):
+        assert np.linalg.norm(after[point] - before[point]) <= 0.003 * model.scene.height
+    change = np.degrees(np.linalg.norm(rotation_offsets(tilted.rotations[frame], result.rotations), axis=-1))
+    assert change.max() <= 15.0
+    frozen = np.setdiff1d(np.arange(motion.skeleton.num_joints), model.free_joints)
+    assert np.array_equal(result.rotations[frozen], tilted.rotations[frame, frozen])
+    assert np.linalg.norm(result.translations - tilted.translations[frame]) <= 0.15 * model.scene.height
+    # Bounds: every free channel within its limits.
+    new_angles = np.degrees(euler_angles(model.dofs, result.rotations[None])[0])[model.free]
+    assert np.all(new_angles >= lower[model.free] - 1e-6) and np.all(new_angles <= upper[model.free] + 1e-6)
+
+
+@pytest.mark.parametrize("term", ["distance", "area"])
+def test_analytic_gradient_matches_finite_differences(term):
+    motion = idle()
+    model = balance_model(motion)
+    frame = 100
+    tilted = tilt_upper_body(motion, model, frame, 30.0)
+    contacts = left_foot_only(motion.num_frames)
+    polygon = support_polygons(tilted, contacts, model.body_map, model.scene).polygon(frame)
+    angles = euler_angles(model.dofs, tilted.rotations[frame : frame + 1])[0]
+    objective = _PoseObjective(
+        model, tilted.rotations[frame], angles, tilted.translations[frame], polygon, np.array([0.01, -0.02]) * model.scene.height,
+        held_points(model, contacts[frame]), term, 0.02, BalanceWeights(),
+    )
+    rng = np.random.default_rng(4)
+    for x in (objective.x0, objective.x0 + rng.normal(scale=0.05, size=objective.x0.shape)):
+        _, gradient = objective(x)
+        step = 1e-6
+        numeric = np.array(
+            [(objective(x + step * e)[0] - objective(x - step * e)[0]) / (2 * step) for e in np.eye(len(x))]
+        )
+        assert np.abs(numeric - gradient).max() <= 1e-5 * np.abs(gradient).max()
+
+
+def test_an_infeasible_target_leaves_the_pose_as_it_was():
+    motion = idle()
+    model = balance_model(motion)
+    frame = 100
+    far = np.array([[2.0, 2.0], [2.2, 2.0], [2.1, 2.2]]) * model.scene.height
+    result = balance_pose(model, motion.rotations[frame], motion.translations[frame], far, np.ones(4, dtype=bool))
+    assert not result.accepted and result.reason.startswith("infeasible")
+    assert np.array_equal(result.rotations, motion.rotations[frame])
+    assert np.array_equal(result.translations, motion.translations[frame])
+    # Over a window: a support point far away is the only support; the motion is left exactly as it was.
+    window = motion[60:140]
+    seat = [SupportPoint((5.0 * model.scene.height, 0.0, 0.0), None, ())]
+    with pytest.warns(BalanceWarning, match="infeasible"):
+        report = balance_window(window, np.zeros((80, 4), dtype=bool), model=model, support_points=seat)
+    assert np.array_equal(report.motion.rotations, window.rotations)
+    assert np.array_equal(report.motion.translations, window.translations)
+    assert all(reason.startswith("infeasible") for _, reason in report.skipped)
+
+
+def test_a_balanced_pose_is_left_alone():
+    motion = idle()
+    model = balance_model(motion)
+    polygons = support_polygons(motion[100:101], np.ones((1, 4), dtype=bool), model.body_map, model.scene)
+    result = balance_pose(model, motion.rotations[100], motion.translations[100], polygons.polygon(0), np.ones(4, dtype=bool))
+    assert result.reason == "already balanced" and result.evaluations == 0
+    assert np.array_equal(result.rotations, motion.rotations[100])
+
+
+def test_the_paper_area_term_also_balances():
+    motion = idle()
+    model = balance_model(motion)
+    frame = 100
+    tilted = tilt_upper_body(motion, model, frame, 30.0)
+    contacts = left_foot_only(motion.num_frames)
+    polygon = support_polygons(tilted, contacts, model.body_map, model.scene).polygon(frame)
+    result = balance_pose(model, tilted.rotations[frame], tilted.translations[frame], polygon, contacts[frame], term="area")
+    assert result.accepted, result.reason
+    assert result.distance_after < 0.0
+
+
+def test_a_dynamic_target_offset_moves_the_com_the_other_way():
+    motion = idle()
+    model = balance_model(motion)
+    frame = 100
+    contacts = left_foot_only(motion.num_frames)
+    polygon = support_polygons(motion, contacts, model.body_map, model.scene).polygon(frame)
+    offset = np.array([0.03, 0.0]) * model.scene.height
+    result = balance_pose(model, motion.rotations[frame], motion.translations[frame], polygon, contacts[frame], target_offset=offset)
+    assert result.accepted
+    moved = motion.with_arrays(rotations=result.rotations[None], translations=result.translations[None])
+    com = model.scene.ground(motion_com(moved, model.body))
+    one = support_polygons(motion[frame : frame + 1], contacts[:1], model.body_map, model.scene)
+    assert signed_distance(one, com + offset)[0][0] <= 0.0
+
+
+# --- windows ------------------------------------------------------------------------------------------------
+
+
+def test_balancing_a_window_of_a_real_clip():
+    motion = idle()
+    contacts = np.ones((motion.num_frames, 4), dtype=bool)
+    contacts[60:140, 2:] = False  # the right foot does not support: the weight must go over the left
+    contacts[150:155] = False  # five frames of flight
+    start, stop = 30, 170
+    report = balance_window(motion, contacts, start, stop)
+    assert report.before["com"]["share_outside"] > 0.4
+    assert report.after["com"]["share_outside"] <= 0.05
+    assert report.after["com"]["mean_outside"] < 0.25 * report.before["com"]["mean_outside"]
+    assert any("flight" in reason for _, reason in report.skipped)
+    assert not np.any((report.key_frames >= 150) & (report.key_frames < 155))
+    balanced = report.motion
+    # Outside the window, and at its ends, nothing changed; inside, the motion stays smooth.
+    for frames in (slice(0, start + 1), slice(stop, None)):
+        assert np.array_equal(balanced.rotations[frames], motion.rotations[frames])
+        assert np.array_equal(balanced.translations[frames], motion.translations[frames])
+    model = balance_model(motion)
+    height = model.scene.height
+    before, after = world_positions(motion), world_positions(balanced)
+    assert np.abs(np.diff(after, 2, axis=0)).max() <= np.abs(np.diff(before, 2, axis=0)).max() + 0.002 * height
+    # The left foot, supporting throughout, stays close to where it was (the leg IK makes it exact).
+    ankle = model.body_map.left_leg.end
+    assert np.linalg.norm(after[:, ankle] - before[:, ankle], axis=-1).max() <= 0.01 * height
+
+
+def test_zmp_of_a_still_pose_is_the_com_projection():
+    motion = idle()
+    still = motion.with_arrays(
+        rotations=np.repeat(motion.rotations[100:101], 30, axis=0),
+        translations=np.repeat(motion.translations[100:101], 30, axis=0),
+    )
+    model = balance_model(still)
+    com = model.scene.ground(motion_com(still, model.body))
+    for method in ("cart-table", "multibody"):
+        assert np.allclose(zmp(still, model.body, model.scene, method), com, atol=1e-9 * model.scene.height)
+
+
+@pytest.mark.parametrize("up", ["+Y", "+Z"])
+def test_zmp_under_constant_acceleration(up):
+    """The body translated by x(t) = a t² / 2: every segment accelerates by a, so both forms give
+    p = c − (c_h / g) a (the multibody sum is linear in the heights)."""
+    motion = idle()
+    frames = 40
+    pose = motion[100:101]
+    rotations = np.repeat(pose.rotations, frames, axis=0)
+    translations = np.repeat(pose.translations, frames, axis=0)
+    root = motion.skeleton.roots[0]
+    if up == "+Z":  # stand the clip up along +Z: turn the root by +90 degrees about X
+        turn = quat_from_axis_angle(np.array([1.0, 0.0, 0.0]), np.pi / 2)
+        rotations[:, root] = quat_mul(turn, rotations[:, root])
+        translations[:, root] = quat_rotate(turn, translations[:, root])
+    still = motion.with_arrays(rotations=rotations, translations=translations)[:frames]
+    scene = infer_scene(still, balance_model(motion).body_map, up=up, unit="m")
+    time = np.arange(frames) / motion.fps
+    acceleration = 2.0 * scene.horizontal(np.array([1.0, 1.0, 1.0]))  # m/s², horizontal
+    moved = still.with_arrays(translations=translations + 0.5 * time[:, None, None] ** 2 * acceleration * (np.arange(still.skeleton.num_joints) == root)[None, :, None])
+    model = balance_model(moved, scene=scene)
+    com = motion_com(moved, model.body)
+    expected = scene.ground(com) - (scene.height_of(com) / 9.80665)[:, None] * scene.ground(acceleration)[None]
+    for method in ("cart-table", "multibody"):
+        assert np.allclose(zmp(moved, model.body, scene, method), expected, atol=1e-6 * scene.height)
