@@ -60,6 +60,16 @@ def tilt_upper_body(motion: Motion, model, frame: int, degrees: float) -> Motion
     return motion.with_arrays(rotations=rotations)
 
 
+def tilted_idle(frame: int = 100):
+    """GAMES-105 idle with the upper body turned 30 degrees forward at ``frame``, standing on the left foot:
+    the balance model, the motion, the contacts, that frame's support polygon and the frame."""
+    motion = idle()
+    model = balance_model(motion)
+    tilted = tilt_upper_body(motion, model, frame, 30.0)
+    contacts = left_foot_only(motion.num_frames)
+    return model, tilted, contacts, support_polygons(tilted, contacts, model.body_map, model.scene).polygon(frame), frame
+
+
 def com_distance(motion, model, polygons, frame):
     com = model.scene.ground(motion_com(motion[frame], model.body))
     return signed_distance(polygons[frame : frame + 1], com)[0][0] / model.scene.height
@@ -240,12 +250,7 @@ def test_an_unbalanced_real_pose_is_balanced_close_to_itself(clip, frame):
 
 @pytest.mark.parametrize("term", ["distance", "area"])
 def test_analytic_gradient_matches_finite_differences(term):
-    motion = idle()
-    model = balance_model(motion)
-    frame = 100
-    tilted = tilt_upper_body(motion, model, frame, 30.0)
-    contacts = left_foot_only(motion.num_frames)
-    polygon = support_polygons(tilted, contacts, model.body_map, model.scene).polygon(frame)
+    model, tilted, contacts, polygon, frame = tilted_idle()
     angles = euler_angles(model.dofs, tilted.rotations[frame : frame + 1])[0]
     objective = _PoseObjective(
         model, tilted.rotations[frame], angles, tilted.translations[frame], polygon, np.array([0.01, -0.02]) * model.scene.height,
@@ -290,12 +295,7 @@ def test_a_balanced_pose_is_left_alone():
 
 
 def test_the_paper_area_term_also_balances():
-    motion = idle()
-    model = balance_model(motion)
-    frame = 100
-    tilted = tilt_upper_body(motion, model, frame, 30.0)
-    contacts = left_foot_only(motion.num_frames)
-    polygon = support_polygons(tilted, contacts, model.body_map, model.scene).polygon(frame)
+    model, tilted, contacts, polygon, frame = tilted_idle()
     result = balance_pose(model, tilted.rotations[frame], tilted.translations[frame], polygon, contacts[frame], term="area")
     assert result.accepted, result.reason
     assert result.distance_after < 0.0
