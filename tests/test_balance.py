@@ -338,11 +338,20 @@ def test_balancing_a_window_of_a_real_clip():
         assert np.array_equal(balanced.translations[frames], motion.translations[frames])
     model = balance_model(motion)
     height = model.scene.height
-    before, after = world_positions(motion), world_positions(balanced)
-    assert np.abs(np.diff(after, 2, axis=0)).max() <= np.abs(np.diff(before, 2, axis=0)).max() + 0.002 * height
-    # The left foot, supporting throughout, stays close to where it was (the leg IK makes it exact).
-    ankle = model.body_map.left_leg.end
-    assert np.linalg.norm(after[:, ankle] - before[:, ankle], axis=-1).max() <= 0.01 * height
+    before, after = world_positions(motion, end_sites=True), world_positions(balanced, end_sites=True)
+    # Seams: the window joins the untouched frames with the same second differences (C2 displacement, zero
+    # at the ends); inside, no pops (the right foot, free from 60 to 140, is set back within 0.1 s at 140).
+    curvature_before, curvature_after = (np.abs(np.diff(p, 2, axis=0)) for p in (before, after))
+    for seam in (start, stop):
+        near = slice(seam - 4, seam + 3)
+        assert np.allclose(curvature_after[near], curvature_before[near], atol=1e-4 * height)
+    assert curvature_after.max() <= 0.005 * height
+    # The supporting feet are back where they were (the leg IK): exactly for the left foot, which supports
+    # throughout; the right foot, where its hip has moved out of reach, as closely as the leg allows.
+    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1e-9), (model.body_map.right_leg, [2, 3], 0.01)):
+        planted = contacts[:, columns].any(axis=1) & (np.arange(motion.num_frames) > start) & (np.arange(motion.num_frames) < stop)
+        for point in (leg.end, leg.tip):
+            assert np.linalg.norm(after[planted, point] - before[planted, point], axis=-1).max() <= exact * height
 
 
 def test_zmp_of_a_still_pose_is_the_com_projection():
@@ -381,3 +390,64 @@ def test_zmp_under_constant_acceleration(up):
     expected = scene.ground(com) - (scene.height_of(com) / 9.80665)[:, None] * scene.ground(acceleration)[None]
     for method in ("cart-table", "multibody"):
         assert np.allclose(zmp(moved, model.body, scene, method), expected, atol=1e-6 * scene.height)
+
+
+def test_finite_difference_gradient_reaches_the_same_pose():
+    model, tilted, contacts, polygon, frame = tilted_idle()
+    args = (model, tilted.rotations[frame], tilted.translations[frame], polygon, contacts[frame])
+    analytic = balance_pose(*args)
+    numeric = balance_pose(*args, gradient="finite-differences")
+    assert analytic.accepted and numeric.accepted
+    assert numeric.evaluations > 5 * analytic.evaluations
+    assert abs(numeric.distance_after - analytic.distance_after) < 1e-3
+    assert np.abs(rotation_offsets(analytic.rotations, numeric.rotations)).max() < np.radians(1.0)
+
+
+def test_support_polygons_as_world_points_on_the_floor():
+    motion = idle()[100:103]
+    model = balance_model(motion)
+    contacts = np.array([[True] * 4, [True, True, False, False], [False] * 4])
+    polygons = support_polygons(motion, contacts, model.body_map, model.scene)
+    world = polygons.world(model.scene)
+    assert world.shape == polygons.vertices.shape[:2] + (3,)
+    for frame in range(3):
+        count = polygons.counts[frame]
+        assert np.allclose(model.scene.ground(world[frame, :count]), polygons.polygon(frame))
+        assert np.allclose(model.scene.height_of(world[frame, :count]), 0.0)
+        assert np.isnan(world[frame, count:]).all()
+
+
+def test_cli_balance(tmp_path):
+    from typer.testing import CliRunner
+
+    from segue.cli import app
+
+    runner = CliRunner()
+    source = bundled_path("games105__idle")
+    frames = read_bvh(source).num_frames
+    contacts = tmp_path / "contacts.json"
+    contacts.write_text(json.dumps({"frames": frames, "left": [[0, frames]], "right": [[0, 60], [140, frames]]}))
+    output = tmp_path / "balanced.bvh"
+    result = runner.invoke(
+        app, ["balance", str(source), "--frames", "30:171", "--contacts", str(contacts), "-o", str(output), "--json"]
+    )
+    assert result.exit_code == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["window"] == [30, 170] and summary["key_frames"]
+    assert summary["after"]["com"]["share_outside"] < summary["before"]["com"]["share_outside"]
+    original, balanced = read_bvh(source), read_bvh(output)
+    assert balanced.skeleton.channels == original.skeleton.channels
+    assert np.allclose(world_positions(balanced[:31]), world_positions(original[:31]), atol=1e-4)
+    assert not np.allclose(world_positions(balanced[100]), world_positions(original[100]), atol=1e-3)
+    seat = tmp_path / "seat.json"
+    seat.write_text("{}")
+    for arguments, message in [
+        (["-o", str(source)], "refusing to overwrite"),
+        (["-o", str(tmp_path / "x.bvh"), "--support-points", str(seat)], "seat.json"),
+        (["-o", str(tmp_path / "x.bvh"), "--balance", "cop"], "'cop'"),
+        (["-o", str(tmp_path / "x.bvh"), "--frames", "0:1000:2"], "contiguous"),
+    ]:
+        result = runner.invoke(app, ["balance", str(source), "--contacts", str(contacts), *arguments])
+        assert result.exit_code == 2
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("segue: error:") and message in lines[0], result.stderr

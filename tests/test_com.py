@@ -10,7 +10,7 @@ import pytest
 from segue import read_bvh
 from segue.body import DE_LEVA, BodyModel, body_model, center_of_mass
 from segue.bodymap import find_body_map
-from segue.com import com_jacobian, motion_com, motion_com_jacobian
+from segue.com import com_jacobian, motion_com, motion_com_jacobian, pinocchio_model
 from segue.data import bundled_path
 from segue.kinematics import (
     dof_forward_kinematics,
@@ -148,7 +148,7 @@ def test_matches_pinocchio_center_of_mass_jacobian():
         dofs = euler_dofs(motion.skeleton)
         angles = euler_angles(dofs, motion.rotations[frame : frame + 1])[0]
         translations = motion.translations[frame]
-        model, columns = pinocchio_model(pin, motion.skeleton, dofs, body, translations)
+        model, columns = pinocchio_model(body, dofs, translations)
         data = model.createData()
         q = np.zeros(model.nq)
         q[columns] = np.concatenate((angles, translations[dofs.translation_joint]))
@@ -156,33 +156,6 @@ def test_matches_pinocchio_center_of_mass_jacobian():
         com, jacobian = com_jacobian(body, dof_forward_kinematics(dofs, angles, translations))
         assert np.allclose(data.com[0], com, rtol=0, atol=1e-10 * np.abs(com).max())
         assert np.abs(expected[:, columns] - jacobian).max() <= 1e-9 * np.abs(jacobian).max()
-
-
-def pinocchio_model(pin, skeleton, dofs, body, translations):
-    """The skeleton as a pinocchio tree: a 3-DOF translation joint, then one revolute joint per Euler channel.
-
-    Returns the model and, for each of our Jacobian columns, its column in pinocchio's velocity vector.
-    """
-    model = pin.Model()
-    revolute = {0: pin.JointModelRX, 1: pin.JointModelRY, 2: pin.JointModelRZ}
-    last = {}  # our joint -> pinocchio joint id carrying its frame
-    columns = np.zeros(dofs.num_columns, dtype=int)
-    for j in range(skeleton.num_joints):
-        parent = 0 if skeleton.parents[j] < 0 else last[skeleton.parents[j]]
-        placement = pin.SE3(np.eye(3), translations[j].copy())
-        if j == dofs.translation_joint:
-            parent = model.addJoint(parent, pin.JointModelTranslation(), pin.SE3.Identity(), f"{j}_t")
-            columns[dofs.num_rotations :] = model.joints[parent].idx_v + np.arange(3)
-            placement = pin.SE3.Identity()
-        for d in np.flatnonzero(dofs.joint == j):
-            parent = model.addJoint(parent, revolute[int(dofs.axis[d])](), placement, f"{j}_{d}")
-            columns[d] = model.joints[parent].idx_v
-            placement = pin.SE3.Identity()
-        assert placement.isIdentity(), "every joint of these skeletons has rotation channels"
-        last[j] = parent
-    for mass, joint, offset in zip(body.mass, body.joint, body.offset):
-        model.appendBodyToJoint(last[int(joint)], pin.Inertia(mass, offset.copy(), np.zeros((3, 3))), pin.SE3.Identity())
-    return model, columns
 
 
 @pytest.mark.parametrize("path", corpus_params(include_odd=False))

@@ -1,5 +1,6 @@
 """segue: motion transitions with balance control, for motion-capture clips (BVH)."""
 
+from .balance import balance
 from .bvh import BVHError, BVHWarning, read_bvh, write_bvh
 from .contacts import Contacts, detect_contacts, read_contacts, write_contacts
 from .footskate import FootTargets, cleanup, plant_feet
@@ -21,6 +22,7 @@ __all__ = [
     "LimbChain",
     "Motion",
     "Skeleton",
+    "balance",
     "cleanup",
     "concatenate",
     "detect_contacts",

@@ -50,7 +50,8 @@ Displacement
 ------------
 The offsets between balance poses and current poses at the key frames (log-map vectors in each joint's
 local frame, translation vectors) become hierarchical B-spline displacement maps (:mod:`segue.displacement`)
-over the edited window, zero at its ends, and are added to every frame of the window.
+over the edited window, zero at its ends, and are added to every frame of the window. The support feet are
+then put back where they were by the leg IK (:func:`segue.footskate.plant_feet`), so contacts are exact again.
 
 Dynamic balance
 ---------------
@@ -60,7 +61,9 @@ floor) and the multibody form ``p = Σ m_i ((z̈_i + g) x_i − ẍ_i z_i) / Σ 
 the body model. Accelerations are Savitzky–Golay second derivatives over about ``ZMP_WINDOW`` seconds. The
 segments are point masses: the rate of change of their angular momentum about their own COMs is neglected.
 With ``target='zmp'`` the balance pose moves the COM so that the frame's ZMP (taken as the COM projection plus
-its current dynamic offset, which the pose change leaves as it is) enters the polygon.
+its current dynamic offset, which the pose change leaves as it is) enters the polygon. The accelerations
+that the displacement itself adds are not accounted for; balancing the result once more does not converge
+(each pass overcorrects the accelerations of the one before), so one pass is made.
 """
 
 from __future__ import annotations
@@ -69,17 +72,21 @@ import json
 import os
 import warnings
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.signal import savgol_filter
 from scipy.spatial import ConvexHull, QhullError
+from threadpoolctl import ThreadpoolController
 
 from .body import BodyModel, body_model, segment_positions, toe_end_point
 from .bodymap import BodyMap, find_body_map, point_index
 from .com import com_jacobian, motion_com
+from .contacts import CONTACT_POINTS, detect_contacts
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
+from .footskate import FootTargets, plant_feet
+from .ik import JointLimits
 from .kinematics import (
     EulerDofs,
     euler_angles,
@@ -107,8 +114,6 @@ ZMP_WINDOW = 0.15
 LBFGS_MEMORY = 30
 #: L-BFGS-B relative tolerance on the objective.
 LBFGS_FTOL = 1e-8
-#: order of the foot contact columns (left heel, left toe, right heel, right toe), as in segue.contacts.
-CONTACT_COLUMNS = ("left_heel", "left_toe", "right_heel", "right_toe")
 
 
 class BalanceWarning(UserWarning):
@@ -145,6 +150,15 @@ class SupportPolygons:
 
     def __getitem__(self, frames) -> SupportPolygons:
         return SupportPolygons(self.vertices[frames], self.counts[frames])
+
+    def world(self, scene: Scene) -> np.ndarray:
+        """The polygons as world points on the floor ``(F, V, 3)``, rows of NaN past each frame's vertices (the
+        form :class:`segue.render.overlays.Overlays` draws)."""
+        points = np.zeros(self.vertices.shape[:2] + (3,))
+        points[..., list(scene.ground_axes)] = self.vertices
+        points[..., scene.up_axis] = scene.up_sign * scene.floor
+        points[np.arange(points.shape[1])[None, :] >= self.counts[:, None]] = np.nan
+        return points
 
     @cached_property
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,7 +246,7 @@ def foot_support_points(
 ) -> tuple[np.ndarray, np.ndarray]:
     """World support points ``(F, 12, 3)`` of both soles and which are active ``(F, 12)``.
 
-    ``contacts (F, 4)`` bool in :data:`CONTACT_COLUMNS` order. Per foot: heel, ball and toe-end corner pairs
+    ``contacts (F, 4)`` bool in :data:`segue.contacts.CONTACT_POINTS` order. Per foot: heel, ball and toe-end corner pairs
     (see the module docstring); a heel contact activates the heel corners, a toe contact the four others.
     """
     contacts = _contact_array(contacts, motion.num_frames)
@@ -260,8 +274,8 @@ def foot_support_points(
 def _contact_array(contacts, frames: int) -> np.ndarray:
     """Contacts as a bool array ``(F, 4)``: accepts such an array or an object with an ``array`` attribute."""
     array = np.asarray(getattr(contacts, "array", contacts), dtype=bool)
-    if array.shape != (frames, len(CONTACT_COLUMNS)):
-        raise ValueError(f"contacts must be shaped ({frames}, 4) ({', '.join(CONTACT_COLUMNS)}), got {array.shape}")
+    if array.shape != (frames, len(CONTACT_POINTS)):
+        raise ValueError(f"contacts must be shaped ({frames}, 4) ({', '.join(CONTACT_POINTS)}), got {array.shape}")
     return array
 
 
@@ -432,7 +446,7 @@ def balance_model(
     scene: Scene | None = None,
     *,
     arms: bool = False,
-    limits=None,
+    limits="data",
     sex: str = "male",
     mass: float = 1.0,
 ) -> BalanceModel:
@@ -442,9 +456,10 @@ def balance_model(
         motion: gives the skeleton and the reference translations of the body model.
         body_map, scene: found from the motion when None.
         arms: also free the arms (clavicle to wrist).
-        limits: joint limits in degrees: a :class:`segue.ik.JointLimits` (per joint ``(J, 3)`` ranges in
-            each joint's channel order), or ``(lower, upper)`` arrays ``(D,)`` over the rotation channels in
-            :class:`segue.kinematics.EulerDofs` order; unbounded when None.
+        limits: joint limits in degrees: ``'data'`` for the ranges seen in ``motion`` widened by 10°
+            (:meth:`segue.ik.JointLimits.from_motions`), a :class:`segue.ik.JointLimits` (per joint ``(J, 3)``
+            ranges in each joint's channel order), ``(lower, upper)`` arrays ``(D,)`` over the rotation
+            channels in :class:`segue.kinematics.EulerDofs` order, or None (unbounded).
         sex, mass: passed to :func:`segue.body.body_model`.
     """
     skeleton = motion.skeleton
@@ -458,6 +473,10 @@ def balance_model(
         end = limb.end if limb.end < skeleton.num_joints else int(skeleton.end_site_parents[limb.end - skeleton.num_joints])
         joints.update(skeleton.chain(limb.girdle if limb.girdle is not None else limb.upper, end))
     free = dofs.of_joints(sorted(joints))
+    if isinstance(limits, str):
+        if limits != "data":
+            raise ValueError(f"limits {limits!r}: expected 'data', JointLimits, (lower, upper) or None")
+        limits = JointLimits.from_motions(motion)
     lower, upper = channel_limits(dofs, limits)
     return BalanceModel(body_map, scene, body, dofs, free, lower, upper)
 
@@ -659,6 +678,7 @@ def balance_pose(
     weights: BalanceWeights = BalanceWeights(),
     max_drift: float = 0.005,
     max_iterations: int = 200,
+    gradient: str = "analytic",
 ) -> BalanceResult:
     """A balance pose near the pose ``rotations (J, 4)``, ``translations (J, 3)`` (paper eq. 10).
 
@@ -673,9 +693,13 @@ def balance_pose(
         weights: w1, w2, w3 of eq. 10.
         max_drift: largest accepted move of a held support point, body heights.
         max_iterations: L-BFGS-B iteration cap.
+        gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (scipy's two-point
+            differences of the objective, one evaluation per variable: for checking and comparison).
     """
     if term not in ("distance", "area"):
         raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
+    if gradient not in ("analytic", "finite-differences"):
+        raise ValueError(f"gradient {gradient!r}: expected 'analytic' or 'finite-differences'")
     polygon = np.asarray(polygon, dtype=float)
     height = model.scene.height
     margin = min(margin, 0.5 * _polygon_depth(polygon) / height)
@@ -693,9 +717,16 @@ def balance_pose(
     if term == "distance" and before <= -margin:
         return unchanged("already balanced")
     bounds = _bounds(model, objective.x0)
-    solution = minimize(
-        objective, objective.x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iterations, "maxcor": LBFGS_MEMORY, "ftol": LBFGS_FTOL}
-    )
+    options = {"maxiter": max_iterations, "maxcor": LBFGS_MEMORY, "ftol": LBFGS_FTOL}
+    # scipy's L-BFGS-B calls BLAS on vectors of a few dozen numbers: extra BLAS threads only wait for each
+    # other (several times slower on a busy machine), so one thread does it.
+    with _blas_threads().limit(limits=1, user_api="blas"):
+        if gradient == "analytic":
+            solution = minimize(objective, objective.x0, jac=True, method="L-BFGS-B", bounds=bounds, options=options)
+        else:
+            solution = minimize(
+                lambda x: objective(x)[0], objective.x0, jac="2-point", method="L-BFGS-B", bounds=bounds, options=options
+            )
     after = objective.distance_of(solution.x)
     drift = objective.drift_of(solution.x)
     if after > 0.0:
@@ -710,6 +741,12 @@ def balance_pose(
             new_angles[model.dofs.joint == joint], skeleton.rotation_order(joint), degrees=False
         )
     return BalanceResult(new_rotations, new_translations, True, "balanced", before, after, drift, objective.evaluations)
+
+
+@lru_cache(maxsize=1)
+def _blas_threads() -> ThreadpoolController:
+    """The BLAS thread pools of the process (found once: looking them up takes a millisecond or so)."""
+    return ThreadpoolController()
 
 
 def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
@@ -739,7 +776,7 @@ def select_key_frames(
     start: int,
     stop: int,
     *,
-    max_keys: int = 16,
+    max_keys: int | None = None,
     margin: float = 0.02,
     min_gap: int = 1,
     max_gap: int | None = None,
@@ -751,10 +788,11 @@ def select_key_frames(
     First the local maxima above ``-margin`` (farthest outside, or nearest the edge), the largest first; then,
     where frames above ``-margin`` lie more than ``max_gap`` frames from every key (a long stretch outside
     the polygon has one maximum but needs several keys, or the smooth displacement between two far keys
-    sags), the largest of them, until every such frame is covered. At most ``max_keys``, at least ``min_gap``
-    frames apart.
+    sags), the largest of them, until every such frame is covered. At most ``max_keys`` (no cap when None),
+    at least ``min_gap`` frames apart.
     """
     distance = np.asarray(distance, dtype=float)
+    max_keys = len(distance) if max_keys is None else max_keys
     padded = np.where(np.isnan(distance), -np.inf, distance)
     frames = np.arange(len(distance))
     previous = np.concatenate(([-np.inf], padded[:-1]))
@@ -763,20 +801,21 @@ def select_key_frames(
     peak = (padded > previous) & (padded >= following)
     eligible = (padded > -margin) & (frames >= start + edge) & (frames <= stop - edge)
     chosen: list[int] = []
+    nearest = np.full(len(distance), np.inf)  # frames from each frame to the nearest key so far
 
-    def far(frame: int, gap: int) -> bool:
-        return all(abs(frame - other) >= gap for other in chosen)
+    def choose(frame: int) -> None:
+        chosen.append(int(frame))
+        np.minimum(nearest, np.abs(frames - frame), out=nearest)
 
     for frame in frames[peak & eligible][np.argsort(-padded[peak & eligible], kind="stable")]:
-        if len(chosen) < max_keys and far(frame, min_gap):
-            chosen.append(int(frame))
+        if len(chosen) < max_keys and nearest[frame] >= min_gap:
+            choose(frame)
     if max_gap is not None:
-        order = frames[eligible][np.argsort(-padded[eligible], kind="stable")]
         while len(chosen) < max_keys:
-            uncovered = [int(f) for f in order if far(f, max_gap + 1)]
-            if not uncovered:
+            uncovered = eligible & (nearest > max_gap)
+            if not uncovered.any():
                 break
-            chosen.append(uncovered[0])
+            choose(int(np.argmax(np.where(uncovered, padded, -np.inf))))
     return np.array(sorted(chosen), dtype=np.intp)
 
 
@@ -821,6 +860,28 @@ class BalanceReport:
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
 
+    def summary(self) -> dict:
+        """What was done, as plain JSON-able values (distances in body heights)."""
+        return {
+            "window": [self.start, self.stop],
+            "key_frames": [
+                {
+                    "frame": int(frame),
+                    "accepted": result.accepted,
+                    "reason": result.reason,
+                    "distance_before": result.distance_before,
+                    "distance_after": result.distance_after,
+                    "drift": result.drift,
+                    "evaluations": result.evaluations,
+                }
+                for frame, result in zip(self.key_frames, self.results)
+            ],
+            "skipped": [{"frame": frame, "reason": reason} for frame, reason in self.skipped],
+            "levels": 0 if self.displacement is None else len(self.displacement.levels),
+            "before": self.before,
+            "after": self.after,
+        }
+
 
 def balance_targets(motion: Motion, model: BalanceModel, target: str = "com") -> tuple[np.ndarray, np.ndarray]:
     """Ground COM projection ``(F, 2)`` and the balance target ``(F, 2)`` (the COM projection, or the ZMP)."""
@@ -841,7 +902,7 @@ def balance_window(
     model: BalanceModel | None = None,
     support_points: list[SupportPoint] = (),
     key_frames=(),
-    max_keys: int = 16,
+    max_keys: int | None = None,
     target: str = "com",
     term: str = "distance",
     margin: float = 0.02,
@@ -849,30 +910,38 @@ def balance_window(
     tolerance: float = 0.01,
     min_gap: float = 0.1,
     max_gap: float = 0.25,
+    plant: bool = True,
 ) -> BalanceReport:
     """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps.
 
     Args:
         motion: the motion.
         contacts: foot contacts ``(F, 4)`` (a :class:`segue.contacts.Contacts` or a bool array, columns
-            :data:`CONTACT_COLUMNS`); they give the support polygons and the feet held at key frames.
+            :data:`segue.contacts.CONTACT_POINTS`); they give the support polygons and the feet held at key frames.
         start, stop: the window, inclusive; the displacement is zero at both ends (``stop`` defaults to the
             last frame).
         model: the balance model (built from the motion when None).
         support_points: user-given support points (hands on a table, a seat).
         key_frames: frames to balance in addition to the automatic ones.
-        max_keys: most automatic key frames.
+        max_keys: most automatic key frames (no cap when None: one at least every ``max_gap`` seconds of
+            the frames that need balance).
         target: ``'com'`` (static balance) or ``'zmp'`` (dynamic balance).
         term, margin, weights: passed to :func:`balance_pose`.
         tolerance: displacement-map tolerance for rotation offsets, radians (translation: this times the body
             height).
         min_gap, max_gap: automatic key frames at least ``min_gap`` seconds apart, and every frame outside
             the polygon at most ``max_gap`` seconds from one (see :func:`select_key_frames`).
+        plant: after adding the displacement, put the supporting feet back where they were with the leg IK
+            (:func:`plant_support_feet`), so contacts are exact again.
     """
     frames = motion.num_frames
     stop = frames - 1 if stop is None else stop
     if not 0 <= start < stop < frames:
         raise ValueError(f"window [{start}, {stop}]: expected 0 <= start < stop <= {frames - 1}")
+    if target not in ("com", "zmp"):
+        raise ValueError(f"balance target {target!r}: expected 'com' or 'zmp'")
+    if term not in ("distance", "area"):
+        raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
     contacts = _contact_array(contacts, frames)
     model = balance_model(motion) if model is None else model
     scene = model.scene
@@ -943,11 +1012,39 @@ def balance_window(
     tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
     displacement = fit_displacement(keys, offsets, start, stop, tolerances)
     balanced = apply_displacement(motion, displacement, joints, tj)
+    if plant:
+        balanced = plant_support_feet(motion, balanced, contacts, model.body_map, start, stop)
     polygons_after = support_polygons(balanced, contacts, model.body_map, scene, support_points)
     com_after, _ = balance_targets(balanced, model, "com")
     after = {"com": outside_stats(signed_distance(polygons_after, com_after)[0][window] / scene.height)}
     after["zmp"] = outside_stats(signed_distance(polygons_after, zmp(balanced, model.body, scene))[0][window] / scene.height)
     return BalanceReport(balanced, start, stop, keys, tuple(results), tuple(skipped), displacement, joints, before, after)
+
+
+def plant_support_feet(source: Motion, motion: Motion, contacts, body: BodyMap, start: int, stop: int) -> Motion:
+    """``motion`` with each foot's ankle back at its position and orientation in ``source`` on the frames of
+    ``(start, stop)`` where it supports, by the leg IK of :func:`segue.footskate.plant_feet` (which blends the
+    correction in and out; the root does not move, so a goal the displaced hips cannot reach is met as closely
+    as the leg allows); frames outside the window are ``source``'s."""
+    contacts = _contact_array(contacts, motion.num_frames)
+    world_rot, world_pos = fk(source)
+    points = world_positions(source, end_sites=True)
+    inside = np.zeros(motion.num_frames, dtype=bool)
+    inside[start + 1 : stop] = True
+    targets = {}
+    for side, (foot, leg) in enumerate(zip(("left", "right"), body.legs)):
+        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1)
+        orientations = world_rot[:, leg.end] if leg.end < motion.skeleton.num_joints else None
+        targets[foot] = FootTargets(planted, points[:, leg.end], orientations)
+    # The balance pose put the root where it should be: the root stays (plant_feet would otherwise lower it
+    # to keep straight legs off full extension, which is a change the balance did not ask for).
+    planted = plant_feet(motion, body=body, targets=targets, move_root=False).motion
+    rotations, translations = planted.rotations.copy(), planted.translations.copy()
+    outside = ~inside
+    outside[[start, stop]] = True
+    rotations[outside] = source.rotations[outside]
+    translations[outside] = source.translations[outside]
+    return motion.with_arrays(rotations=rotations, translations=translations)
 
 
 def apply_displacement(motion: Motion, displacement: DisplacementMap, joints: np.ndarray, translation_joint: int) -> Motion:
@@ -970,8 +1067,6 @@ def balance(motion: Motion, contacts=None, *, frames: slice | None = None, **opt
     balanced: see :func:`balance_window` for the options. ``contacts`` are detected from the data when None
     (:func:`segue.contacts.detect_contacts`)."""
     if contacts is None:
-        from .contacts import detect_contacts
-
         contacts = detect_contacts(motion)
     start, stop, step = (frames or slice(None)).indices(motion.num_frames)
     if step != 1:

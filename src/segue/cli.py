@@ -23,7 +23,7 @@ from rich.table import Table
 from . import __version__
 from .bodymap import BodyMapError, find_body_map
 from .bvh import BVHError, read_bvh, write_bvh
-from .files import OverwriteError
+from .files import OverwriteError, check_not_input
 from .footskate import BLEND_SECONDS
 from .motion import resample
 from .scene import infer_scene
@@ -333,6 +333,79 @@ def view(
         fail(str(error))
     console.print(f"segue viewer at {viewer.url} (Ctrl-C stops it)", highlight=False, markup=False, soft_wrap=True)
     viewer.serve_forever()
+
+
+@app.command("balance")
+@user_errors
+def balance_command(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
+    frames: Optional[str] = typer.Option(
+        None, "--frames", help="Window to balance, A:B (0-based, B excluded); it joins the rest unchanged. Default: all."
+    ),
+    support_points: Optional[Path] = typer.Option(
+        None, "--support-points", help="JSON file of extra support points (a hand on a table, a seat)."
+    ),
+    key_frames: Optional[str] = typer.Option(
+        None, "--key-frames", help="Frames to balance besides the automatic ones, comma-separated (0-based)."
+    ),
+    target: str = typer.Option("com", "--balance", help="com (static balance) or zmp (dynamic balance)."),
+    contacts_file: Optional[Path] = typer.Option(
+        None, "--contacts", help="Foot contacts file (JSON or CSV, as segue contacts writes); detected when left out."
+    ),
+    limits_file: Optional[Path] = typer.Option(
+        None, "--limits", help="Joint limits JSON file; default: the clip's own ranges widened by 10 degrees."
+    ),
+    term: str = typer.Option("distance", "--term", help="distance (outside the polygon shrunk by a margin) or area (the paper's)."),
+    max_keys: Optional[int] = typer.Option(None, "--max-keys", help="Most automatic key frames (default: no cap)."),
+    arms: bool = typer.Option(False, "--arms", help="Let the arms move as well as the root, spine and legs."),
+    as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
+) -> None:
+    """Balance a clip: at key frames move the COM (or ZMP) into the support polygon, spread the change smoothly."""
+    from .balance import balance_model, balance_window, read_support_points
+    from .contacts import detect_contacts, read_contacts
+    from .ik import JointLimits
+    from .scene import REFERENCE_HEIGHT_M
+
+    check_not_input(output, (source,))
+    motion = read_bvh(source)
+    window = parse_frames(frames, motion.num_frames)
+    start, stop, step = window.indices(motion.num_frames)
+    if step != 1:
+        raise ValueError(f"frames {frames!r}: the balance window must be contiguous (no step)")
+    keys = [int(k) for k in key_frames.split(",") if k.strip()] if key_frames else []
+    limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
+    model = balance_model(motion, arms=arms, limits=limits)
+    contacts = read_contacts(contacts_file, motion.num_frames) if contacts_file else detect_contacts(motion, model.body_map, model.scene)
+    report = balance_window(
+        motion,
+        contacts,
+        start,
+        stop - 1,
+        model=model,
+        support_points=read_support_points(support_points) if support_points else (),
+        key_frames=keys,
+        max_keys=max_keys,
+        target=target,
+        term=term,
+    )
+    write_bvh(report.motion, output, inputs=(source,))
+    if as_json:
+        print(json.dumps(report.summary(), indent=2))
+        return
+    moved = sum(result.accepted for result in report.results)
+    console.print(f"wrote {output}: frames {start}..{stop - 1} balanced at {len(report.key_frames)} key frames ({moved} moved)")
+    cm = 100 * REFERENCE_HEIGHT_M
+    for name in ("com", "zmp"):
+        before, after = report.before[name], report.after[name]
+        console.print(
+            f"  {name.upper()} outside the support polygon: {before['share_outside']:.0%} -> {after['share_outside']:.0%} "
+            f"of {before['frames']} supported frames, mean {before['mean_outside'] * cm:.1f} -> "
+            f"{after['mean_outside'] * cm:.1f} cm (for a {REFERENCE_HEIGHT_M:g} m person)",
+            highlight=False,
+        )
+    for frame, reason in report.skipped:
+        console.print(f"  frame {frame}: {reason}", highlight=False)
 
 
 @app.command()

@@ -68,3 +68,39 @@ def motion_com_jacobian(motion: Motion, body: BodyModel, dofs: EulerDofs) -> tup
     """COM ``(F, 3)`` and its Jacobian ``(F, 3, D + 3)`` for every frame of ``motion`` (see :func:`com_jacobian`)."""
     kinematics = dof_forward_kinematics(dofs, euler_angles(dofs, motion.rotations), motion.translations)
     return com_jacobian(body, kinematics)
+
+
+def pinocchio_model(body: BodyModel, dofs: EulerDofs, translations: np.ndarray):
+    """The same tree and masses as a pinocchio model (``pip install pin``), to compare with or to go on in it.
+
+    Each Euler channel becomes a revolute joint about its axis (``JointModelRX/RY/RZ``, in channel order at
+    the joint's position), the translation joint gets a 3-DOF ``JointModelTranslation`` before its rotations,
+    and every segment an inertia of its mass at its offset (no rotational inertia). ``translations (J, 3)``
+    are the fixed local translations. Returns the model and, for each of our Jacobian columns, its column
+    in pinocchio's configuration (and velocity) vector: ``q[columns] = (angles, translation)``.
+    """
+    import pinocchio
+
+    skeleton = dofs.skeleton
+    model = pinocchio.Model()
+    revolute = (pinocchio.JointModelRX, pinocchio.JointModelRY, pinocchio.JointModelRZ)
+    frame_of = {}  # our joint -> the pinocchio joint carrying its frame (0, the universe, for none)
+    columns = np.zeros(dofs.num_columns, dtype=int)
+    for j in range(skeleton.num_joints):
+        parent = 0 if skeleton.parents[j] < 0 else frame_of[int(skeleton.parents[j])]
+        placement = pinocchio.SE3(np.eye(3), np.array(translations[j], dtype=float))
+        if j == dofs.translation_joint:
+            parent = model.addJoint(parent, pinocchio.JointModelTranslation(), pinocchio.SE3.Identity(), f"{skeleton.names[j]}.translation")
+            columns[dofs.num_rotations :] = model.joints[parent].idx_v + np.arange(3)
+            placement = pinocchio.SE3.Identity()
+        for d in np.flatnonzero(dofs.joint == j):
+            parent = model.addJoint(parent, revolute[int(dofs.axis[d])](), placement, f"{skeleton.names[j]}.{d}")
+            columns[d] = model.joints[parent].idx_v
+            placement = pinocchio.SE3.Identity()
+        if not placement.isIdentity():
+            raise ValueError(f"joint {skeleton.names[j]!r} has no channels: pinocchio needs a joint to hang it on")
+        frame_of[j] = parent
+    for mass, joint, offset in zip(body.mass, body.joint, body.offset):
+        inertia = pinocchio.Inertia(float(mass), np.array(offset, dtype=float), np.zeros((3, 3)))
+        model.appendBodyToJoint(frame_of[int(joint)], inertia, pinocchio.SE3.Identity())
+    return model, columns

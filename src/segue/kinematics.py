@@ -186,10 +186,16 @@ def euler_angles(dofs: EulerDofs, rotations: np.ndarray, joints=None) -> np.ndar
     rotations = np.asarray(rotations, dtype=float)
     skeleton = dofs.skeleton
     angles = np.full(rotations.shape[:1] + (dofs.num_rotations,), np.nan)
+    # One conversion per Euler order, for all the joints that have it.
+    groups: dict[str, list[int]] = {}
     for j in range(skeleton.num_joints) if joints is None else joints:
         order = skeleton.rotation_order(j)
         if order:
-            angles[:, dofs.joint == j] = quat_to_euler(rotations[:, j], order, degrees=False)
+            groups.setdefault(order, []).append(int(j))
+    for order, members in groups.items():
+        columns = np.concatenate([np.flatnonzero(dofs.joint == j) for j in members])
+        values = quat_to_euler(rotations[:, members], order, degrees=False)
+        angles[:, columns] = values.reshape(len(rotations), -1)
     return angles
 
 

@@ -1,0 +1,314 @@
+"""Balance control (issue 5): balance poses, analytic against finite-difference gradients, the COM Jacobian
+against pinocchio, and balance before/after on real clips.
+
+* **Balance pose** (paper eq. 10, :func:`segue.balance.balance_pose`): standing frames of a 22-joint
+  skeleton (Bandai bow), a 20-joint (GAMES-105 idle) and a 31-joint one (CMU 01_01), each made unbalanced
+  by turning the upper body 30° forward at every spine joint and standing on the left foot only. Time per
+  pose as a user calls it (Euler angles, reduced tree, L-BFGS-B to the end); goal at most 10 ms on 22 joints.
+* **Gradient**: the same problems solved by L-BFGS-B with the analytic gradient and with scipy's
+  finite-difference gradient (``jac='2-point'``, one objective evaluation per variable and step); goal: the
+  analytic gradient at least 10× faster.
+* **COM and Jacobian**: :func:`segue.com.motion_com_jacobian` on every frame of a clip (vectorised over
+  frames, 3 × (D + 3) per frame) against pinocchio's ``jacobianCenterOfMass`` on the same tree (one
+  revolute joint per Euler channel, a translation joint, the same point masses), frame by frame, and one
+  pose each; the largest difference between the two.
+* **Clips**: :func:`segue.balance.balance_window` over whole clips with contacts detected from the data
+  (:func:`segue.contacts.detect_contacts`): the share of supported frames whose COM (and ZMP) lies
+  outside the support polygon, and the mean distance outside, before and after.
+
+Run alone: ``python benchmarks/bench_balance.py`` (also writes ``docs/benchmarks-balance.md``).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+import benchmarks
+from segue import read_bvh
+from segue.balance import BalanceWarning, balance_model, balance_pose, balance_window, support_polygons
+from segue.com import com_jacobian, motion_com_jacobian, pinocchio_model
+from segue.data import bundled_path
+from segue.files import atomic_write
+from segue.kinematics import dof_forward_kinematics, euler_angles, fk
+from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
+from segue.scene import REFERENCE_HEIGHT_M
+
+ORDER = 50
+POSE_GOAL_MS = 10.0
+GRADIENT_GOAL = 10.0
+POSES = (
+    ("bandai__dataset-1_bow_normal_001.bvh", (0, 10, 20, 120, 130)),
+    ("bundled:games105__idle", (20, 60, 100, 140, 180)),
+    ("bundled:cmu-cgspeed__01_01", (0, 100, 200, 300, 400)),
+)
+CLIPS = (
+    ("mixamo-mia__standToSit.bvh", "stand → sit (no chair in the data)"),
+    ("mocapbank__test_mocapbank.bvh", "stand → sit → stand"),
+    ("bandai__dataset-1_kick_normal_001.bvh", "kick"),
+    ("bandai__dataset-1_bow_normal_001.bvh", "bow"),
+    ("bundled:games105__walk60", "walk"),
+)
+DOCUMENT = benchmarks.REPO / "docs" / "benchmarks-balance.md"
+
+
+def _load(name: str):
+    path = bundled_path(name.split(":", 1)[1]) if name.startswith("bundled:") else benchmarks.shared_mocap(name)
+    if path is None:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_bvh(path)
+
+
+def _unbalanced(motion, model, frame: int):
+    """The frame with the upper body turned 30° forward at every spine joint, standing on the left foot."""
+    lateral = np.cross(model.scene.up, model.scene.forward)
+    rotations = motion.rotations[frame : frame + 1].copy()
+    pose = motion[frame : frame + 1]
+    for joint in model.body_map.spine:
+        world_rot = fk(pose.with_arrays(rotations=rotations))[0][0]
+        axis = quat_rotate(quat_conj(world_rot[motion.skeleton.parents[joint]]), lateral)
+        rotations[0, joint] = quat_mul(quat_from_axis_angle(axis, np.radians(30.0)), rotations[0, joint])
+    pose = pose.with_arrays(rotations=rotations)
+    contacts = np.array([[True, True, False, False]])
+    polygon = support_polygons(pose, contacts, model.body_map, model.scene).polygon(0)
+    return pose, contacts[0], polygon
+
+
+def _pose_problems():
+    """(clip label, joints, model, [(pose, contacts, polygon), ...]) for each skeleton available."""
+    problems = []
+    for name, frames in POSES:
+        motion = _load(name)
+        if motion is None:
+            continue
+        model = balance_model(motion)
+        cases = [_unbalanced(motion, model, frame) for frame in frames if frame < motion.num_frames]
+        problems.append((name.split(":")[-1].removesuffix(".bvh"), motion.skeleton.num_joints, model, cases))
+    return problems
+
+
+def _pose_section(problems) -> str:
+    rows, gradient_rows = [], []
+    for label, joints, model, cases in problems:
+        timings = benchmarks.compare(
+            {
+                f"pose {k}": (lambda case=case: balance_pose(model, case[0].rotations[0], case[0].translations[0], case[2], case[1]))
+                for k, case in enumerate(cases)
+            },
+            rounds=7,
+            budget=5.0,
+        )
+        results = [balance_pose(model, c[0].rotations[0], c[0].translations[0], c[2], c[1]) for c in cases]
+        best = np.array([t.best for t in timings.values()])
+        median = np.array([t.median for t in timings.values()])
+        evaluations = np.array([r.evaluations for r in results])
+        rows.append(
+            (
+                label,
+                joints,
+                len(model.free) + 3,
+                f"{sum(r.accepted for r in results)}/{len(results)}",
+                f"{np.median(evaluations):.0f}",
+                benchmarks.milliseconds(float(np.median(best))),
+                benchmarks.milliseconds(float(np.median(median))),
+                f"{np.median(best / evaluations) * 1e6:.0f}",
+                f"{max(r.distance_after for r in results):+.4f}",
+                f"{max(r.drift for r in results):.1e}",
+            )
+        )
+        pose, contacts, polygon = cases[0]
+
+        def solve(gradient: str):
+            return balance_pose(model, pose.rotations[0], pose.translations[0], polygon, contacts, gradient=gradient)
+
+        compared = benchmarks.compare(
+            {"analytic": lambda: solve("analytic"), "finite differences": lambda: solve("finite-differences")},
+            rounds=5,
+            budget=20.0,
+        )
+        analytic, numeric = solve("analytic"), solve("finite-differences")
+        gradient_rows.append(
+            (
+                label,
+                len(model.free) + 3,
+                benchmarks.milliseconds(compared["analytic"].best),
+                benchmarks.milliseconds(compared["finite differences"].best),
+                f"{compared['finite differences'].best / compared['analytic'].best:.1f}×",
+                f"{analytic.evaluations} / {numeric.evaluations}",
+                f"{analytic.distance_after:+.4f} / {numeric.distance_after:+.4f}",
+            )
+        )
+    bandai = next((row for row in rows if row[1] == 22), None)
+    verdict = (
+        f"On the 22-joint skeleton a balance pose takes {bandai[5]} ms (median over the poses of their best runs; "
+        f"goal ≤ {POSE_GOAL_MS:g} ms: {'met' if float(bandai[5]) <= POSE_GOAL_MS else 'not met'})."
+        if bandai
+        else "The 22-joint clip (Bandai bow) is not in the shared corpus here."
+    )
+    ratios = [float(r[4].rstrip("×")) for r in gradient_rows]
+    return (
+        "### Balance pose (eq. 10)\n\n"
+        "Standing frames made unbalanced (upper body 30° forward, on the left foot only); L-BFGS-B with the\n"
+        "analytic gradient on the skeleton reduced to the free joints. *best ms*: the median over the poses of\n"
+        "each pose's best run; *median ms*: of each pose's median run; *distance after* the largest signed distance of the\n"
+        "COM projection to the support polygon after balancing (body heights, negative inside), *drift* the\n"
+        "largest move of a held support point (body heights).\n\n"
+        + benchmarks.markdown_table(
+            ("skeleton", "joints", "variables", "balanced", "evaluations", "best ms", "median ms", "µs / evaluation",
+             "distance after", "drift"),
+            rows,
+        )
+        + f"\n\n{verdict}\n\n"
+        "### Analytic against finite-difference gradient\n\n"
+        "The first pose of each skeleton, solved to the same tolerances by L-BFGS-B with the analytic gradient\n"
+        "and with scipy's two-point finite differences (best run).\n\n"
+        + benchmarks.markdown_table(
+            ("skeleton", "variables", "analytic ms", "finite differences ms", "ratio", "evaluations", "distance after"),
+            gradient_rows,
+        )
+        + f"\n\nThe analytic gradient is {min(ratios):.0f}–{max(ratios):.0f}× faster (goal ≥ {GRADIENT_GOAL:g}×: "
+        + ("met" if min(ratios) >= GRADIENT_GOAL else "not met")
+        + ").\n"
+    )
+
+
+def _com_section() -> str:
+    try:
+        import pinocchio as pin
+    except ImportError:
+        pin = None
+    rows = []
+    for name in ("bundled:cmu-cgspeed__01_01", "bandai__dataset-1_bow_normal_001.bvh", "mixamo-mia__standToSit.bvh"):
+        motion = _load(name)
+        if motion is None:
+            continue
+        model = balance_model(motion)
+        dofs, body = model.dofs, model.body
+        clip = motion[: min(motion.num_frames, 1000)]
+        angles = euler_angles(dofs, clip.rotations)
+        one_angles, one_translations = angles[0], clip.translations[0]
+        cases = {
+            "segue, all frames": lambda: motion_com_jacobian(clip, body, dofs),
+            "segue, one pose": lambda: com_jacobian(body, dof_forward_kinematics(dofs, one_angles, one_translations)),
+        }
+        difference = "—"
+        others = np.arange(motion.skeleton.num_joints) != dofs.translation_joint
+        if pin is not None and np.allclose(clip.translations[:, others], clip.translations[:1, others]):
+            pin_model, columns = pinocchio_model(body, dofs, clip.translations[0])
+            data = pin_model.createData()
+            q = np.zeros((len(clip), pin_model.nq))
+            q[:, columns] = np.concatenate((angles, clip.translations[:, dofs.translation_joint]), axis=1)
+            cases["pinocchio, all frames (loop)"] = lambda: [pin.jacobianCenterOfMass(pin_model, data, row) for row in q]
+            cases["pinocchio, one pose"] = lambda: pin.jacobianCenterOfMass(pin_model, data, q[0])
+            ours = motion_com_jacobian(clip, body, dofs)[1]
+            theirs = np.stack([pin.jacobianCenterOfMass(pin_model, data, row)[:, columns] for row in q])
+            difference = f"{np.abs(ours - theirs).max() / np.abs(ours).max():.1e}"
+        timings = benchmarks.compare(cases, rounds=7, budget=10.0)
+        frames = len(clip)
+        per_frame = {k: t.best / (frames if "all frames" in k else 1) for k, t in timings.items()}
+        compared = "pinocchio, one pose" in per_frame
+        rows.append(
+            (
+                name.split(":")[-1].removesuffix(".bvh"),
+                motion.skeleton.num_joints,
+                dofs.num_columns,
+                frames,
+                f"{per_frame['segue, all frames'] * 1e6:.1f}",
+                f"{per_frame['segue, one pose'] * 1e6:.0f}",
+                f"{per_frame['pinocchio, all frames (loop)'] * 1e6:.1f}" if compared else "—",
+                f"{per_frame['pinocchio, one pose'] * 1e6:.1f}" if compared else "—",
+                f"{per_frame['pinocchio, all frames (loop)'] / per_frame['segue, all frames']:.2f}×" if compared else "—",
+                difference,
+            )
+        )
+    note = (
+        f"pinocchio {benchmarks.version('pin')} (C++, one call per frame from Python)."
+        if pin
+        else "pinocchio is not installed (`pip install pin`): its columns are empty."
+    )
+    return (
+        "### COM and its Jacobian\n\n"
+        "COM and its 3 × (D + 3) Jacobian (every Euler channel and the root translation) per frame, in µs\n"
+        "(best run): segue vectorised over up to 1000 frames, and for one pose; pinocchio's `jacobianCenterOfMass` on\n"
+        "the same tree called frame by frame. *ratio* is pinocchio's time per frame over segue's vectorised one\n"
+        "(above 1: segue faster); *difference* the largest difference of the two Jacobians relative to the\n"
+        "largest entry (pinocchio is compared on clips whose joint offsets do not change over the frames).\n"
+        f"{note}\n\n"
+        + benchmarks.markdown_table(
+            ("clip", "joints", "columns", "frames", "segue µs/frame", "segue one pose µs", "pinocchio µs/frame",
+             "pinocchio one pose µs", "ratio", "difference"),
+            rows,
+        )
+        + "\n"
+    )
+
+
+def _clips_section() -> str:
+    from segue.contacts import detect_contacts
+
+    rows = []
+    for name, description in CLIPS:
+        motion = _load(name)
+        if motion is None:
+            continue
+        model = balance_model(motion)
+        contacts = detect_contacts(motion, model.body_map, model.scene)
+        begin = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BalanceWarning)
+            report = balance_window(motion, contacts, model=model, target="com")
+        seconds = time.perf_counter() - begin
+        cm = 100 * REFERENCE_HEIGHT_M  # body heights to cm for a 1.7 m person
+
+        def pair(key: str, stat: str, scale: float = 1.0, fmt: str = "{:.0%}") -> str:
+            return f"{fmt.format(report.before[key][stat] * scale)} → {fmt.format(report.after[key][stat] * scale)}"
+
+        accepted = sum(r.accepted for r in report.results)
+        rows.append(
+            (
+                name.split(":")[-1].removesuffix(".bvh"),
+                description,
+                f"{motion.num_frames} @ {motion.fps:g}",
+                f"{report.before['com']['frames']}",
+                f"{len(report.key_frames)} ({accepted} moved)",
+                pair("com", "share_outside"),
+                pair("com", "mean_outside", cm, "{:.1f}"),
+                pair("zmp", "share_outside"),
+                pair("zmp", "mean_outside", cm, "{:.1f}"),
+                f"{seconds:.2f}",
+            )
+        )
+    return (
+        "### Balance before → after on clips\n\n"
+        "`balance_window` over each whole clip, static balance (COM), contacts detected from the data, no\n"
+        "user support points. *outside*: share of the supported frames whose COM (ZMP) projection lies outside\n"
+        "the support polygon; *mean cm*: mean distance outside over those frames, in cm for a 1.7 m person.\n"
+        "The ZMP columns show the dynamic balance of the result although the target was the static COM.\n\n"
+        + benchmarks.markdown_table(
+            ("clip", "motion", "frames @ fps", "supported", "key frames", "COM outside", "COM mean cm",
+             "ZMP outside", "ZMP mean cm", "seconds"),
+            rows,
+        )
+        + "\n"
+    )
+
+
+def run() -> str:
+    """The markdown section of the balance benchmarks."""
+    return "## Balance\n\n" + _pose_section(_pose_problems()) + "\n" + _com_section() + "\n" + _clips_section()
+
+
+if __name__ == "__main__":
+    text = run()
+    with atomic_write(DOCUMENT, encoding="utf-8") as handle:
+        handle.write("# Balance benchmarks\n\nWritten by `python benchmarks/bench_balance.py`.\n\n## Machine\n\n")
+        handle.write(benchmarks.machine_markdown() + "\n\n" + text.split("\n", 2)[2])
+    print(text)
