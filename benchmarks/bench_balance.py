@@ -21,16 +21,22 @@ Run alone: ``python benchmarks/bench_balance.py`` (also writes ``docs/benchmarks
 
 from __future__ import annotations
 
+import gc
+import os
+import platform
+import statistics
 import sys
 import time
 import warnings
+from importlib import metadata
 from pathlib import Path
 
-if __package__ in (None, ""):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "src") not in sys.path:
+    sys.path.insert(0, str(ROOT / "src"))
 
 import numpy as np
-import benchmarks
+
 from segue import read_bvh
 from segue.balance import BalanceWarning, balance_model, balance_pose, balance_window, support_polygons
 from segue.com import com_jacobian, motion_com_jacobian, pinocchio_model
@@ -55,12 +61,59 @@ CLIPS = (
     ("bandai__dataset-1_bow_normal_001.bvh", "bow"),
     ("bundled:games105__walk60", "walk"),
 )
-DOCUMENT = benchmarks.REPO / "docs" / "benchmarks-balance.md"
+DOCUMENT = ROOT / "docs" / "benchmarks-balance.md"
+SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", ROOT.parent / "shared" / "mocap"))
+
+
+def _times(cases: dict, repeats: int = 5) -> dict[str, tuple[float, float]]:
+    """``{name: (best, median)}`` wall seconds of each case over ``repeats`` interleaved rounds (after one
+    untimed call each; the garbage collector off while timing). The machine is shared: the best run is the
+    least disturbed one."""
+    for function in cases.values():
+        function()
+    runs: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, function in cases.items():
+            gc.collect()
+            gc.disable()
+            begin = time.perf_counter()
+            function()
+            runs[name].append(time.perf_counter() - begin)
+            gc.enable()
+    return {name: (min(values), statistics.median(values)) for name, values in runs.items()}
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:.3g}"
+
+
+def _table(headers, rows) -> str:
+    lines = [headers, ["---"] + ["---:"] * (len(headers) - 1), *rows]
+    return "\n".join("| " + " | ".join(str(cell) for cell in line) + " |" for line in lines)
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def _machine() -> str:
+    cpu = platform.machine()
+    if Path("/proc/cpuinfo").exists():
+        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")]
+        cpu = names[0] if names else cpu
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg()) if hasattr(os, "getloadavg") else "unknown"
+    return (
+        f"{cpu}, {os.cpu_count()} logical cores shared with other jobs (load average {load} when the run began); "
+        f"Python {platform.python_version()}, numpy {np.__version__}, scipy {_version('scipy')}"
+    )
 
 
 def _load(name: str):
-    path = bundled_path(name.split(":", 1)[1]) if name.startswith("bundled:") else benchmarks.shared_mocap(name)
-    if path is None:
+    path = bundled_path(name.split(":", 1)[1]) if name.startswith("bundled:") else SHARED / name
+    if not path.exists():
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -98,17 +151,16 @@ def _pose_problems():
 def _pose_section(problems) -> str:
     rows, gradient_rows = [], []
     for label, joints, model, cases in problems:
-        timings = benchmarks.compare(
+        timings = _times(
             {
                 f"pose {k}": (lambda case=case: balance_pose(model, case[0].rotations[0], case[0].translations[0], case[2], case[1]))
                 for k, case in enumerate(cases)
             },
-            rounds=7,
-            budget=5.0,
+            repeats=7,
         )
         results = [balance_pose(model, c[0].rotations[0], c[0].translations[0], c[2], c[1]) for c in cases]
-        best = np.array([t.best for t in timings.values()])
-        median = np.array([t.median for t in timings.values()])
+        best = np.array([t[0] for t in timings.values()])
+        median = np.array([t[1] for t in timings.values()])
         evaluations = np.array([r.evaluations for r in results])
         rows.append(
             (
@@ -117,8 +169,8 @@ def _pose_section(problems) -> str:
                 len(model.free) + 3,
                 f"{sum(r.accepted for r in results)}/{len(results)}",
                 f"{np.median(evaluations):.0f}",
-                benchmarks.milliseconds(float(np.median(best))),
-                benchmarks.milliseconds(float(np.median(median))),
+                _ms(float(np.median(best))),
+                _ms(float(np.median(median))),
                 f"{np.median(best / evaluations) * 1e6:.0f}",
                 f"{max(r.distance_after for r in results):+.4f}",
                 f"{max(r.drift for r in results):.1e}",
@@ -129,19 +181,15 @@ def _pose_section(problems) -> str:
         def solve(gradient: str):
             return balance_pose(model, pose.rotations[0], pose.translations[0], polygon, contacts, gradient=gradient)
 
-        compared = benchmarks.compare(
-            {"analytic": lambda: solve("analytic"), "finite differences": lambda: solve("finite-differences")},
-            rounds=5,
-            budget=20.0,
-        )
+        compared = _times({"analytic": lambda: solve("analytic"), "finite differences": lambda: solve("finite-differences")}, 3)
         analytic, numeric = solve("analytic"), solve("finite-differences")
         gradient_rows.append(
             (
                 label,
                 len(model.free) + 3,
-                benchmarks.milliseconds(compared["analytic"].best),
-                benchmarks.milliseconds(compared["finite differences"].best),
-                f"{compared['finite differences'].best / compared['analytic'].best:.1f}×",
+                _ms(compared["analytic"][0]),
+                _ms(compared["finite differences"][0]),
+                f"{compared['finite differences'][0] / compared['analytic'][0]:.1f}×",
                 f"{analytic.evaluations} / {numeric.evaluations}",
                 f"{analytic.distance_after:+.4f} / {numeric.distance_after:+.4f}",
             )
@@ -161,7 +209,7 @@ def _pose_section(problems) -> str:
         "each pose's best run; *median ms*: of each pose's median run; *distance after* the largest signed distance of the\n"
         "COM projection to the support polygon after balancing (body heights, negative inside), *drift* the\n"
         "largest move of a held support point (body heights).\n\n"
-        + benchmarks.markdown_table(
+        + _table(
             ("skeleton", "joints", "variables", "balanced", "evaluations", "best ms", "median ms", "µs / evaluation",
              "distance after", "drift"),
             rows,
@@ -170,7 +218,7 @@ def _pose_section(problems) -> str:
         "### Analytic against finite-difference gradient\n\n"
         "The first pose of each skeleton, solved to the same tolerances by L-BFGS-B with the analytic gradient\n"
         "and with scipy's two-point finite differences (best run).\n\n"
-        + benchmarks.markdown_table(
+        + _table(
             ("skeleton", "variables", "analytic ms", "finite differences ms", "ratio", "evaluations", "distance after"),
             gradient_rows,
         )
@@ -211,9 +259,9 @@ def _com_section() -> str:
             ours = motion_com_jacobian(clip, body, dofs)[1]
             theirs = np.stack([pin.jacobianCenterOfMass(pin_model, data, row)[:, columns] for row in q])
             difference = f"{np.abs(ours - theirs).max() / np.abs(ours).max():.1e}"
-        timings = benchmarks.compare(cases, rounds=7, budget=10.0)
+        timings = _times(cases, 5)
         frames = len(clip)
-        per_frame = {k: t.best / (frames if "all frames" in k else 1) for k, t in timings.items()}
+        per_frame = {k: t[0] / (frames if "all frames" in k else 1) for k, t in timings.items()}
         compared = "pinocchio, one pose" in per_frame
         rows.append(
             (
@@ -230,7 +278,7 @@ def _com_section() -> str:
             )
         )
     note = (
-        f"pinocchio {benchmarks.version('pin')} (C++, one call per frame from Python)."
+        f"pinocchio {_version('pin')} (C++, one call per frame from Python)."
         if pin
         else "pinocchio is not installed (`pip install pin`): its columns are empty."
     )
@@ -242,7 +290,7 @@ def _com_section() -> str:
         "(above 1: segue faster); *difference* the largest difference of the two Jacobians relative to the\n"
         "largest entry (pinocchio is compared on clips whose joint offsets do not change over the frames).\n"
         f"{note}\n\n"
-        + benchmarks.markdown_table(
+        + _table(
             ("clip", "joints", "columns", "frames", "segue µs/frame", "segue one pose µs", "pinocchio µs/frame",
              "pinocchio one pose µs", "ratio", "difference"),
             rows,
@@ -292,7 +340,7 @@ def _clips_section() -> str:
         "user support points. *outside*: share of the supported frames whose COM (ZMP) projection lies outside\n"
         "the support polygon; *mean cm*: mean distance outside over those frames, in cm for a 1.7 m person.\n"
         "The ZMP columns show the dynamic balance of the result although the target was the static COM.\n\n"
-        + benchmarks.markdown_table(
+        + _table(
             ("clip", "motion", "frames @ fps", "supported", "key frames", "COM outside", "COM mean cm",
              "ZMP outside", "ZMP mean cm", "seconds"),
             rows,
@@ -307,8 +355,13 @@ def run() -> str:
 
 
 if __name__ == "__main__":
-    text = run()
+    machine = _machine()
+    section = run()
     with atomic_write(DOCUMENT, encoding="utf-8") as handle:
-        handle.write("# Balance benchmarks\n\nWritten by `python benchmarks/bench_balance.py`.\n\n## Machine\n\n")
-        handle.write(benchmarks.machine_markdown() + "\n\n" + text.split("\n", 2)[2])
-    print(text)
+        handle.write(
+            "# Benchmark: balance control\n\n"
+            f"Machine: {machine}. Times are wall-clock, the best of a few interleaved runs; on this shared\n"
+            "machine they vary by about 2× between runs.\n\n" + section.split("\n", 2)[2]
+            + "\nRun: `python benchmarks/bench_balance.py` (writes this file).\n"
+        )
+    print(section)

@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 from scipy.optimize import minimize
 from scipy.signal import savgol_filter
 from scipy.spatial import ConvexHull, QhullError
@@ -85,7 +86,7 @@ from .bodymap import BodyMap, find_body_map, point_index
 from .com import com_jacobian, motion_com
 from .contacts import CONTACT_POINTS, detect_contacts
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
-from .footskate import FootTargets, plant_feet
+from .footskate import BLEND_SECONDS, FootTargets, plant_feet
 from .ik import JointLimits
 from .kinematics import (
     EulerDofs,
@@ -109,6 +110,11 @@ HEEL_BACK = 0.03
 GRAVITY = 9.80665
 #: time span of the Savitzky–Golay filter that differentiates positions twice for the ZMP, seconds.
 ZMP_WINDOW = 0.15
+#: a support foot that the balance moved by less than this (body heights; 1.7 mm for a 1.7 m person) is not
+#: solved again: the leg IK changes a nearly straight leg a little even when its foot has not moved.
+PLANT_TOLERANCE = 1e-3
+#: how close to a held end of the window (a seam) a key frame may lie, seconds.
+EDGE_SECONDS = 0.2
 #: L-BFGS-B memory (pairs of correction vectors): the support term makes the problem stiff, and a longer
 #: memory than scipy's default of 10 about halves the evaluations.
 LBFGS_MEMORY = 30
@@ -780,10 +786,9 @@ def select_key_frames(
     margin: float = 0.02,
     min_gap: int = 1,
     max_gap: int | None = None,
-    edge: int = 2,
 ) -> np.ndarray:
     """Key frames from ``distance (F,)``, the signed distance of the balance target to the support polygon
-    (body heights; NaN without support), inside ``[start + edge, stop - edge]``, sorted.
+    (body heights; NaN without support), among the frames ``[start, stop]``, sorted.
 
     First the local maxima above ``-margin`` (farthest outside, or nearest the edge), the largest first; then,
     where frames above ``-margin`` lie more than ``max_gap`` frames from every key (a long stretch outside
@@ -799,7 +804,7 @@ def select_key_frames(
     following = np.concatenate((padded[1:], [-np.inf]))
     # A plateau counts once, at its first frame.
     peak = (padded > previous) & (padded >= following)
-    eligible = (padded > -margin) & (frames >= start + edge) & (frames <= stop - edge)
+    eligible = (padded > -margin) & (frames >= start) & (frames <= stop)
     chosen: list[int] = []
     nearest = np.full(len(distance), np.inf)  # frames from each frame to the nearest key so far
 
@@ -839,7 +844,7 @@ class BalanceReport:
 
     Attributes:
         motion: the balanced motion (every frame; only ``[start, stop]`` changed).
-        start, stop: the edited window (the displacement is zero at both ends).
+        start, stop: the edited window (the displacement is zero at its ends inside the clip).
         key_frames: the frames balanced ``(K,)``.
         results: the :class:`BalanceResult` of each key frame.
         skipped: ``(frame, reason)`` of frames that were asked for or considered but not balanced.
@@ -918,8 +923,9 @@ def balance_window(
         motion: the motion.
         contacts: foot contacts ``(F, 4)`` (a :class:`segue.contacts.Contacts` or a bool array, columns
             :data:`segue.contacts.CONTACT_POINTS`); they give the support polygons and the feet held at key frames.
-        start, stop: the window, inclusive; the displacement is zero at both ends (``stop`` defaults to the
-            last frame).
+        start, stop: the window, inclusive (``stop`` defaults to the last frame). The displacement is zero at
+            an end inside the clip, so the window joins the rest with C2 continuity, and no key frame lies
+            within ``EDGE_SECONDS`` of it; an end that is the clip's own is free.
         model: the balance model (built from the motion when None).
         support_points: user-given support points (hands on a table, a seat).
         key_frames: frames to balance in addition to the automatic ones.
@@ -949,17 +955,20 @@ def balance_window(
     com, goal = balance_targets(motion, model, target)
     distance = signed_distance(polygons, goal)[0] / scene.height
     window = slice(start, stop + 1)
-    edge = 2
+    # The displacement is held at zero at a window end inside the clip (a seam); it needs some time to get
+    # there, so no key lies closer to a held end than EDGE_SECONDS. An end of the clip is left free.
+    held = (start > 0, stop < frames - 1)
+    edge = max(2, int(round(EDGE_SECONDS * motion.fps)))
+    first, last = start + edge * held[0], stop - edge * held[1]
     keys = set(
         select_key_frames(
             distance,
-            start,
-            stop,
+            first,
+            last,
             max_keys=max_keys,
             margin=margin,
             min_gap=max(1, int(round(min_gap * motion.fps))),
             max_gap=max(1, int(round(max_gap * motion.fps))),
-            edge=edge,
         ).tolist()
     )
     skipped: list[tuple[int, str]] = []
@@ -968,8 +977,8 @@ def balance_window(
         skipped.append((int(flight[0]), f"{len(flight)} frames of the window have no support (flight): not balanced"))
     for frame in key_frames:
         frame = int(frame)
-        if not start + edge <= frame <= stop - edge:
-            skipped.append((frame, f"frame {frame} is not at least {edge} frames inside the window [{start}, {stop}]"))
+        if not first <= frame <= last:
+            skipped.append((frame, f"frame {frame} is outside the frames {first}..{last} that the window [{start}, {stop}] lets change"))
         elif not polygons.supported[frame]:
             skipped.append((frame, f"frame {frame} has no support (flight)"))
         else:
@@ -1010,10 +1019,10 @@ def balance_window(
     if not np.any(offsets):
         return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
     tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
-    displacement = fit_displacement(keys, offsets, start, stop, tolerances)
+    displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
     balanced = apply_displacement(motion, displacement, joints, tj)
     if plant:
-        balanced = plant_support_feet(motion, balanced, contacts, model.body_map, start, stop)
+        balanced = plant_support_feet(motion, balanced, contacts, model.body_map, scene.height, start, stop, held)
     polygons_after = support_polygons(balanced, contacts, model.body_map, scene, support_points)
     com_after, _ = balance_targets(balanced, model, "com")
     after = {"com": outside_stats(signed_distance(polygons_after, com_after)[0][window] / scene.height)}
@@ -1021,27 +1030,49 @@ def balance_window(
     return BalanceReport(balanced, start, stop, keys, tuple(results), tuple(skipped), displacement, joints, before, after)
 
 
-def plant_support_feet(source: Motion, motion: Motion, contacts, body: BodyMap, start: int, stop: int) -> Motion:
+def plant_support_feet(
+    source: Motion,
+    motion: Motion,
+    contacts,
+    body: BodyMap,
+    height: float,
+    start: int,
+    stop: int,
+    held: tuple[bool, bool] = (True, True),
+) -> Motion:
     """``motion`` with each foot's ankle back at its position and orientation in ``source`` on the frames of
-    ``(start, stop)`` where it supports, by the leg IK of :func:`segue.footskate.plant_feet` (which blends the
-    correction in and out; the root does not move, so a goal the displaced hips cannot reach is met as closely
-    as the leg allows); frames outside the window are ``source``'s."""
+    the window ``[start, stop]`` where it supports and has moved by more than ``PLANT_TOLERANCE`` body heights
+    (``height``, file units), by the leg IK of :func:`segue.footskate.plant_feet`, which blends the correction
+    in and out. The root does not move: the balance pose put it where it should be. Where a goal (planted, or
+    blending in or out) is out of the displaced hip's reach the solver stops the leg straight, a jump from
+    the bent leg around it, so the frames within two blend times of those are left to the displacement.
+    Frames outside the window, and its ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
-    world_rot, world_pos = fk(source)
+    world_rot, _ = fk(source)
     points = world_positions(source, end_sites=True)
+    moved_points = world_positions(motion, end_sites=True)
     inside = np.zeros(motion.num_frames, dtype=bool)
-    inside[start + 1 : stop] = True
+    inside[start + held[0] : stop + 1 - held[1]] = True
     targets = {}
     for side, (foot, leg) in enumerate(zip(("left", "right"), body.legs)):
-        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1)
+        # Only where the balance moved the foot: the leg IK changes a nearly straight leg a little even when
+        # its goal has not moved.
+        goal = points[:, leg.end]
+        moved = np.linalg.norm(moved_points[:, leg.end] - goal, axis=-1) > PLANT_TOLERANCE * height
+        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1) & moved
         orientations = world_rot[:, leg.end] if leg.end < motion.skeleton.num_joints else None
-        targets[foot] = FootTargets(planted, points[:, leg.end], orientations)
-    # The balance pose put the root where it should be: the root stays (plant_feet would otherwise lower it
-    # to keep straight legs off full extension, which is a change the balance did not ask for).
-    planted = plant_feet(motion, body=body, targets=targets, move_root=False).motion
-    rotations, translations = planted.rotations.copy(), planted.translations.copy()
+        targets[foot] = FootTargets(planted, goal, orientations)
+    result = plant_feet(motion, body=body, targets=targets, move_root=False)
+    if result.unreachable.any():
+        # Keep planted frames away from where the solver met a goal (planted or blending) out of reach.
+        reach = 2 * max(1, int(round(BLEND_SECONDS * motion.fps)))
+        for side, foot in enumerate(("left", "right")):
+            out = binary_dilation(result.unreachable[:, side], iterations=reach)
+            target = targets[foot]
+            targets[foot] = FootTargets(target.planted & ~out, target.positions, target.orientations)
+        result = plant_feet(motion, body=body, targets=targets, move_root=False)
+    rotations, translations = result.motion.rotations.copy(), result.motion.translations.copy()
     outside = ~inside
-    outside[[start, stop]] = True
     rotations[outside] = source.rotations[outside]
     translations[outside] = source.translations[outside]
     return motion.with_arrays(rotations=rotations, translations=translations)

@@ -10,7 +10,8 @@ Levels
 Level ``l`` is a uniform cubic B-spline with ``base_spans · 2**l`` spans over the window (scipy's
 :class:`~scipy.interpolate.BSpline`). Its three control points at each end are held at zero, so every level,
 and the sum, has value, first and second derivative zero at ``start`` and ``stop``: the edited window joins the
-untouched motion with C2 continuity. Level 0 fits the key offsets; each next level halves the knot spacing and
+untouched motion with C2 continuity. An end of the window that is an end of the clip has no seam to keep and
+may be left free. Level 0 fits the key offsets; each next level halves the knot spacing and
 fits what is left (the residual), until every residual is within the tolerance of its channel or the knot
 spacing would drop below half a frame (or ``max_level``). A channel whose residuals are all within tolerance gets
 no further levels, and a control point that no remaining key reaches stays zero, so fine levels appear only
@@ -48,12 +49,14 @@ class DisplacementMap:
         levels: one :class:`scipy.interpolate.BSpline` per level, coefficients ``(n, C)``; level ``l`` has
             ``base_spans · 2**l`` spans.
         residual: what the sum leaves at the key frames, ``(K, C)`` (key value minus map value).
+        held: whether the map is held at zero (value, slope, curvature) at ``start`` and at ``stop``.
     """
 
     start: int
     stop: int
     levels: tuple[BSpline, ...]
     residual: np.ndarray
+    held: tuple[bool, bool] = (True, True)
 
     @property
     def num_channels(self) -> int:
@@ -93,16 +96,19 @@ def fit_displacement(
     *,
     base_spans: int = 4,
     max_level: int = 8,
+    held: tuple[bool, bool] = (True, True),
 ) -> DisplacementMap:
     """Fit a hierarchical B-spline displacement map through ``offsets (K, C)`` at ``key_frames (K,)``.
 
     Args:
-        key_frames: frames strictly inside ``(start, stop)`` (real numbers allowed).
+        key_frames: frames inside ``(start, stop)`` (real numbers allowed; on a free end, at it too).
         offsets: the wanted displacement at each key frame, one column per channel.
         start, stop: the window; the map is zero there (with zero slope and curvature).
         tolerance: largest residual accepted per channel, a scalar or ``(C,)``, in the channels' units.
         base_spans: spans of level 0 (at least 4, so that one control point is free).
         max_level: the finest level allowed (fewer when the knot spacing would drop below half a frame).
+        held: whether the map is held at zero at ``start`` and at ``stop``. An end of the clip itself needs
+            no seam: there the end control points are free like the others.
     """
     key_frames = np.asarray(key_frames, dtype=float).reshape(-1)
     offsets = np.asarray(offsets, dtype=float)
@@ -110,8 +116,10 @@ def fit_displacement(
         raise ValueError(f"offsets must be shaped (K, C) with K = {len(key_frames)} key frames, got {offsets.shape}")
     if not stop > start:
         raise ValueError(f"the window must have stop > start, got [{start}, {stop}]")
-    if len(key_frames) and not (np.all(key_frames > start) and np.all(key_frames < stop)):
-        raise ValueError(f"key frames {key_frames.tolist()} must lie strictly inside the window ({start}, {stop})")
+    low_ok = key_frames > start if held[0] else key_frames >= start
+    high_ok = key_frames < stop if held[1] else key_frames <= stop
+    if not np.all(low_ok & high_ok):
+        raise ValueError(f"key frames {key_frames.tolist()} must lie inside the window [{start}, {stop}], off its held ends")
     if base_spans < CLAMPED + 1:
         raise ValueError(f"base_spans must be at least {CLAMPED + 1}, got {base_spans}")
     channels = offsets.shape[1]
@@ -125,7 +133,7 @@ def fit_displacement(
         knots = _knots(start, stop, spans)
         coefficients = np.zeros((spans + DEGREE, channels))
         if len(key_frames) and open_channels.any():
-            coefficients[:, open_channels] = _approximate(knots, key_frames, residual[:, open_channels])
+            coefficients[:, open_channels] = _approximate(knots, key_frames, residual[:, open_channels], held)
         spline = BSpline(knots, coefficients, DEGREE, extrapolate=False)
         levels.append(spline)
         if len(key_frames):
@@ -133,19 +141,21 @@ def fit_displacement(
         if last or not np.any(np.abs(residual) > tolerance):
             break
         spans *= 2
-    return DisplacementMap(start, stop, tuple(levels), residual)
+    return DisplacementMap(start, stop, tuple(levels), residual, tuple(bool(h) for h in held))
 
 
-def _approximate(knots: np.ndarray, frames: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Multilevel B-spline approximation on one level: coefficients ``(n, C)`` with the end ones held at zero."""
+def _approximate(knots: np.ndarray, frames: np.ndarray, values: np.ndarray, held: tuple[bool, bool]) -> np.ndarray:
+    """Multilevel B-spline approximation on one level: coefficients ``(n, C)``, those of held ends at zero."""
     weights = BSpline.design_matrix(frames, knots, DEGREE).toarray()
     # Proposals phi_ki = w_ki z_k / sum_i w_ki^2 over all four control points of the key (the held ones too,
     # so that a key near an end asks little of a coarse level and is left to the finer ones, instead of
     # blowing up the one free control point it barely touches); control point i takes
     # sum_k w_ki^2 phi_ki / sum_k w_ki^2.
     norm = np.sum(weights**2, axis=1)
-    weights[:, :CLAMPED] = 0.0
-    weights[:, -CLAMPED:] = 0.0
+    if held[0]:
+        weights[:, :CLAMPED] = 0.0
+    if held[1]:
+        weights[:, -CLAMPED:] = 0.0
     numerator = (weights**3 / norm[:, None]).T @ values
     denominator = np.sum(weights**2, axis=0)
     return np.where(denominator[:, None] > 0, numerator / np.where(denominator > 0, denominator, 1.0)[:, None], 0.0)
