@@ -38,11 +38,12 @@ if str(ROOT / "src") not in sys.path:
 import numpy as np
 
 from segue import read_bvh
-from segue.balance import BalanceWarning, balance_model, balance_pose, balance_window, support_polygons
+from segue.balance import BalanceWarning, SupportPoint, balance_model, balance_pose, balance_window, support_polygons
+from segue.contacts import detect_contacts, intervals
 from segue.com import com_jacobian, motion_com_jacobian, pinocchio_model
 from segue.data import bundled_path
 from segue.files import atomic_write
-from segue.kinematics import dof_forward_kinematics, euler_angles, fk
+from segue.kinematics import dof_forward_kinematics, euler_angles, fk, world_positions
 from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from segue.scene import REFERENCE_HEIGHT_M
 
@@ -54,13 +55,20 @@ POSES = (
     ("bundled:games105__idle", (20, 60, 100, 140, 180)),
     ("bundled:cmu-cgspeed__01_01", (0, 100, 200, 300, 400)),
 )
+#: (clip, description, balance target, seat): a seat support point follows the pelvis on the frames where it
+#: is lower than SEAT_HEIGHT body heights (the chair is not in the data; the paper's user names it).
 CLIPS = (
-    ("mixamo-mia__standToSit.bvh", "stand → sit (no chair in the data)"),
-    ("mocapbank__test_mocapbank.bvh", "stand → sit → stand"),
-    ("bandai__dataset-1_kick_normal_001.bvh", "kick"),
-    ("bandai__dataset-1_bow_normal_001.bvh", "bow"),
-    ("bundled:games105__walk60", "walk"),
+    ("mixamo-mia__standToSit.bvh", "stand → sit", "com", False),
+    ("mixamo-mia__standToSit.bvh", "stand → sit, seat given", "com", True),
+    ("mocapbank__test_mocapbank.bvh", "stand → sit → stand", "com", False),
+    ("mocapbank__test_mocapbank.bvh", "stand → sit → stand, seat given", "com", True),
+    ("bandai__dataset-1_kick_normal_001.bvh", "kick", "com", False),
+    ("bandai__dataset-1_kick_normal_001.bvh", "kick", "zmp", False),
+    ("bandai__dataset-1_bow_normal_001.bvh", "bow", "com", False),
+    ("bundled:games105__walk60", "walk", "com", False),
+    ("bundled:games105__walk60", "walk", "zmp", False),
 )
+SEAT_HEIGHT = 0.4
 DOCUMENT = ROOT / "docs" / "benchmarks-balance.md"
 SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", ROOT.parent / "shared" / "mocap"))
 
@@ -299,22 +307,34 @@ def _com_section() -> str:
     )
 
 
-def _clips_section() -> str:
-    from segue.contacts import detect_contacts
+def _seat(motion, model) -> list[SupportPoint]:
+    """A support point on the pelvis over the frames where it is lower than SEAT_HEIGHT body heights."""
+    pelvis = world_positions(motion)[:, model.body_map.pelvis]
+    low = model.scene.height_of(pelvis) < SEAT_HEIGHT * model.scene.height
+    name = motion.skeleton.names[model.body_map.pelvis]
+    return [SupportPoint(None, name, tuple(intervals(low)))] if low.any() else []
 
+
+def _clips_section() -> str:
     rows = []
-    for name, description in CLIPS:
+    for name, description, target, seat in CLIPS:
         motion = _load(name)
         if motion is None:
             continue
         model = balance_model(motion)
         contacts = detect_contacts(motion, model.body_map, model.scene)
+        support = _seat(motion, model) if seat else []
         begin = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BalanceWarning)
-            report = balance_window(motion, contacts, model=model, target="com")
+            report = balance_window(motion, contacts, model=model, target=target, support_points=support)
         seconds = time.perf_counter() - begin
         cm = 100 * REFERENCE_HEIGHT_M  # body heights to cm for a 1.7 m person
+        before, after = world_positions(motion, end_sites=True), world_positions(report.motion, end_sites=True)
+        drift = max(
+            float(np.linalg.norm(after[planted, leg.end] - before[planted, leg.end], axis=-1).max(initial=0.0))
+            for leg, planted in zip(model.body_map.legs, (contacts.left, contacts.right))
+        )
 
         def pair(key: str, stat: str, scale: float = 1.0, fmt: str = "{:.0%}") -> str:
             return f"{fmt.format(report.before[key][stat] * scale)} → {fmt.format(report.after[key][stat] * scale)}"
@@ -324,25 +344,31 @@ def _clips_section() -> str:
             (
                 name.split(":")[-1].removesuffix(".bvh"),
                 description,
-                f"{motion.num_frames} @ {motion.fps:g}",
+                target.upper(),
+                f"{motion.num_frames} @ {motion.fps:.4g}",
                 f"{report.before['com']['frames']}",
                 f"{len(report.key_frames)} ({accepted} moved)",
                 pair("com", "share_outside"),
                 pair("com", "mean_outside", cm, "{:.1f}"),
                 pair("zmp", "share_outside"),
                 pair("zmp", "mean_outside", cm, "{:.1f}"),
+                f"{drift / model.scene.height * cm:.2f}",
                 f"{seconds:.2f}",
             )
         )
     return (
         "### Balance before → after on clips\n\n"
-        "`balance_window` over each whole clip, static balance (COM), contacts detected from the data, no\n"
-        "user support points. *outside*: share of the supported frames whose COM (ZMP) projection lies outside\n"
-        "the support polygon; *mean cm*: mean distance outside over those frames, in cm for a 1.7 m person.\n"
-        "The ZMP columns show the dynamic balance of the result although the target was the static COM.\n\n"
+        "`balance_window` over each whole clip, contacts detected from the data (`segue.contacts`), joint\n"
+        "limits from the clip (its ranges widened by 10°), the COM or the ZMP as the balance target. The chair of\n"
+        f"the sitting clips is not in the data: the *seat given* rows add a support point on the pelvis where it\n"
+        f"is lower than {SEAT_HEIGHT:g} body heights, as the paper's user would. *outside*: share of the supported\n"
+        "frames whose COM (ZMP) projection lies outside the support polygon; *mean cm*: mean distance outside\n"
+        "over those frames, in cm for a 1.7 m person; *feet moved*: the largest move of a supporting ankle\n"
+        "(after the leg IK put the feet back), cm. Key frames that cannot be balanced within the limits while\n"
+        "holding the feet are left as they were (*moved* counts the others).\n\n"
         + _table(
-            ("clip", "motion", "frames @ fps", "supported", "key frames", "COM outside", "COM mean cm",
-             "ZMP outside", "ZMP mean cm", "seconds"),
+            ("clip", "motion", "target", "frames @ fps", "supported", "key frames", "COM outside", "COM mean cm",
+             "ZMP outside", "ZMP mean cm", "feet moved cm", "seconds"),
             rows,
         )
         + "\n"

@@ -50,8 +50,10 @@ Displacement
 ------------
 The offsets between balance poses and current poses at the key frames (log-map vectors in each joint's
 local frame, translation vectors) become hierarchical B-spline displacement maps (:mod:`segue.displacement`)
-over the edited window, zero at its ends, and are added to every frame of the window. The support feet are
-then put back where they were by the leg IK (:func:`segue.footskate.plant_feet`), so contacts are exact again.
+over the edited window, zero at its ends inside the clip (an end of the clip is left free), and are added to
+every frame of the window. The support feet are then put back where they were by the leg IK
+(:func:`segue.footskate.plant_feet`), so contacts are exact again wherever the displaced hips can reach them
+(:func:`plant_support_feet`).
 
 Dynamic balance
 ---------------
@@ -98,7 +100,7 @@ from .kinematics import (
     world_positions,
 )
 from .motion import Motion
-from .rotation import quat_from_euler
+from .rotation import quat_angle, quat_from_euler
 from .scene import Scene, infer_scene
 from .skeleton import POSITION_CHANNELS, Skeleton
 
@@ -420,7 +422,7 @@ class BalanceModel:
     free: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
-    max_translation: float = 0.25
+    max_translation: float = 0.1
 
     @property
     def skeleton(self) -> Skeleton:
@@ -683,6 +685,7 @@ def balance_pose(
     margin: float = 0.02,
     weights: BalanceWeights = BalanceWeights(),
     max_drift: float = 0.005,
+    max_turn: float = 30.0,
     max_iterations: int = 200,
     gradient: str = "analytic",
 ) -> BalanceResult:
@@ -698,6 +701,8 @@ def balance_pose(
         margin: safety margin inside the polygon, body heights (capped at half the polygon's depth).
         weights: w1, w2, w3 of eq. 10.
         max_drift: largest accepted move of a held support point, body heights.
+        max_turn: largest accepted change of a joint's rotation, degrees (a balance pose stays close to the
+            pose it corrects; a target that needs more is infeasible).
         max_iterations: L-BFGS-B iteration cap.
         gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (scipy's two-point
             differences of the objective, one evaluation per variable: for checking and comparison).
@@ -746,6 +751,9 @@ def balance_pose(
         new_rotations[joint] = quat_from_euler(
             new_angles[model.dofs.joint == joint], skeleton.rotation_order(joint), degrees=False
         )
+    turn = float(np.degrees(quat_angle(new_rotations, rotations).max()))
+    if turn > max_turn:
+        return unchanged(f"infeasible: a joint would turn by {turn:.0f} degrees", after, drift)
     return BalanceResult(new_rotations, new_translations, True, "balanced", before, after, drift, objective.evaluations)
 
 
@@ -913,7 +921,7 @@ def balance_window(
     margin: float = 0.02,
     weights: BalanceWeights = BalanceWeights(),
     tolerance: float = 0.01,
-    min_gap: float = 0.1,
+    min_gap: float = 0.2,
     max_gap: float = 0.25,
     plant: bool = True,
 ) -> BalanceReport:
