@@ -115,6 +115,10 @@ ZMP_WINDOW = 0.15
 #: a support foot that the balance moved by less than this (body heights; 1.7 mm for a 1.7 m person) is not
 #: solved again: the leg IK changes a nearly straight leg a little even when its foot has not moved.
 PLANT_TOLERANCE = 1e-3
+#: the largest slide of a support foot (body heights; 1.7 cm for a 1.7 m person) that balancing may leave
+#: after the leg IK; key frames whose displacement slides a foot farther are dropped, FOOT_GUARD_TRIES times.
+MAX_FOOT_SLIDE = 0.01
+FOOT_GUARD_TRIES = 4
 #: how close to a held end of the window (a seam) a key frame may lie, seconds.
 EDGE_SECONDS = 0.2
 #: L-BFGS-B memory (pairs of correction vectors): the support term makes the problem stiff, and a longer
@@ -1027,15 +1031,45 @@ def balance_window(
     if not np.any(offsets):
         return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
     tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
-    displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
-    balanced = apply_displacement(motion, displacement, joints, tj)
-    if plant:
-        balanced = plant_support_feet(motion, balanced, contacts, model.body_map, scene.height, start, stop, held)
+    source_points = world_positions(motion, end_sites=True)
+    gap = max(1, int(round(max_gap * motion.fps)))
+    for _ in range(FOOT_GUARD_TRIES):
+        displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
+        balanced = apply_displacement(motion, displacement, joints, tj)
+        if plant:
+            balanced = plant_support_feet(motion, balanced, contacts, model.body_map, scene.height, start, stop, held)
+        # Between key frames the smooth displacement can carry a support foot off its place where the leg IK
+        # cannot bring it back: the keys near such frames are dropped (their poses kept) and the map refitted.
+        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), contacts, model.body_map)
+        if not (sliding > MAX_FOOT_SLIDE * scene.height).any():
+            break
+        slid = np.flatnonzero(sliding > MAX_FOOT_SLIDE * scene.height)
+        dropped = (np.min(np.abs(keys[:, None] - slid[None, :]), axis=1) <= gap) & np.any(offsets != 0.0, axis=1)
+        for frame in keys[dropped]:
+            skipped.append((int(frame), "dropped: the displacement around it would slide a support foot"))
+        offsets[dropped] = 0.0
+    else:
+        warnings.warn(
+            f"frames {start}..{stop}: the support feet would slide by up to {sliding.max() / scene.height:.3g} body "
+            "heights; the motion is left as it was",
+            BalanceWarning,
+            stacklevel=2,
+        )
+        return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
     polygons_after = support_polygons(balanced, contacts, model.body_map, scene, support_points)
     com_after, _ = balance_targets(balanced, model, "com")
     after = {"com": outside_stats(signed_distance(polygons_after, com_after)[0][window] / scene.height)}
     after["zmp"] = outside_stats(signed_distance(polygons_after, zmp(balanced, model.body, scene))[0][window] / scene.height)
     return BalanceReport(balanced, start, stop, keys, tuple(results), tuple(skipped), displacement, joints, before, after)
+
+
+def _sliding_frames(before: np.ndarray, after: np.ndarray, contacts: np.ndarray, body: BodyMap) -> np.ndarray:
+    """Per frame, the largest move ``(F,)`` of the ankle of a supporting foot between two point arrays ``(F, P, 3)``."""
+    moves = [
+        np.where(contacts[:, 2 * side : 2 * side + 2].any(axis=1), np.linalg.norm(after[:, leg.end] - before[:, leg.end], axis=-1), 0.0)
+        for side, leg in enumerate(body.legs)
+    ]
+    return np.max(moves, axis=0)
 
 
 def plant_support_feet(
