@@ -69,6 +69,13 @@ CLIPS = (
     ("bundled:games105__walk60", "walk", "zmp", False),
 )
 SEAT_HEIGHT = 0.4
+NOTE = (
+    "Static balance suits slow motions (standing, sitting, bowing). Walking and kicking leave the support\n"
+    "polygon by design (they are dynamically balanced): most of their key frames cannot be balanced within the\n"
+    "joint limits while holding the feet and are kept as they were. The ZMP target takes each key frame's\n"
+    "dynamic offset as fixed and does not account for the accelerations the displacement itself adds, so on\n"
+    "fast motions it can leave the ZMP worse than it was.\n"
+)
 DOCUMENT = ROOT / "docs" / "benchmarks-balance.md"
 SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", ROOT.parent / "shared" / "mocap"))
 
@@ -339,7 +346,8 @@ def _clips_section() -> str:
         def pair(key: str, stat: str, scale: float = 1.0, fmt: str = "{:.0%}") -> str:
             return f"{fmt.format(report.before[key][stat] * scale)} → {fmt.format(report.after[key][stat] * scale)}"
 
-        accepted = sum(r.accepted for r in report.results)
+        dropped = {frame for frame, reason in report.skipped if reason.startswith("dropped")}
+        accepted = sum(r.accepted and int(k) not in dropped for k, r in zip(report.key_frames, report.results))
         rows.append(
             (
                 name.split(":")[-1].removesuffix(".bvh"),
@@ -365,13 +373,15 @@ def _clips_section() -> str:
         "frames whose COM (ZMP) projection lies outside the support polygon; *mean cm*: mean distance outside\n"
         "over those frames, in cm for a 1.7 m person; *feet moved*: the largest move of a supporting ankle\n"
         "(after the leg IK put the feet back), cm. Key frames that cannot be balanced within the limits while\n"
-        "holding the feet are left as they were (*moved* counts the others).\n\n"
+        "holding the feet, or whose displacement would slide a foot, are left as they were (*moved* counts the\n"
+        "others).\n\n"
         + _table(
             ("clip", "motion", "target", "frames @ fps", "supported", "key frames", "COM outside", "COM mean cm",
              "ZMP outside", "ZMP mean cm", "feet moved cm", "seconds"),
             rows,
         )
-        + "\n"
+        + "\n\n"
+        + NOTE
     )
 
 

@@ -53,7 +53,9 @@ local frame, translation vectors) become hierarchical B-spline displacement maps
 over the edited window, zero at its ends inside the clip (an end of the clip is left free), and are added to
 every frame of the window. The support feet are then put back where they were by the leg IK
 (:func:`segue.footskate.plant_feet`), so contacts are exact again wherever the displaced hips can reach them
-(:func:`plant_support_feet`).
+(:func:`plant_support_feet`). Where the smooth displacement between key frames would still slide a support
+foot by more than ``MAX_FOOT_SLIDE`` body heights, the key frames near it are dropped (their poses kept) and
+the map is fitted again; if that does not settle it, the window is left as it was, with a warning.
 
 Dynamic balance
 ---------------
