@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import typer
+from typer.core import TyperCommand
 from rich.console import Console
 from rich.table import Table
 
@@ -24,6 +25,9 @@ from .bvh import BVHError, read_bvh, write_bvh
 from .files import OverwriteError
 from .motion import resample
 from .scene import infer_scene
+from .transition import DEFAULT_METHOD, METHODS
+from .transition import inbetween as make_inbetween
+from .transition import transition as make_transition
 
 app = typer.Typer(
     name="segue",
@@ -200,6 +204,65 @@ def demo(
             f"{path.name}: {fact['joints']} joints, {fact['frames']} frames at {fact['fps']:.6g} fps, "
             f"up {fact['scene']['up']}, height ≈ {fact['scene']['height_m']:.2f} m"
         )
+
+
+class _GapPairs(TyperCommand):
+    """A command whose ``--gap`` takes two values: ``--gap A B`` is read as ``--gap A --gap B``."""
+
+    def parse_args(self, ctx, args):
+        rewritten, k = [], 0
+        while k < len(args):
+            if args[k] == "--gap" and k + 2 < len(args) and not args[k + 2].startswith("-"):
+                rewritten += ["--gap", args[k + 1], "--gap", args[k + 2]]
+                k += 3
+            else:
+                rewritten.append(args[k])
+                k += 1
+        return super().parse_args(ctx, rewritten)
+
+
+def _gap_pairs(values: list[int]) -> list[tuple[int, int]]:
+    if len(values) % 2:
+        raise ValueError("--gap takes two frame numbers: --gap A B")
+    return list(zip(values[::2], values[1::2]))
+
+
+@app.command()
+@user_errors
+def transition(
+    first: Path = typer.Argument(..., help="Clip A (BVH)."),
+    second: Path = typer.Argument(..., help="Clip B (BVH), same skeleton as A."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never an input)."),
+    from_frame: Optional[int] = typer.Option(None, "--from", help="Last frame of A kept (searched if left out)."),
+    to_frame: Optional[int] = typer.Option(None, "--to", help="First frame of B kept (searched if left out)."),
+    length: Optional[int] = typer.Option(None, "--length", help="New frames between them (from the root speeds if left out)."),
+    method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+) -> None:
+    """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
+    result = make_transition(read_bvh(first), read_bvh(second), from_frame, to_frame, length, method)
+    write_bvh(result.motion, output, inputs=(first, second))
+    cut = result.cut
+    console.print(f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
+    if cut.reason != "given":
+        console.print(f"why: {cut.reason}")
+    console.print(f"wrote {output}: {result.motion.num_frames} frames at {result.motion.fps:.6g} fps, "
+                  f"new frames {result.generated.start}-{result.generated.stop - 1}")
+
+
+@app.command(cls=_GapPairs)
+@user_errors
+def inbetween(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
+    gap: list[int] = typer.Option(..., "--gap", metavar="A B",
+                                  help="Regenerate the frames strictly between frames A and B (repeatable)."),
+    method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+) -> None:
+    """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
+    gaps = _gap_pairs(gap)
+    result = make_inbetween(read_bvh(source), gaps, method)
+    write_bvh(result, output, inputs=(source,))
+    console.print(f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.num_frames} frames")
 
 
 def run() -> None:

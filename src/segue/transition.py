@@ -1,0 +1,844 @@
+"""Transitions between clips and in-betweening inside one clip: one engine, four methods.
+
+Both forms fill a *gap*: ``N`` new frames between a seam frame ``A`` (the last kept frame before) and a seam
+frame ``B`` (the first kept frame after). Normalised time over the gap is ``s = k / (N + 1)`` for the new
+frame ``k = 1 … N``; the gap lasts ``T = (N + 1) / fps`` seconds. Every method treats all joints alike: local
+rotations ``(F, J, 4)`` and local translations ``(F, J, 3)`` (the root's world transform included), vectorised
+over frames and joints.
+
+Methods (``method=``)
+---------------------
+``interp``
+    LaFAN1's baseline: translations by linear interpolation, rotations by slerp from ``A`` to ``B``.
+``hermite``
+    C1 at both seams: cubic Hermite offsets added to ``interp``. Translations: ``p = lerp + h10 m0 + h11 m1``
+    with tangents ``m = v T - (p_B - p_A)``. Rotations in the quaternion tangent space:
+    ``q = slerp(q_A, q_B, s) · exp(h10 m0 + h11 m1)`` with ``m = ω T - log(q_A⁻¹ q_B)`` (``ω`` the body-frame
+    angular velocity at the seam). The slerp's body angular velocity is the constant ``log(q_A⁻¹ q_B) / T``,
+    and ``exp(δ)`` adds ``δ'`` to it where ``δ = 0``, so both seams match the source velocities exactly.
+``crossfade``
+    Blends a track continuing ``A`` into a track leading into ``B`` with ``w = 10s³ - 15s⁴ + 6s⁵`` (zero
+    first and second derivatives at both ends, so each seam keeps its own track's velocity). A track is the
+    real motion where the clip has it — the frames of clip ``A`` after the cut and of clip ``B`` before it, in a
+    transition — and an extrapolation elsewhere (always in in-betweening, where the gap may not be read):
+    the seam pose moved on with the seam velocity decaying with ``halflife`` (the root's ground translation
+    keeps its velocity: momentum), as in dead blending.
+``inertialize``
+    ``interp`` plus the velocity offset at each seam decayed to zero (value, velocity and acceleration)
+    within ``blend_time`` by Bollo's quintic (inertialization, GDC 2016/18): at seam ``A`` the source is
+    ``A`` and the target the interpolation, so the offset starts at value 0 with velocity ``v_A - v_interp``;
+    seam ``B`` is the same backwards in time. The correction stays near the seams, where the source velocity
+    predicts the motion, instead of spreading over the whole gap as ``hermite`` does.
+
+The default is ``inertialize``: on LaFAN1's transition protocol (``benchmarks/inbetween.py``,
+``docs/evaluation.md``) it has lower L2P and L2Q than ``interp`` at every length on every data set tried,
+and ``hermite``'s whole-gap tangents overshoot on long gaps.
+
+Velocities at a seam come from the frames on the seam's own side only (second-order one-sided differences,
+first order with two frames). Where a side has a single frame its velocity is unknown and the curve takes a
+natural end there (zero acceleration of the offset: ``m_B = -m_A / 2``).
+
+Transitions
+-----------
+``transition(a, b, from_frame, to_frame, length)`` gives ``a[:from_frame + 1]``, ``length`` new frames, then
+``b[to_frame:]``, with ``b`` resampled to ``a``'s frame rate and rigidly moved (a rotation about the up axis
+and a shift on the ground) so that it continues from ``a``. The heading of a frame is the root's forward
+direction projected on the ground; the root's forward axis (in its own frame) is the average over frames of
+the body's facing (hip axis × up). Frame ``to_frame - length - 1`` of ``b`` corresponds to ``from_frame`` of
+``a`` (``b`` advances ``length + 1`` frames to reach its seam), so ``b`` is placed to arrive at its seam after
+the mean of the two clips' own progress over those frames: root ground displacement and heading change of
+``a`` after the cut and of ``b`` before its seam, each extrapolated at its end velocity where the clip is too
+short.
+
+Choosing the cut (:func:`find_cut`): for candidate pairs ``(i, k)`` the point clouds of all joints over a
+short window around frame ``i`` of ``a`` and frame ``k`` of ``b`` are compared after the optimal rotation about
+the up axis and shift on the ground (Kovar, Gleicher, Pighin 2002, closed form), on a coarse grid of pairs
+and then at full resolution around the best ones; the cut is ``from_frame = i``, ``to_frame = k + length +
+1``. The length, where not given, is the time to change the root's ground speed from ``a``'s at the cut to
+``b``'s at ``k`` at :data:`COMFORTABLE_ACCELERATION`, at least :data:`MIN_LENGTH_S`.
+
+In-betweening
+-------------
+``inbetween(motion, gaps=[(A, B), …])`` regenerates the frames strictly inside each gap from frames ``<= A``
+and ``>= B`` only: gaps are filled in order, each from the frames before it (earlier gaps already filled)
+back to the previous gap's end and the frames after it up to the next gap's start, never from a frame inside a
+gap. Frames outside gaps keep their values exactly; both ends stay where they are in the world.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .bodymap import BodyMap, BodyMapError, find_body_map
+from .kinematics import forward_kinematics, world_positions
+from .motion import Motion, resample
+from .rotation import (
+    quat_conj,
+    quat_from_axis_angle,
+    quat_from_rotvec,
+    quat_mul,
+    quat_normalize,
+    quat_rotate,
+    quat_slerp,
+    quat_to_rotvec,
+)
+from .scene import Scene, infer_scene
+from .skeleton import Skeleton
+
+METHODS = ("interp", "hermite", "crossfade", "inertialize")
+DEFAULT_METHOD = "inertialize"
+#: seconds over which ``inertialize`` decays a seam's velocity offset (capped at the gap's duration).
+BLEND_TIME = 0.3
+#: half-life (seconds) of the seam velocity in the extrapolated tracks of ``crossfade``.
+HALFLIFE = 0.15
+#: frames per side used to estimate a seam velocity.
+SEAM_FRAMES = 3
+#: relative frame-rate difference below which two clips count as having the same rate (BVH frame times are
+#: written with about six digits).
+SAME_RATE = 1e-4
+#: ground acceleration (body heights / s²) assumed to choose a transition length from the root speeds.
+COMFORTABLE_ACCELERATION = 2.0
+#: shortest and longest transition chosen automatically (seconds).
+MIN_LENGTH_S = 0.25
+MAX_LENGTH_S = 1.5
+#: half-width (seconds) of the pose window compared by the cut search, and the number of frames sampled in it.
+CUT_WINDOW_S = 0.1
+CUT_WINDOW_SAMPLES = 5
+#: grid spacing (seconds) of the coarse cut search.
+CUT_GRID_S = 0.1
+
+
+# ---------------------------------------------------------------------------------------------- validation
+
+
+def check_method(method: str) -> str:
+    """Return ``method`` after checking it is one of :data:`METHODS`."""
+    if method not in METHODS:
+        raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
+    return method
+
+
+#: share of joints that may be named differently in two clips of one hierarchy (they are matched by place).
+RENAMED_SHARE = 0.1
+
+
+def on_skeleton(skeleton: Skeleton, motion: Motion) -> Motion:
+    """``motion`` on ``skeleton`` (the first clip's), raising ValueError naming the first difference when the
+    two do not share a skeleton.
+
+    They share it when they have the same joint names with the same parents, perhaps listed in another order
+    (GAMES-105 clips list the same tree's branches differently): joints are reordered to ``skeleton``'s
+    order. An identical parents array in which a few joints (at most :data:`RENAMED_SHARE` of them) are named
+    differently (CMU conversions name the finger joint ``LFingers`` or ``LeftHandIndex1``) also counts, the
+    joints matched by place, with a warning. The translations of joints without position channels in
+    ``skeleton`` become its offsets (small offset differences between takes: ``skeleton`` wins).
+    """
+    theirs = motion.skeleton
+    missing = [n for n in skeleton.names if n not in theirs._index_of]
+    if missing:
+        renamed = [j for j, (x, y) in enumerate(zip(skeleton.names, theirs.names)) if x != y]
+        same_tree = skeleton.num_joints == theirs.num_joints and np.array_equal(skeleton.parents, theirs.parents)
+        if not (same_tree and len(renamed) <= RENAMED_SHARE * skeleton.num_joints):
+            raise ValueError(
+                f"the clips have different skeletons: joint {missing[0]!r} of the first is missing from the "
+                f"second ({skeleton.num_joints} and {theirs.num_joints} joints)"
+            )
+        warnings.warn(
+            "matching joints by their place in the hierarchy: "
+            + ", ".join(f"{skeleton.names[j]!r} = {theirs.names[j]!r}" for j in renamed),
+            stacklevel=2,
+        )
+        order = np.arange(skeleton.num_joints)
+    else:
+        extra = [n for n in theirs.names if n not in skeleton._index_of]
+        if extra:
+            raise ValueError(f"the clips have different skeletons: the second has a joint {extra[0]!r} the first lacks")
+        order = np.array([theirs.index(n) for n in skeleton.names])
+        for j, name in enumerate(skeleton.names):
+            parent, other = skeleton.parents[j], theirs.parents[order[j]]
+            mine = skeleton.names[parent] if parent >= 0 else None
+            their_parent = theirs.names[other] if other >= 0 else None
+            if mine != their_parent:
+                raise ValueError(f"the clips have different skeletons: joint {name!r} hangs from {mine!r} in the "
+                                 f"first and from {their_parent!r} in the second")
+    fixed = np.array([not skeleton.position_axes(j) for j in range(skeleton.num_joints)])
+    translations = np.where(fixed[:, None], skeleton.offsets, motion.translations[:, order])
+    return Motion(skeleton, motion.rotations[:, order], translations, motion.fps, motion.source)
+
+
+def _frame_index(value, count: int, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{what} {value!r}: expected a whole frame number")
+    if not 0 <= value < count:
+        raise ValueError(f"{what} {value} is out of range: the clip has frames 0 to {count - 1}")
+    return int(value)
+
+
+def check_gaps(gaps: Sequence[tuple[int, int]], count: int) -> list[tuple[int, int]]:
+    """Gaps ``(A, B)`` sorted by ``A`` after checking each lies in a clip of ``count`` frames, has at least one
+    frame strictly inside, and no two overlap (they may share an end frame)."""
+    checked = []
+    for gap in gaps:
+        try:
+            start, end = gap
+        except (TypeError, ValueError):
+            raise ValueError(f"gap {gap!r}: expected a pair of frames (A, B)") from None
+        for value in (start, end):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f"gap {gap!r}: expected whole frame numbers")
+        start, end = int(start), int(end)
+        if start >= end:
+            raise ValueError(f"gap ({start}, {end}): A must come before B")
+        if start < 0 or end >= count:
+            raise ValueError(f"gap ({start}, {end}) lies outside the clip (frames 0 to {count - 1})")
+        if end - start < 2:
+            raise ValueError(f"gap ({start}, {end}) has no frames strictly between its ends (zero length)")
+        checked.append((start, end))
+    if not checked:
+        raise ValueError("no gaps given")
+    checked.sort()
+    for (a0, b0), (a1, b1) in zip(checked, checked[1:]):
+        if a1 < b0:
+            raise ValueError(f"gaps ({a0}, {b0}) and ({a1}, {b1}) overlap")
+    return checked
+
+
+# ----------------------------------------------------------------------------------------- heading on the ground
+
+
+def _body_map(motion: Motion) -> BodyMap | None:
+    try:
+        return find_body_map(motion.skeleton)
+    except BodyMapError:
+        return None
+
+
+def yaw(angle: np.ndarray, scene: Scene) -> np.ndarray:
+    """Quaternions ``(..., 4)`` of rotations by ``angle`` (radians) about the positive up *axis* (not its sign).
+
+    Headings are angles about this axis measured from the first ground axis towards the second
+    (:attr:`Scene.ground_axes`): heading ``θ`` means the direction ``cos θ · g0 + sin θ · g1``.
+    """
+    axis = np.zeros(3)
+    axis[scene.up_axis] = 1.0
+    return quat_from_axis_angle(axis, np.asarray(angle, dtype=float))
+
+
+@dataclass(frozen=True)
+class Facing:
+    """Where the body is and which way it faces: the body's root joint and its forward axis.
+
+    Attributes:
+        joint: the joint whose world transform is the character's (the pelvis where a body map is found: on
+            some rigs the skeleton's root stays at the origin and the pelvis carries the motion).
+        axis: the joint's forward direction in its own frame ``(3,)``.
+        scene: the scene (up axis, ground plane).
+    """
+
+    joint: int
+    axis: np.ndarray
+    scene: Scene
+
+    def world(self, skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray):
+        """World rotations ``(F, 4)`` and positions ``(F, 3)`` of the facing joint."""
+        world_rot, world_pos = forward_kinematics(skeleton, rotations, translations)
+        return world_rot[..., self.joint, :], world_pos[..., self.joint, :]
+
+    def headings(self, skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
+        """Heading angles ``(F,)`` (radians about the positive up axis, see :func:`yaw`, unwrapped)."""
+        forward = quat_rotate(self.world(skeleton, rotations, translations)[0], self.axis)
+        g0, g1 = self.scene.ground_axes
+        return np.unwrap(np.arctan2(forward[..., g1], forward[..., g0]))
+
+    def momentum(self, skeleton: Skeleton) -> Momentum:
+        """The joints carrying the body through the world (see :meth:`Momentum.of`)."""
+        return Momentum.of(skeleton, self.joint, self.scene.up)
+
+
+@dataclass(frozen=True)
+class Momentum:
+    """Joints whose horizontal translation keeps its velocity when a side is extrapolated; ``up`` is the world
+    up vector."""
+
+    skeleton: Skeleton
+    joints: np.ndarray
+    up: np.ndarray
+
+    @classmethod
+    def of(cls, skeleton: Skeleton, body_root: int, up: np.ndarray) -> Momentum:
+        """The joints from the skeleton's root down to ``body_root`` (the pelvis) that have position channels."""
+        chain = skeleton.chain(_root_of(skeleton, body_root), body_root)
+        return cls(skeleton, np.array([j for j in chain if skeleton.position_axes(j)], dtype=np.intp), up)
+
+    def up_in_parents(self, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
+        """The up direction in each joint's parent frame ``(M, 3)`` at one pose (``(J, 4)``, ``(J, 3)``)."""
+        world_rot = forward_kinematics(self.skeleton, rotations, translations)[0]
+        parents = self.skeleton.parents[self.joints]
+        ups = quat_rotate(quat_conj(world_rot[np.maximum(parents, 0)]), self.up)
+        return np.where((parents < 0)[:, None], self.up, ups).reshape(-1, 3)
+
+
+def _root_of(skeleton: Skeleton, joint: int) -> int:
+    while skeleton.parents[joint] >= 0:
+        joint = int(skeleton.parents[joint])
+    return joint
+
+
+def find_facing(motion: Motion, scene: Scene | None = None, body: BodyMap | None = None, sample: int = 200) -> Facing:
+    """The :class:`Facing` of ``motion``: the pelvis (else the first root) and its forward axis, the body's
+    facing (left-to-right hip axis crossed with up) brought into the joint's frame and averaged over
+    ``sample`` frames at most; without a body map, the scene's forward direction at the first frame."""
+    body = _body_map(motion) if body is None else body
+    scene = infer_scene(motion, body) if scene is None else scene
+    joint = body.pelvis if body is not None else int(motion.skeleton.roots[0])
+    frames = np.unique(np.linspace(0, motion.num_frames - 1, min(sample, motion.num_frames)).astype(int))
+    if body is None:
+        frames = frames[:1]
+    world_rot, world_pos = forward_kinematics(motion.skeleton, motion.rotations[frames], motion.translations[frames])
+    if body is not None:
+        hips = world_pos[:, body.left_leg.upper] - world_pos[:, body.right_leg.upper]
+        facing = scene.horizontal(np.cross(hips, scene.up))
+    else:
+        facing = scene.forward[None]
+    facing = facing / np.maximum(np.linalg.norm(facing, axis=-1, keepdims=True), 1e-300)
+    local = quat_rotate(quat_conj(world_rot[:, joint]), facing).mean(axis=0)
+    norm = np.linalg.norm(local)
+    if norm < 1e-9:
+        raise ValueError("cannot find which way the body faces (its facing averages to nothing over the clip)")
+    return Facing(joint, local / norm, scene)
+
+
+def turn_on_ground(
+    rotations: np.ndarray, translations: np.ndarray, roots: np.ndarray, angle: float, pivot: np.ndarray,
+    target: np.ndarray, scene: Scene,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate motion arrays ``(F, J, ·)`` about the vertical line through ground point ``pivot (3,)`` by
+    ``angle`` (radians, see :func:`yaw`) and move that line to ``target (3,)``; heights are kept.
+
+    Only the roots' values change (their rotations and translations are world values)."""
+    turn = yaw(angle, scene)
+    rotations = rotations.copy()
+    translations = translations.copy()
+    shift = scene.horizontal(target - pivot)
+    rotations[:, roots] = quat_mul(turn, rotations[:, roots])
+    relative = scene.horizontal(translations[:, roots] - pivot)
+    vertical = translations[:, roots] - relative
+    translations[:, roots] = vertical + quat_rotate(turn, relative) + shift
+    return rotations, translations
+
+
+# ------------------------------------------------------------------------------------------------- seams
+
+
+@dataclass(frozen=True)
+class _Side:
+    """Known frames on one side of a gap, ordered away from the seam (the seam frame first).
+
+    ``rotations (k, J, 4)``, ``translations (k, J, 3)``; ``direction`` is -1 before the gap (going away from
+    the seam goes back in time) and +1 after it.
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    direction: int
+
+    @classmethod
+    def before(cls, rotations: np.ndarray, translations: np.ndarray) -> _Side:
+        return cls(rotations[::-1][:SEAM_FRAMES], translations[::-1][:SEAM_FRAMES], -1)
+
+    @classmethod
+    def after(cls, rotations: np.ndarray, translations: np.ndarray) -> _Side:
+        return cls(rotations[:SEAM_FRAMES], translations[:SEAM_FRAMES], 1)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return self.rotations[0]
+
+    @property
+    def translation(self) -> np.ndarray:
+        return self.translations[0]
+
+    def velocities(self, fps: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Body-frame angular velocities ``(J, 3)`` (rad/s) and translation velocities ``(J, 3)`` (units/s) at
+        the seam, forward in time; None with a single frame."""
+        count = len(self.rotations)
+        if count < 2:
+            return None
+        steps = quat_to_rotvec(quat_mul(quat_conj(self.rotations[:-1]), self.rotations[1:]))
+        moves = np.diff(self.translations, axis=0)
+        if count >= 3:  # second-order one-sided difference: (3 d1 - d2) / 2
+            omega, velocity = 1.5 * steps[0] - 0.5 * steps[1], 1.5 * moves[0] - 0.5 * moves[1]
+        else:
+            omega, velocity = steps[0], moves[0]
+        scale = self.direction * fps
+        return omega * scale, velocity * scale
+
+    def extrapolate(self, count: int, fps: float, halflife: float, momentum: Momentum):
+        """``count`` frames going from the seam into the gap (nearest first): the seam pose moved on with the
+        seam velocity decaying with ``halflife`` seconds, except that the joints of ``momentum`` keep the
+        horizontal part of their translation velocity. Returns rotations and translations ``(count, J, ·)``."""
+        joints = self.rotations.shape[1]
+        velocities = self.velocities(fps)
+        if velocities is None:
+            return (np.broadcast_to(self.rotation, (count, joints, 4)).copy(),
+                    np.broadcast_to(self.translation, (count, joints, 3)).copy())
+        omega, velocity = (-self.direction * v for v in velocities)  # into the gap
+        times = np.arange(1, count + 1)[:, None, None] / fps
+        tau = halflife / np.log(2.0)
+        travel = tau * (1.0 - np.exp(-times / tau))
+        rotations = quat_mul(self.rotation, quat_from_rotvec(travel * omega))
+        moved = travel * velocity
+        kept, up = momentum.joints, momentum.up_in_parents(self.rotation, self.translation)
+        vertical = np.sum(velocity[kept] * up, axis=-1, keepdims=True) * up
+        moved[:, kept] = travel * vertical + times * (velocity[kept] - vertical)
+        return rotations, self.translation + moved
+
+
+def _smootherstep(s: np.ndarray) -> np.ndarray:
+    return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
+
+
+def _decay(u: np.ndarray) -> np.ndarray:
+    """Bollo's quintic offset decay with value 0, unit slope and zero curvature at ``u = 0`` and value, slope
+    and curvature 0 at ``u >= 1``: ``u (1 + 3u) (1 - u)³``."""
+    u = np.clip(u, 0.0, 1.0)
+    return u * (1.0 + 3.0 * u) * (1.0 - u) ** 3
+
+
+def _tangents(before: _Side, after: _Side, fps: float, duration: float):
+    """Interpolation chords and seam tangent offsets in normalised time, for rotations and translations.
+
+    Returns ``(chord_rot, chord_trans, (m0_rot, m0_trans), (m1_rot, m1_trans))``: chords ``(J, 3)``
+    (``log(q_A⁻¹ q_B)`` and ``p_B - p_A``) and the seam velocities minus the chord's, times the gap's
+    duration. A side with one frame takes the natural end ``-m_other / 2``; with neither known, zeros.
+    """
+    chord_rot = quat_to_rotvec(quat_mul(quat_conj(before.rotation), after.rotation))
+    chord_trans = after.translation - before.translation
+    start = before.velocities(fps)
+    end = after.velocities(fps)
+    m0 = None if start is None else (start[0] * duration - chord_rot, start[1] * duration - chord_trans)
+    m1 = None if end is None else (end[0] * duration - chord_rot, end[1] * duration - chord_trans)
+    if m0 is None and m1 is None:
+        zero = np.zeros_like(chord_rot)
+        m0 = m1 = (zero, zero)
+    elif m0 is None:
+        m0 = (-0.5 * m1[0], -0.5 * m1[1])
+    elif m1 is None:
+        m1 = (-0.5 * m0[0], -0.5 * m0[1])
+    return chord_rot, chord_trans, m0, m1
+
+
+def _with_offsets(before: _Side, chord_rot, chord_trans, s, offset_rot, offset_trans):
+    """``slerp(q_A, q_B, s) · exp(offset_rot)`` and ``lerp(p_A, p_B, s) + offset_trans`` over ``(N, J, ·)``."""
+    s = s[:, None, None]
+    # The offset multiplies on the right of the slerp (not inside its exponential), so that where it is
+    # zero it adds its rate to the slerp's body angular velocity at both seams.
+    rotations = quat_mul(quat_mul(before.rotation, quat_from_rotvec(s * chord_rot)), quat_from_rotvec(offset_rot))
+    translations = before.translation + s * chord_trans + offset_trans
+    return quat_normalize(rotations), translations
+
+
+def fill_gap(
+    before: _Side,
+    after: _Side,
+    count: int,
+    fps: float,
+    method: str,
+    momentum: Momentum | None = None,
+    *,
+    blend_time: float = BLEND_TIME,
+    halflife: float = HALFLIFE,
+    lead_out: tuple[np.ndarray, np.ndarray] | None = None,
+    lead_in: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations ``(count, J, 4)`` and translations ``(count, J, 3)`` of the frames strictly between two seams.
+
+    ``before`` and ``after`` hold the known frames on each side; ``lead_out`` (frames continuing ``before``
+    into the gap, nearest first) and ``lead_in`` (frames leading into ``after``, in time order, ending just
+    before the seam) are real source frames that ``crossfade`` uses where they exist (up to ``count`` each).
+    ``momentum`` names the joints whose horizontal translation keeps its velocity in ``crossfade``'s
+    extrapolations (needed by that method only).
+    """
+    check_method(method)
+    duration = (count + 1) / fps
+    s = np.arange(1, count + 1) / (count + 1)
+    if method == "interp":
+        rotations = quat_slerp(before.rotation, after.rotation, s[:, None])
+        translations = before.translation + s[:, None, None] * (after.translation - before.translation)
+        return rotations, translations
+    if method == "crossfade":
+        if momentum is None:
+            raise ValueError("crossfade needs the joints that carry the body (momentum)")
+        out_rot, out_trans = _track(before, lead_out, count, fps, halflife, momentum)
+        in_rot, in_trans = _track(after, None if lead_in is None else tuple(x[::-1] for x in lead_in), count, fps,
+                                  halflife, momentum)
+        w = _smootherstep(s)
+        rotations = quat_slerp(out_rot, in_rot[::-1], np.broadcast_to(w[:, None], out_rot.shape[:2]))
+        translations = (1.0 - w)[:, None, None] * out_trans + w[:, None, None] * in_trans[::-1]
+        return rotations, translations
+    chord_rot, chord_trans, m0, m1 = _tangents(before, after, fps, duration)
+    if method == "hermite":
+        h10 = (s * (1.0 - s) ** 2)[:, None, None]
+        h11 = (-(s**2) * (1.0 - s))[:, None, None]
+        offsets = [h10 * a + h11 * b for a, b in zip(m0, m1)]
+    else:  # inertialize
+        reach = min(1.0, blend_time / duration)
+        rise = (reach * _decay(s / reach))[:, None, None]
+        fall = (reach * _decay((1.0 - s) / reach))[:, None, None]
+        offsets = [rise * a - fall * b for a, b in zip(m0, m1)]
+    return _with_offsets(before, chord_rot, chord_trans, s, *offsets)
+
+
+def _track(side: _Side, real, count: int, fps: float, halflife: float, momentum):
+    """``count`` frames going from ``side``'s seam into the gap (nearest first): the ``real`` source frames
+    (same order) where given, then the extrapolation of the last of them (or of the seam itself)."""
+    if real is None or not len(real[0]):
+        return side.extrapolate(count, fps, halflife, momentum)
+    real_rot, real_trans = (np.asarray(x)[:count] for x in real)
+    missing = count - len(real_rot)
+    if missing <= 0:
+        return real_rot, real_trans
+    # Seen from the last real frame, the real frames and the side lie away from the gap.
+    last = _Side(
+        np.concatenate((real_rot[::-1], side.rotations))[:SEAM_FRAMES],
+        np.concatenate((real_trans[::-1], side.translations))[:SEAM_FRAMES],
+        side.direction,
+    )
+    rot, trans = last.extrapolate(missing, fps, halflife, momentum)
+    return np.concatenate((real_rot, rot)), np.concatenate((real_trans, trans))
+
+
+# ---------------------------------------------------------------------------------------------- in-betweening
+
+
+def inbetween(
+    motion: Motion,
+    gaps: Sequence[tuple[int, int]],
+    method: str = DEFAULT_METHOD,
+    *,
+    scene: Scene | None = None,
+    blend_time: float = BLEND_TIME,
+    halflife: float = HALFLIFE,
+) -> Motion:
+    """Regenerate the frames strictly inside each gap ``(A, B)`` from the frames ``<= A`` and ``>= B``.
+
+    Frames outside the gaps keep their values exactly; nothing inside a gap is read (it may hold garbage).
+    Gaps may share an end frame but not overlap. ``scene`` (default: inferred from the frames outside the
+    gaps) gives the up axis for ``crossfade``'s extrapolation. See the module docstring for the methods.
+    """
+    check_method(method)
+    gaps = check_gaps(gaps, motion.num_frames)
+    outside = np.ones(motion.num_frames, dtype=bool)
+    for start, end in gaps:
+        outside[start + 1 : end] = False
+    known = motion[np.flatnonzero(outside)]
+    body = _body_map(known)
+    if scene is None:
+        scene = infer_scene(known, body)
+    body_root = body.pelvis if body is not None else int(motion.skeleton.roots[0])
+    momentum = Momentum.of(motion.skeleton, body_root, scene.up)
+    rotations = motion.rotations.copy()
+    translations = motion.translations.copy()
+    for index, (start, end) in enumerate(gaps):
+        # Known frames only: back to the previous gap's end (filled already) and up to the next gap's start.
+        first = gaps[index - 1][1] if index else 0
+        last = gaps[index + 1][0] if index + 1 < len(gaps) else motion.num_frames - 1
+        before = _Side.before(rotations[max(first, start - SEAM_FRAMES + 1) : start + 1],
+                              translations[max(first, start - SEAM_FRAMES + 1) : start + 1])
+        after = _Side.after(rotations[end : min(last, end + SEAM_FRAMES - 1) + 1],
+                            translations[end : min(last, end + SEAM_FRAMES - 1) + 1])
+        new_rot, new_trans = fill_gap(before, after, end - start - 1, motion.fps, method, momentum,
+                                      blend_time=blend_time, halflife=halflife)
+        rotations[start + 1 : end] = new_rot
+        translations[start + 1 : end] = new_trans
+    return motion.with_arrays(rotations, translations)
+
+
+# ------------------------------------------------------------------------------------------------- the cut
+
+
+@dataclass(frozen=True)
+class Cut:
+    """Where a transition leaves clip ``a`` and joins clip ``b``.
+
+    Attributes:
+        from_frame: last frame of ``a`` kept (a frame of ``a``).
+        to_frame: first frame of ``b`` kept (a frame of ``b`` as given, at ``b``'s own frame rate).
+        length: number of new frames between them (at ``a``'s frame rate).
+        cost: pose distance between frame ``from_frame`` of ``a`` and the frame of ``b`` ``length + 1`` frames
+            before ``to_frame``: root mean square distance of the joints over the compared window after the
+            best alignment on the ground, in body heights; None where that frame of ``b`` does not exist.
+        reason: one line saying what was chosen and why.
+    """
+
+    from_frame: int
+    to_frame: int
+    length: int
+    cost: float | None
+    reason: str
+
+
+def _window_offsets(fps: float) -> np.ndarray:
+    half = max(1, int(round(CUT_WINDOW_S * fps)))
+    return np.unique(np.round(np.linspace(-half, half, CUT_WINDOW_SAMPLES)).astype(int))
+
+
+def _clouds(positions: np.ndarray, offsets: np.ndarray, scene: Scene):
+    """Per frame: the joint point cloud over the window ``frame + offsets`` (clipped to the clip), split into
+    centred ground coordinates ``(F, P, 2)``, their squared norm ``(F,)`` and heights ``(F, P)``."""
+    frames = np.clip(np.arange(len(positions))[:, None] + offsets, 0, len(positions) - 1)
+    cloud = positions[frames].reshape(len(positions), -1, 3)
+    ground = scene.ground(cloud)
+    ground = ground - ground.mean(axis=1, keepdims=True)
+    return ground, np.sum(ground**2, axis=(1, 2)), scene.height_of(cloud)
+
+
+def _pair_costs(a, b, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """Squared point-cloud distances of the frame pairs ``(rows[n], columns[n])`` after the best rotation about
+    the up axis and shift on the ground (Kovar, Gleicher, Pighin 2002): with centred ground clouds the best
+    rotation leaves ``|a|² + |b|² - 2 |(Σ a·b, Σ a × b)|``; heights do not move."""
+    ga, na, ha = (x[rows] for x in a)
+    gb, nb, hb = (x[columns] for x in b)
+    dot = np.einsum("npk,npk->n", ga, gb)
+    cross = np.einsum("np,np->n", ga[..., 1], gb[..., 0]) - np.einsum("np,np->n", ga[..., 0], gb[..., 1])
+    return na + nb - 2.0 * np.hypot(dot, cross) + np.sum((ha - hb) ** 2, axis=1)
+
+
+def _grid_costs(a, b, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """The same for every pair of ``rows × columns`` ``(R, C)``, by matrix products over the points."""
+    ga, na, ha = (x[rows] for x in a)
+    gb, nb, hb = (x[columns] for x in b)
+    dot = ga[..., 0] @ gb[..., 0].T + ga[..., 1] @ gb[..., 1].T
+    cross = ga[..., 1] @ gb[..., 0].T - ga[..., 0] @ gb[..., 1].T
+    heights = np.sum(ha**2, axis=1)[:, None] + np.sum(hb**2, axis=1)[None] - 2.0 * ha @ hb.T
+    return na[:, None] + nb[None] - 2.0 * np.hypot(dot, cross) + heights
+
+
+def _ground_speeds(facing: Facing, motion: Motion) -> np.ndarray:
+    """Ground speed of the body's root ``(F,)`` in body heights per second (central differences)."""
+    position = facing.scene.ground(facing.world(motion.skeleton, motion.rotations, motion.translations)[1])
+    if len(position) < 2:
+        return np.zeros(len(position))
+    return np.linalg.norm(np.gradient(position, axis=0), axis=-1) * motion.fps / facing.scene.height
+
+
+def length_for(speed_from: np.ndarray, speed_to: np.ndarray, fps: float) -> np.ndarray:
+    """Transition lengths (frames) for root ground speeds (body heights / s): the time to change speed at
+    :data:`COMFORTABLE_ACCELERATION`, between :data:`MIN_LENGTH_S` and :data:`MAX_LENGTH_S`."""
+    seconds = np.clip(np.abs(speed_to - speed_from) / COMFORTABLE_ACCELERATION, MIN_LENGTH_S, MAX_LENGTH_S)
+    return np.maximum(1, np.round(seconds * fps)).astype(int)
+
+
+def find_cut(
+    a: Motion,
+    b: Motion,
+    from_frame: int | None = None,
+    to_frame: int | None = None,
+    length: int | None = None,
+    *,
+    facing: Facing | None = None,
+) -> Cut:
+    """Choose what is not given of ``from_frame`` (of ``a``), ``to_frame`` and ``length`` (of ``b``, which
+    must be at ``a``'s frame rate here) by the smallest pose distance (see the module docstring).
+
+    Frame ``k = to_frame - length - 1`` of ``b`` is compared with ``from_frame`` of ``a``: the transition then
+    replays ``b``'s progress from a pose like ``a``'s. Pairs are searched on a grid of :data:`CUT_GRID_S`
+    seconds, then at every frame around the five best grid pairs.
+    """
+    facing = find_facing(a) if facing is None else facing
+    scene = facing.scene
+    fps = a.fps
+    offsets = _window_offsets(fps)
+    clouds_a = _clouds(world_positions(a), offsets, scene)
+    clouds_b = _clouds(world_positions(b), offsets, scene)
+    speed_a, speed_b = _ground_speeds(facing, a), _ground_speeds(facing, b)
+    count_b = b.num_frames
+
+    def evaluate(rows: np.ndarray, columns: np.ndarray):
+        """Valid candidates ``(i, k, length, squared cost)`` as flat arrays: ``rows × columns`` (frames of
+        ``a`` and frames ``k`` of ``b``), or with ``to_frame`` given one ``k`` per row, set by the length."""
+        if to_frame is not None:
+            n = np.full(len(rows), length) if length is not None else length_for(speed_a[rows], speed_b[to_frame], fps)
+            k = to_frame - n - 1
+            keep = k >= 0
+            rows, k, n = rows[keep], k[keep], n[keep]
+            return rows, k, n, _pair_costs(clouds_a, clouds_b, rows, k)
+        i, k = (x.ravel() for x in np.meshgrid(rows, columns, indexing="ij"))
+        n = np.full(len(i), length) if length is not None else length_for(speed_a[i], speed_b[k], fps)
+        cost = _grid_costs(clouds_a, clouds_b, rows, columns).ravel()
+        keep = k + n + 1 <= count_b - 1
+        return i[keep], k[keep], n[keep], cost[keep]
+
+    step = max(1, int(round(CUT_GRID_S * fps)))
+    rows = np.array([from_frame]) if from_frame is not None else np.arange(0, a.num_frames, step)
+    i, k, n, cost = evaluate(rows, np.arange(0, count_b, step))
+    if not len(i):
+        if to_frame is not None:
+            raise ValueError(
+                f"to_frame {to_frame} leaves too few frames of the second clip before it to compare poses: "
+                "give from_frame and length as well"
+            )
+        needed = (length if length is not None else int(length_for(np.zeros(1), np.zeros(1), fps)[0])) + 2
+        raise ValueError(f"the second clip is too short for a transition: it needs at least {needed} frames")
+    examined = len(i)
+    near_rows, near_columns = set(), set()
+    for index in np.argsort(cost)[:5]:
+        near_rows.update(range(max(0, i[index] - step + 1), min(a.num_frames, i[index] + step)))
+        near_columns.update(range(max(0, k[index] - step + 1), min(count_b, k[index] + step)))
+    fine_rows = rows if from_frame is not None else np.array(sorted(near_rows))
+    fine = evaluate(fine_rows, np.array(sorted(near_columns)))
+    examined += len(fine[0])
+    pick = int(np.argmin(fine[3]))
+    chosen_i, chosen_k, chosen_n = (int(x[pick]) for x in fine[:3])
+    points = clouds_a[2].shape[1]
+    distance = float(np.sqrt(max(fine[3][pick], 0.0) / points) / scene.height)
+    searched = [name for name, value in (("from", from_frame), ("to", to_frame), ("length", length)) if value is None]
+    reason = (
+        f"searched {'/'.join(searched)} over {examined} frame pairs: frame {chosen_i} of the first clip is closest "
+        f"to frame {chosen_k} of the second (pose distance {distance:.3f} body heights RMS over {len(offsets)} "
+        f"frames x {points // len(offsets)} joints, aligned on the ground)"
+    )
+    if length is None:
+        reason += (
+            f"; length {chosen_n} frames ({chosen_n / fps:.2f} s) to change the root's ground speed from "
+            f"{speed_a[chosen_i]:.2f} to {speed_b[chosen_k if to_frame is None else to_frame]:.2f} body heights/s "
+            f"at {COMFORTABLE_ACCELERATION:g} body heights/s² (at least {MIN_LENGTH_S:g} s)"
+        )
+    return Cut(chosen_i, chosen_k + chosen_n + 1, chosen_n, distance, reason)
+
+
+# ------------------------------------------------------------------------------------------------ transitions
+
+
+@dataclass(frozen=True)
+class TransitionResult:
+    """A transition and what was chosen for it.
+
+    Attributes:
+        motion: ``a[:from_frame + 1]``, ``length`` new frames, then ``b`` from its seam on (at ``a``'s rate,
+            on ``a``'s skeleton, moved to continue from ``a``).
+        cut: the frames and length used, with the reason.
+        method: the method that made the new frames.
+        seams: the two seam frames of ``motion``: ``(from_frame, from_frame + length + 1)``.
+        generated: the frames of ``motion`` made by the method.
+        turn: rotation of ``b`` about the up axis (radians, see :func:`yaw`).
+        shift: ground translation of ``b``'s root at its seam ``(3,)`` (file units).
+    """
+
+    motion: Motion
+    cut: Cut
+    method: str
+    seams: tuple[int, int]
+    generated: range
+    turn: float
+    shift: np.ndarray
+
+
+def _same_rate(a: float, b: float) -> bool:
+    return abs(a - b) <= SAME_RATE * a
+
+
+def _at_rate(b: Motion, fps: float, seam: int) -> tuple[Motion, int]:
+    """``b`` at ``fps`` with a frame exactly at ``b``'s frame ``seam``; returns it and that frame's index."""
+    if _same_rate(b.fps, fps):
+        return b, seam
+    after = resample(b[seam:], fps)
+    before = resample(b[seam::-1], fps)[::-1] if seam else b[:0]
+    joined_rot = np.concatenate((before.rotations[:-1], after.rotations)) if seam else after.rotations
+    joined_trans = np.concatenate((before.translations[:-1], after.translations)) if seam else after.translations
+    return Motion(b.skeleton, joined_rot, joined_trans, fps), max(0, len(before) - 1)
+
+
+def _progress(heading: np.ndarray, ground: np.ndarray, start: int, stop: int, fps: float):
+    """Heading change and ground displacement ``(3,)`` from frame ``start`` to ``stop`` of a clip, the part
+    beyond the clip's ends extrapolated at the end frame's rates."""
+    last = len(heading) - 1
+    def at(frame: int):
+        if 0 <= frame <= last:
+            return heading[frame], ground[frame]
+        edge, inner = (0, min(1, last)) if frame < 0 else (last, max(last - 1, 0))
+        steps = abs(frame - edge)
+        return (heading[edge] + steps * (heading[edge] - heading[inner]),
+                ground[edge] + steps * (ground[edge] - ground[inner]))
+    h0, g0 = at(start)
+    h1, g1 = at(stop)
+    return h1 - h0, g1 - g0
+
+
+def transition(
+    a: Motion,
+    b: Motion,
+    from_frame: int | None = None,
+    to_frame: int | None = None,
+    length: int | None = None,
+    method: str = DEFAULT_METHOD,
+    *,
+    blend_time: float = BLEND_TIME,
+    halflife: float = HALFLIFE,
+) -> TransitionResult:
+    """A transition from clip ``a`` into clip ``b`` (see the module docstring).
+
+    Args:
+        a, b: clips of the same skeleton (joint names and hierarchy; ``a``'s offsets are used). ``b`` is
+            resampled to ``a``'s frame rate if they differ.
+        from_frame: last frame of ``a`` kept; searched when None.
+        to_frame: first frame of ``b`` kept (a frame of ``b`` as given); searched when None.
+        length: new frames (at ``a``'s rate, >= 1); from the root speeds when None.
+        method: one of :data:`METHODS`.
+        blend_time, halflife: parameters of ``inertialize`` and ``crossfade``.
+    """
+    check_method(method)
+    b = on_skeleton(a.skeleton, b)
+    if from_frame is not None:
+        from_frame = _frame_index(from_frame, a.num_frames, "from_frame")
+    if to_frame is not None:
+        to_frame = _frame_index(to_frame, b.num_frames, "to_frame")
+    if length is not None:
+        if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 1:
+            raise ValueError(f"length {length!r}: expected a whole number of new frames, at least 1")
+        length = int(length)
+    skeleton = a.skeleton
+    facing = find_facing(a)
+    if from_frame is None or to_frame is None or length is None:
+        on_rate = b if _same_rate(b.fps, a.fps) else resample(b, a.fps)
+        to_on_rate = None if to_frame is None else int(round(to_frame * a.fps / b.fps))
+        if to_on_rate is not None:
+            to_on_rate = min(to_on_rate, on_rate.num_frames - 1)
+        cut = find_cut(a, on_rate, from_frame, to_on_rate, length, facing=facing)
+        to_frame = to_frame if to_frame is not None else min(b.num_frames - 1, int(round(cut.to_frame * b.fps / a.fps)))
+        cut = Cut(cut.from_frame, to_frame, cut.length, cut.cost, cut.reason)
+    else:
+        cut = Cut(from_frame, to_frame, length, None, "given")
+    b, seam = _at_rate(b, a.fps, cut.to_frame)
+    count = cut.length
+    start = cut.from_frame
+    # Place b: its seam arrives after the mean progress of both clips over count + 1 frames.
+    heading_a = facing.headings(skeleton, a.rotations, a.translations)
+    heading_b = facing.headings(skeleton, b.rotations, b.translations)
+    ground_a = facing.scene.horizontal(facing.world(skeleton, a.rotations, a.translations)[1])
+    ground_b = facing.scene.horizontal(facing.world(skeleton, b.rotations, b.translations)[1])
+    turn_a, move_a = _progress(heading_a, ground_a, start, start + count + 1, a.fps)
+    turn_b, move_b = _progress(heading_b, ground_b, seam - count - 1, seam, a.fps)
+    turn = float(heading_a[start] + 0.5 * (turn_a + turn_b) - heading_b[seam])
+    target = ground_a[start] + 0.5 * (move_a + quat_rotate(yaw(turn, facing.scene), move_b))
+    rotations, translations = turn_on_ground(b.rotations, b.translations, skeleton.roots, turn, ground_b[seam],
+                                             target, facing.scene)
+    before = _Side.before(a.rotations[max(0, start - SEAM_FRAMES + 1) : start + 1],
+                          a.translations[max(0, start - SEAM_FRAMES + 1) : start + 1])
+    after = _Side.after(rotations[seam : seam + SEAM_FRAMES], translations[seam : seam + SEAM_FRAMES])
+    lead_out = (a.rotations[start + 1 : start + 1 + count], a.translations[start + 1 : start + 1 + count])
+    lead_in = (rotations[max(0, seam - count) : seam], translations[max(0, seam - count) : seam])
+    new_rot, new_trans = fill_gap(before, after, count, a.fps, method, facing.momentum(skeleton),
+                                  blend_time=blend_time, halflife=halflife, lead_out=lead_out, lead_in=lead_in)
+    motion = Motion(
+        skeleton,
+        np.concatenate((a.rotations[: start + 1], new_rot, rotations[seam:])),
+        np.concatenate((a.translations[: start + 1], new_trans, translations[seam:])),
+        a.fps,
+    )
+    return TransitionResult(motion, cut, method, (start, start + count + 1), range(start + 1, start + count + 1),
+                            turn, target - ground_b[seam])

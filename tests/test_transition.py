@@ -1,0 +1,314 @@
+"""Transitions and in-betweening: layout, seams, reading nothing inside gaps, alignment, cut search, errors."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from segue import Motion, inbetween, read_bvh, transition, world_positions
+from segue.cli import app
+from segue.data import bundled_path
+from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
+from segue.scene import infer_scene
+from segue.skeleton import Skeleton
+from segue.transition import METHODS, find_facing, yaw
+
+from .conftest import shared
+
+C1_METHODS = ("hermite", "crossfade", "inertialize")
+
+
+@pytest.fixture(scope="module")
+def walk() -> Motion:
+    return read_bvh(bundled_path("games105__walk60.bvh"))
+
+
+def with_garbage(motion: Motion, gaps, fill) -> Motion:
+    rotations = motion.rotations.copy()
+    translations = motion.translations.copy()
+    for start, end in gaps:
+        rotations[start + 1 : end] = fill(rotations[start + 1 : end].shape)
+        translations[start + 1 : end] = fill(translations[start + 1 : end].shape)
+    return motion.with_arrays(rotations, translations)
+
+
+def max_step_angle(rotations: np.ndarray) -> np.ndarray:
+    """Largest rotation between consecutive frames, per joint ``(J,)`` (radians)."""
+    return quat_angle(rotations[1:], rotations[:-1]).max(axis=0)
+
+
+# ----------------------------------------------------------------------------------------- in-betweening
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_inbetween_keeps_frames_outside_gaps_and_reads_nothing_inside(walk, method):
+    gaps = [(10, 40), (40, 55), (100, 150)]
+    rng = np.random.default_rng(0)
+    nan = inbetween(with_garbage(walk, gaps, lambda shape: np.full(shape, np.nan)), gaps, method)
+    noise = inbetween(with_garbage(walk, gaps, lambda shape: rng.normal(size=shape) * 1e3), gaps, method)
+    assert np.isfinite(nan.rotations).all() and np.isfinite(nan.translations).all()
+    assert np.array_equal(nan.rotations, noise.rotations)
+    assert np.array_equal(nan.translations, noise.translations)
+    outside = np.ones(walk.num_frames, dtype=bool)
+    for start, end in gaps:
+        outside[start + 1 : end] = False
+    assert np.array_equal(nan.rotations[outside], walk.rotations[outside])
+    assert np.array_equal(nan.translations[outside], walk.translations[outside])
+
+
+def test_interp_is_lerp_and_slerp(walk):
+    out = inbetween(walk, [(20, 30)], "interp")
+    s = 4 / 10
+    expected = walk.translations[20] + s * (walk.translations[30] - walk.translations[20])
+    assert np.allclose(out.translations[24], expected, atol=1e-12)
+    # Slerp: the rotation from frame 20 is s times the rotation from 20 to 30 (shortest arc).
+    total = quat_angle(walk.rotations[20], walk.rotations[30])
+    assert np.allclose(quat_angle(walk.rotations[20], out.rotations[24]), s * total, atol=1e-9)
+
+
+def two_motions(fps: float, frames: int, gap: tuple[int, int]):
+    """A two-joint chain moving at one constant velocity (root) and angular velocities (body frame) up to the
+    gap, and at others from another pose after it: the exact seam velocities are known, and no straight
+    interpolation can match them."""
+    skeleton = Skeleton(("root", "child"), np.array([-1, 0]), np.array([[0, 0, 0], [0, 1, 0]]),
+                        (("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"),
+                         ("Zrotation", "Xrotation", "Yrotation")))
+    t = np.arange(frames) / fps
+    after = t >= gap[1] / fps
+    local_t = np.where(after, t - gap[1] / fps, t)
+    velocity = np.where(after[:, None], [-0.3, 0.2, 0.9], [0.7, 0.1, -0.4])
+    omega = np.where(after[:, None, None], [[-0.8, 0.6, 1.2], [0.4, -1.5, 0.3]], [[0.3, -1.1, 0.5], [1.7, 0.2, -0.6]])
+    start = np.where(after[:, None, None], quat_from_rotvec(np.array([[1.0, -0.2, 0.3], [0.2, 0.6, -0.4]])),
+                     quat_from_rotvec(np.array([[0.2, 0.4, -0.1], [-0.5, 0.3, 0.8]])))
+    rotations = quat_mul(start, quat_from_rotvec(local_t[:, None, None] * omega))
+    translations = np.zeros((frames, 2, 3))
+    translations[:, 0] = np.where(after[:, None], [0.5, 0.0, 0.2], 0.0) + local_t[:, None] * velocity
+    translations[:, 1] = (0, 1, 0)
+    return Motion(skeleton, rotations, translations, fps), velocity, omega
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_c1_methods_match_seam_velocities(method):
+    # At 240 fps the one-sided difference measures the velocity at the seam to 0.2 % (its error is
+    # dt^2 x'(3) / 3, and inertialize's quintic has a large third derivative near the seam).
+    gap = (120, 360)
+    motion, velocity, omega = two_motions(240.0, 480, gap)
+    out = inbetween(motion, [gap], method)
+    for seam, inward in ((gap[0], 1), (gap[1], -1)):
+        # Second-order one-sided velocities from the seam and the two new frames next to it.
+        frames = (seam, seam + inward, seam + 2 * inward)
+        x0, x1, x2 = (out.translations[f, 0] for f in frames)
+        linear = (-3 * x0 + 4 * x1 - x2) * motion.fps / 2 * inward
+        q0, q1, q2 = (out.rotations[f] for f in frames)
+        d1, d2 = quat_to_rotvec(quat_mul(quat_conj(q0), q1)), quat_to_rotvec(quat_mul(quat_conj(q1), q2))
+        angular = (1.5 * d1 - 0.5 * d2) * motion.fps * inward
+        linear_error = np.linalg.norm(linear - velocity[seam]) / np.linalg.norm(velocity[seam])
+        angular_error = np.linalg.norm(angular - omega[seam], axis=-1).max() / np.linalg.norm(omega[seam], axis=-1).min()
+        if method in C1_METHODS:
+            assert linear_error < 0.02 and angular_error < 0.02
+        else:
+            assert linear_error > 0.2 and angular_error > 0.2  # interp does not match: the check can fail
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_seam_accelerations_stay_like_the_sources(walk, method):
+    """A velocity jump at a seam shows as a large second difference of world positions there."""
+    start, end = 40, 80
+    out = inbetween(walk, [(start, end)], method)
+    height = infer_scene(walk).height
+    positions = world_positions(out, end_sites=True)
+    second = np.linalg.norm(np.diff(positions, 2, axis=0), axis=-1).max(axis=1) / height  # at frames 1..F-2
+    source = np.linalg.norm(np.diff(world_positions(walk, end_sites=True), 2, axis=0), axis=-1).max(axis=1) / height
+    seam_jump = max(second[start - 1], second[end - 1])
+    typical = np.percentile(source, 95)
+    if method in C1_METHODS:
+        assert seam_jump < 1.5 * typical
+    else:
+        assert seam_jump > 1.5 * typical  # interp pops: the check above can fail
+
+
+def test_touching_gaps_and_errors(walk):
+    out = inbetween(walk, [(10, 20), (20, 30)])
+    assert np.array_equal(out.rotations[20], walk.rotations[20])
+    for gaps, message in (
+        ([(10, 5)], "A must come before B"),
+        ([(10, 10)], "A must come before B"),
+        ([(10, 11)], "zero length"),
+        ([(-1, 20)], "outside the clip"),
+        ([(10, walk.num_frames)], "outside the clip"),
+        ([(10, 30), (20, 40)], "overlap"),
+        ([], "no gaps"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            inbetween(walk, gaps)
+    with pytest.raises(ValueError, match="method"):
+        inbetween(walk, [(10, 20)], "spline")
+
+
+# -------------------------------------------------------------------------------------------- transitions
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_transition_of_a_clip_into_itself_reproduces_it(walk, method):
+    """B = A cut where it would have been anyway: B must land exactly on A's own later frames (alignment),
+    and crossfade of the real tracks reproduces the skipped frames too."""
+    result = transition(walk, walk, 50, 61, 10, method)
+    assert result.seams == (50, 61) and result.generated == range(51, 61)
+    assert abs(result.turn) < 1e-9 and np.abs(result.shift).max() < 1e-9
+    assert np.allclose(result.motion.rotations[61:], walk.rotations[61:], atol=1e-12)
+    assert np.allclose(result.motion.translations[61:], walk.translations[61:], atol=1e-9)
+    if method == "crossfade":
+        assert np.allclose(world_positions(result.motion), world_positions(walk), atol=1e-9)
+
+
+def test_transition_layout_and_rigid_placement(walk):
+    b = read_bvh(bundled_path("games105__walk_and_turn_left.bvh"))  # 100 fps: resampled to 60
+    result = transition(walk, b, 120, 200, 12)
+    motion = result.motion
+    assert motion.fps == walk.fps
+    assert np.array_equal(motion.rotations[:121], walk.rotations[:121])
+    assert np.array_equal(motion.translations[:121], walk.translations[:121])
+    seam = result.seams[1]
+    assert seam == 133
+    # The seam is B's frame 200 exactly: same local pose below the root.
+    order = [b.skeleton.index(n) for n in walk.skeleton.names]
+    assert np.allclose(motion.rotations[seam, 1:], b.rotations[200, order][1:], atol=1e-12)
+    # B's remaining time is kept: (F_b - 1 - 200) / 100 s at 60 fps.
+    assert motion.num_frames - 1 - seam == int(np.floor((b.num_frames - 1 - 200) * 0.6 + 1e-9))
+    # B moved rigidly: its world positions at the seam are a turn about the up axis plus a shift.
+    scene = infer_scene(walk)
+    original = world_positions(b)[200][order]
+    placed = world_positions(motion)[seam]
+    turned = quat_rotate(yaw(result.turn, scene), original)
+    offset = placed - turned
+    assert np.allclose(offset, offset[0], atol=1e-9)
+    assert abs(offset[0, scene.up_axis]) < 1e-9
+
+
+def test_transition_resampling_keeps_the_seam_frame_and_speed(walk):
+    fast = read_bvh(bundled_path("games105__walk_and_turn_left.bvh"))
+    result = transition(fast, walk, 150, 90, 15)  # A at 100 fps, B at 60 fps resampled to 100
+    assert result.motion.fps == fast.fps
+    seam = result.seams[1]
+    order = [walk.skeleton.index(n) for n in fast.skeleton.names]
+    assert np.allclose(result.motion.rotations[seam, 1:], walk.rotations[90, order][1:], atol=1e-12)
+    # 5 frames at 100 fps are 3 frames at 60 fps (59.9988 fps: 3.00006 frames).
+    assert np.allclose(result.motion.rotations[seam + 5, 1:], walk.rotations[93, order][1:], atol=1e-3)
+
+
+def family_pairs():
+    return [
+        ("games105__idle.bvh", "games105__walk60.bvh"),
+        ("bandai__dataset-1_walk_normal_001.bvh", "bandai__dataset-2_run_normal_001.bvh"),
+        ("cmu-cgspeed__walk.bvh", "cmu-cgspeed__01_01.bvh"),
+        ("mixamo-beta__idle.bvh", "mixamo-beta__left_turn_90.bvh"),
+        ("lafan1-skeleton__bvhTools_test2.bvh", "lafan1-skeleton__bvhTools_test2.bvh"),
+    ]
+
+
+@pytest.mark.parametrize("first,second", family_pairs(), ids=lambda name: name.split("__")[0])
+def test_real_transitions_run_end_to_end_without_pops(first, second):
+    a, b = (read_bvh(shared(name)) for name in (first, second))
+    if first == second:  # one long take: a transition between two of its parts
+        a, b = a[:600], b[1500:2200]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # CMU: two finger joints named differently, matched by place
+        result = transition(a, b)
+    cut = result.cut
+    assert cut.reason.startswith("searched") and cut.cost is not None
+    assert 1 <= cut.length and result.seams == (cut.from_frame, cut.from_frame + cut.length + 1)
+    motion = result.motion
+    scene = infer_scene(a)
+    positions = world_positions(motion)
+    second_difference = np.linalg.norm(np.diff(positions, 2, axis=0), axis=-1).max(axis=1) / scene.height
+    low, high = result.seams
+    near = second_difference[max(0, low - 2) : high + 1]
+    elsewhere = np.concatenate((second_difference[: max(0, low - 3)], second_difference[high + 2 :]))
+    assert near.max() < 2.0 * np.percentile(elsewhere, 99)
+    # Joint angles continue: no step in the new frames or at the seams beyond the sources' own steps.
+    steps = max_step_angle(motion.rotations[max(0, low - 1) : high + 2])
+    source = np.maximum(max_step_angle(motion.rotations[: max(2, low)]), max_step_angle(motion.rotations[high:]))
+    assert np.all(steps <= 1.5 * source + np.radians(2.0))
+
+
+def test_cut_search_finds_the_shared_frames(walk):
+    """B is a later part of A: the search must find a pair of identical poses (distance 0)."""
+    a, b = walk[:120], walk[60:]
+    result = transition(a, b, length=8)
+    cut = result.cut
+    k = cut.to_frame - cut.length - 1
+    assert cut.from_frame - k == 60
+    assert cut.cost < 1e-6
+    # The length is chosen from the root speeds when not given: equal speeds give the shortest.
+    auto = transition(a, b).cut
+    assert auto.length == round(0.25 * walk.fps)
+
+
+def test_bad_transition_requests(walk):
+    other = read_bvh(bundled_path("cmu-cgspeed__walk.bvh"))
+    with pytest.raises(ValueError, match="different skeletons"):
+        transition(walk, other, 10, 10, 5)
+    with pytest.raises(ValueError, match="length"):
+        transition(walk, walk, 10, 20, 0)
+    with pytest.raises(ValueError, match="from_frame 500 is out of range"):
+        transition(walk, walk, 500, 20, 5)
+    with pytest.raises(ValueError, match="to_frame -1 is out of range"):
+        transition(walk, walk, 10, -1, 5)
+    with pytest.raises(ValueError, match="method"):
+        transition(walk, walk, 10, 20, 5, "spline")
+    facing = find_facing(walk)
+    assert np.isclose(np.linalg.norm(facing.axis), 1.0)
+
+
+# ----------------------------------------------------------------------------------------------- the CLI
+
+
+def run(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+def test_cli_transition_and_inbetween(tmp_path):
+    idle, walk_path = str(bundled_path("games105__idle.bvh")), str(bundled_path("games105__walk60.bvh"))
+    out = tmp_path / "t.bvh"
+    result = run("transition", idle, walk_path, "-o", str(out))
+    assert result.exit_code == 0, result.stderr
+    assert "why: searched" in result.stdout
+    motion = read_bvh(out)
+    assert motion.num_frames > 100
+    result = run("transition", idle, walk_path, "--from", "100", "--to", "30", "--length", "20", "--method", "hermite",
+                 "-o", str(out))
+    assert result.exit_code == 0, result.stderr
+    out2 = tmp_path / "i.bvh"
+    result = run("inbetween", walk_path, "--gap", "10", "40", "--gap", "60", "90", "-o", str(out2))
+    assert result.exit_code == 0, result.stderr
+    original, filled = read_bvh(walk_path), read_bvh(out2)
+    assert np.allclose(world_positions(filled)[:11], world_positions(original)[:11], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (("transition", "games105__walk60.bvh", "cmu-cgspeed__walk.bvh", "--from", "5", "--to", "5", "--length", "5"),
+         "different skeletons"),
+        (("transition", "games105__walk60.bvh", "games105__idle.bvh", "--from", "5", "--to", "5", "--length", "0"),
+         "length"),
+        (("transition", "games105__walk60.bvh", "games105__idle.bvh", "--from", "999", "--to", "5"), "out of range"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10", "5"), "A must come before B"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10", "999"), "outside the clip"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10", "30", "--gap", "20", "40"), "overlap"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10", "11"), "zero length"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10"), "two frame numbers"),
+        (("inbetween", "games105__walk60.bvh", "--gap", "10", "20", "--method", "spline"), "method"),
+    ],
+)
+def test_cli_bad_requests_exit_2_with_one_line(tmp_path, args, message):
+    command, *rest = args
+    rest = [str(bundled_path(x)) if x.endswith(".bvh") else x for x in rest]
+    result = run(command, *rest, "-o", str(tmp_path / "out.bvh"))
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("segue: error:") and message in lines[0]
+    assert not (tmp_path / "out.bvh").exists()
