@@ -1,0 +1,235 @@
+"""LaFAN1's transition benchmark on the shared clips: ``python -m benchmarks.inbetween`` writes
+``docs/evaluation.md``.
+
+The protocol (windows, normalisation, L2Q, L2P, NPSS) is :mod:`segue.lafan`. Each data set is a skeleton
+family of the shared corpus (``../shared/mocap``), resampled to 30 fps; its L2P statistics come from its own
+windows. For every window and transition length the methods see the 10 context frames and the target frame
+only (the LaFAN1 task); a second table lets them also see the 10 frames after the target, as a transition
+between two complete clips does. Rows: zero velocity (the last context frame held), ``interp`` (LaFAN1's
+interpolation baseline) and segue's methods.
+
+Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default ``$SEGUE_SHARED_MOCAP``
+or ``../shared/mocap``), ``--print`` (also print the document).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import platform
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO / "src") not in sys.path:
+    sys.path.insert(0, str(REPO / "src"))
+
+import numpy as np  # noqa: E402
+
+from segue import read_bvh  # noqa: E402
+from segue.bodymap import find_body_map  # noqa: E402
+from segue.files import atomic_write  # noqa: E402
+from segue.scene import infer_scene  # noqa: E402
+
+lafan = importlib.import_module("segue.lafan")
+engine = importlib.import_module("segue.transition")
+
+SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", REPO.parent / "shared" / "mocap"))
+DATASETS = {
+    "LaFAN1 take": ["lafan1-skeleton__bvhTools_test2.bvh"],
+    "Bandai": [
+        "bandai__dataset-1_bow_normal_001.bvh",
+        "bandai__dataset-1_dance-short_normal_001.bvh",
+        "bandai__dataset-1_kick_normal_001.bvh",
+        "bandai__dataset-1_walk_normal_001.bvh",
+        "bandai__dataset-2_run_normal_001.bvh",
+        "bandai__dataset-2_walk-turn-left_normal_001.bvh",
+        "bandai__dataset-2_walk-turn-right_normal_001.bvh",
+        "bandai__dataset-2_walk_elderly_001.bvh",
+        "bandai__dataset-2_walk_normal_001.bvh",
+    ],
+    "CMU": ["cmu-cgspeed__01_01.bvh", "cmu-cgspeed__walk.bvh"],
+    "GAMES-105": ["games105__idle.bvh", "games105__walk60.bvh", "games105__walk_and_turn_left.bvh"],
+}
+SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
+FUTURE = 10
+BLEND_TIMES = (0.15, 0.3, 0.5)
+
+
+def load(files: list[str], shared: Path):
+    """Windows of the clips of one data set, and the scene of the first clip."""
+    parts, scene = [], None
+    for name in files:
+        motion = lafan.at_protocol_rate(read_bvh(shared / name))
+        body = find_body_map(motion.skeleton)
+        clip_scene = infer_scene(motion, body)
+        scene = scene or clip_scene
+        parts.append(lafan.make_windows(motion, engine.find_facing(motion, clip_scene, body), name))
+    return lafan.join_windows(parts), scene
+
+
+def predict(windows, scene, length: int, method: str, future: int = 0, **options):
+    """Predicted windows ``(W, context + length + 1, J, ·)`` of one method (``future`` frames after the
+    target are visible to it, then dropped)."""
+    context = lafan.CONTEXT
+    visible = context + length + 1 + future
+    rotations, translations = [], []
+    for index in range(len(windows)):
+        motion = windows.motion(index, slice(0, visible))
+        if method == "zero-velocity":
+            rot, trans = motion.rotations.copy(), motion.translations.copy()
+            rot[context : context + length] = rot[context - 1]
+            trans[context : context + length] = trans[context - 1]
+        else:
+            filled = engine.inbetween(motion, [(context - 1, context + length)], method, scene=scene, **options)
+            rot, trans = filled.rotations, filled.translations
+        rotations.append(rot[: context + length + 1])
+        translations.append(trans[: context + length + 1])
+    return np.array(rotations), np.array(translations)
+
+
+def scores(windows, truth, stats, predicted, length: int) -> dict:
+    """L2Q, L2P and NPSS of the generated frames."""
+    context = lafan.CONTEXT
+    gap = slice(context, context + length)
+    quaternions, positions = lafan.global_transforms(windows.skeleton, *predicted)
+    true_q, true_p = truth
+    return {
+        "L2Q": lafan.l2q(quaternions[:, gap], true_q[:, gap]),
+        "L2P": lafan.l2p(positions[:, gap], true_p[:, gap], *stats),
+        "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
+    }
+
+
+def evaluate(windows, scene) -> dict:
+    """``{(table, method): {length: scores}}`` for one data set."""
+    truth = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)
+    stats = lafan.position_stats(truth[1])
+    results: dict = {}
+    for length in lafan.LENGTHS:
+        for method in ("zero-velocity", "interp") + SEGUE_METHODS:
+            predicted = predict(windows, scene, length, method)
+            results.setdefault(("task", method), {})[length] = scores(windows, truth, stats, predicted, length)
+        for method in ("interp",) + SEGUE_METHODS:
+            predicted = predict(windows, scene, length, method, future=FUTURE)
+            results.setdefault(("future", method), {})[length] = scores(windows, truth, stats, predicted, length)
+        for blend in BLEND_TIMES:
+            predicted = predict(windows, scene, length, "inertialize", blend_time=blend)
+            results.setdefault(("blend", blend), {})[length] = scores(windows, truth, stats, predicted, length)
+    return results
+
+
+def metric_table(results: dict, table: str, methods) -> list[str]:
+    lengths = lafan.LENGTHS
+    head = ["method"] + [f"{metric} {n}" for metric in ("L2Q", "L2P", "NPSS") for n in lengths]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for method in methods:
+        row = results[(table, method)]
+        label = f"**{method}** (default)" if method == engine.DEFAULT_METHOD else method
+        cells = [label]
+        for metric in ("L2Q", "L2P", "NPSS"):
+            for n in lengths:
+                value = row[n][metric]
+                cells.append(f"{value:.4f}" if metric == "NPSS" else f"{value:.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def goal_line(name: str, results: dict, table: str) -> str:
+    default, baseline = results[(table, engine.DEFAULT_METHOD)], results[(table, "interp")]
+    misses = [f"{metric} at {n}" for n in lafan.LENGTHS for metric in ("L2Q", "L2P")
+              if not default[n][metric] < baseline[n][metric]]
+    if not misses:
+        return f"* {name}: `{engine.DEFAULT_METHOD}` beats `interp` on L2Q and L2P at every length."
+    return f"* {name}: `{engine.DEFAULT_METHOD}` does **not** beat `interp` on: {', '.join(misses)}."
+
+
+def document(all_results: dict, counts: dict, seconds: float) -> str:
+    methods = ("zero-velocity", "interp") + SEGUE_METHODS
+    lines = [
+        "# Evaluation: LaFAN1's transition benchmark on the shared clips",
+        "",
+        f"Written by `python -m benchmarks.inbetween` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} "
+        f"({platform.machine()}, {platform.python_version()}, {seconds:.0f} s).",
+        "",
+        "Protocol (`segue.lafan`, as LaFAN1's benchmark code defines it): clips at 30 fps, windows of 65 frames "
+        "every 40, centred on the ground and turned so that the last of the 10 context frames faces +X; for a "
+        "transition of n frames the method sees the 10 context frames and the target frame after the gap. "
+        "L2Q: mean L2 norm of the global quaternion differences; L2P: the same for global positions "
+        "normalised per dimension by the data set's mean and standard deviation; NPSS: power-spectrum "
+        "similarity of the global quaternions. Lower is better everywhere. The L2P statistics come from the "
+        "evaluated windows themselves (LaFAN1 takes them from its training set): compare rows within a table, "
+        "not with LaFAN1's published numbers.",
+        "",
+        "Rows: **zero-velocity** holds the last context frame; **interp** is LaFAN1's baseline (root lerp, "
+        "local slerp); **hermite**, **crossfade** and **inertialize** are segue's methods "
+        "(`segue.transition`), no training, no data beyond the window.",
+        "",
+        "## Goal: the default beats interp on L2Q and L2P at every length",
+        "",
+    ]
+    lines += [goal_line(name, results, "task") for name, results in all_results.items()]
+    lines += ["", "With the 10 frames after the target visible (second part below):", ""]
+    lines += [goal_line(name, results, "future") for name, results in all_results.items()]
+    for name, results in all_results.items():
+        lines += ["", f"## {name} ({counts[name][0]} clips, {counts[name][1]} windows)", ""]
+        lines += metric_table(results, "task", methods)
+    lines += [
+        "",
+        "## With the 10 frames after the target visible",
+        "",
+        "A transition between complete clips knows how B goes on after its seam: here the methods also see the "
+        "10 frames after the target (LaFAN1's windows hold them), so the C1 methods take the target's velocity "
+        "from the data instead of a natural end. Same scores, same windows.",
+    ]
+    for name, results in all_results.items():
+        lines += ["", f"### {name}", ""]
+        lines += metric_table(results, "future", ("interp",) + SEGUE_METHODS)
+    lines += [
+        "",
+        "## Sensitivity of inertialize to its blend time",
+        "",
+        f"`blend_time` (seconds over which a seam's velocity offset decays; default {engine.BLEND_TIME:g}) was "
+        "picked on these windows: there is no separate training set, so this table shows how much the choice "
+        "matters. L2P at 5 / 15 / 30 / 45 frames.",
+        "",
+        "| data set | " + " | ".join(f"{b:g} s" for b in BLEND_TIMES) + " |",
+        "|---|" + "---|" * len(BLEND_TIMES),
+    ]
+    for name, results in all_results.items():
+        cells = [" / ".join(f"{results[('blend', b)][n]['L2P']:.3f}" for n in lafan.LENGTHS) for b in BLEND_TIMES]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.inbetween", description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=REPO / "docs" / "evaluation.md")
+    parser.add_argument("--shared", type=Path, default=SHARED, help="folder of the shared mocap corpus")
+    parser.add_argument("--print", action="store_true", help="also print the document")
+    args = parser.parse_args(argv)
+    if not args.shared.is_dir():
+        print(f"the shared mocap corpus is not at {args.shared} (give --shared)", file=sys.stderr)
+        return 2
+    start = time.perf_counter()
+    all_results, counts = {}, {}
+    for name, files in DATASETS.items():
+        windows, scene = load(files, args.shared)
+        counts[name] = (len(files), len(windows))
+        all_results[name] = evaluate(windows, scene)
+        print(f"{name}: {len(windows)} windows ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+    text = document(all_results, counts, time.perf_counter() - start)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(args.output) as handle:
+        handle.write(text)
+    if args.print:
+        print(text)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

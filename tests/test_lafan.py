@@ -1,0 +1,87 @@
+"""LaFAN1's benchmark protocol: windows, centring and facing, and the metrics against loop references."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from segue import read_bvh
+from segue.data import bundled_path
+from segue.rotation import quat_rotate
+from segue.lafan import (
+    at_protocol_rate,
+    global_transforms,
+    join_windows,
+    l2p,
+    l2q,
+    make_windows,
+    npss,
+    position_stats,
+)
+from segue.transition import find_facing
+
+
+def test_windows_are_centred_and_face_plus_x():
+    motion = at_protocol_rate(read_bvh(bundled_path("games105__walk_and_turn_left.bvh")))  # 100 → 30 fps
+    assert motion.fps == 30.0 and motion.num_frames == 126
+    facing = find_facing(motion)
+    windows = make_windows(motion, facing, "turn")
+    assert [start for _, start in windows.origins] == [0, 40]  # a window starts at i while i + 65 < 126
+    assert windows.rotations.shape == (2, 65, motion.skeleton.num_joints, 4)
+    scene = facing.scene
+    for w in range(len(windows)):
+        rot, trans = windows.rotations[w], windows.translations[w]
+        centre = scene.ground(facing.world(motion.skeleton, rot, trans)[1]).mean(axis=0)
+        assert np.abs(centre).max() < 1e-9
+        forward = facing.world(motion.skeleton, rot[9:10], trans[9:10])[0]
+        direction = scene.horizontal(quat_rotate(forward, facing.axis))[0]
+        direction /= np.linalg.norm(direction)
+        assert np.allclose(direction, [1.0, 0.0, 0.0], atol=1e-9)
+    # The window's own motion is unchanged by centring and turning: same local poses below the root.
+    assert np.allclose(windows.rotations[1, :, 1:], motion.rotations[40:105, 1:])
+    both = join_windows([windows, windows])
+    assert len(both) == 4
+
+
+def test_metrics_match_loop_references():
+    rng = np.random.default_rng(3)
+    windows, frames, joints = 3, 7, 4
+    truth_q = rng.normal(size=(windows, frames, joints, 4))
+    predicted_q = truth_q + 0.1 * rng.normal(size=truth_q.shape)
+    truth_p = rng.normal(size=(windows, frames, joints, 3))
+    predicted_p = truth_p + 0.1 * rng.normal(size=truth_p.shape)
+    mean, std = position_stats(truth_p)
+
+    expected_l2q = np.mean([[np.sqrt(np.sum((predicted_q[w, f] - truth_q[w, f]) ** 2)) for f in range(frames)]
+                            for w in range(windows)])
+    assert np.isclose(l2q(predicted_q, truth_q), expected_l2q)
+    flat_mean = truth_p.reshape(-1, joints * 3).mean(axis=0)
+    flat_std = truth_p.reshape(-1, joints * 3).std(axis=0)
+    assert np.allclose(mean, flat_mean) and np.allclose(std, flat_std)
+    expected_l2p = np.mean([[np.linalg.norm((predicted_p[w, f].ravel() - truth_p[w, f].ravel()) / flat_std)
+                             for f in range(frames)] for w in range(windows)])
+    assert np.isclose(l2p(predicted_p, truth_p, mean, std), expected_l2p)
+
+    # NPSS: per window and dimension, the L1 distance of the normalised cumulative power spectra (real parts
+    # of the FFT squared), averaged with the truth's total power as weights.
+    distances, weights = [], []
+    for w in range(windows):
+        for d in range(joints * 4):
+            a = truth_q[w].reshape(frames, -1)[:, d]
+            b = predicted_q[w].reshape(frames, -1)[:, d]
+            power_a = np.array([sum(a[t] * np.cos(2 * np.pi * k * t / frames) for t in range(frames)) ** 2
+                                for k in range(frames)])
+            power_b = np.array([sum(b[t] * np.cos(2 * np.pi * k * t / frames) for t in range(frames)) ** 2
+                                for k in range(frames)])
+            distances.append(np.abs(np.cumsum(power_a / power_a.sum()) - np.cumsum(power_b / power_b.sum())).sum())
+            weights.append(power_a.sum())
+    assert np.isclose(npss(truth_q, predicted_q), np.average(distances, weights=weights))
+    assert npss(truth_q, truth_q) == 0.0 and l2q(truth_q, truth_q) == 0.0
+
+
+def test_global_transforms_ignore_quaternion_signs():
+    motion = read_bvh(bundled_path("games105__walk60.bvh"))[:20]
+    flipped = motion.rotations.copy()
+    flipped[1::3] *= -1.0  # not the first frame: the sequence takes its sign from it
+    a = global_transforms(motion.skeleton, motion.rotations[None], motion.translations[None])
+    b = global_transforms(motion.skeleton, flipped[None], motion.translations[None])
+    assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
