@@ -25,6 +25,7 @@ from . import __version__
 from .bodymap import BodyMapError, find_body_map
 from .bvh import BVHError, read_bvh, write_bvh
 from .files import OverwriteError
+from .footskate import BLEND_SECONDS
 from .motion import resample
 from .scene import infer_scene
 from .transition import DEFAULT_METHOD, METHODS
@@ -376,6 +377,30 @@ def _gap_pairs(values: list[int]) -> list[tuple[int, int]]:
     return list(zip(values[::2], values[1::2]))
 
 
+def _flatten(data: dict, prefix: str = "") -> list[tuple[str, object]]:
+    """``[("a.b", value), ...]`` of a nested dict, for tables."""
+    rows: list[tuple[str, object]] = []
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            rows += _flatten(value, name + ".")
+        else:
+            rows.append((name, value))
+    return rows
+
+
+def print_report(report: dict, title: str) -> None:
+    """A report of named sections as one table per section."""
+    console.print(title, markup=False, highlight=False)
+    for section, values in report.items():
+        table = Table(title=section, show_header=False, title_justify="left")
+        for key, value in _flatten(values):
+            table.add_row(key, f"{value:.6g}" if isinstance(value, float) else str(value))
+        if not values:
+            table.add_row("(nothing to report)", "")
+        console.print(table)
+
+
 @app.command()
 @user_errors
 def transition(
@@ -412,6 +437,94 @@ def inbetween(
     result = make_inbetween(read_bvh(source), gaps, method)
     write_bvh(result, output, inputs=(source,))
     console.print(f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.num_frames} frames")
+
+
+@app.command()
+@user_errors
+def contacts(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Optional[Path] = typer.Option(
+        None, "-o", "--output", help="Write the contacts (.json intervals or .csv rows)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the contacts as JSON."),
+) -> None:
+    """Detect foot contacts (heel and toe of each foot); the file can be edited and given to cleanup/metrics."""
+    from .contacts import detect_contacts, write_contacts
+
+    motion = read_bvh(source)
+    found = detect_contacts(motion)
+    if output is not None:
+        write_contacts(found, output, inputs=(source,))
+    if as_json:
+        print(json.dumps(found.as_dict()))
+    elif output is None:
+        for name, spans in found.intervals().items():
+            console.print(f"{name}: " + (", ".join(f"{a}:{b}" for a, b in spans) or "none"))
+    else:
+        console.print(f"wrote {output}")
+
+
+@app.command()
+@user_errors
+def metrics(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    seam: list[int] = typer.Option([], "--seam", help="A seam frame (the first frame after a cut); repeatable."),
+    contacts_file: Optional[Path] = typer.Option(
+        None, "--contacts", help="Contacts file (JSON or CSV) instead of detection."
+    ),
+) -> None:
+    """Foot skate, ground penetration and floating, jerk, seam jumps and bone-length drift of a clip."""
+    from .contacts import read_contacts
+    from .metrics import measure
+
+    motion = read_bvh(source)
+    given = read_contacts(contacts_file, motion.num_frames) if contacts_file is not None else None
+    report = measure(motion, contacts=given, seams=seam)
+    if as_json:
+        print(json.dumps(report, indent=2))
+    else:
+        print_report(report, str(source))
+
+
+@app.command()
+@user_errors
+def cleanup(
+    source: Path = typer.Argument(..., help="Input BVH file."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
+    contacts_file: Optional[Path] = typer.Option(
+        None, "--contacts", help="Contacts file (JSON or CSV, see `segue contacts`) instead of detection."
+    ),
+    report_json: Optional[Path] = typer.Option(None, "--report-json", help="Write metrics before and after (JSON)."),
+    blend: float = typer.Option(BLEND_SECONDS, "--blend", help="Seconds over which corrections fade in and out."),
+) -> None:
+    """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
+    from .contacts import detect_contacts, read_contacts
+    from .files import atomic_write, check_not_input
+    from .footskate import cleanup as cleanup_motion
+    from .footskate import cleanup_report
+
+    check_not_input(output, (source,))
+    if report_json is not None:
+        check_not_input(report_json, (source, output))
+    motion = read_bvh(source)
+    body = find_body_map(motion.skeleton)
+    scene = infer_scene(motion, body)
+    if contacts_file is not None:
+        found = read_contacts(contacts_file, motion.num_frames)
+    else:
+        found = detect_contacts(motion, body, scene)
+    cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
+    write_bvh(cleaned, output, inputs=(source,))
+    report = cleanup_report(motion, cleaned, found, body, scene)
+    if report_json is not None:
+        with atomic_write(report_json, inputs=(source, output)) as handle:
+            handle.write(json.dumps(report, indent=2) + "\n")
+    skate = [report[when]["foot_skate"]["all"] for when in ("before", "after")]
+    console.print(
+        f"wrote {output}: foot skate during contacts {skate[0]['mean_cm']:.3g} → {skate[1]['mean_cm']:.3g} cm "
+        f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm"
+    )
 
 
 def run() -> None:
