@@ -31,7 +31,9 @@ import numpy as np  # noqa: E402
 
 from segue import read_bvh  # noqa: E402
 from segue.bodymap import find_body_map  # noqa: E402
+from segue.contacts import detect_contacts  # noqa: E402
 from segue.files import atomic_write  # noqa: E402
+from segue.metrics import CM_PER_BODY_HEIGHT, prepare, skate_steps  # noqa: E402
 from segue.scene import infer_scene  # noqa: E402
 
 lafan = importlib.import_module("segue.lafan")
@@ -55,6 +57,8 @@ DATASETS = {
     "GAMES-105": ["games105__idle.bvh", "games105__walk60.bvh", "games105__walk_and_turn_left.bvh"],
 }
 SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
+#: the default: the default method with its support feet held (segue's default behaviour).
+DEFAULT_ROW = f"{engine.DEFAULT_METHOD} + support"
 FUTURE = 10
 BLEND_TIMES = (0.15, 0.3, 0.5)
 
@@ -72,8 +76,9 @@ def load(files: list[str], shared: Path):
 
 
 def predict(windows, scene, length: int, method: str, future: int = 0, **options):
-    """Predicted windows ``(W, context + length + 1, J, ·)`` of one method (``future`` frames after the
-    target are visible to it, then dropped)."""
+    """Predicted windows ``(W, context + length + 1, J, ·)`` of one row (``future`` frames after the target
+    are visible to it, then dropped). Rows are a method with its feet as it makes them (``support=False``),
+    or :data:`DEFAULT_ROW`, segue's default with the support feet held."""
     context = lafan.CONTEXT
     visible = context + length + 1 + future
     rotations, translations = [], []
@@ -84,71 +89,107 @@ def predict(windows, scene, length: int, method: str, future: int = 0, **options
             rot[context : context + length] = rot[context - 1]
             trans[context : context + length] = trans[context - 1]
         else:
-            filled = engine.inbetween(motion, [(context - 1, context + length)], method, scene=scene, **options)
+            support = None if method == DEFAULT_ROW else False
+            filled = engine.inbetween(motion, [(context - 1, context + length)], method.split(" ")[0], support,
+                                      scene=scene, **options)
             rot, trans = filled.rotations, filled.translations
         rotations.append(rot[: context + length + 1])
         translations.append(trans[: context + length + 1])
     return np.array(rotations), np.array(translations)
 
 
-def scores(windows, truth, stats, predicted, length: int) -> dict:
-    """L2Q, L2P and NPSS of the generated frames."""
+def scores(windows, truth, stats, predicted, length: int, body, scene, truth_contacts=None) -> dict:
+    """L2Q, L2P and NPSS of the generated frames, and with ``truth_contacts`` (the truth's contacts per
+    window) their foot skate (see :func:`skate`)."""
     context = lafan.CONTEXT
     gap = slice(context, context + length)
     quaternions, positions = lafan.global_transforms(windows.skeleton, *predicted)
     true_q, true_p = truth
-    return {
+    result = {
         "L2Q": lafan.l2q(quaternions[:, gap], true_q[:, gap]),
         "L2P": lafan.l2p(positions[:, gap], true_p[:, gap], *stats),
         "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
     }
+    if truth_contacts is not None:
+        result["skate"] = skate(windows, predicted, length, body, scene)
+        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)
+    return result
+
+
+def skate(windows, predicted, length: int, body, scene, contacts=None) -> float:
+    """Foot skate of the generated frames (cm/s for a 1.7 m person): over every window, the mean horizontal
+    speed of the contact points over the steps into, inside and out of the gap where the point is in contact
+    at both ends. Contacts are detected (:mod:`segue.contacts`) on the motion itself, or given per window."""
+    context = lafan.CONTEXT
+    shown = slice(0, context + length + 1)
+    steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
+    total, pairs = 0.0, 0
+    for index in range(len(windows)):
+        motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
+        given = None if contacts is None else contacts[index]
+        steps, in_contact = skate_steps(prepare(motion, contacts=given, body=body, scene=scene))
+        chosen = in_contact[steps_in_gap]
+        total += steps[steps_in_gap][chosen].sum()
+        pairs += int(chosen.sum())
+    return total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT
 
 
 def evaluate(windows, scene) -> dict:
-    """``{(table, method): {length: scores}}`` for one data set."""
+    """``{(table, row): {length: scores}}`` for one data set; the ``truth`` row holds the truth's own skate."""
+    body = find_body_map(windows.skeleton)
     truth = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)
     stats = lafan.position_stats(truth[1])
+    rows = ("zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,)
     results: dict = {}
     for length in lafan.LENGTHS:
-        for method in ("zero-velocity", "interp") + SEGUE_METHODS:
-            predicted = predict(windows, scene, length, method)
-            results.setdefault(("task", method), {})[length] = scores(windows, truth, stats, predicted, length)
-        for method in ("interp",) + SEGUE_METHODS:
-            predicted = predict(windows, scene, length, method, future=FUTURE)
-            results.setdefault(("future", method), {})[length] = scores(windows, truth, stats, predicted, length)
+        shown = slice(0, lafan.CONTEXT + length + 1)
+        contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
+        own = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body, scene)
+        results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own}
+        for table, future, names in (("task", 0, rows), ("future", FUTURE, ("interp",) + SEGUE_METHODS + (DEFAULT_ROW,))):
+            for method in names:
+                predicted = predict(windows, scene, length, method, future=future)
+                results.setdefault((table, method), {})[length] = scores(windows, truth, stats, predicted, length,
+                                                                          body, scene, contacts)
         for blend in BLEND_TIMES:
             predicted = predict(windows, scene, length, "inertialize", blend_time=blend)
-            results.setdefault(("blend", blend), {})[length] = scores(windows, truth, stats, predicted, length)
+            results.setdefault(("blend", blend), {})[length] = scores(windows, truth, stats, predicted, length,
+                                                                       body, scene)
     return results
 
 
-def metric_table(results: dict, table: str, methods) -> list[str]:
+def metric_table(results: dict, table: str, rows) -> list[str]:
     lengths = lafan.LENGTHS
-    head = ["method"] + [f"{metric} {n}" for metric in ("L2Q", "L2P", "NPSS") for n in lengths]
+    metrics = ("L2Q", "L2P", "NPSS", "skate")
+    head = ["row"] + [f"{metric} {n}" for metric in metrics for n in lengths]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for method in methods:
-        row = results[(table, method)]
-        label = f"**{method}** (default)" if method == engine.DEFAULT_METHOD else method
-        cells = [label]
-        for metric in ("L2Q", "L2P", "NPSS"):
+    for row in rows:
+        values = results[(table, row)]
+        cells = [f"**{row}** (default)" if row == DEFAULT_ROW else row]
+        for metric in metrics:
             for n in lengths:
-                value = row[n][metric]
-                cells.append(f"{value:.4f}" if metric == "NPSS" else f"{value:.3f}")
+                value = values[n].get(metric)
+                cells.append("" if value is None else f"{value:.4f}" if metric == "NPSS" else
+                             f"{value:.1f}" if metric == "skate" else f"{value:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
 def goal_line(name: str, results: dict, table: str) -> str:
-    default, baseline = results[(table, engine.DEFAULT_METHOD)], results[(table, "interp")]
+    default, baseline = results[(table, DEFAULT_ROW)], results[(table, "interp")]
     misses = [f"{metric} at {n}" for n in lafan.LENGTHS for metric in ("L2Q", "L2P")
               if not default[n][metric] < baseline[n][metric]]
-    if not misses:
-        return f"* {name}: `{engine.DEFAULT_METHOD}` beats `interp` on L2Q and L2P at every length."
-    return f"* {name}: `{engine.DEFAULT_METHOD}` does **not** beat `interp` on: {', '.join(misses)}."
+    truth = results[("task", "truth")]
+    skates = [f"{n}" for n in lafan.LENGTHS if default[n]["skate"] > truth[n]["skate"]]
+    verdict = (f"beats `interp` on L2Q and L2P at every length" if not misses
+               else f"does **not** beat `interp` on {', '.join(misses)}")
+    skate_verdict = ("foot skate no higher than the truth's at every length" if not skates
+                     else f"foot skate **higher** than the truth's at length {', '.join(skates)}")
+    return f"* {name}: `{DEFAULT_ROW}` {verdict}; {skate_verdict}."
 
 
 def document(all_results: dict, counts: dict, seconds: float) -> str:
-    methods = ("zero-velocity", "interp") + SEGUE_METHODS
+    rows = ("truth", "zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,)
     lines = [
         "# Evaluation: LaFAN1's transition benchmark on the shared clips",
         "",
@@ -164,11 +205,18 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "evaluated windows themselves (LaFAN1 takes them from its training set): compare rows within a table, "
         "not with LaFAN1's published numbers.",
         "",
-        "Rows: **zero-velocity** holds the last context frame; **interp** is LaFAN1's baseline (root lerp, "
-        "local slerp); **hermite**, **crossfade** and **inertialize** are segue's methods "
-        "(`segue.transition`), no training, no data beyond the window.",
+        "Rows: **truth** is the ground truth (its own foot skate); **zero-velocity** holds the last context "
+        "frame; **interp** is LaFAN1's baseline (root lerp, local slerp); **hermite**, **crossfade** and "
+        "**inertialize** are segue's methods with the feet as they make them; "
+        f"**{DEFAULT_ROW}** is segue's default: the default method with its support feet held still by the "
+        "limb IK (`segue.transition.plant_support`, contacts detected on the new frames). No training, no "
+        "data beyond the window.",
         "",
-        "## Goal: the default beats interp on L2Q and L2P at every length",
+        "**skate**: foot skate of the new frames, cm/s for a 1.7 m person — the mean horizontal speed of the "
+        "heels and toes over the steps into, inside and out of the gap where the point is in contact at both "
+        "ends, contacts detected on each motion itself (`segue.metrics`; detection: `segue.contacts`).",
+        "",
+        "## Goal: the default beats interp on L2Q and L2P at every length, with foot skate no higher than the truth's",
         "",
     ]
     lines += [goal_line(name, results, "task") for name, results in all_results.items()]
@@ -176,7 +224,24 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     lines += [goal_line(name, results, "future") for name, results in all_results.items()]
     for name, results in all_results.items():
         lines += ["", f"## {name} ({counts[name][0]} clips, {counts[name][1]} windows)", ""]
-        lines += metric_table(results, "task", methods)
+        lines += metric_table(results, "task", rows)
+    lines += [
+        "",
+        "## Foot skate where the truth's feet rest",
+        "",
+        "The same skate, measured over the frames where the ground truth's heels and toes are in contact "
+        "(detected on the truth) instead of the motion's own: how far the new feet move where the truth's "
+        "stand still. This also counts a foot that steps at another time than the truth's, which no method "
+        "can know; segue's support feet hold what the blend says rests. cm/s for a 1.7 m person, at 5 / 15 / "
+        "30 / 45 frames.",
+        "",
+        "| row | " + " | ".join(all_results) + " |",
+        "|---|" + "---|" * len(all_results),
+    ]
+    for row in rows:
+        cells = [" / ".join(f"{results[('task', row)][n]['skate where the truth rests']:.1f}" for n in lafan.LENGTHS)
+                 for results in all_results.values()]
+        lines.append(f"| {row} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## With the 10 frames after the target visible",
@@ -187,21 +252,27 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     ]
     for name, results in all_results.items():
         lines += ["", f"### {name}", ""]
-        lines += metric_table(results, "future", ("interp",) + SEGUE_METHODS)
+        lines += metric_table(results, "future", ("interp",) + SEGUE_METHODS + (DEFAULT_ROW,))
     lines += [
         "",
         "## Sensitivity of inertialize to its blend time",
         "",
         f"`blend_time` (seconds over which a seam's velocity offset decays; default {engine.BLEND_TIME:g}) was "
-        "picked on these windows: there is no separate training set, so this table shows how much the choice "
-        "matters. L2P at 5 / 15 / 30 / 45 frames.",
-        "",
-        "| data set | " + " | ".join(f"{b:g} s" for b in BLEND_TIMES) + " |",
-        "|---|" + "---|" * len(BLEND_TIMES),
+        "picked on these windows: there is no separate training set, so these tables show how much the choice "
+        "matters (the method alone, feet as it makes them). At 5 frames (0.2 s) every blend time covers the "
+        "whole gap.",
     ]
-    for name, results in all_results.items():
-        cells = [" / ".join(f"{results[('blend', b)][n]['L2P']:.3f}" for n in lafan.LENGTHS) for b in BLEND_TIMES]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for metric in ("L2Q", "L2P"):
+        lines += [
+            "",
+            f"{metric} at 5 / 15 / 30 / 45 frames:",
+            "",
+            "| data set | " + " | ".join(f"{b:g} s" for b in BLEND_TIMES) + " |",
+            "|---|" + "---|" * len(BLEND_TIMES),
+        ]
+        for name, results in all_results.items():
+            cells = [" / ".join(f"{results[('blend', b)][n][metric]:.3f}" for n in lafan.LENGTHS) for b in BLEND_TIMES]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from segue import Motion, inbetween, read_bvh, transition, world_positions
+from segue import Motion, fk, inbetween, read_bvh, transition, world_positions
+from segue.bodymap import find_body_map
 from segue.cli import app
 from segue.data import bundled_path
+from segue.metrics import prepare, skate_steps
 from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
 from segue.scene import infer_scene
 from segue.skeleton import Skeleton
@@ -60,7 +62,7 @@ def test_inbetween_keeps_frames_outside_gaps_and_reads_nothing_inside(walk, meth
 
 
 def test_interp_is_lerp_and_slerp(walk):
-    out = inbetween(walk, [(20, 30)], "interp")
+    out = inbetween(walk, [(20, 30)], "interp", support=False)
     s = 4 / 10
     expected = walk.translations[20] + s * (walk.translations[30] - walk.translations[20])
     assert np.allclose(out.translations[24], expected, atol=1e-12)
@@ -155,7 +157,7 @@ def test_touching_gaps_and_errors(walk):
 def test_transition_of_a_clip_into_itself_reproduces_it(walk, method):
     """B = A cut where it would have been anyway: B must land exactly on A's own later frames (alignment),
     and crossfade of the real tracks reproduces the skipped frames too."""
-    result = transition(walk, walk, 50, 61, 10, method)
+    result = transition(walk, walk, 50, 61, 10, method, support=False)
     assert result.seams == (50, 61) and result.generated == range(51, 61)
     assert abs(result.turn) < 1e-9 and np.abs(result.shift).max() < 1e-9
     assert np.allclose(result.motion.rotations[61:], walk.rotations[61:], atol=1e-12)
@@ -312,3 +314,97 @@ def test_cli_bad_requests_exit_2_with_one_line(tmp_path, args, message):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("segue: error:") and message in lines[0]
     assert not (tmp_path / "out.bvh").exists()
+
+
+# ------------------------------------------------------------------------------------------- support feet
+
+
+def ankle_poses(motion, leg):
+    world_rot, world_pos = fk(motion)
+    return world_pos[:, leg.end], world_rot[:, leg.end]
+
+
+def test_given_support_feet_stay_still():
+    idle, walk = read_bvh(bundled_path("games105__idle.bvh")), read_bvh(bundled_path("games105__walk60.bvh"))
+    body = find_body_map(idle.skeleton)
+    height = infer_scene(idle, body).height
+    free = transition(idle, walk, 100, 60, 20, support=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # every goal is within reach: no warning
+        held = transition(idle, walk, 100, 60, 20, support="left:0-10,right:12-18")
+    start = held.seams[0]
+    for leg, (lo, hi) in ((body.left_leg, (0, 10)), (body.right_leg, (12, 18))):
+        position, rotation = ankle_poses(held.motion, leg)
+        frames = slice(start + lo, start + hi + 1)
+        assert np.abs(position[frames] - position[frames][0]).max() < 1e-6 * height
+        assert quat_angle(rotation[frames], rotation[frames][0]).max() < 1e-6
+        # ... and the same feet move in the unconstrained transition (the test can fail).
+        loose = ankle_poses(free.motion, leg)[0][frames]
+        assert np.abs(loose - loose[0]).max() > 1e-3 * height
+    # The interval from frame 0 holds the foot where A left it; the seams are A's and B's frames as they were.
+    assert np.allclose(ankle_poses(held.motion, body.left_leg)[0][start], ankle_poses(idle, body.left_leg)[0][100])
+    assert np.array_equal(held.motion.rotations[: start + 1], free.motion.rotations[: start + 1])
+    assert np.array_equal(held.motion.rotations[held.seams[1] :], free.motion.rotations[free.seams[1] :])
+
+
+def test_given_support_in_inbetweening_and_its_errors(walk):
+    body = find_body_map(walk.skeleton)
+    height = infer_scene(walk, body).height
+    out = inbetween(walk, [(40, 80)], support={"right": [(55, 62)]})
+    position = ankle_poses(out, body.right_leg)[0][55:63]
+    assert np.abs(position - position[0]).max() < 1e-6 * height
+    with pytest.raises(ValueError, match="lies in no gap"):
+        inbetween(walk, [(40, 80)], support="left:30-45")
+    with pytest.raises(ValueError, match="out of range"):
+        transition(walk, walk, 50, 80, 10, support="left:0-20")
+    with pytest.raises(ValueError, match="expected left:A-B"):
+        transition(walk, walk, 50, 80, 10, support="middle:0-3")
+    with pytest.raises(ValueError, match="ends before it starts"):
+        transition(walk, walk, 50, 80, 10, support="left:5-2")
+    with pytest.raises(ValueError, match="cannot stay still over the whole transition"):
+        transition(walk, walk, 50, 80, 10, support="left:0-11")
+
+
+def gap_skate(motion, body, scene, low, high) -> float:
+    """Mean horizontal speed of contacting heels and toes over the steps from ``low`` to ``high``."""
+    steps, in_contact = skate_steps(prepare(motion, body=body, scene=scene))
+    chosen = in_contact[low:high]
+    return steps[low:high][chosen].sum() / max(chosen.sum(), 1) * motion.fps / scene.height
+
+
+@pytest.mark.parametrize("first,second", [("games105__idle.bvh", "games105__walk60.bvh"),
+                                          ("cmu-cgspeed__walk.bvh", "cmu-cgspeed__01_01.bvh")])
+def test_detected_support_reduces_skate_and_keeps_seams(first, second):
+    a, b = read_bvh(bundled_path(first)), read_bvh(bundled_path(second))
+    body = find_body_map(a.skeleton)
+    scene = infer_scene(a, body)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # CMU finger names
+        free = transition(a, b, support=False)
+        held = transition(a, b)
+    low, high = held.seams
+    assert gap_skate(held.motion, body, scene, low, high) < 0.5 * gap_skate(free.motion, body, scene, low, high)
+    assert np.array_equal(held.motion.rotations[: low + 1], free.motion.rotations[: low + 1])
+    assert np.array_equal(held.motion.rotations[high:], free.motion.rotations[high:])
+    # The planted feet join the seams without a jump: seam accelerations like the unconstrained ones'.
+    jumps = [np.linalg.norm(np.diff(world_positions(r.motion), 2, axis=0), axis=-1).max(axis=1)[[low - 1, low, high - 1]]
+             for r in (free, held)]
+    typical = np.percentile(np.linalg.norm(np.diff(world_positions(free.motion), 2, axis=0), axis=-1).max(axis=1), 99)
+    assert np.all(jumps[1] <= np.maximum(1.5 * jumps[0], typical))
+
+
+def test_cli_support(tmp_path):
+    idle, walk_path = str(bundled_path("games105__idle.bvh")), str(bundled_path("games105__walk60.bvh"))
+    out = tmp_path / "t.bvh"
+    result = run("transition", idle, walk_path, "--from", "100", "--to", "60", "--length", "20",
+                 "--support", "left:0-10,right:12-18", "-o", str(out))
+    assert result.exit_code == 0, result.stderr
+    motion = read_bvh(out)
+    body = find_body_map(motion.skeleton)
+    position = ankle_poses(motion, body.right_leg)[0][112:119]
+    assert np.abs(position - position[0]).max() < 1e-5 * infer_scene(motion, body).height  # 6 decimals in the file
+    result = run("transition", idle, walk_path, "--from", "100", "--to", "60", "--length", "20",
+                 "--support", "left:0-40", "-o", str(out))
+    assert result.exit_code == 2 and "out of range" in result.stderr
+    result = run("inbetween", walk_path, "--gap", "10", "40", "--support", "none", "-o", str(out))
+    assert result.exit_code == 0, result.stderr

@@ -371,6 +371,13 @@ class _GapPairs(TyperCommand):
         return super().parse_args(ctx, rewritten)
 
 
+def _support_option(text: str | None):
+    """``--support``: None (detect), False (``none``) or the intervals as written."""
+    if text is None:
+        return None
+    return False if text.strip().lower() == "none" else text
+
+
 def _gap_pairs(values: list[int]) -> list[tuple[int, int]]:
     if len(values) % 2:
         raise ValueError("--gap takes two frame numbers: --gap A B")
@@ -411,9 +418,14 @@ def transition(
     to_frame: Optional[int] = typer.Option(None, "--to", help="First frame of B kept (searched if left out)."),
     length: Optional[int] = typer.Option(None, "--length", help="New frames between them (from the root speeds if left out)."),
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+    support: Optional[str] = typer.Option(
+        None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
+        "(first of B), inclusive: left:0-12,right:8-30. Default: detected on the new frames; 'none' to leave "
+        "the feet as the method makes them."),
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
-    result = make_transition(read_bvh(first), read_bvh(second), from_frame, to_frame, length, method)
+    result = make_transition(read_bvh(first), read_bvh(second), from_frame, to_frame, length, method,
+                             _support_option(support))
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
     console.print(f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
@@ -431,10 +443,13 @@ def inbetween(
     gap: list[int] = typer.Option(..., "--gap", metavar="A B",
                                   help="Regenerate the frames strictly between frames A and B (repeatable)."),
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+    support: Optional[str] = typer.Option(
+        None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
+        "right:60-70. Default: detected on the new frames; 'none' to leave the feet as the method makes them."),
 ) -> None:
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     gaps = _gap_pairs(gap)
-    result = make_inbetween(read_bvh(source), gaps, method)
+    result = make_inbetween(read_bvh(source), gaps, method, _support_option(support))
     write_bvh(result, output, inputs=(source,))
     console.print(f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.num_frames} frames")
 

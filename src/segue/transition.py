@@ -30,13 +30,32 @@ Methods (``method=``)
     seam ``B`` is the same backwards in time. The correction stays near the seams, where the source velocity
     predicts the motion, instead of spreading over the whole gap as ``hermite`` does.
 
-The default is ``inertialize``: on LaFAN1's transition protocol (``benchmarks/inbetween.py``,
-``docs/evaluation.md``) it has lower L2P and L2Q than ``interp`` at every length on every data set tried,
-and ``hermite``'s whole-gap tangents overshoot on long gaps.
-
 Velocities at a seam come from the frames on the seam's own side only (second-order one-sided differences,
-first order with two frames). Where a side has a single frame its velocity is unknown and the curve takes a
-natural end there (zero acceleration of the offset: ``m_B = -m_A / 2``).
+first order with two frames). Where a side has a single frame (a clip's end, LaFAN1's lone target frame) its
+velocity is unknown: ``hermite`` takes the natural end of its cubic there (zero acceleration of the offset,
+``m_B = -m_A / 2``), ``inertialize`` no offset (the interpolation's own velocity: there is no source velocity
+to carry).
+
+The default is ``inertialize``, with the support feet held (below). On LaFAN1's transition protocol
+(``python -m benchmarks.inbetween``, ``docs/evaluation.md``, four skeleton families) the method alone has lower
+L2Q and L2P than ``interp`` at every length on every data set, whether it sees only the target frame or also
+the frames after it; ``hermite`` is better on the shortest gaps but its whole-gap tangents overshoot on long
+ones (L2P at 45 frames 30 % to twice as bad as ``interp``), and ``crossfade`` can only extrapolate where the
+gap may not be read. Of the blend times tried, 0.5 s loses to ``interp`` on LaFAN1's L2Q at 15 to 45 frames
+and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend. Holding the support feet costs a little L2Q (the legs differ from the
+interpolated ones) and removes most foot skate; the evaluation states where the default with its feet held
+still misses the goal.
+
+Support feet (the paper's spacetime constraints)
+-------------------------------------------------
+After the method, :func:`plant_support` holds the support feet still: on the new frames, each contact
+interval pins the foot's ankle at one world position and orientation and the leg is solved by the analytic
+limb IK (:func:`segue.footskate.plant_feet` over :mod:`segue.ik`: swivel continuity, corrections fading in
+and out, the body moved only where a goal is out of reach). Intervals come from the user (``support=``,
+frames of the transition or of the clip) or are detected on the blended frames
+(:func:`segue.contacts.detect_contacts`: the sources' feet carried through the blend), then adjusted so that
+a plant never fights the sources (see :func:`plant_support`). The seams are held at their own poses, so the
+seams stay continuous and only the new frames change.
 
 Transitions
 -----------
@@ -74,7 +93,10 @@ from typing import Sequence
 import numpy as np
 
 from .bodymap import BodyMap, BodyMapError, find_body_map
-from .kinematics import forward_kinematics, world_positions
+from .contacts import Contacts, detect_contacts, intervals
+from .footskate import BLEND_SECONDS, FEET, FootTargets, _body_joint, pin_targets, plant_feet, smootherstep
+from .kinematics import end_site_positions, forward_kinematics, world_positions
+from .metrics import CM_PER_BODY_HEIGHT
 from .motion import Motion, resample
 from .rotation import (
     quat_conj,
@@ -91,6 +113,16 @@ from .skeleton import Skeleton
 
 METHODS = ("interp", "hermite", "crossfade", "inertialize")
 DEFAULT_METHOD = "inertialize"
+#: ankle ground speed (body heights / s) above which a source foot is moving at a seam, not resting (the exit
+#: speed of :func:`segue.contacts.detect_contacts`).
+SEAM_REST_SPEED = 0.3
+#: a detected plant spanning a whole gap, with the foot apart at the two seams, glides between them if that
+#: is slower than this (body heights / s; 5 cm/s at 1.7 m) or the gap too short for a step (three blends),
+#: else it splits in two with a step between.
+GLIDE_SPEED = 0.03
+#: a detected plant lets go of the foot where its pose lies farther from the hip than this share of the
+#: leg's length and than the unconstrained ankle: the foot steps rather than drag the body.
+PLANT_REACH = 0.99
 #: seconds over which ``inertialize`` decays a seam's velocity offset (capped at the gap's duration).
 BLEND_TIME = 0.3
 #: half-life (seconds) of the seam velocity in the extrapolated tracks of ``crossfade``.
@@ -398,10 +430,6 @@ class _Side:
         return rotations, self.translation + moved
 
 
-def _smootherstep(s: np.ndarray) -> np.ndarray:
-    return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
-
-
 def _decay(u: np.ndarray) -> np.ndarray:
     """Bollo's quintic offset decay with value 0, unit slope and zero curvature at ``u = 0`` and value, slope
     and curvature 0 at ``u >= 1``: ``u (1 + 3u) (1 - u)³``."""
@@ -409,25 +437,24 @@ def _decay(u: np.ndarray) -> np.ndarray:
     return u * (1.0 + 3.0 * u) * (1.0 - u) ** 3
 
 
-def _tangents(before: _Side, after: _Side, fps: float, duration: float):
+def _tangents(before: _Side, after: _Side, fps: float, duration: float, natural: bool):
     """Interpolation chords and seam tangent offsets in normalised time, for rotations and translations.
 
     Returns ``(chord_rot, chord_trans, (m0_rot, m0_trans), (m1_rot, m1_trans))``: chords ``(J, 3)``
     (``log(q_A⁻¹ q_B)`` and ``p_B - p_A``) and the seam velocities minus the chord's, times the gap's
-    duration. A side with one frame takes the natural end ``-m_other / 2``; with neither known, zeros.
+    duration. A side with one frame has no velocity of its own: with ``natural`` it takes the natural end of
+    the cubic (zero acceleration, ``-m_other / 2``), else no offset (the chord's velocity).
     """
     chord_rot = quat_to_rotvec(quat_mul(quat_conj(before.rotation), after.rotation))
     chord_trans = after.translation - before.translation
+    zero = (np.zeros_like(chord_rot), np.zeros_like(chord_trans))
     start = before.velocities(fps)
     end = after.velocities(fps)
-    m0 = None if start is None else (start[0] * duration - chord_rot, start[1] * duration - chord_trans)
-    m1 = None if end is None else (end[0] * duration - chord_rot, end[1] * duration - chord_trans)
-    if m0 is None and m1 is None:
-        zero = np.zeros_like(chord_rot)
-        m0 = m1 = (zero, zero)
-    elif m0 is None:
+    m0 = zero if start is None else (start[0] * duration - chord_rot, start[1] * duration - chord_trans)
+    m1 = zero if end is None else (end[0] * duration - chord_rot, end[1] * duration - chord_trans)
+    if natural and start is None:
         m0 = (-0.5 * m1[0], -0.5 * m1[1])
-    elif m1 is None:
+    elif natural and end is None:
         m1 = (-0.5 * m0[0], -0.5 * m0[1])
     return chord_rot, chord_trans, m0, m1
 
@@ -476,11 +503,11 @@ def fill_gap(
         out_rot, out_trans = _track(before, lead_out, count, fps, halflife, momentum)
         in_rot, in_trans = _track(after, None if lead_in is None else tuple(x[::-1] for x in lead_in), count, fps,
                                   halflife, momentum)
-        w = _smootherstep(s)
+        w = smootherstep(s)
         rotations = quat_slerp(out_rot, in_rot[::-1], np.broadcast_to(w[:, None], out_rot.shape[:2]))
         translations = (1.0 - w)[:, None, None] * out_trans + w[:, None, None] * in_trans[::-1]
         return rotations, translations
-    chord_rot, chord_trans, m0, m1 = _tangents(before, after, fps, duration)
+    chord_rot, chord_trans, m0, m1 = _tangents(before, after, fps, duration, natural=method == "hermite")
     if method == "hermite":
         h10 = (s * (1.0 - s) ** 2)[:, None, None]
         h11 = (-(s**2) * (1.0 - s))[:, None, None]
@@ -519,6 +546,7 @@ def inbetween(
     motion: Motion,
     gaps: Sequence[tuple[int, int]],
     method: str = DEFAULT_METHOD,
+    support=None,
     *,
     scene: Scene | None = None,
     blend_time: float = BLEND_TIME,
@@ -527,8 +555,11 @@ def inbetween(
     """Regenerate the frames strictly inside each gap ``(A, B)`` from the frames ``<= A`` and ``>= B``.
 
     Frames outside the gaps keep their values exactly; nothing inside a gap is read (it may hold garbage).
-    Gaps may share an end frame but not overlap. ``scene`` (default: inferred from the frames outside the
-    gaps) gives the up axis for ``crossfade``'s extrapolation. See the module docstring for the methods.
+    Gaps may share an end frame but not overlap. ``support`` holds the support feet still
+    (:func:`plant_support`): None detects them on the filled frames; ``False`` leaves the feet as the method
+    made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
+    the motion (inclusive), each inside one gap ``A..B``. ``scene`` (default: inferred from the frames outside
+    the gaps) gives the up axis and body height. See the module docstring for the methods.
     """
     check_method(method)
     gaps = check_gaps(gaps, motion.num_frames)
@@ -541,6 +572,9 @@ def inbetween(
         scene = infer_scene(known, body)
     body_root = body.pelvis if body is not None else int(motion.skeleton.roots[0])
     momentum = Momentum.of(motion.skeleton, body_root, scene.up)
+    masks = _gap_support(support, gaps)
+    if body is None and any(m is not None for m in masks):
+        raise ValueError("support feet need a body map (legs) of the skeleton")
     rotations = motion.rotations.copy()
     translations = motion.translations.copy()
     for index, (start, end) in enumerate(gaps):
@@ -555,7 +589,30 @@ def inbetween(
                                       blend_time=blend_time, halflife=halflife)
         rotations[start + 1 : end] = new_rot
         translations[start + 1 : end] = new_trans
+        if support is not False and body is not None and masks[index] != {}:
+            filled = plant_support(motion.with_arrays(rotations, translations), start, end, masks[index],
+                                   context=(first, last), body=body, scene=scene)
+            rotations, translations = filled.rotations, filled.translations
     return motion.with_arrays(rotations, translations)
+
+
+def _gap_support(support, gaps: list[tuple[int, int]]) -> list[dict[str, np.ndarray] | None]:
+    """Per gap, the masks over frames ``A..B`` of user support intervals (frames of the motion; ``{}`` for a
+    gap without any: its feet are left alone), or None everywhere to detect them."""
+    if support is None or support is False:
+        return [None] * len(gaps)
+    spans = parse_support(support) if isinstance(support, str) else support
+    per_gap: list[dict] = [{} for _ in gaps]
+    for foot, items in spans.items():
+        for span in items:
+            start, stop = (int(v) for v in span)
+            home = [k for k, (a, b) in enumerate(gaps) if a <= start and stop <= b]
+            if not home:
+                raise ValueError(f"support {foot}:{start}-{stop} lies in no gap (each interval must lie within "
+                                 "the frames A to B of one gap)")
+            per_gap[home[0]].setdefault(foot, []).append((start, stop))
+    return [_support_masks(s, a, b, f"the gap has frames {a} to {b}") if s else {}
+            for s, (a, b) in zip(per_gap, gaps)]
 
 
 # ------------------------------------------------------------------------------------------------- the cut
@@ -776,6 +833,7 @@ def transition(
     to_frame: int | None = None,
     length: int | None = None,
     method: str = DEFAULT_METHOD,
+    support=None,
     *,
     blend_time: float = BLEND_TIME,
     halflife: float = HALFLIFE,
@@ -789,6 +847,10 @@ def transition(
         to_frame: first frame of ``b`` kept (a frame of ``b`` as given); searched when None.
         length: new frames (at ``a``'s rate, >= 1); from the root speeds when None.
         method: one of :data:`METHODS`.
+        support: the support feet over the frames of the transition, numbered from 0 (``from_frame``, the
+            last frame of ``a``) to ``length + 1`` (the first frame of ``b``): ``"left:0-12,right:8-30"`` or
+            ``{"left": [(0, 12)], "right": [(8, 30)]}`` (inclusive); None detects them on the blended
+            frames; ``False`` leaves the feet as the method made them (:func:`plant_support`).
         blend_time, halflife: parameters of ``inertialize`` and ``crossfade``.
     """
     check_method(method)
@@ -840,5 +902,223 @@ def transition(
         np.concatenate((a.translations[: start + 1], new_trans, translations[seam:])),
         a.fps,
     )
+    if support is not False:
+        end = start + count + 1
+        masks = None if support is None else _support_masks(
+            support, 0, count + 1, f"the transition has frames 0 (the last of A) to {count + 1} (the first of B)")
+        margin = int(round(a.fps))
+        motion = plant_support(motion, start, end, masks, context=(max(0, start - margin),
+                                                                   min(motion.num_frames - 1, end + margin)),
+                               scene=facing.scene)
     return TransitionResult(motion, cut, method, (start, start + count + 1), range(start + 1, start + count + 1),
                             turn, target - ground_b[seam])
+
+
+# ---------------------------------------------------------------------------------------------- support feet
+
+
+def parse_support(text: str) -> dict[str, list[tuple[int, int]]]:
+    """Support intervals from ``left:0-12,right:8-30`` (frames inclusive; ``left:5`` is one frame; a foot may
+    appear several times)."""
+    support: dict[str, list[tuple[int, int]]] = {}
+    for item in filter(None, (piece.strip() for piece in text.split(","))):
+        foot, _, frames = item.partition(":")
+        foot = foot.strip().lower()
+        if foot not in FEET or not frames:
+            raise ValueError(f"support {item!r}: expected left:A-B or right:A-B (frames of the transition)")
+        first, _, last = frames.partition("-")
+        try:
+            span = (int(first), int(last) if last.strip() else int(first))
+        except ValueError:
+            raise ValueError(f"support {item!r}: expected whole frame numbers, as in left:0-12") from None
+        support.setdefault(foot, []).append(span)
+    if not support:
+        raise ValueError(f"support {text!r}: no intervals (expected e.g. left:0-12,right:8-30)")
+    return support
+
+
+def _support_masks(support, first: int, last: int, where: str) -> dict[str, np.ndarray]:
+    """Masks ``(last - first + 1,)`` per foot of user intervals (inclusive frames within ``first..last``)."""
+    if isinstance(support, str):
+        support = parse_support(support)
+    masks = {}
+    for foot, spans in support.items():
+        if foot not in FEET:
+            raise ValueError(f"support for {foot!r}: expected 'left' or 'right'")
+        mask = np.zeros(last - first + 1, dtype=bool)
+        for span in spans:
+            start, stop = (int(v) for v in span)
+            if start > stop:
+                raise ValueError(f"support {foot}:{start}-{stop}: the interval ends before it starts")
+            if start < first or stop > last:
+                raise ValueError(f"support {foot}:{start}-{stop} is out of range: {where}")
+            mask[start - first : stop - first + 1] = True
+        masks[foot] = mask
+    return masks
+
+
+def _split_at_middle(mask: np.ndarray, handover: int) -> np.ndarray:
+    """``mask`` (True at both ends) with ``handover`` frames around its middle cleared, leaving both ends."""
+    count = len(mask)
+    lo = max(1, count // 2 - handover // 2)
+    cleared = mask.copy()
+    cleared[lo : min(count - 1, lo + max(handover, 1))] = False
+    return cleared
+
+
+def plant_support(
+    motion: Motion,
+    start: int,
+    end: int,
+    support=None,
+    *,
+    context: tuple[int, int] | None = None,
+    body: BodyMap | None = None,
+    scene: Scene | None = None,
+    blend_frames: int | None = None,
+) -> Motion:
+    """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``.
+
+    ``support`` gives, per foot, boolean masks over frames ``start..end`` (``{"left": mask, ...}``, the
+    seams included); None detects them (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo,
+    hi)`` of ``motion`` (default: the gap and one second around it), which hold the new frames: the sources'
+    feet carried through the blend. Each interval of a mask pins the foot (ankle position and world
+    orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
+    source without a jump, else the median of its positions and the mean of its orientations over the
+    interval (:func:`segue.footskate.pin_targets`).
+
+    Detected intervals are adjusted so that a plant never fights the sources: one reaching a seam where the
+    source's foot moves (faster than :data:`SEAM_REST_SPEED`, a toe-off right at the seam) ends
+    ``blend_frames`` before it, so the foot rejoins the source at the source's speed; one spanning the whole
+    gap with the seams' feet apart glides uniformly from one seam pose to the other if that is slower than
+    :data:`GLIDE_SPEED` or the gap is too short for a step (the least slide the fixed seams allow), else
+    splits in the middle (a step); and
+    a plant lets go where its pose lies farther from the hip than :data:`PLANT_REACH` of the leg's length
+    and than the unconstrained ankle (the foot steps rather than drag the body). A given interval is held as given; one spanning the whole
+    transition with the feet apart at its seams is an error.
+
+    The legs are solved by :func:`segue.footskate.plant_feet` (analytic limb IK with swivel continuity,
+    corrections fading in and out over ``blend_frames``, default :data:`segue.footskate.BLEND_SECONDS`). The
+    seams are planted at their own poses, so every correction fades to zero there, and a body shift the
+    solver needs is tapered to zero at the seams (the legs then solved again under it). Only frames strictly
+    inside the gap change; a warning names the frames where a given support foot stays out of reach.
+    """
+    body = body or _body_map(motion)
+    if body is None:
+        if support is not None:
+            raise ValueError("support feet need a body map (legs) of the skeleton")
+        return motion
+    scene = scene or infer_scene(motion, body)
+    window = motion[start : end + 1]
+    count = window.num_frames
+    blend_frames = max(1, int(round(BLEND_SECONDS * motion.fps))) if blend_frames is None else blend_frames
+    world_rot, world_pos = forward_kinematics(motion.skeleton, window.rotations, window.translations)
+    points = np.concatenate((world_pos, end_site_positions(motion.skeleton, world_rot, world_pos)), axis=1)
+    given = support is not None
+    if given:
+        masks = {foot: np.asarray(support.get(foot, np.zeros(count, dtype=bool)), dtype=bool) for foot in FEET}
+    else:
+        lo, hi = context if context is not None else (max(0, start - int(motion.fps)),
+                                                        min(motion.num_frames - 1, end + int(motion.fps)))
+        masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames)
+    glide = {}
+    for foot, leg in zip(FEET, body.legs):
+        if masks[foot].all():
+            apart = np.linalg.norm(points[0, leg.end] - points[-1, leg.end]) / scene.height
+            if given and apart > 1e-6:
+                raise ValueError(
+                    f"the {foot} foot cannot stay still over the whole transition: it stands "
+                    f"{apart * CM_PER_BODY_HEIGHT:.1f} cm (for a 1.7 m person) apart at the two seams"
+                )
+            room = count - 2 >= 3 * blend_frames  # a plant, a step and a plant
+            if not given and room and apart * motion.fps / (count - 1) > GLIDE_SPEED:
+                masks[foot] = _split_at_middle(masks[foot], blend_frames)
+            glide[foot] = not given and masks[foot].all()
+    contacts = Contacts(masks["left"], masks["left"], masks["right"], masks["right"])
+    targets = pin_targets(window, contacts, body, blend_frames)
+    s = np.arange(count) / (count - 1)
+    for foot, leg in zip(FEET, body.legs):
+        mask, goal = masks[foot], targets[foot]
+        positions = goal.positions.copy()
+        orientations = None if goal.orientations is None else goal.orientations.copy()
+        seam_poses = [(points[k, leg.end], None if orientations is None else world_rot[k, leg.end])
+                      for k in (0, count - 1)]
+        for first, stop in intervals(mask):
+            touching = [k for k, at in ((0, first == 0), (1, stop == count)) if at]
+            if glide.get(foot):
+                positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                if orientations is not None:
+                    orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
+            elif touching:
+                positions[first:stop] = seam_poses[touching[0]][0]
+                if orientations is not None:
+                    orientations[first:stop] = seam_poses[touching[0]][1]
+        planted = mask.copy()
+        for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
+            planted[seam] = True
+            positions[seam] = seam_poses[k][0]
+            if orientations is not None:
+                orientations[seam] = seam_poses[k][1]
+        if not given:
+            hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
+            length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+            reach = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
+            far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
+            far[[0, -1]] = False
+            planted &= ~far
+        targets[foot] = FootTargets(planted, positions, orientations)
+    result = plant_feet(window, body=body, targets=targets, blend_frames=blend_frames)
+    if np.abs(result.root_offset[[0, -1]]).max() > 1e-9 * scene.height:
+        frame = np.arange(count)
+        taper = smootherstep(np.minimum(frame, count - 1 - frame) / max(1, blend_frames))
+        shifted = _shift_body(window, body, result.root_offset * taper[:, None], world_rot)
+        result = plant_feet(shifted, body=body, targets=targets, blend_frames=blend_frames, move_root=False)
+    if given and result.unreachable[1:-1].any():
+        frames = np.flatnonzero(result.unreachable[1:-1].any(axis=1)) + start + 1
+        warnings.warn(f"a support foot is out of the leg's reach on {len(frames)} frame(s) from {frames[0]}: "
+                      "held as closely as the leg allows", stacklevel=3)
+    rotations = motion.rotations.copy()
+    translations = motion.translations.copy()
+    rotations[start + 1 : end] = result.motion.rotations[1:-1]
+    translations[start + 1 : end] = result.motion.translations[1:-1]
+    return motion.with_arrays(rotations, translations)
+
+
+def _detected_support(motion: Motion, start: int, end: int, lo: int, hi: int, body: BodyMap, scene: Scene,
+                      blend_frames: int) -> dict[str, np.ndarray]:
+    """Foot contact masks over frames ``start..end``, detected on frames ``lo..hi``; a plant reaching a seam
+    where the source's foot moves ends ``blend_frames`` before it (see :func:`plant_support`)."""
+    found = detect_contacts(motion[lo : hi + 1], body, scene)
+    masks = {foot: getattr(found, foot)[start - lo : end - lo + 1].copy() for foot in FEET}
+    outside = motion[[max(lo, start - 1), start, end, min(hi, end + 1)]]
+    for foot, speeds in _seam_foot_speeds(outside, body, scene).items():
+        if masks[foot][0] and speeds[0] > SEAM_REST_SPEED:
+            masks[foot][: blend_frames + 1] = False
+        if masks[foot][-1] and speeds[1] > SEAM_REST_SPEED:
+            masks[foot][-(blend_frames + 1) :] = False
+    return masks
+
+
+def _seam_foot_speeds(frames: Motion, body: BodyMap, scene: Scene) -> dict[str, tuple[float, float]]:
+    """Ankle ground speeds (body heights / s) of the source at the two seams, from four frames: the one before
+    seam A (or A itself), A, B and the one after B (or B itself)."""
+    positions = world_positions(frames, end_sites=True)
+    speeds = {}
+    for foot, leg in zip(FEET, body.legs):
+        ground = scene.ground(positions[:, leg.end])
+        steps = np.linalg.norm(ground[[1, 3]] - ground[[0, 2]], axis=-1) * frames.fps / scene.height
+        speeds[foot] = (float(steps[0]), float(steps[1]))
+    return speeds
+
+
+def _shift_body(motion: Motion, body: BodyMap, offset: np.ndarray, world_rot: np.ndarray) -> Motion:
+    """``motion`` with the body moved by world ``offset (F, 3)``, on the joint
+    :func:`segue.footskate.plant_feet` moves (in its parent's frame)."""
+    mover = _body_joint(motion, body)
+    if mover is None:
+        return motion
+    parent = motion.skeleton.parents[mover]
+    local = offset if parent < 0 else quat_rotate(quat_conj(world_rot[:, parent]), offset)
+    translations = motion.translations.copy()
+    translations[:, mover] += local
+    return motion.with_arrays(translations=translations)
