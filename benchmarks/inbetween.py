@@ -27,14 +27,14 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO / "src") not in sys.path:
     sys.path.insert(0, str(REPO / "src"))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from segue import read_bvh  # noqa: E402
-from segue.bodymap import find_body_map  # noqa: E402
-from segue.contacts import detect_contacts  # noqa: E402
-from segue.files import atomic_write  # noqa: E402
-from segue.metrics import CM_PER_BODY_HEIGHT, prepare, skate_steps  # noqa: E402
-from segue.scene import infer_scene  # noqa: E402
+from segue import read_bvh
+from segue.bodymap import find_body_map
+from segue.contacts import detect_contacts
+from segue.files import atomic_write
+from segue.metrics import CM_PER_BODY_HEIGHT, prepare, skate_steps
+from segue.scene import infer_scene
 
 lafan = importlib.import_module("segue.lafan")
 engine = importlib.import_module("segue.transition")
@@ -146,7 +146,8 @@ def evaluate(windows, scene) -> dict:
         contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
         own = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body, scene)
         results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own}
-        for table, future, names in (("task", 0, rows), ("future", FUTURE, ("interp",) + SEGUE_METHODS + (DEFAULT_ROW,))):
+        future_rows = ("interp", *SEGUE_METHODS, DEFAULT_ROW)
+        for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
                 predicted = predict(windows, scene, length, method, future=future)
                 results.setdefault((table, method), {})[length] = scores(windows, truth, stats, predicted, length,
@@ -181,7 +182,7 @@ def goal_line(name: str, results: dict, table: str) -> str:
               if not default[n][metric] < baseline[n][metric]]
     truth = results[("task", "truth")]
     skates = [f"{n}" for n in lafan.LENGTHS if default[n]["skate"] > truth[n]["skate"]]
-    verdict = (f"beats `interp` on L2Q and L2P at every length" if not misses
+    verdict = ("beats `interp` on L2Q and L2P at every length" if not misses
                else f"does **not** beat `interp` on {', '.join(misses)}")
     skate_verdict = ("foot skate no higher than the truth's at every length" if not skates
                      else f"foot skate **higher** than the truth's at length {', '.join(skates)}")

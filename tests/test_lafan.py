@@ -6,7 +6,6 @@ import numpy as np
 
 from segue import read_bvh
 from segue.data import bundled_path
-from segue.rotation import quat_rotate
 from segue.lafan import (
     at_protocol_rate,
     global_transforms,
@@ -17,6 +16,7 @@ from segue.lafan import (
     npss,
     position_stats,
 )
+from segue.rotation import quat_rotate
 from segue.transition import find_facing
 
 

@@ -108,7 +108,8 @@ def test_c1_methods_match_seam_velocities(method):
         d1, d2 = quat_to_rotvec(quat_mul(quat_conj(q0), q1)), quat_to_rotvec(quat_mul(quat_conj(q1), q2))
         angular = (1.5 * d1 - 0.5 * d2) * motion.fps * inward
         linear_error = np.linalg.norm(linear - velocity[seam]) / np.linalg.norm(velocity[seam])
-        angular_error = np.linalg.norm(angular - omega[seam], axis=-1).max() / np.linalg.norm(omega[seam], axis=-1).min()
+        angular_error = (np.linalg.norm(angular - omega[seam], axis=-1).max()
+                         / np.linalg.norm(omega[seam], axis=-1).min())
         if method in C1_METHODS:
             assert linear_error < 0.02 and angular_error < 0.02
         else:
@@ -387,8 +388,8 @@ def test_detected_support_reduces_skate_and_keeps_seams(first, second):
     assert np.array_equal(held.motion.rotations[: low + 1], free.motion.rotations[: low + 1])
     assert np.array_equal(held.motion.rotations[high:], free.motion.rotations[high:])
     # The planted feet join the seams without a jump: seam accelerations like the unconstrained ones'.
-    jumps = [np.linalg.norm(np.diff(world_positions(r.motion), 2, axis=0), axis=-1).max(axis=1)[[low - 1, low, high - 1]]
-             for r in (free, held)]
+    jumps = [np.linalg.norm(np.diff(world_positions(r.motion), 2, axis=0), axis=-1).max(axis=1)
+             [[low - 1, low, high - 1]] for r in (free, held)]
     typical = np.percentile(np.linalg.norm(np.diff(world_positions(free.motion), 2, axis=0), axis=-1).max(axis=1), 99)
     assert np.all(jumps[1] <= np.maximum(1.5 * jumps[0], typical))
 

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Callable, Iterator, Optional
 
 import typer
-from typer.core import TyperCommand
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+from typer.core import TyperCommand
 
 from . import __version__
 from .bodymap import BodyMapError, find_body_map
@@ -416,7 +416,8 @@ def transition(
     output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never an input)."),
     from_frame: Optional[int] = typer.Option(None, "--from", help="Last frame of A kept (searched if left out)."),
     to_frame: Optional[int] = typer.Option(None, "--to", help="First frame of B kept (searched if left out)."),
-    length: Optional[int] = typer.Option(None, "--length", help="New frames between them (from the root speeds if left out)."),
+    length: Optional[int] = typer.Option(
+        None, "--length", help="New frames between them (from the root speeds if left out)."),
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
     support: Optional[str] = typer.Option(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
@@ -430,7 +431,7 @@ def transition(
     cut = result.cut
     console.print(f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
     if cut.reason != "given":
-        console.print(f"why: {cut.reason}")
+        console.print(f"why: {cut.reason}", soft_wrap=True)
     console.print(f"wrote {output}: {result.motion.num_frames} frames at {result.motion.fps:.6g} fps, "
                   f"new frames {result.generated.start}-{result.generated.stop - 1}")
 

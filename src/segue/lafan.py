@@ -26,8 +26,8 @@ The protocol as LaFAN1's public benchmark code defines it (``ubisoft-laforge-ani
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 

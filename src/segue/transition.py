@@ -42,9 +42,9 @@ L2Q and L2P than ``interp`` at every length on every data set, whether it sees o
 the frames after it; ``hermite`` is better on the shortest gaps but its whole-gap tangents overshoot on long
 ones (L2P at 45 frames 30 % to twice as bad as ``interp``), and ``crossfade`` can only extrapolate where the
 gap may not be read. Of the blend times tried, 0.5 s loses to ``interp`` on LaFAN1's L2Q at 15 to 45 frames
-and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend. Holding the support feet costs a little L2Q (the legs differ from the
-interpolated ones) and removes most foot skate; the evaluation states where the default with its feet held
-still misses the goal.
+and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend. Holding the support feet costs a
+little L2Q (the legs differ from the interpolated ones) and removes most foot skate; the evaluation states
+where the default with its feet held still misses the goal.
 
 Support feet (the paper's spacetime constraints)
 -------------------------------------------------
@@ -86,9 +86,10 @@ gap. Frames outside gaps keep their values exactly; both ends stay where they ar
 
 from __future__ import annotations
 
+import itertools
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -233,7 +234,7 @@ def check_gaps(gaps: Sequence[tuple[int, int]], count: int) -> list[tuple[int, i
     if not checked:
         raise ValueError("no gaps given")
     checked.sort()
-    for (a0, b0), (a1, b1) in zip(checked, checked[1:]):
+    for (a0, b0), (a1, b1) in itertools.pairwise(checked):
         if a1 < b0:
             raise ValueError(f"gaps ({a0}, {b0}) and ({a1}, {b1}) overlap")
     return checked
@@ -640,7 +641,7 @@ class Cut:
 
 
 def _window_offsets(fps: float) -> np.ndarray:
-    half = max(1, int(round(CUT_WINDOW_S * fps)))
+    half = max(1, round(CUT_WINDOW_S * fps))
     return np.unique(np.round(np.linspace(-half, half, CUT_WINDOW_SAMPLES)).astype(int))
 
 
@@ -730,9 +731,9 @@ def find_cut(
         keep = k + n + 1 <= count_b - 1
         return i[keep], k[keep], n[keep], cost[keep]
 
-    step = max(1, int(round(CUT_GRID_S * fps)))
+    step = max(1, round(CUT_GRID_S * fps))
     rows = np.array([from_frame]) if from_frame is not None else np.arange(0, a.num_frames, step)
-    i, k, n, cost = evaluate(rows, np.arange(0, count_b, step))
+    i, k, _, cost = evaluate(rows, np.arange(0, count_b, step))
     if not len(i):
         if to_frame is not None:
             raise ValueError(
@@ -867,11 +868,11 @@ def transition(
     facing = find_facing(a)
     if from_frame is None or to_frame is None or length is None:
         on_rate = b if _same_rate(b.fps, a.fps) else resample(b, a.fps)
-        to_on_rate = None if to_frame is None else int(round(to_frame * a.fps / b.fps))
+        to_on_rate = None if to_frame is None else round(to_frame * a.fps / b.fps)
         if to_on_rate is not None:
             to_on_rate = min(to_on_rate, on_rate.num_frames - 1)
         cut = find_cut(a, on_rate, from_frame, to_on_rate, length, facing=facing)
-        to_frame = to_frame if to_frame is not None else min(b.num_frames - 1, int(round(cut.to_frame * b.fps / a.fps)))
+        to_frame = to_frame if to_frame is not None else min(b.num_frames - 1, round(cut.to_frame * b.fps / a.fps))
         cut = Cut(cut.from_frame, to_frame, cut.length, cut.cost, cut.reason)
     else:
         cut = Cut(from_frame, to_frame, length, None, "given")
@@ -906,7 +907,7 @@ def transition(
         end = start + count + 1
         masks = None if support is None else _support_masks(
             support, 0, count + 1, f"the transition has frames 0 (the last of A) to {count + 1} (the first of B)")
-        margin = int(round(a.fps))
+        margin = round(a.fps)
         motion = plant_support(motion, start, end, masks, context=(max(0, start - margin),
                                                                    min(motion.num_frames - 1, end + margin)),
                                scene=facing.scene)
@@ -992,10 +993,10 @@ def plant_support(
     ``blend_frames`` before it, so the foot rejoins the source at the source's speed; one spanning the whole
     gap with the seams' feet apart glides uniformly from one seam pose to the other if that is slower than
     :data:`GLIDE_SPEED` or the gap is too short for a step (the least slide the fixed seams allow), else
-    splits in the middle (a step); and
-    a plant lets go where its pose lies farther from the hip than :data:`PLANT_REACH` of the leg's length
-    and than the unconstrained ankle (the foot steps rather than drag the body). A given interval is held as given; one spanning the whole
-    transition with the feet apart at its seams is an error.
+    splits in the middle (a step); and a plant lets go where its pose lies farther from the hip than
+    :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle (the foot steps rather than drag
+    the body). A given interval is held as given; one spanning the whole transition with the feet apart at
+    its seams is an error.
 
     The legs are solved by :func:`segue.footskate.plant_feet` (analytic limb IK with swivel continuity,
     corrections fading in and out over ``blend_frames``, default :data:`segue.footskate.BLEND_SECONDS`). The
@@ -1011,7 +1012,7 @@ def plant_support(
     scene = scene or infer_scene(motion, body)
     window = motion[start : end + 1]
     count = window.num_frames
-    blend_frames = max(1, int(round(BLEND_SECONDS * motion.fps))) if blend_frames is None else blend_frames
+    blend_frames = max(1, round(BLEND_SECONDS * motion.fps)) if blend_frames is None else blend_frames
     world_rot, world_pos = forward_kinematics(motion.skeleton, window.rotations, window.translations)
     points = np.concatenate((world_pos, end_site_positions(motion.skeleton, world_rot, world_pos)), axis=1)
     given = support is not None
