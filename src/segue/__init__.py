@@ -9,6 +9,7 @@ from .kinematics import fk, forward_kinematics, world_positions
 from .metrics import measure
 from .motion import Motion, concatenate, resample
 from .skeleton import Skeleton
+from .transition import TransitionResult, inbetween, transition
 
 __version__ = "0.1.0"
 
@@ -22,11 +23,13 @@ __all__ = [
     "LimbChain",
     "Motion",
     "Skeleton",
+    "TransitionResult",
     "balance",
     "cleanup",
     "concatenate",
     "detect_contacts",
     "fk",
+    "inbetween",
     "forward_kinematics",
     "limb_chain",
     "measure",
@@ -34,6 +37,7 @@ __all__ = [
     "read_bvh",
     "read_contacts",
     "resample",
+    "transition",
     "solve_limb",
     "world_positions",
     "write_bvh",
