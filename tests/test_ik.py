@@ -213,17 +213,12 @@ def test_source_targets_give_back_the_source(name):
         chain = limb_chain(motion.skeleton, limb, motion)
         end = chain.end_joint
         result = solve_limb(motion, chain, points[:, limb.end], None if end is None else rot[:, end])
-        # Kept exactly: every frame but those straighter than the hard margin allows (pulled back by at most
-        # 1e-6 of the reach) and those bending backwards (mirrored to the anatomical side, tested apart).
-        kept = ~result.unreachable & ~bends_backwards(motion, chain, rot, points)
-        assert kept.mean() > 0.75, limb_name
+        # Kept exactly on every frame: straight limbs (straighter than the hard margin) and knees bending
+        # backwards included.
+        assert not result.unreachable.any(), limb_name
         _, new_points = world(result.motion)
         scale = sum(segment_lengths(points, limb)).max()
-        assert np.abs(new_points[kept] - points[kept]).max() <= 1e-9 * scale, limb_name
-        assert (
-            np.abs(new_points[result.unreachable, limb.end] - points[result.unreachable, limb.end]).max(initial=0)
-            <= 1e-6 * scale
-        )
+        assert np.abs(new_points - points).max() <= 1e-9 * scale, limb_name
         assert np.abs(wrapped(result.swivel - swivel_angle(motion, chain))).max() <= 1e-9
 
 
@@ -232,7 +227,7 @@ def test_wished_swivel_turns_the_limb_about_its_axis(name):
     """Asking the source swivel plus Δ turns the source limb rigidly by Δ about the hip → target axis."""
     motion = load(name)
     body = find_body_map(motion.skeleton)
-    rot, points = world(motion)
+    _, points = world(motion)
     frames = np.arange(motion.num_frames)
     delta = 0.6 * np.sin(frames / 20.0) + 0.2
     for limb_name in ("left_leg", "right_arm"):
@@ -240,8 +235,7 @@ def test_wished_swivel_turns_the_limb_about_its_axis(name):
         chain = limb_chain(motion.skeleton, limb, motion)
         target = points[:, limb.end]
         result = solve_limb(motion, chain, target, swivel=swivel_angle(motion, chain) + delta)
-        kept = ~result.unreachable & ~bends_backwards(motion, chain, rot, points)
-        assert kept.mean() > 0.75
+        assert not result.unreachable.any()  # every frame, straight and backward-bending knees included
         axis = target - points[:, limb.upper]
         axis /= np.linalg.norm(axis, axis=1, keepdims=True)
         expected = points[:, limb.upper] + Rotation.from_rotvec(axis * delta[:, None]).apply(
@@ -249,28 +243,80 @@ def test_wished_swivel_turns_the_limb_about_its_axis(name):
         )
         _, new_points = world(result.motion)
         scale = sum(segment_lengths(points, limb)).max()
-        assert np.abs(new_points[kept, limb.middle] - expected[kept]).max() <= 1e-9 * scale
-        assert np.abs(wrapped(result.swivel - swivel_angle(motion, chain) - delta)[kept]).max() <= 1e-9
+        assert np.abs(new_points[:, limb.middle] - expected).max() <= 1e-9 * scale
+        assert np.abs(wrapped(result.swivel - swivel_angle(motion, chain) - delta)).max() <= 1e-9
 
 
-def test_knees_bending_backwards_are_mirrored_to_the_anatomical_side():
-    """The flexion root is always the one bending towards the hinge's side (θ >= 0): a source knee bent
-    backwards by a few degrees comes out bent forwards by as much, the end still on its target."""
+def test_knees_bending_backwards_keep_their_side_for_the_source_targets():
+    """A source knee bent backwards by a few degrees (walk60's stance knees against the estimated hinge) stays
+    as it is when its end is asked to stay where it is: also when only some frames are solved."""
     motion = load("games105__walk60.bvh")
     rot, points = world(motion)
     for limb in find_body_map(motion.skeleton).legs:
         chain = limb_chain(motion.skeleton, limb, motion)
         backwards = bends_backwards(motion, chain, rot, points)
         assert backwards.any()
-        result = solve_limb(motion, chain, points[:, limb.end])
+        scale = sum(segment_lengths(points, limb)).max()
+        for frames in (None, np.flatnonzero(backwards)[::2], np.flatnonzero(backwards)[3:-3]):
+            result = solve_limb(motion, chain, points[:, limb.end], rot[:, limb.end], frames=frames)
+            _, new_points = world(result.motion)
+            assert not result.unreachable.any()
+            assert np.abs(new_points - points).max() <= 1e-9 * scale
+
+
+def test_knees_bending_backwards_turn_forwards_when_the_target_needs_more_bend():
+    """Targets 10 % nearer the hip need far more bend than the source's few degrees backwards: every knee
+    bends the anatomical way, with the same interior angle on either side, the ends on their targets, and
+    the knee moves per frame about as much as in the source."""
+    motion = load("games105__walk60.bvh")
+    rot, points = world(motion)
+    for limb in find_body_map(motion.skeleton).legs:
+        chain = limb_chain(motion.skeleton, limb, motion)
+        backwards = bends_backwards(motion, chain, rot, points)
+        targets = points[:, limb.upper] + 0.9 * (points[:, limb.end] - points[:, limb.upper])
+        result = solve_limb(motion, chain, targets)
         new_rot, new_points = world(result.motion)
         assert not bends_backwards(motion, chain, new_rot, new_points).any()
         scale = sum(segment_lengths(points, limb)).max()
-        reached = ~result.unreachable
-        assert np.abs(new_points[reached, limb.end] - points[reached, limb.end]).max() <= 1e-9 * scale
-        # The same interior knee angle, on the other side.
-        mirrored = backwards & reached
-        assert np.abs(knee_angle(new_points, limb)[mirrored] - knee_angle(points, limb)[mirrored]).max() <= 1e-6
+        assert np.abs(new_points[:, limb.end] - targets).max() <= 1e-9 * scale
+        source_step = largest_step(motion.rotations[:, limb.middle])
+        assert largest_step(result.motion.rotations[:, limb.middle]) <= 2.0 * source_step + 0.05
+        # The source's backward frames, solved alone for their source targets, would keep their side.
+        kept = solve_limb(motion, chain, points[:, limb.end], frames=backwards)
+        assert bends_backwards(motion, chain, *world(kept.motion))[backwards].all()
+
+
+def test_a_backward_knee_solved_on_some_frames_joins_its_neighbours():
+    """Frames solved inside a span where the source knee bends backwards, for targets a few millimetres off
+    the source's: the knee keeps its side, so it joins the unsolved frames around without a jump (turning it
+    forwards would jump by twice its backward bend at both ends)."""
+    motion = load("games105__walk60.bvh")
+    rot, points = world(motion)
+    limb = find_body_map(motion.skeleton).left_leg
+    chain = limb_chain(motion.skeleton, limb, motion)
+    backwards = bends_backwards(motion, chain, rot, points)
+    run = max(
+        (np.flatnonzero(np.diff(np.concatenate(([0], backwards.view(np.int8), [0]))) != 0).reshape(-1, 2)),
+        key=lambda span: span[1] - span[0],
+    )
+    frames = np.arange(run[0] + 1, run[1] - 1)
+    assert len(frames) >= 4
+    scale = sum(segment_lengths(points, limb)).max()
+    # 0.1 mm nearer the hip and to a side (for a 1 m leg): a little more bend.
+    leg = points[:, limb.end] - points[:, limb.upper]
+    side = np.cross(leg, [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    targets = points[:, limb.upper] + 0.9999 * leg + 1e-4 * scale * side
+    result = solve_limb(motion, chain, targets, rot[:, limb.end], frames=frames)
+    new_rot, new_points = world(result.motion)
+    assert bends_backwards(motion, chain, new_rot, new_points)[frames].all()
+    assert np.abs(new_points[frames, limb.end] - targets[frames]).max() <= 1e-9 * scale
+    steps = rotation_angle(result.motion.rotations[:-1, limb.middle], result.motion.rotations[1:, limb.middle])
+    source_steps = rotation_angle(motion.rotations[:-1, limb.middle], motion.rotations[1:, limb.middle])
+    bend = np.pi - knee_angle(points, limb)  # the source's backward bend
+    for seam in (frames[0] - 1, frames[-1]):
+        assert bend[seam] > np.radians(1.0)  # turning the knee forwards would jump by about twice this
+        assert steps[seam] <= source_steps[seam] + 0.5 * bend[seam]
 
 
 def knee_angle(points: np.ndarray, limb: Limb) -> np.ndarray:

@@ -10,10 +10,18 @@ Goswami, Badler 2000), vectorised over frames:
    The knee's local rotation becomes ``R(h, δ) · q_knee``: only the flexion about ``h`` changes, the rest of
    the joint's rotation is kept. With ``a`` the thigh vector and ``c`` the shin vector (both in the upper
    joint's frame), ``|a + R(h, δ) c|² = |a|² + |c|² + 2K + 2ρ cos(δ − δ0)`` (the paper's ``a cos θ4 + b sin θ4
-   = c``, eq. 4), so the distance hip → target fixes ``θ = δ − δ0 ∈ [0, π]``, the flexion from the straightest
-   pose; ``θ >= 0`` (bending towards the side ``h`` says the limb bends to in the data) is the anatomical root.
-   A source frame whose knee bends backwards by a few degrees comes out bent forwards by as much: no continuous
-   choice could keep the backward side (the sign of θ can change only at full extension).
+   = c``, eq. 4), so the distance hip → target fixes ``|θ|``, ``θ = δ − δ0`` the flexion from the straightest
+   pose; ``θ > 0`` (bending towards the side ``h`` says the limb bends to in the data) is the anatomical root.
+   **Which side** (:func:`_flexion_sides`): a source knee that bends backwards by a few degrees (``θ_s < 0``:
+   a hyperextended stance knee, or a hinge estimate off by a little) keeps its side where it can, so a target
+   at the source's own end position gives back the source exactly and a target near it changes the knee
+   little. The sign of θ can change continuously only at full extension, so the side is chosen per *backward
+   span* (a maximal run of frames where the source bends backwards): the solved frames of a span keep the
+   backward side if none of them would bend backwards more than ``BACKWARD_SLACK`` beyond the source's own
+   bend, and if that joins the frames around the span (the source's, or solved ones on the anatomical side)
+   with no larger jump than turning the span to the anatomical side would: the sum over the frame steps
+   touching the span of ``|Δθ − Δθ_s|``, the step's departure from the source's. Otherwise they bend
+   forwards by ``|θ|`` (the anatomical root).
 2. **Swivel.** The limb axis is ``n = t / |t|`` (``t`` the target relative to the hip, in the frame of the hip's
    parent). The knee circle (eq. 5–7) is parameterised by the swivel angle ``φ`` of the limb's *bend direction*
    ``n × h`` about ``n``, measured from a reference ``u ⟂ n`` (``φ = 0``) towards ``v = n × u``. For a true hinge
@@ -55,8 +63,9 @@ than ``(1 − m − s)·reach`` (``m = reach_margin``, ``s = softness``) and far
 hip–end distance is pulled back along the limb axis by an exponential soft limit that tends to
 ``(1 − m)·reach`` (C¹: as a target sweeps through full extension the knee slows down and straightens smoothly
 instead of stopping dead, the "pop" Kovar et al. 2002 avoid by stretching bones, which segue never does). The
-zone never starts nearer than the source's distance, so the source's own end positions (a straight stance
-leg) are met exactly, and beyond an already straight source limb the knee has little left to straighten. A
+zone never starts nearer than the source's distance, and the limit is never nearer than it either, so the
+source's own end positions (a straight stance leg, even one straighter than ``1 − m``) are met exactly, and
+beyond an already straight source limb the knee has little left to straighten. A
 target nearer the hip than the folded limb reaches is pushed out. Both are flagged ``unreachable`` (and
 ``reached`` says where the end went); every other target is met to rounding. A target at the hip keeps the
 current limb direction. NaN or infinite input raises ValueError naming the frame. No output is ever NaN.
@@ -107,6 +116,9 @@ from .rotation import (
 from .skeleton import Skeleton
 
 TWO_PI = 2.0 * np.pi
+#: how much farther than the source a knee that bends backwards there may bend backwards (radians, 5°); a
+#: target that asks for more turns the knee's span to the anatomical side (module docstring, *which side*).
+BACKWARD_SLACK = np.radians(5.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -906,15 +918,59 @@ def _reached_distance(distance, reach, fold, source, reach_margin: float, softne
     """The hip–end distance ``(N,)`` the limb is solved for, given the target's (module docstring).
 
     Beyond the start of the soft zone the distance follows ``soft + width·(1 − exp(−excess / width))``: C¹,
-    tending to the hard limit, so the knee slows down before full extension instead of stopping dead (the
-    pop). The zone starts no nearer than the source's own distance, so the source's end positions are met.
-    Targets inside the folded limb's reach are pushed out to it.
+    tending to the hard limit ``(1 − m)·reach``, so the knee slows down before full extension instead of
+    stopping dead (the pop). Neither the zone nor the limit starts nearer than the source's own distance, so
+    the source's end positions are met. Targets inside the folded limb's reach are pushed out to it.
     """
-    hard = (1.0 - reach_margin) * reach
+    hard = np.maximum((1.0 - reach_margin) * reach, np.minimum(source, reach))
     soft = np.maximum(hard - softness * reach, np.minimum(source, hard))
     width = np.maximum(hard - soft, 1e-12 * reach)  # a zone of no width is a hard stop
     pulled = np.where(distance > soft, soft - width * np.expm1(-np.maximum(distance - soft, 0.0) / width), distance)
     return np.maximum(pulled, np.minimum(fold + reach_margin * reach, soft))
+
+
+def _flexion_parts(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per frame ``(N,)``: ``base``, ``ρ cos δ0`` and ``ρ sin δ0`` of ``|thigh + R(h, δ) shin|² = base +
+    2ρ cos(δ − δ0)`` (paper eq. 4; ``δ`` turns the middle joint about the hinge from the source's rotation)."""
+    hinge_upper = quat_rotate(pose.upper_to_middle, hinge)
+    thigh, shin = pose.thigh, pose.shin_in_upper()
+    along = _dot(shin, hinge_upper)
+    cos_part = _dot(thigh, shin - along[:, None] * hinge_upper)
+    sin_part = _dot(thigh, np.cross(hinge_upper, shin))
+    base = _dot(thigh, thigh) + _dot(shin, shin) + 2.0 * _dot(thigh, hinge_upper) * along
+    return base, cos_part, sin_part
+
+
+def _source_flexion(pose: _LimbPose, hinge: np.ndarray) -> np.ndarray:
+    """The source's signed flexion ``θ_s = −δ0`` ``(F,)`` (radians): positive bends the anatomical way."""
+    _, cos_part, sin_part = _flexion_parts(pose, hinge)
+    return -np.arctan2(sin_part, cos_part)
+
+
+def _flexion_sides(source: np.ndarray, index: np.ndarray, flex: np.ndarray) -> np.ndarray:
+    """The signed flexion ``(N,)`` of the solved frames ``index`` from its size ``flex (N,)``, given the source's
+    signed flexion ``(F,)`` on every frame (module docstring, *which side*)."""
+    backward = source < 0.0
+    if not backward[index].any():
+        return flex
+    # Spans: maximal runs of backward frames, labelled 1, 2, … (0 off every span).
+    starts = backward & ~np.concatenate(([False], backward[:-1]))
+    label = np.where(backward, np.cumsum(starts), 0)
+    spans = int(label.max()) + 1
+    forward = source.copy()
+    forward[index] = flex
+    kept = forward.copy()
+    in_span = backward[index]
+    kept[index[in_span]] = -flex[in_span]
+    # A frame step belongs to the span of either of its frames (two different spans never touch).
+    step_label = np.maximum(label[:-1], label[1:])
+    source_step = np.diff(source)
+    cost_forward = np.bincount(step_label, np.abs(np.diff(forward) - source_step), minlength=spans)
+    cost_kept = np.bincount(step_label, np.abs(np.diff(kept) - source_step), minlength=spans)
+    too_far = np.bincount(label[index], flex > -source[index] + BACKWARD_SLACK, minlength=spans) > 0
+    keep = (cost_kept <= cost_forward) & ~too_far
+    keep[0] = False
+    return np.where(keep[label[index]], -flex, flex)
 
 
 def _same_sign(q: np.ndarray, like: np.ndarray) -> np.ndarray:
@@ -984,23 +1040,20 @@ def solve_limb(
         return IKResult(motion.with_arrays(rotations=rotations), swivel_used, unreachable, violated, reached)
     pose = everywhere.take(index)
 
-    # Flexion: |thigh + R(h, δ) shin|² = base + 2ρ cos(δ − δ0) (paper eq. 4); θ = δ − δ0 >= 0 bends the limb.
-    hinge_upper = quat_rotate(pose.upper_to_middle, hinge)
-    thigh, shin = pose.thigh, pose.shin_in_upper()
-    along = _dot(shin, hinge_upper)
-    cos_part = _dot(thigh, shin - along[:, None] * hinge_upper)
-    sin_part = _dot(thigh, np.cross(hinge_upper, shin))
+    # Flexion: |thigh + R(h, δ) shin|² = base + 2ρ cos(δ − δ0) (paper eq. 4); θ = δ − δ0 > 0 bends the limb.
+    thigh, hinge_upper = pose.thigh, quat_rotate(pose.upper_to_middle, hinge)
+    base, cos_part, sin_part = _flexion_parts(pose, hinge)
     rho = np.hypot(cos_part, sin_part)
-    base = _dot(thigh, thigh) + _dot(shin, shin) + 2.0 * _dot(thigh, hinge_upper) * along
     reach = np.sqrt(base + 2.0 * rho)
     fold = np.sqrt(np.maximum(base - 2.0 * rho, 0.0))
 
     # Reach: far targets pulled back, near ones pushed out, along the limb axis.
     offset = quat_rotate(quat_conj(pose.parent_rot), targets[index] - pose.upper_pos)
     distance = np.linalg.norm(offset, axis=-1)
-    length = _reached_distance(distance, reach, fold, np.linalg.norm(thigh + shin, axis=-1), reach_margin, softness)
+    length = _reached_distance(distance, reach, fold, np.linalg.norm(thigh + pose.shin_in_upper(), axis=-1), reach_margin, softness)
     unreachable[index] = np.abs(length - distance) > 1e-10 * reach
     flex = np.arccos(np.clip((length**2 - base) / np.maximum(2.0 * rho, 1e-300), -1.0, 1.0))
+    flex = _flexion_sides(_source_flexion(everywhere, hinge), index, flex)
     middle_new = quat_mul(quat_from_axis_angle(hinge, np.arctan2(sin_part, cos_part) + flex), pose.middle_rot)
 
     # Swivel: every hip rotation putting the end on the axis n is R(n, φ) · (the one at φ = 0).
