@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -13,7 +14,6 @@ from segue import read_bvh
 from segue.balance import (
     FOOT_WIDTH,
     MAX_FOOT_SLIDE,
-    PLANT_TOLERANCE,
     BalanceWarning,
     BalanceWeights,
     SupportPoint,
@@ -32,6 +32,7 @@ from segue.balance import (
     zmp,
 )
 from segue.com import motion_com
+from segue.contacts import detect_contacts
 from segue.data import bundled_path
 from segue.displacement import rotation_offsets
 from segue.kinematics import euler_angles, fk, world_positions
@@ -352,9 +353,9 @@ def test_balancing_a_window_of_a_real_clip():
         near = slice(seam - 4, seam + 3)
         assert np.allclose(curvature_after[near], curvature_before[near], atol=1e-4 * height)
     assert curvature_after.max() <= 0.005 * height
-    # The supporting feet are back where they were (the leg IK) to about PLANT_TOLERANCE for the left foot,
-    # which supports throughout, and within MAX_FOOT_SLIDE for the right one.
-    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1.5 * PLANT_TOLERANCE), (model.body_map.right_leg, [2, 3], MAX_FOOT_SLIDE)):
+    # The supporting feet are back where they were (the leg IK): exactly for the left foot, which supports
+    # throughout, and within MAX_FOOT_SLIDE for the right one.
+    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1e-9), (model.body_map.right_leg, [2, 3], MAX_FOOT_SLIDE)):
         planted = contacts[:, columns].any(axis=1) & (np.arange(motion.num_frames) > start) & (np.arange(motion.num_frames) < stop)
         for point in (leg.end, leg.tip):
             assert np.linalg.norm(after[planted, point] - before[planted, point], axis=-1).max() <= exact * height
@@ -469,7 +470,7 @@ def test_planting_puts_moved_support_feet_back_exactly():
     lowered[:, model.dofs.translation_joint] -= 0.03 * height * bump[:, None] * model.scene.up
     moved = source.with_arrays(translations=lowered)
     contacts = np.ones((source.num_frames, 4), dtype=bool)
-    planted = plant_support_feet(source, moved, contacts, model.body_map, height, 30, 110)
+    planted = plant_support_feet(source, moved, contacts, model.body_map, 30, 110)
     before, after = world_positions(source, end_sites=True), world_positions(planted, end_sites=True)
     displaced = world_positions(moved, end_sites=True)
     for leg in model.body_map.legs:
@@ -484,3 +485,24 @@ def test_planting_puts_moved_support_feet_back_exactly():
     # The body stays lowered: only the legs changed.
     pelvis = model.body_map.pelvis
     assert np.allclose(after[:, pelvis], world_positions(moved)[:, pelvis])
+
+
+def test_nothing_to_correct_changes_nothing():
+    """Support feet already where they were: planting them changes no leg (the pops balance used to make on
+    straight stance legs). A balanced clip, with key frames named by the user, is given back as it was."""
+    for source in (idle(), read_bvh(bundled_path("games105__walk60"))):
+        model = balance_model(source)
+        contacts = detect_contacts(source, model.body_map, model.scene).array
+        planted = plant_support_feet(source, source, contacts, model.body_map, 0, source.num_frames - 1, (False, False))
+        change = np.abs(world_positions(planted, end_sites=True) - world_positions(source, end_sites=True)).max()
+        assert change <= 1e-9 * model.scene.height
+        assert np.array_equal(planted.translations, source.translations)
+    motion = idle()
+    contacts = np.ones((motion.num_frames, 4), dtype=bool)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BalanceWarning)
+        report = balance_window(motion, contacts, key_frames=[50, 100, 150])
+    assert [r.reason for r in report.results] == ["already balanced"] * 3
+    assert report.displacement is None
+    assert np.array_equal(report.motion.rotations, motion.rotations)
+    assert np.array_equal(report.motion.translations, motion.translations)

@@ -10,10 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from segue import Motion, read_bvh
-from segue.bodymap import LIMBS, BodyMapError, find_body_map, find_by_geometry, point_name, split_name
+from segue.bodymap import LIMBS, BodyMapError, body_root, find_body_map, find_by_geometry, point_name, split_name
 from segue.data import bundled_path
+from segue.kinematics import fk
 from segue.skeleton import Skeleton
 
 from .conftest import SHARED, corpus_params, shared
@@ -164,6 +166,42 @@ def test_body_map_of_every_shared_skeleton(path):
     skeleton = motion.skeleton
     assert list(body.spine) == skeleton.chain(body.pelvis, body.chest)[1:]
     assert list(body.neck) == skeleton.chain(body.chest, body.head)[1:-1]
+
+
+#: the body root of some rigs: Bandai's joint_Root stays at the origin above Hips, iClone's hip has no
+#: position channels below RL_BoneRoot.
+BODY_ROOTS = {"bandai__": "Hips", "iclone-cmu__": "RL_BoneRoot", "cmu-cgspeed__": "Hips", "games105__": "RootJoint"}
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_body_root_carries_the_body_on_every_shared_skeleton(path):
+    name = path.relative_to(SHARED).as_posix()
+    if name in NOT_BODIES:
+        pytest.skip("not a human body")
+    motion = load(path)
+    skeleton = motion.skeleton
+    body = find_body_map(motion)
+    root = body_root(skeleton, body)
+    expected = next((joint for prefix, joint in BODY_ROOTS.items() if name.startswith(prefix)), None)
+    if expected is not None:
+        assert skeleton.names[root] == expected
+    # On the way from the root to the pelvis, with three position channels, none nearer the pelvis.
+    path_down = skeleton.chain(int(skeleton.roots[0]), body.pelvis)
+    assert root in path_down and len(skeleton.position_axes(root)) == 3
+    assert all(len(skeleton.position_axes(j)) < 3 for j in path_down[path_down.index(root) + 1 :])
+    # Independent check: a world offset put on it (in its parent's frame) moves the pelvis, the ankles, the
+    # wrists and the head by that offset, and no joint above it.
+    pose = motion[:3]
+    world_rot, world_pos = fk(pose)
+    offset = np.array([0.1, -0.2, 0.3]) * np.ptp(world_pos[0], axis=0).max()
+    parent = skeleton.parents[root]
+    translations = pose.translations.copy()
+    translations[:, root] += offset if parent < 0 else Rotation.from_quat(world_rot[:, parent], scalar_first=True).inv().apply(offset)
+    moved = fk(pose.with_arrays(translations=translations))[1]
+    joints = [body.pelvis, body.head] + [limb.end for limb in body.legs + body.arms if limb.end < skeleton.num_joints]
+    assert np.allclose(moved[:, joints] - world_pos[:, joints], offset, atol=1e-9 * np.abs(world_pos).max())
+    above = path_down[: path_down.index(root)]
+    assert np.array_equal(moved[:, above], world_pos[:, above])
 
 
 def test_mixamo_prefix_is_any_namespace():

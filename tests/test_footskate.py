@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 
 import segue
 from segue import read_bvh, world_positions
-from segue.bodymap import find_body_map
+from segue.balance import balance_model
+from segue.bodymap import body_root, find_body_map
 from segue.cli import app
 from segue.contacts import Contacts, detect_contacts, write_contacts
 from segue.footskate import (
@@ -140,6 +141,50 @@ def test_user_targets_are_met_and_frames_far_away_are_kept():
     assert np.array_equal(result.motion.rotations[:, others], motion.rotations[:, others])
     moved = np.flatnonzero(np.any(result.motion.translations != motion.translations, axis=(0, 2)))
     assert set(moved) <= {int(motion.skeleton.roots[0])}
+
+
+def test_the_body_moves_on_its_body_root():
+    """On Bandai the translation goes to Hips (joint_Root stays at the origin), the joint balance and
+    transitions move too (segue.bodymap.body_root)."""
+    motion, body, scene = load("bandai__dataset-1_walk_normal_001.bvh")
+    leg = body.left_leg
+    positions, _ = ankle_pose(motion, leg)
+    planted = np.zeros(motion.num_frames, dtype=bool)
+    planted[40:60] = True
+    # Out of reach: the left foot held half a body height below its place.
+    goal = np.where(planted[:, None], positions - 0.5 * scene.height * scene.up, 0.0)
+    nothing = FootTargets(np.zeros(motion.num_frames, dtype=bool), np.zeros((motion.num_frames, 3)))
+    result = plant_feet(motion, body=body, targets={"left": FootTargets(planted, goal), "right": nothing})
+    assert np.abs(result.root_offset).max() > 0.1 * scene.height
+    moved = np.flatnonzero(np.any(result.motion.translations != motion.translations, axis=(0, 2)))
+    assert [motion.skeleton.names[j] for j in moved] == ["Hips"] == [motion.skeleton.names[body_root(motion.skeleton, body)]]
+    assert balance_model(motion, body, scene).dofs.translation_joint == body_root(motion.skeleton, body)
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["games105__walk60.bvh", "bandai__dataset-1_bow_normal_001.bvh", "cmu-cgspeed__01_01.bvh", "games105__idle.bvh"],
+)
+def test_goals_where_the_feet_already_are_change_nothing(name):
+    """Nothing to correct, nothing changed: straight stance legs, knees bending backwards against the hinge
+    and all, with or without moving the root; and a second cleanup leaves the first one's result as it is."""
+    motion, body, scene = load(name)
+    contacts = detect_contacts(motion, body, scene)
+    world_rot, _ = fk(motion)
+    points = world_positions(motion, end_sites=True)
+    targets = {
+        foot: FootTargets(contacts.point(f"{foot}_heel") | contacts.point(f"{foot}_toe"), points[:, leg.end], world_rot[:, leg.end])
+        for foot, leg in zip(("left", "right"), body.legs)
+    }
+    for move_root in (True, False):
+        result = plant_feet(motion, body=body, targets=targets, move_root=move_root)
+        assert result.solved.any() and not result.unreachable.any()
+        assert not result.root_offset.any()
+        assert np.abs(world_positions(result.motion, end_sites=True) - points).max() <= 1e-9 * scene.height
+        assert np.array_equal(result.motion.translations, motion.translations)
+    once = segue.cleanup(motion, contacts, body=body, scene=scene)
+    twice = segue.cleanup(once, contacts, body=body, scene=scene)
+    assert np.abs(world_positions(twice, end_sites=True) - world_positions(once, end_sites=True)).max() <= 1e-9 * scene.height
 
 
 def test_pins_hold_one_pose_over_the_flat_frames():

@@ -28,8 +28,8 @@ gradient projection) and the analytic gradient (COM and point Jacobians of :mod:
 * ``'distance'`` (default), ``max(0, sd(P) + margin)²``: the squared distance of P outside the polygon shrunk
   by a safety margin, zero safely inside, so a pose that is balanced stays as it is.
 
-The free variables are the root translation and orientation (the translation joint's position channels and
-the pelvis's rotation channels), the spine and the legs, optionally the arms. They are the **Euler angles of
+The free variables are the root translation and orientation (the position channels of the body root,
+:func:`segue.bodymap.body_root`, and the pelvis's rotation channels), the spine and the legs, optionally the arms. They are the **Euler angles of
 each joint's own channels**, in the channel order: the joint limits (per channel Euler ranges, as
 :class:`segue.ik.JointLimits` states them) are then plain box bounds, which L-BFGS-B handles exactly, and each
 channel is one of the paper's 1-DOF joints (eq. 11–13). Near gimbal lock two channels share an axis; the
@@ -86,7 +86,7 @@ from scipy.spatial import ConvexHull, QhullError
 from threadpoolctl import ThreadpoolController
 
 from .body import BodyModel, body_model, segment_positions, toe_end_point
-from .bodymap import BodyMap, find_body_map, point_index
+from .bodymap import BodyMap, body_root, find_body_map, point_index
 from .com import com_jacobian, motion_com
 from .contacts import CONTACT_POINTS, detect_contacts
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
@@ -104,7 +104,7 @@ from .kinematics import (
 from .motion import Motion
 from .rotation import quat_angle, quat_from_euler
 from .scene import Scene, infer_scene
-from .skeleton import POSITION_CHANNELS, Skeleton
+from .skeleton import Skeleton
 
 #: foot width, as a fraction of body height (about 9.5 cm for a 1.7 m person).
 FOOT_WIDTH = 0.055
@@ -114,9 +114,6 @@ HEEL_BACK = 0.03
 GRAVITY = 9.80665
 #: time span of the Savitzky–Golay filter that differentiates positions twice for the ZMP, seconds.
 ZMP_WINDOW = 0.15
-#: a support foot that the balance moved by less than this (body heights; 1.7 mm for a 1.7 m person) is not
-#: solved again: the leg IK changes a nearly straight leg a little even when its foot has not moved.
-PLANT_TOLERANCE = 1e-3
 #: the largest slide of a support foot (body heights; 1.7 cm for a 1.7 m person) that balancing may leave
 #: after the leg IK; key frames whose displacement slides a foot farther are dropped, FOOT_GUARD_TRIES times.
 MAX_FOOT_SLIDE = 0.01
@@ -415,7 +412,8 @@ class BalanceModel:
 
     Attributes:
         body_map, scene, body: the body map, scene facts and body model.
-        dofs: the skeleton's Euler channels, translation joint included.
+        dofs: the skeleton's Euler channels and the translation of the body root (:func:`segue.bodymap.body_root`;
+            the first root when no joint carries the body, whose translation then stays fixed).
         free: indices ``(n,)`` of the rotation channels the optimiser may change.
         lower, upper: bounds ``(D,)`` of every rotation channel, radians (infinite where unbounded).
         max_translation: how far the translation joint may move, in body heights.
@@ -438,20 +436,6 @@ class BalanceModel:
     def free_joints(self) -> np.ndarray:
         """Joints with at least one free channel, in skeleton order."""
         return np.unique(self.dofs.joint[self.free])
-
-
-def translation_joint(skeleton: Skeleton, body: BodyMap) -> int:
-    """The joint whose position channels carry the body: the lowest joint with position channels on the way
-    from the root to the pelvis (the first root when there is none)."""
-    path = []
-    joint = body.pelvis
-    while joint >= 0:
-        path.append(joint)
-        joint = int(skeleton.parents[joint])
-    for joint in path:
-        if any(c in POSITION_CHANNELS for c in skeleton.channels[joint]):
-            return joint
-    return int(skeleton.roots[0])
 
 
 def balance_model(
@@ -480,7 +464,8 @@ def balance_model(
     body_map = find_body_map(skeleton) if body_map is None else body_map
     scene = infer_scene(motion, body_map) if scene is None else scene
     body = body_model(skeleton, body_map, height=scene.height, sex=sex, mass=mass, translations=motion.translations)
-    dofs = euler_dofs(skeleton, translation_joint(skeleton, body_map))
+    mover = body_root(skeleton, body_map)
+    dofs = euler_dofs(skeleton, mover)
     joints = {body_map.pelvis, *body_map.spine}
     limbs = list(body_map.legs) + (list(body_map.arms) if arms else [])
     for limb in limbs:
@@ -492,7 +477,8 @@ def balance_model(
             raise ValueError(f"limits {limits!r}: expected 'data', JointLimits, (lower, upper) or None")
         limits = JointLimits.from_motions(motion)
     lower, upper = channel_limits(dofs, limits)
-    return BalanceModel(body_map, scene, body, dofs, free, lower, upper)
+    # Without position channels to carry it, the body keeps its place (the root's translation stays fixed).
+    return BalanceModel(body_map, scene, body, dofs, free, lower, upper, 0.1 if mover is not None else 0.0)
 
 
 def channel_limits(dofs: EulerDofs, limits) -> tuple[np.ndarray, np.ndarray]:
@@ -1030,6 +1016,7 @@ def balance_window(
         ),
         axis=1,
     )
+    offsets[[not r.accepted for r in results]] = 0.0  # a pose left as it was asks for no change (not rounding)
     if not np.any(offsets):
         return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
     tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
@@ -1039,7 +1026,7 @@ def balance_window(
         displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
         balanced = apply_displacement(motion, displacement, joints, tj)
         if plant:
-            balanced = plant_support_feet(motion, balanced, contacts, model.body_map, scene.height, start, stop, held)
+            balanced = plant_support_feet(motion, balanced, contacts, model.body_map, start, stop, held)
         # Between key frames the smooth displacement can carry a support foot off its place where the leg IK
         # cannot bring it back: the keys near such frames are dropped (their poses kept) and the map refitted.
         sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), contacts, model.body_map)
@@ -1079,31 +1066,26 @@ def plant_support_feet(
     motion: Motion,
     contacts,
     body: BodyMap,
-    height: float,
     start: int,
     stop: int,
     held: tuple[bool, bool] = (True, True),
 ) -> Motion:
     """``motion`` with each foot's ankle back at its position and orientation in ``source`` on the frames of
-    the window ``[start, stop]`` where it supports and has moved by more than ``PLANT_TOLERANCE`` body heights
-    (``height``, file units), by the leg IK of :func:`segue.footskate.plant_feet`, which blends the correction
-    in and out. The root does not move: the balance pose put it where it should be. Where a goal (planted, or
-    blending in or out) is out of the displaced hip's reach the solver stops the leg straight, a jump from
-    the bent leg around it, so the frames within two blend times of those are left to the displacement.
-    Frames outside the window, and its ``held`` ends, are ``source``'s."""
+    the window ``[start, stop]`` where it supports, by the leg IK of :func:`segue.footskate.plant_feet`, which
+    blends the correction in and out and leaves a leg whose foot has not moved as it is. The root does not
+    move: the balance pose put it where it should be. Where a goal (planted, or blending in or out) is out of
+    the displaced hip's reach the solver stops the leg straight, a jump from the bent leg around it, so the
+    frames within two blend times of those are left to the displacement. Frames outside the window, and its
+    ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
     world_rot, _ = fk(source)
     points = world_positions(source, end_sites=True)
-    moved_points = world_positions(motion, end_sites=True)
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
     targets = {}
     for side, (foot, leg) in enumerate(zip(("left", "right"), body.legs)):
-        # Only where the balance moved the foot: the leg IK changes a nearly straight leg a little even when
-        # its goal has not moved.
         goal = points[:, leg.end]
-        moved = np.linalg.norm(moved_points[:, leg.end] - goal, axis=-1) > PLANT_TOLERANCE * height
-        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1) & moved
+        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1)
         orientations = world_rot[:, leg.end] if leg.end < motion.skeleton.num_joints else None
         targets[foot] = FootTargets(planted, goal, orientations)
     result = plant_feet(motion, body=body, targets=targets, move_root=False)

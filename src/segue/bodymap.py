@@ -164,6 +164,23 @@ def point_index(skeleton: Skeleton, name: str) -> int:
     return skeleton.index(name)
 
 
+def body_root(skeleton: Skeleton, body: BodyMap) -> int | None:
+    """The joint whose translation moves the body: on the path from the root down to the pelvis, the one
+    nearest the pelvis with all three position channels (the pelvis itself when it has them), or None when
+    no joint there has them.
+
+    Translating it carries the pelvis, and with it every limb, the spine and the head, and leaves the joints
+    above it as they are: a reference root that stays at the origin (Bandai's ``joint_Root`` above ``Hips``)
+    keeps its values. Editing it keeps the skeleton's channel layout.
+    """
+    joint = body.pelvis
+    while joint >= 0:
+        if len(skeleton.position_axes(joint)) == 3:
+            return int(joint)
+        joint = int(skeleton.parents[joint])
+    return None
+
+
 def split_name(name: str) -> tuple[str | None, str]:
     """``(side, part)`` of a joint name: side ``'left'``, ``'right'`` or None; part in lower-case letters."""
     name = name.rsplit(":", 1)[-1]

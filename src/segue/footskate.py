@@ -31,19 +31,24 @@ goals (the source's). The weight of a goal (1 on planted frames) fades with the 
 
 Root and legs (:func:`plant_feet`)
 ----------------------------------
-The body (the first joint from the root to the pelvis with position channels, so the skeleton and channel
-layout stay as they are) moves only where a goal comes near or beyond the leg's reach. Per leg and frame
-the goal may lie as far from the hip as the source's ankle did; farther than that, in a band of
-``reach_softness`` of the leg's length below ``(1 − reach_margin)`` of it, the body is pulled towards the
-goal by what exceeds an eased distance (``tanh``, C²), so the knee straightens gradually instead of locking.
-The pull is weighted by the goal's weight and smoothed over time with a Gaussian of ``blend_frames / 2``
-frames (so changes reach ``2.5 · blend_frames`` frames beyond a plant); planted goals still beyond the limit
-(two legs pulling apart) are then covered by further smoothed steps. A planted leg that is straight in the
-source is kept :data:`STRAIGHT_MARGIN` short of full extension, where the knee angle would swing with every
-fraction of a millimetre of its goal. A blending foot follows the body in proportion to ``1 − weight``, and
-its goal is eased into reach (it is not planted, so it may give). Each leg is then solved on its solved
-frames in closed form with :func:`segue.ik.solve_limb` (swivel as in the source; the solver's own soft limit
-off, since the goals arrive eased).
+The body (:func:`segue.bodymap.body_root`, the joint nearest the pelvis whose position channels carry it,
+so the skeleton and channel layout stay as they are) moves only where a goal comes near or beyond the leg's
+reach. Per leg and frame the goal may lie as far from the hip as the source's ankle did; farther than that,
+in a band of ``reach_softness`` of the leg's length below ``(1 − reach_margin)`` of it, the body is pulled
+towards the goal by what exceeds an eased distance (``tanh``, C²), so the knee straightens gradually instead
+of locking. The pull is weighted by the goal's weight and smoothed over time with a Gaussian of
+``blend_frames / 2`` frames (so changes reach ``2.5 · blend_frames`` frames beyond a plant); planted goals
+still beyond the limit (two legs pulling apart) are then covered by further smoothed steps. A planted leg
+that is straight in the source and whose plant moves its foot is kept :data:`STRAIGHT_MARGIN` short of full
+extension, where the knee angle would swing with every fraction of a millimetre of its goal; the margin
+grows with the plant's largest correction (in full from ``STRAIGHT_MARGIN`` of the leg's length on, one
+value per plant so the knee does not wiggle where the correction passes through zero). So a goal no farther
+from the hip than the source's ankle, in particular a foot already at its goal, is never eased and never
+moves the body, and the leg solver gives such a leg back as it was (:mod:`segue.ik`, *which side*): a plant
+that asks nothing changes nothing. A blending foot follows the body in proportion to ``1 − weight``, and its
+goal is eased into reach (it is not planted, so it may give). Each leg is then solved on its solved frames
+in closed form with :func:`segue.ik.solve_limb` (swivel as in the source; the solver's own soft limit off,
+since the goals arrive eased).
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from .bodymap import BodyMap, find_body_map
+from .bodymap import BodyMap, body_root, find_body_map
 from .contacts import Contacts, detect_contacts, intervals
 from .ik import JointLimits, limb_chain, solve_limb
 from .kinematics import end_site_positions, fk
@@ -67,7 +72,9 @@ FEET = ("left", "right")
 BLEND_SECONDS = 0.15
 #: a planted leg is kept this fraction of its length short of full extension, where the knee angle is
 #: hypersensitive to the goal (``θ ∝ √(length − distance)``): a straight standing leg bends by about 7°
-#: rather than tremble. It fades in with the goal's weight, so unsolved frames join without a jump.
+#: rather than tremble. It fades in with the goal's weight, so unsolved frames join without a jump, and with
+#: the size of the plant's correction (in full from this fraction of the leg's length), so a foot already at
+#: its goal keeps its leg.
 STRAIGHT_MARGIN = 2e-3
 
 
@@ -261,15 +268,6 @@ def _default_blend(motion: Motion, blend_frames: int | None) -> int:
     return int(blend_frames)
 
 
-def _body_joint(motion: Motion, body: BodyMap) -> int | None:
-    """The first joint from the root down to the pelvis with three position channels (the one to move)."""
-    skeleton = motion.skeleton
-    for joint in skeleton.chain(int(skeleton.roots[0]), body.pelvis):
-        if len(skeleton.position_axes(joint)) == 3:
-            return joint
-    return None
-
-
 def soft_reach(distance: np.ndarray, start: np.ndarray, width: np.ndarray) -> np.ndarray:
     """``distance`` up to ``start``; beyond, ``start + width · tanh((distance − start) / width)``: C², below
     ``start + width``."""
@@ -277,16 +275,20 @@ def soft_reach(distance: np.ndarray, start: np.ndarray, width: np.ndarray) -> np
     return np.where(distance > start, start + width * np.tanh((distance - start) / width), distance)
 
 
-def _reach_band(lengths: np.ndarray, sources: np.ndarray, weights: np.ndarray, margin: float, softness: float):
+def _reach_band(
+    lengths: np.ndarray, sources: np.ndarray, weights: np.ndarray, corrections: np.ndarray, margin: float, softness: float
+):
     """Per leg and frame ``(F, 2)``: where easing starts and the distance a goal must not pass.
 
     The limit is ``(1 − margin)·length``, or the source's own distance where that is larger — a source leg
-    straighter than the margin may stay nearly as straight, up to ``1 − weight · STRAIGHT_MARGIN`` of its
-    length. Easing starts at the source's distance, but no nearer than ``softness·length`` below the limit: a
-    goal no farther from the hip than the source's ankle (and off full extension) is never eased and never
-    moves the body.
+    straighter than the margin may stay nearly as straight, up to ``1 − weight · u · STRAIGHT_MARGIN`` of its
+    length, ``u`` the smootherstep of the plant's correction ``corrections (F, 2)`` (its largest foot move,
+    spread over the blends) over ``STRAIGHT_MARGIN · length``. Easing starts at the source's distance, but no
+    nearer than ``softness·length`` below the limit: a goal no farther from the hip than the source's ankle is
+    never eased and never moves the body.
     """
-    limit = np.maximum((1.0 - margin) * lengths, np.minimum(sources, (1.0 - weights * STRAIGHT_MARGIN) * lengths))
+    straighten = weights * smootherstep(corrections / (STRAIGHT_MARGIN * np.maximum(lengths, 1e-300)))
+    limit = np.maximum((1.0 - margin) * lengths, np.minimum(sources, (1.0 - straighten * STRAIGHT_MARGIN) * lengths))
     return np.clip(sources, limit - softness * lengths, limit), limit
 
 
@@ -379,6 +381,7 @@ def plant_feet(
     ankles = np.stack([_point_positions(motion.skeleton, world_rot, world_pos, leg.end) for leg in legs], axis=1)
     goals = np.zeros((count, 2, 3))
     weights = np.zeros((count, 2))
+    plant_moves = np.zeros((count, 2))  # per frame, the largest foot move of its plant, spread over the blends
     orientations: list[np.ndarray | None] = []
     for k, (foot, leg) in enumerate(zip(FEET, legs)):
         goal = targets[foot]
@@ -394,19 +397,20 @@ def plant_feet(
             frame = int(np.flatnonzero(~np.isfinite(corrections).all(axis=1))[0])
             raise ValueError(f"{foot} foot targets: frame {frame} is not finite")
         spread, weights[:, k] = spread_corrections(corrections, planted, blend_frames)
+        plant_moves[:, k] = spread_corrections(_plant_peaks(corrections[:, :3], planted), planted, blend_frames)[0][:, 0]
         goals[:, k] = ankles[:, k] + spread[:, :3]
         orientations.append(quat_mul(quat_from_rotvec(spread[:, 3:]), source) if oriented else None)
     solved = weights > 0
 
     chains = [limb_chain(motion.skeleton, leg, motion) for leg in legs]
-    mover = _body_joint(motion, body) if move_root else None
+    mover = body_root(motion.skeleton, body) if move_root else None
     offset = np.zeros((count, 3))
     if mover is not None and solved.any():
         hips = world_pos[:, [leg.upper for leg in legs]]
         knees = world_pos[:, [leg.middle for leg in legs]]
         lengths = np.linalg.norm(knees - hips, axis=-1) + np.linalg.norm(ankles - knees, axis=-1)
         sources = np.linalg.norm(ankles - hips, axis=-1)
-        start, limit = _reach_band(lengths, sources, weights, reach_margin, reach_softness)
+        start, limit = _reach_band(lengths, sources, weights, plant_moves, reach_margin, reach_softness)
         offset = _root_offset(goals, hips, weights, start, limit, blend_frames / 2.0)
         # Where a leg only partly holds its goal (blending), its foot partly moves with the body, so the
         # solved frames join the unsolved ones without a jump; and, not being planted, its goal is eased
@@ -420,6 +424,16 @@ def plant_feet(
         goals = hips + offset[:, None] + vectors * scale[..., None]
     moved, unreachable = _solve_legs(motion, chains, goals, orientations, solved, offset, mover, world_rot, limits)
     return PlantResult(moved, solved, offset, unreachable)
+
+
+def _plant_peaks(moves: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """Per frame ``(F, 1)``: on planted frames the largest length of ``moves (F, 3)`` over the frame's plant (its
+    run of planted frames), 0 elsewhere."""
+    label = np.where(planted, np.cumsum(planted & ~np.concatenate(([False], planted[:-1]))), 0)
+    peaks = np.zeros(int(label.max(initial=0)) + 1)
+    np.maximum.at(peaks, label, np.linalg.norm(moves, axis=-1))
+    peaks[0] = 0.0
+    return peaks[label][:, None]
 
 
 def _point_positions(skeleton, world_rot: np.ndarray, world_pos: np.ndarray, point: int) -> np.ndarray:

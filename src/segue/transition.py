@@ -93,9 +93,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bodymap import BodyMap, BodyMapError, find_body_map
+from .bodymap import BodyMap, BodyMapError, body_root, find_body_map
 from .contacts import Contacts, detect_contacts, intervals
-from .footskate import BLEND_SECONDS, FEET, FootTargets, _body_joint, pin_targets, plant_feet, smootherstep
+from .footskate import BLEND_SECONDS, FEET, FootTargets, pin_targets, plant_feet, smootherstep
 from .kinematics import end_site_positions, forward_kinematics, world_positions
 from .metrics import CM_PER_BODY_HEIGHT
 from .motion import Motion, resample
@@ -1115,7 +1115,7 @@ def _seam_foot_speeds(frames: Motion, body: BodyMap, scene: Scene) -> dict[str, 
 def _shift_body(motion: Motion, body: BodyMap, offset: np.ndarray, world_rot: np.ndarray) -> Motion:
     """``motion`` with the body moved by world ``offset (F, 3)``, on the joint
     :func:`segue.footskate.plant_feet` moves (in its parent's frame)."""
-    mover = _body_joint(motion, body)
+    mover = body_root(motion.skeleton, body)
     if mover is None:
         return motion
     parent = motion.skeleton.parents[mover]
