@@ -294,7 +294,7 @@ def test_a_balanced_pose_is_left_alone():
     model = balance_model(motion)
     polygons = support_polygons(motion[100:101], np.ones((1, 4), dtype=bool), model.body_map, model.scene)
     result = balance_pose(model, motion.rotations[100], motion.translations[100], polygons.polygon(0), np.ones(4, dtype=bool))
-    assert result.reason == "already balanced" and result.evaluations == 0
+    assert result.reason == "already balanced" and result.evaluations == 1  # the one that measures it
     assert np.array_equal(result.rotations, motion.rotations[100])
 
 

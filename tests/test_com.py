@@ -9,22 +9,25 @@ import pytest
 
 from segue import read_bvh
 from segue.body import DE_LEVA, BodyModel, body_model, center_of_mass
-from segue.bodymap import find_body_map
+from segue.bodymap import body_root, find_body_map
 from segue.com import com_jacobian, motion_com, motion_com_jacobian, pinocchio_model
 from segue.data import bundled_path
 from segue.kinematics import (
     dof_forward_kinematics,
     euler_angles,
     euler_dofs,
+    euler_rotations,
     forward_kinematics,
     point_jacobian,
     reduce_tree,
 )
-from segue.rotation import quat_to_matrix
+from segue.motion import Motion
+from segue.rotation import quat_identity, quat_to_matrix
 from segue.scene import infer_scene
 from segue.skeleton import Skeleton
 
 from .conftest import corpus_params, shared
+from .synthetic import HEIGHT, stick_skeleton
 
 #: (clip, frame): four skeletons — CMU (zero-length hip bones), GAMES-105 (no neck), Bandai (bones along X,
 #: root at zero), iClone (twist bones, fingers, face), and Mixamo Beta (mixed Euler orders per joint).
@@ -200,6 +203,50 @@ def test_motion_com_jacobian_is_vectorised_over_frames():
         assert np.allclose(one[0], jacobian[frame]) and np.allclose(one_com[0], com[frame])
     world_rot, world_pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations)
     assert np.allclose(com, center_of_mass(body, world_rot, world_pos))
+
+
+@pytest.mark.parametrize("clip", [clip for clip, _ in REAL_POSES])
+def test_motion_com_jacobian_matches_the_channel_kinematics(clip):
+    """The per-frame path (quaternion forward kinematics, axes as matrix columns) against the channel path of
+    com_jacobian (rotation-matrix products, checked against central differences above), on 40 frames."""
+    motion = load(clip)
+    motion = motion[:: max(1, motion.num_frames // 40)]
+    body, _ = model_of(motion)
+    dofs = euler_dofs(motion.skeleton, body_root(motion.skeleton, find_body_map(motion.skeleton)))
+    com, jacobian = motion_com_jacobian(motion, body, dofs)
+    kinematics = dof_forward_kinematics(dofs, euler_angles(dofs, motion.rotations), motion.translations)
+    expected_com, expected = com_jacobian(body, kinematics)
+    assert np.abs(com - expected_com).max() <= 1e-12 * np.abs(expected_com).max()
+    assert np.abs(jacobian - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_motion_com_jacobian_with_one_and_two_channel_joints():
+    """Joints with one or two rotation channels (no shared rig has them): against central differences."""
+    rng = np.random.default_rng(3)
+    base = stick_skeleton()
+    channels = list(base.channels)
+    channels[base.index("LeftLeg")] = ("Xrotation",)
+    channels[base.index("RightLeg")] = ("Yrotation", "Xrotation")
+    channels[base.index("Spine1")] = ("Xrotation", "Zrotation")
+    skeleton = Skeleton(base.names, base.parents, base.offsets, tuple(channels), base.end_site_parents, base.end_site_offsets)
+    dofs = euler_dofs(skeleton)
+    angles = rng.normal(0.0, 0.6, (6, dofs.num_rotations))
+    rotations = euler_rotations(dofs, angles, quat_identity((6, skeleton.num_joints)), range(skeleton.num_joints))
+    angles = euler_angles(dofs, rotations)  # the branch the Jacobian's columns are taken on
+    translations = np.broadcast_to(skeleton.offsets, (6, skeleton.num_joints, 3)).copy()
+    translations[:, 0] += rng.normal(0.0, 0.1, (6, 3))
+    motion = Motion(skeleton, rotations, translations, 30.0)
+    body = body_model(skeleton, find_body_map(skeleton), height=HEIGHT, translations=translations)
+    com, jacobian = motion_com_jacobian(motion, body, dofs)
+    for frame in range(6):
+
+        def com_of(a, t, frame=frame):
+            pose = euler_rotations(dofs, a[None], rotations[frame : frame + 1], range(skeleton.num_joints))
+            return motion_com_jacobian(motion[frame].with_arrays(rotations=pose, translations=t[None]), body, dofs)[0][0]
+
+        numeric = central_difference(com_of, angles[frame], translations[frame], dofs)
+        assert np.abs(numeric - jacobian[frame]).max() <= 1e-6 * np.abs(jacobian[frame]).max()
+        assert np.allclose(com[frame], com_of(angles[frame], translations[frame]), atol=1e-12)
 
 
 @pytest.mark.parametrize("clip,frame", REAL_POSES)

@@ -80,12 +80,12 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.ndimage import binary_dilation
-from scipy.optimize import minimize
+from scipy.optimize import Bounds, approx_fprime, minimize
 from scipy.signal import savgol_filter
 from scipy.spatial import ConvexHull, QhullError
 from threadpoolctl import ThreadpoolController
 
-from .body import BodyModel, body_model, segment_positions, toe_end_point
+from .body import BodyModel, body_model, center_of_mass, segment_positions, toe_end_point
 from .bodymap import BodyMap, body_root, find_body_map, point_index
 from .com import com_jacobian, motion_com
 from .contacts import CONTACT_POINTS, detect_contacts
@@ -96,13 +96,14 @@ from .kinematics import (
     EulerDofs,
     euler_angles,
     euler_dofs,
+    euler_rotations,
     fk,
     point_jacobian,
     reduce_tree,
     world_positions,
 )
 from .motion import Motion
-from .rotation import quat_angle, quat_from_euler
+from .rotation import quat_angle
 from .scene import Scene, infer_scene
 from .skeleton import Skeleton
 
@@ -125,6 +126,12 @@ EDGE_SECONDS = 0.2
 LBFGS_MEMORY = 30
 #: L-BFGS-B relative tolerance on the objective.
 LBFGS_FTOL = 1e-8
+#: Gauss–Newton steps that warm-start L-BFGS-B (each kept only if it lowers the objective): the objective is
+#: a sum of squares nearly linear in the pose, so two or three steps land near the optimum and L-BFGS-B
+#: confirms it in a few evaluations instead of some 35 from the pose itself.
+GAUSS_NEWTON_STEPS = 3
+#: forward-difference step of the residuals' Jacobian with ``gradient='finite-differences'``.
+FINITE_DIFFERENCE_STEP = 1.5e-8
 
 
 class BalanceWarning(UserWarning):
@@ -225,21 +232,24 @@ def signed_distance(polygons: SupportPolygons, points: np.ndarray) -> tuple[np.n
     if points.shape != (polygons.num_frames, 2):
         raise ValueError(f"points must be shaped ({polygons.num_frames}, 2), got {points.shape}")
     edge, inverse, normal = polygons.edges
-    rel = points[:, None, :] - polygons.vertices
-    along = np.clip(np.sum(rel * edge, axis=-1) * inverse, 0.0, 1.0)
-    away = rel - along[..., None] * edge
-    squared = np.sum(away**2, axis=-1)
-    nearest = np.argmin(squared, axis=1)
+    # Per frame and edge (component arrays, few temporaries: this runs once per objective evaluation): P
+    # relative to the edge's start, the nearest point's place along the edge, and what is left of P from it.
+    rel_x = points[:, :1] - polygons.vertices[..., 0]
+    rel_y = points[:, 1:] - polygons.vertices[..., 1]
+    edge_x, edge_y = edge[..., 0], edge[..., 1]
+    along = np.minimum(np.maximum((rel_x * edge_x + rel_y * edge_y) * inverse, 0.0), 1.0)
+    away_x = rel_x - along * edge_x
+    away_y = rel_y - along * edge_y
+    nearest = np.argmin(away_x * away_x + away_y * away_y, axis=1)
     rows = np.arange(len(points))
-    distance = np.sqrt(squared[rows, nearest])
-    inside = (polygons.counts >= 3) & np.all(edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0, axis=1)
+    away = np.stack((away_x[rows, nearest], away_y[rows, nearest]), axis=1)
+    distance = np.hypot(away[:, 0], away[:, 1])
+    inside = (polygons.counts >= 3) & ((edge_x * rel_y - edge_y * rel_x).min(axis=1) >= 0.0)
     sign = np.where(inside, -1.0, 1.0)
     # The gradient points from the nearest boundary point to P (outwards): away / distance, or the edge's
     # outward normal when P is on the boundary.
     on_edge = distance <= 1e-12
-    gradient = np.where(
-        on_edge[:, None], normal[rows, nearest], sign[:, None] * away[rows, nearest] / np.where(on_edge, 1.0, distance)[:, None]
-    )
+    gradient = np.where(on_edge[:, None], normal[rows, nearest], (sign / np.where(on_edge, 1.0, distance))[:, None] * away)
     supported = polygons.counts > 0
     return np.where(supported, sign * distance, np.nan), np.where(supported[:, None], gradient, 0.0)
 
@@ -558,11 +568,33 @@ def held_points(model: BalanceModel, contacts_row: np.ndarray) -> tuple[np.ndarr
     return np.array(joints, dtype=np.intp), np.reshape(offsets, (-1, 3))
 
 
+@dataclass(frozen=True, eq=False)
+class _Evaluation:
+    """Eq. 10's residuals at one point ``x``: the objective is ``|balance|² + w2 |x − x0|² + |support|²``.
+
+    ``balance (B,)``, ``balance_jacobian (B, n)``: the balance term's residuals and their Jacobian (per scaled
+    variable); ``support (3P,)``, ``support_jacobian (3P, n)``: the held points' residuals and Jacobian;
+    ``distance``: signed distance of the target to the polygon, body heights; ``drift``: the largest move of a
+    held point, body heights.
+    """
+
+    balance: np.ndarray
+    balance_jacobian: np.ndarray
+    support: np.ndarray
+    support_jacobian: np.ndarray
+    distance: float
+    drift: float
+
+
 class _PoseObjective:
-    """Eq. 10 and its gradient for one pose, in scaled variables ``x = (free angles [rad], translation / H)``.
+    """Eq. 10 for one pose, in scaled variables ``x = (free angles [rad], translation / H)``, as a sum of squared
+    residuals (module docstring, *balance pose*): ``√w1 · max(0, sd(P)/H + margin)`` (or ``√w1 · cross_i / H²``
+    for the paper's term), ``√w2 · (x − x0)`` and ``√w3 · (e(x) − e) / H`` per held point and axis.
 
     Evaluated on the skeleton reduced to the free joints (:func:`segue.kinematics.reduce_tree`): the rest of
-    the body rides on them rigidly, as it does when only the free channels change.
+    the body rides on them rigidly, as it does when only the free channels change. Calling it gives the value
+    and the exact gradient for L-BFGS-B; :meth:`gauss_newton` takes Gauss–Newton steps from the residuals'
+    Jacobians. The last evaluation is kept, so asking again at the same point costs nothing.
     """
 
     def __init__(
@@ -577,12 +609,13 @@ class _PoseObjective:
         term: str,
         margin: float,
         weights: BalanceWeights,
+        analytic: bool = True,
     ) -> None:
         self.model = model
+        self.analytic = analytic
         self.angles = angles
         self.translations = translations
         self.polygon = SupportPolygons(polygon[None], np.array([len(polygon)]))
-        self.vertices = polygon
         self.target_offset = target_offset
         self.term = term
         self.margin = margin
@@ -591,12 +624,24 @@ class _PoseObjective:
         self.ground_axes = list(model.scene.ground_axes)
         self.free = len(model.free)
         self.tree = reduce_tree(model.dofs, model.free_joints, rotations, translations)
+        # The segments riding on one kept joint are one rigid point mass at their centre (same COM, same
+        # Jacobian): a handful of masses instead of every segment.
         joint, offset = self.tree.attach(model.body.joint, model.body.offset)
-        self.body = BodyModel(model.body.names, model.body.mass, joint, offset, model.body.sex)
+        kept, owner = np.unique(joint, return_inverse=True)
+        mass = np.bincount(owner, weights=model.body.mass)
+        centre = np.stack([np.bincount(owner, weights=model.body.mass * offset[:, c]) for c in range(3)], axis=1)
+        names = tuple(self.tree.dofs.skeleton.names[k] for k in kept)
+        self.body = BodyModel(names, mass, kept, centre / mass[:, None], model.body.sex)
         self.hold_joints, self.hold_offsets = self.tree.attach(*hold)
         self.x0 = np.concatenate((angles[model.free], translations[model.dofs.translation_joint] / self.height))
         self.targets = self.hold_positions(self.kinematics(self.x0))
+        if term == "area":
+            # The paper's term: Σ_i ((P − P_i) × (P − P_{i+1}))², each cross product affine in P.
+            a, b = polygon, np.roll(polygon, -1, axis=0)
+            self.cross_slope = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1)
+            self.cross_constant = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         self.evaluations = 0
+        self._last: tuple[np.ndarray, _Evaluation] | None = None
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Full channel angles ``(D,)`` and local translations ``(J, 3)`` of the scaled variables."""
@@ -613,56 +658,94 @@ class _PoseObjective:
         rot = kinematics.world_rot[self.hold_joints]
         return kinematics.world_pos[self.hold_joints] + np.einsum("pij,pj->pi", rot, self.hold_offsets)
 
-    def target(self, kinematics) -> tuple[np.ndarray, np.ndarray]:
-        """Ground target point ``(2,)`` and its Jacobian ``(2, n)`` in file units per scaled variable."""
-        com, jacobian = com_jacobian(self.body, kinematics)
-        scaled = jacobian[self.ground_axes]
-        scaled[:, self.free :] *= self.height
-        return com[self.ground_axes] + self.target_offset, scaled
-
-    def balance_term(self, point: np.ndarray) -> tuple[float, np.ndarray]:
-        """``B(P)`` (lengths in body heights) and its gradient with respect to ``P`` (per file unit)."""
-        h = self.height
-        if self.term == "distance":
-            distance, gradient = signed_distance(self.polygon, point[None])
-            excess = max(0.0, distance[0] / h + self.margin)
-            return excess**2, 2.0 * excess * gradient[0] / h
-        # The paper's term: Σ_i ((P − P_i) × (P − P_{i+1}))², each cross product affine in P.
-        a = self.vertices
-        b = np.roll(a, -1, axis=0)
-        cross2d = (point[0] - a[:, 0]) * (point[1] - b[:, 1]) - (point[1] - a[:, 1]) * (point[0] - b[:, 0])
-        d_cross = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1)
-        return float(np.sum(cross2d**2)) / h**4, 2.0 * (cross2d @ d_cross) / h**4
-
-    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def evaluate(self, x: np.ndarray) -> _Evaluation:
+        """The residuals, the distance and the drift at ``x``, with the residuals' Jacobians when the objective
+        is analytic (kept for the next call)."""
+        if self._last is not None and np.array_equal(self._last[0], x):
+            return self._last[1]
         self.evaluations += 1
-        w = self.weights
+        h, w, n = self.height, self.weights, len(x)
         kinematics = self.kinematics(x)
-        point, point_jacobian_ = self.target(kinematics)
-        balance, d_balance = self.balance_term(point)
-        step = x - self.x0
-        value = w.balance * balance + w.closeness * float(step @ step)
-        gradient = w.balance * (d_balance @ point_jacobian_) + 2.0 * w.closeness * step
+        if self.analytic:
+            com, jacobian = com_jacobian(self.body, kinematics)
+            point_jacobian_ = jacobian[self.ground_axes]
+            point_jacobian_[:, self.free :] *= h
+        else:
+            com = center_of_mass(self.body, kinematics.world_rot, kinematics.world_pos)
+        point = com[self.ground_axes] + self.target_offset
+        distance, direction = signed_distance(self.polygon, point[None])
+        distance = float(distance[0]) / h
+        if self.term == "distance":
+            excess = distance + self.margin
+            root = np.sqrt(w.balance)
+            balance = np.array([root * max(excess, 0.0)])
+            slope = (root / h) * direction if excess > 0.0 else np.zeros((1, 2))
+        else:
+            scale = np.sqrt(w.balance) / h**2
+            balance = scale * (self.cross_slope @ point + self.cross_constant)
+            slope = scale * self.cross_slope
+        balance_jacobian = slope @ point_jacobian_ if self.analytic else None
+        support, support_jacobian, drift = np.zeros(0), np.zeros((0, n)), 0.0
         if len(self.hold_joints):
             held = self.hold_positions(kinematics)
-            error = (held - self.targets) / self.height
-            jacobian = point_jacobian(kinematics, self.hold_joints, held)
-            jacobian[..., self.free :] *= self.height
-            value += w.support * float(np.sum(error**2))
-            gradient += (2.0 * w.support / self.height) * np.einsum("pc,pcn->n", error, jacobian)
-        return value, gradient
+            moved = held - self.targets
+            drift = float(np.sqrt(np.max(np.sum(moved**2, axis=1)))) / h
+            support = (np.sqrt(w.support) / h) * moved.ravel()
+            if self.analytic:
+                support_jacobian = point_jacobian(kinematics, self.hold_joints, held)
+                support_jacobian[..., self.free :] *= h
+                support_jacobian = (np.sqrt(w.support) / h) * support_jacobian.reshape(-1, n)
+        evaluation = _Evaluation(balance, balance_jacobian, support, support_jacobian if self.analytic else None, distance, drift)
+        self._last = (np.array(x, dtype=float), evaluation)
+        return evaluation
 
-    def distance_of(self, x: np.ndarray) -> float:
-        """Signed distance of the target to the polygon at ``x``, body heights."""
-        point, _ = self.target(self.kinematics(x))
-        return float(signed_distance(self.polygon, point[None])[0][0]) / self.height
+    def residual_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All residuals ``(R,)`` and their Jacobian ``(R, n)`` at ``x``: analytic, or by forward differences
+        (one evaluation per variable)."""
+        evaluation = self.evaluate(x)
+        residual = np.concatenate((evaluation.balance, evaluation.support))
+        if self.analytic:
+            return residual, np.concatenate((evaluation.balance_jacobian, evaluation.support_jacobian))
 
-    def drift_of(self, x: np.ndarray) -> float:
-        """Largest move of a held point at ``x``, body heights."""
-        if not len(self.hold_joints):
-            return 0.0
-        held = self.hold_positions(self.kinematics(x))
-        return float(np.linalg.norm(held - self.targets, axis=1).max()) / self.height
+        def residuals(y: np.ndarray) -> np.ndarray:
+            at = self.evaluate(y)
+            return np.concatenate((at.balance, at.support))
+
+        return residual, approx_fprime(x, residuals, FINITE_DIFFERENCE_STEP)
+
+    def value(self, evaluation: _Evaluation, x: np.ndarray) -> float:
+        step = x - self.x0
+        return float(evaluation.balance @ evaluation.balance + self.weights.closeness * (step @ step) + evaluation.support @ evaluation.support)
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """The objective and its exact gradient at ``x`` (for L-BFGS-B; an analytic objective only)."""
+        evaluation = self.evaluate(x)
+        gradient = 2.0 * (
+            evaluation.balance @ evaluation.balance_jacobian
+            + self.weights.closeness * (x - self.x0)
+            + evaluation.support @ evaluation.support_jacobian
+        )
+        return self.value(evaluation, x), gradient
+
+    def objective(self, x: np.ndarray) -> float:
+        """The objective alone at ``x``."""
+        return self.value(self.evaluate(x), x)
+
+    def gauss_newton(self, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, steps: int) -> np.ndarray:
+        """Up to ``steps`` Gauss–Newton steps from ``x``, each projected on the bounds and kept only if it lowers
+        the objective: ``(JᵀJ + w2 I) δ = −(Jᵀ r + w2 (x − x0))`` over the balance and support residuals."""
+        closeness = self.weights.closeness
+        value = self.objective(x)
+        for _ in range(steps):
+            residual, jacobian = self.residual_jacobian(x)
+            normal = jacobian.T @ jacobian
+            normal[np.diag_indices_from(normal)] += closeness
+            trial = np.clip(x + np.linalg.solve(normal, -(jacobian.T @ residual + closeness * (x - self.x0))), lower, upper)
+            trial_value = self.objective(trial)
+            if not trial_value < value:
+                break
+            x, value = trial, trial_value
+        return x
 
 
 def balance_pose(
@@ -711,38 +794,35 @@ def balance_pose(
     translations = np.asarray(translations, dtype=float)
     offset = np.zeros(2) if target_offset is None else np.asarray(target_offset, dtype=float)
     hold = held_points(model, np.asarray(contacts_row, dtype=bool))
-    objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights)
-    before = objective.distance_of(objective.x0)
+    analytic = gradient == "analytic"
+    objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights, analytic)
+    before = objective.evaluate(objective.x0).distance
 
     def unchanged(reason: str, after: float = before, drift: float = 0.0) -> BalanceResult:
         return BalanceResult(rotations, translations, False, reason, before, after, drift, objective.evaluations)
 
     if term == "distance" and before <= -margin:
         return unchanged("already balanced")
-    bounds = _bounds(model, objective.x0)
+    lower, upper = _bounds(model, objective.x0)
     options = {"maxiter": max_iterations, "maxcor": LBFGS_MEMORY, "ftol": LBFGS_FTOL}
     # scipy's L-BFGS-B calls BLAS on vectors of a few dozen numbers: extra BLAS threads only wait for each
     # other (several times slower on a busy machine), so one thread does it.
     with _blas_threads().limit(limits=1, user_api="blas"):
-        if gradient == "analytic":
-            solution = minimize(objective, objective.x0, jac=True, method="L-BFGS-B", bounds=bounds, options=options)
+        start = objective.gauss_newton(objective.x0, lower, upper, GAUSS_NEWTON_STEPS)
+        if analytic:
+            solution = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=Bounds(lower, upper), options=options)
         else:
             solution = minimize(
-                lambda x: objective(x)[0], objective.x0, jac="2-point", method="L-BFGS-B", bounds=bounds, options=options
+                objective.objective, start, jac="2-point", method="L-BFGS-B", bounds=Bounds(lower, upper), options=options
             )
-    after = objective.distance_of(solution.x)
-    drift = objective.drift_of(solution.x)
+    final = objective.evaluate(solution.x)
+    after, drift = final.distance, final.drift
     if after > 0.0:
         return unchanged(f"infeasible: the target stays {after:.3g} body heights outside the support polygon", after, drift)
     if drift > max_drift:
         return unchanged(f"infeasible: the support feet would move {drift:.3g} body heights", after, drift)
     new_angles, new_translations = objective.unpack(solution.x)
-    new_rotations = np.array(rotations, dtype=float)
-    skeleton = model.skeleton
-    for joint in model.free_joints:
-        new_rotations[joint] = quat_from_euler(
-            new_angles[model.dofs.joint == joint], skeleton.rotation_order(joint), degrees=False
-        )
+    new_rotations = euler_rotations(model.dofs, new_angles[None], rotations[None], model.free_joints)[0]
     turn = float(np.degrees(quat_angle(new_rotations, rotations).max()))
     if turn > max_turn:
         return unchanged(f"infeasible: a joint would turn by {turn:.0f} degrees", after, drift)
@@ -755,8 +835,9 @@ def _blas_threads() -> ThreadpoolController:
     return ThreadpoolController()
 
 
-def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
-    """Box bounds of the scaled variables: joint limits, then the translation.
+def _bounds(model: BalanceModel, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Box bounds ``(n,)`` of the scaled variables (lower, upper; infinite where free): joint limits, then the
+    translation.
 
     A range is taken at the multiple of 360° nearest the current angle (limits compare outer Euler angles
     modulo 360°) and widened to contain it, so a pose outside its limits is never thrown back into them."""
@@ -766,12 +847,11 @@ def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
     finite = np.isfinite(lower) & np.isfinite(upper)
     middle = 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0))
     turns = np.where(finite, np.round((angles - middle) / (2 * np.pi)), 0.0)
-    lower = np.minimum(lower + turns * 2 * np.pi, angles)
-    upper = np.maximum(upper + turns * 2 * np.pi, angles)
-    bounds = [(None if np.isinf(lo) else lo, None if np.isinf(hi) else hi) for lo, hi in zip(lower, upper)]
     step = model.max_translation
-    bounds += [(value - step, value + step) for value in x0[free:]]
-    return bounds
+    return (
+        np.concatenate((np.minimum(lower + turns * 2 * np.pi, angles), x0[free:] - step)),
+        np.concatenate((np.maximum(upper + turns * 2 * np.pi, angles), x0[free:] + step)),
+    )
 
 
 # --- Key frames and balancing a window --------------------------------------------------------------------

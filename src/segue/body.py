@@ -123,7 +123,7 @@ def segment_positions(body: BodyModel, world_rot: np.ndarray, world_pos: np.ndar
     if rot.shape[-1] == 4:
         local = quat_rotate(rot, body.offset)
     else:
-        local = np.einsum("...ij,...j->...i", rot, np.broadcast_to(body.offset, rot.shape[:-1]))
+        local = (rot @ body.offset[..., None])[..., 0]
     return world_pos[..., body.joint, :] + local
 
 

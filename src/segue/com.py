@@ -14,13 +14,15 @@ not once per channel). A root translation moves the subtree of the translation j
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from .body import BodyModel, center_of_mass, segment_positions
-from .kinematics import DofKinematics, EulerDofs, cross, dof_forward_kinematics, euler_angles, fk
+from .kinematics import DofKinematics, EulerDofs, euler_angles, fk
 from .motion import Motion
+from .rotation import quat_to_matrix
 
 
 def motion_com(motion: Motion, body: BodyModel) -> np.ndarray:
@@ -49,25 +51,113 @@ def com_jacobian(body: BodyModel, kinematics: DofKinematics) -> tuple[np.ndarray
     Column ``d < D`` is the derivative with respect to rotation channel ``d`` (per radian), columns ``D..D+2``
     with respect to the local X, Y, Z translation of the translation joint (see :class:`segue.kinematics.EulerDofs`).
     """
-    dofs = kinematics.dofs
-    total = body.total_mass
     segments = segment_positions(body, kinematics.world_rot, kinematics.world_pos)
-    # First moment M_j c_j of the masses below each joint.
+    return _com_jacobian(body, kinematics.dofs, segments, kinematics.world_pos, kinematics.axes, kinematics.translation_axes)
+
+
+def _com_jacobian(
+    body: BodyModel, dofs: EulerDofs, segments: np.ndarray, world_pos: np.ndarray, axes: np.ndarray, translation_axes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """COM and Jacobian (see :func:`com_jacobian`) from the segment positions ``(..., S, 3)``, the joint
+    positions ``(..., J, 3)``, the world axes of the channels ``(..., D, 3)`` and the translation axes
+    ``(..., 3, 3)`` (columns: the world directions of the translation joint's local X, Y, Z)."""
+    total = body.total_mass
     weights, mass = _mass_layout(body, dofs)
+    # First moment M_j c_j of the masses below each joint. (A stacked product, one small one per frame: a
+    # single large BLAS product would start threads, which on a busy machine cost more than they save.)
     moment = weights @ segments
-    com = moment[..., dofs.skeleton.roots, :].sum(axis=-2) / total
-    joint = dofs.joint
-    # (M_j / M) μ × (c_j − p_j) = μ × (M_j c_j − M_j p_j) / M.
-    arm = (moment[..., joint, :] - mass[joint, None] * kinematics.world_pos[..., joint, :]) / total
-    rotation = cross(kinematics.axes, arm)
-    translation = kinematics.translation_axes * (mass[dofs.translation_joint] / total)
-    return com, np.concatenate((np.swapaxes(rotation, -1, -2), translation), axis=-1)
+    com = (body.mass / total) @ segments
+    # (M_j / M) μ × (c_j − p_j) = μ × (M_j c_j − M_j p_j) / M, the arm per joint, then per channel.
+    arm = ((moment - mass[:, None] * world_pos) * (1.0 / total))[..., dofs.joint, :]
+    rotations = dofs.num_rotations
+    jacobian = np.empty(arm.shape[:-2] + (3, rotations + 3))
+    # μ × arm, component by component, straight into the Jacobian's rows.
+    mu_x, mu_y, mu_z = axes[..., 0], axes[..., 1], axes[..., 2]
+    arm_x, arm_y, arm_z = arm[..., 0], arm[..., 1], arm[..., 2]
+    np.subtract(mu_y * arm_z, mu_z * arm_y, out=jacobian[..., 0, :rotations])
+    np.subtract(mu_z * arm_x, mu_x * arm_z, out=jacobian[..., 1, :rotations])
+    np.subtract(mu_x * arm_y, mu_y * arm_x, out=jacobian[..., 2, :rotations])
+    np.multiply(translation_axes, mass[dofs.translation_joint] / total, out=jacobian[..., rotations:])
+    return com, jacobian
 
 
-def motion_com_jacobian(motion: Motion, body: BodyModel, dofs: EulerDofs) -> tuple[np.ndarray, np.ndarray]:
-    """COM ``(F, 3)`` and its Jacobian ``(F, 3, D + 3)`` for every frame of ``motion`` (see :func:`com_jacobian`)."""
-    kinematics = dof_forward_kinematics(dofs, euler_angles(dofs, motion.rotations), motion.translations)
-    return com_jacobian(body, kinematics)
+def motion_com_jacobian(
+    motion: Motion, body: BodyModel, dofs: EulerDofs, angles: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """COM ``(F, 3)`` and its Jacobian ``(F, 3, D + 3)`` for every frame of ``motion`` (see :func:`com_jacobian`).
+
+    The columns are derivatives by the channel angles ``angles (F, D)`` (radians) of the motion's rotations:
+    :func:`segue.kinematics.euler_angles` of them when None (an Euler rotation has two sets of angles, and
+    the middle channel's column changes sign between them; pass the angles one works with, which also saves
+    converting them). Vectorised over frames without products of rotation matrices: the world transforms
+    come from the quaternion forward kinematics (:func:`segue.kinematics.fk`), and the world axis of every
+    channel from the columns of the world rotation matrices (:func:`channel_axes`).
+    """
+    world_rot, world_pos = fk(motion)
+    matrices = quat_to_matrix(world_rot)
+    segments = segment_positions(body, matrices, world_pos)
+    angles = euler_angles(dofs, motion.rotations) if angles is None else np.asarray(angles, dtype=float)
+    axes, translation_axes = channel_axes(dofs, matrices, angles)
+    return _com_jacobian(body, dofs, segments, world_pos, axes, translation_axes)
+
+
+def channel_axes(dofs: EulerDofs, world_rot: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World axes ``(F, D, 3)`` of every rotation channel and the translation axes ``(F, 3, 3)`` from the world
+    rotation matrices ``(F, J, 3, 3)`` of a pose whose local rotations are the products of their channels at
+    ``angles (F, D)`` (radians).
+
+    Channel ``k`` of a joint turns about its parent's rotation times the joint's channels before ``k``, applied
+    to the channel's elementary axis ``e_k`` (eq. 13). For the first channel that is a column of the parent's
+    matrix; for the last, a column of the joint's own matrix (the rotations after it leave ``e_k`` alone); for
+    the middle one of three, ``R_0(θ_0) e_1 = cos θ_0 e_1 + sin θ_0 (e_0 × e_1)``, a mix of two of the
+    parent's columns.
+    """
+    layout = _axis_layout(dofs)
+    columns = np.swapaxes(world_rot, -1, -2)  # columns[f, j, c]: column c of joint j's world matrix
+    axes = columns[:, layout.matrix, layout.column]
+    # Above a root the parent's rotation is the identity: its columns are the elementary axes.
+    axes[:, layout.unrotated] = np.eye(3)[layout.column[layout.unrotated]]
+    middle = layout.middle
+    if len(middle):
+        first = angles[:, middle - 1, None]
+        mixed = columns[:, layout.matrix[middle], layout.other]
+        mixed[:, layout.unrotated_middle] = np.eye(3)[layout.other[layout.unrotated_middle]]
+        axes[:, middle] = np.cos(first) * axes[:, middle] + (np.sin(first) * layout.sign[:, None]) * mixed
+    parent = dofs.skeleton.parents[dofs.translation_joint]
+    translation_axes = world_rot[:, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (len(world_rot), 3, 3))
+    return axes, translation_axes
+
+
+@dataclass(frozen=True)
+class _AxisLayout:
+    """Where each channel's world axis is found (see :func:`channel_axes`): ``matrix (D,)`` the joint whose
+    world matrix holds it, ``column (D,)`` its column, ``unrotated`` the channels whose matrix is the identity
+    above a root instead; ``middle (M,)`` the middle channels of three, with ``other (M,)`` the second column
+    mixed in, ``sign (M,)`` of ``e_0 × e_1 = sign · e_other``, and ``unrotated_middle`` those of roots."""
+
+    matrix: np.ndarray
+    column: np.ndarray
+    unrotated: np.ndarray
+    middle: np.ndarray
+    other: np.ndarray
+    sign: np.ndarray
+    unrotated_middle: np.ndarray
+
+
+@lru_cache(maxsize=64)
+def _axis_layout(dofs: EulerDofs) -> _AxisLayout:
+    parents = dofs.skeleton.parents[dofs.joint]
+    counts = np.bincount(dofs.joint, minlength=dofs.skeleton.num_joints)[dofs.joint]
+    last = dofs.slot == counts - 1
+    matrix = np.where(last, dofs.joint, np.maximum(parents, 0))
+    unrotated = ~last & (parents < 0)
+    middle = np.flatnonzero(~last & (dofs.slot == 1))
+    first_axis = dofs.axis[middle - 1]
+    other = 3 - first_axis - dofs.axis[middle]
+    sign = np.where((dofs.axis[middle] - first_axis) % 3 == 1, 1.0, -1.0)
+    return _AxisLayout(
+        matrix, dofs.axis.copy(), np.flatnonzero(unrotated), middle, other, sign, np.flatnonzero(unrotated[middle])
+    )
 
 
 def pinocchio_model(body: BodyModel, dofs: EulerDofs, translations: np.ndarray):

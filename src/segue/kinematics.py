@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .motion import Motion
-from .rotation import mul_components, quat_rotate, quat_to_euler, quat_to_matrix, rotate_components
+from .rotation import mul_components, quat_from_euler, quat_rotate, quat_to_euler, quat_to_matrix, rotate_components
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 
@@ -200,6 +200,43 @@ def euler_angles(dofs: EulerDofs, rotations: np.ndarray, joints=None) -> np.ndar
     return angles
 
 
+def euler_rotations(dofs: EulerDofs, angles: np.ndarray, rotations: np.ndarray, joints) -> np.ndarray:
+    """Local rotations ``(F, J, 4)``: ``rotations (F, J, 4)`` with those of ``joints`` rebuilt from their channel
+    angles ``(F, D)`` (radians; the inverse of :func:`euler_angles`), one conversion per Euler order."""
+    rotations = np.array(rotations, dtype=float)
+    angles = np.asarray(angles, dtype=float)
+    groups: dict[str, list[int]] = {}
+    for j in joints:
+        order = dofs.skeleton.rotation_order(int(j))
+        if order:
+            groups.setdefault(order, []).append(int(j))
+    for order, members in groups.items():
+        columns = np.concatenate([np.flatnonzero(dofs.joint == j) for j in members])
+        values = angles[:, columns].reshape(len(angles), len(members), len(order))
+        rotations[:, members] = quat_from_euler(values, order, degrees=False)
+    return rotations
+
+
+def matrix_forward_kinematics(
+    levels: tuple[np.ndarray, ...], parents: np.ndarray, local_rot: np.ndarray, translations: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World rotation matrices ``(N, J, 3, 3)`` and positions ``(N, J, 3)`` from local rotation matrices
+    ``(N, J, 3, 3)`` and translations ``(N, J, 3)``, one tree level at a time (``levels``: the joints by depth,
+    roots first, as :attr:`EulerDofs.levels` gives them). For one pose or a few, where the per-joint loop of
+    :func:`forward_kinematics` costs more than the arithmetic."""
+    world_rot = np.empty_like(local_rot)
+    world_pos = np.empty_like(translations)
+    roots = levels[0]
+    world_rot[:, roots] = local_rot[:, roots]
+    world_pos[:, roots] = translations[:, roots]
+    for level in levels[1:]:
+        parent = parents[level]
+        parent_rot = world_rot[:, parent]
+        world_rot[:, level] = parent_rot @ local_rot[:, level]
+        world_pos[:, level] = world_pos[:, parent] + (parent_rot @ translations[:, level, :, None])[..., 0]
+    return world_rot, world_pos
+
+
 @dataclass(frozen=True, eq=False)
 class DofKinematics:
     """World transforms of a pose given by its channel angles, with the world axis of every channel.
@@ -269,16 +306,9 @@ def dof_forward_kinematics(
         prefix[:, 1] = pre_rotations @ slots[:, 0]
     prefix[:, 2] = prefix[:, 1] @ slots[:, 1]
     local_rot = prefix[:, 2] @ slots[:, 2]
-    world_rot = np.empty_like(local_rot)
-    world_pos = np.empty_like(translations)
-    roots = dofs.levels[0]
-    world_rot[:, roots] = local_rot[:, roots]
-    world_pos[:, roots] = translations[:, roots]
     parents = skeleton.parents
-    for level in dofs.levels[1:]:
-        parent_rot = world_rot[:, parents[level]]
-        world_rot[:, level] = parent_rot @ local_rot[:, level]
-        world_pos[:, level] = world_pos[:, parents[level]] + (parent_rot @ translations[:, level, :, None])[..., 0]
+    world_rot, world_pos = matrix_forward_kinematics(dofs.levels, parents, local_rot, translations)
+    roots = dofs.levels[0]
     parent_rot = world_rot[:, np.maximum(parents, 0)]
     parent_rot[:, roots] = np.eye(3)
     # Channel d turns about column axis[d] of (parent world rotation x its joint's earlier channels).
@@ -384,9 +414,8 @@ def reduce_tree(dofs: EulerDofs, joints, rotations: np.ndarray, translations: np
     while joint >= 0:
         keep[joint] = True
         joint = parents[joint]
-    quaternions, world_pos = forward_kinematics(skeleton, rotations, translations)
-    world_rot = quat_to_matrix(quaternions)
     local_rot = quat_to_matrix(rotations)
+    world_rot, world_pos = (v[0] for v in matrix_forward_kinematics(dofs.levels, parents, local_rot[None], translations[None]))
     moving = np.asarray(sorted(set(np.asarray(list(joints), dtype=np.intp).tolist())), dtype=np.intp)
     kept = np.flatnonzero(keep)
     index = np.full(skeleton.num_joints, -1, dtype=np.intp)
