@@ -14,6 +14,7 @@ from segue import read_bvh
 from segue.balance import (
     FOOT_WIDTH,
     MAX_FOOT_SLIDE,
+    STATIC_SPEED,
     BalanceWarning,
     BalanceWeights,
     SupportPoint,
@@ -24,6 +25,7 @@ from segue.balance import (
     convex_polygons,
     held_points,
     plant_support_feet,
+    quasi_static,
     read_support_points,
     select_key_frames,
     signed_distance,
@@ -502,7 +504,78 @@ def test_nothing_to_correct_changes_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error", BalanceWarning)
         report = balance_window(motion, contacts, key_frames=[50, 100, 150])
-    assert [r.reason for r in report.results] == ["already balanced"] * 3
-    assert report.displacement is None
+    assert report.passes == () and not len(report.key_frames) and report.skipped == ()
+    assert report.after == report.before
     assert np.array_equal(report.motion.rotations, motion.rotations)
     assert np.array_equal(report.motion.translations, motion.translations)
+
+
+def shared_clip(name: str):
+    """A shared clip with its balance model and contacts detected from the data."""
+    motion = read_bvh(shared(name))
+    model = balance_model(motion)
+    return motion, model, detect_contacts(motion, model.body_map, model.scene).array
+
+
+def seat(motion, model) -> list[SupportPoint]:
+    """A seat under the pelvis while it is lower than 0.4 body heights (the chair is not in the data)."""
+    pelvis = world_positions(motion)[:, model.body_map.pelvis]
+    low = model.scene.height_of(pelvis) < 0.4 * model.scene.height
+    start, stop = np.flatnonzero(low)[[0, -1]]
+    return [SupportPoint(None, motion.skeleton.names[model.body_map.pelvis], ((int(start), int(stop) + 1),))]
+
+
+@pytest.mark.parametrize("target", ["com", "zmp"])
+def test_balancing_a_walk_never_makes_it_worse(target):
+    """A walk is dynamically balanced: the COM leaves the stance foot by design (the COM target skips its
+    frames as too fast for static balance), and its ZMP leaves the detected polygon where contacts switch
+    feet, which no pose nearby changes. Whatever is done, the measured balance of the target is not worse;
+    a pass that would not help is not applied, and then the motion is the input's."""
+    motion, model, contacts = shared_clip("games105__walk60.bvh")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BalanceWarning)
+        report = balance_window(motion, contacts, model=model, target=target)
+    before, after = report.before[target], report.after[target]
+    assert after["share_outside"] <= before["share_outside"] and after["mean_outside"] <= before["mean_outside"]
+    if target == "com":
+        assert any("too fast for static balance" in reason for _, reason in report.skipped)
+        assert not len(report.key_frames)
+    if not report.passes:
+        assert np.array_equal(report.motion.rotations, motion.rotations)
+        assert np.array_equal(report.motion.translations, motion.translations)
+        assert after == before
+
+
+def test_the_zmp_target_balances_sitting_down_on_a_seat():
+    """Stand → sit with the seat given: the ZMP, outside the polygon where the body drops onto the seat,
+    comes inside, accelerations of the displacement included (the one-pass method left it worse: 5 % → 12 %
+    of the frames, 2.4 → 26 cm), and the supporting feet stay where they were."""
+    motion, model, contacts = shared_clip("mixamo-mia__standToSit.bvh")
+    support = seat(motion, model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BalanceWarning)
+        report = balance_window(motion, contacts, model=model, target="zmp", support_points=support)
+    before, after = report.before["zmp"], report.after["zmp"]
+    assert report.passes and before["share_outside"] > 0.02
+    assert after["share_outside"] <= 0.5 * before["share_outside"]
+    assert after["mean_outside"] <= 0.5 * before["mean_outside"]
+    # Independent measure of the result: the ZMP of the written motion against its support polygons.
+    polygons = support_polygons(report.motion, contacts, model.body_map, model.scene, support)
+    distance = signed_distance(polygons, zmp(report.motion, model.body, model.scene))[0] / model.scene.height
+    assert np.isclose(np.mean(distance > 0), after["share_outside"])
+    height = model.scene.height
+    points_before, points_after = world_positions(motion, end_sites=True), world_positions(report.motion, end_sites=True)
+    for side, leg in enumerate(model.body_map.legs):
+        planted = contacts[:, 2 * side : 2 * side + 2].any(axis=1)
+        moved = np.linalg.norm(points_after[planted, leg.end] - points_before[planted, leg.end], axis=-1)
+        assert moved.max() <= MAX_FOOT_SLIDE * height
+
+
+def test_static_balance_acts_on_quasi_static_frames_only():
+    """Idle standing is quasi-static on every frame, a walk on none (the COM crosses the ground at about
+    0.75 body heights per second)."""
+    for source, expected in ((idle(), True), (read_bvh(bundled_path("games105__walk60")), False)):
+        model = balance_model(source)
+        mask, speed, _ = quasi_static(source, model)
+        assert np.all(mask == expected)
+        assert (speed.max() < STATIC_SPEED) == expected

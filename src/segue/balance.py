@@ -28,13 +28,21 @@ gradient projection) and the analytic gradient (COM and point Jacobians of :mod:
 * ``'distance'`` (default), ``max(0, sd(P) + margin)²``: the squared distance of P outside the polygon shrunk
   by a safety margin, zero safely inside, so a pose that is balanced stays as it is.
 
+Every term is a sum of squares (``B`` of one residual ``max(0, sd + margin)`` or of one cross product per
+edge, the others of the angle changes and of the held points' moves), nearly linear in the pose for the small
+changes a balance pose makes. So L-BFGS-B starts from a **Gauss–Newton estimate**: up to
+``GAUSS_NEWTON_STEPS`` steps ``(JᵀJ + w2 I) δ = −(Jᵀ r + w2 (θ − θ_f))`` from the residuals ``r`` and their
+Jacobian ``J``, each projected on the bounds and kept only if it lowers ``g``. They land within about 1e-6
+body heights of the optimum, where L-BFGS-B confirms it in one to three evaluations (instead of some 35
+from the pose itself, and at a point nearer the optimum than its own tolerance reached from there).
+
 The free variables are the root translation and orientation (the position channels of the body root,
-:func:`segue.bodymap.body_root`, and the pelvis's rotation channels), the spine and the legs, optionally the arms. They are the **Euler angles of
-each joint's own channels**, in the channel order: the joint limits (per channel Euler ranges, as
-:class:`segue.ik.JointLimits` states them) are then plain box bounds, which L-BFGS-B handles exactly, and each
-channel is one of the paper's 1-DOF joints (eq. 11–13). Near gimbal lock two channels share an axis; the
-closeness term keeps the step well defined there. A local rotation-vector offset per joint would avoid that,
-but would turn the Euler limits into non-linear constraints.
+:func:`segue.bodymap.body_root`, and the pelvis's rotation channels), the spine and the legs, optionally the
+arms. They are the **Euler angles of each joint's own channels**, in the channel order: the joint limits
+(per channel Euler ranges, as :class:`segue.ik.JointLimits` states them) are then plain box bounds, which
+L-BFGS-B handles exactly, and each channel is one of the paper's 1-DOF joints (eq. 11–13). Near gimbal lock
+two channels share an axis; the closeness term keeps the step well defined there. A local rotation-vector
+offset per joint would avoid that, but would turn the Euler limits into non-linear constraints.
 
 A result is accepted only if it puts P inside the polygon with the support points held; otherwise the pose
 is left as it was and a warning says why (an infeasible target never makes a pose worse).
@@ -43,11 +51,22 @@ Key frames
 ----------
 The frames where the balance target's signed distance to the support polygon has a local maximum (farthest
 outside, or nearest the edge from inside, within the margin), at most ``max_keys`` of them, at least
-``min_separation`` seconds apart, plus frames the user names. Frames with no support (flight) are skipped
+``min_gap`` seconds apart and every frame outside at most ``max_gap`` seconds from one, plus frames the user
+names. Frames with no support (flight) are skipped
 with a reason.
 
-Displacement
-------------
+Static or dynamic
+-----------------
+Static balance (the COM projection inside the support polygon) is the right demand on a body at rest or
+nearly so. A moving body is balanced when its ZMP is inside: walking and kicking leave the COM outside the
+stance foot by design, in every single-support phase, and no pose near theirs puts it back. So the COM
+target acts only on **quasi-static** frames (:func:`quasi_static`): where the COM moves over the ground
+slower than ``STATIC_SPEED`` body heights per second and the ZMP lies within ``STATIC_ZMP_OFFSET`` of the COM
+projection (standing, bowing, sitting down slowly). The other frames near or outside the polygon are
+skipped with that reason (the ZMP target covers them); on a walk that is every frame.
+
+Displacement and passes
+-----------------------
 The offsets between balance poses and current poses at the key frames (log-map vectors in each joint's
 local frame, translation vectors) become hierarchical B-spline displacement maps (:mod:`segue.displacement`)
 over the edited window, zero at its ends inside the clip (an end of the clip is left free), and are added to
@@ -55,7 +74,20 @@ every frame of the window. The support feet are then put back where they were by
 (:func:`segue.footskate.plant_feet`), so contacts are exact again wherever the displaced hips can reach them
 (:func:`plant_support_feet`). Where the smooth displacement between key frames would still slide a support
 foot by more than ``MAX_FOOT_SLIDE`` body heights, the key frames near it are dropped (their poses kept) and
-the map is fitted again; if that does not settle it, the window is left as it was, with a warning.
+the map is fitted again.
+
+**Acceptance.** The result is measured as the input was — the share of the window's supported frames whose
+target (COM or ZMP, the one balanced) lies outside the support polygon, and the mean distance outside over
+those frames — and a displacement is applied only if it makes neither worse and lowers their product (the
+mean distance outside over all supported frames) by at least ``MIN_GAIN``. The map is tried at the
+``SCALES`` 1, ½, ¼, … (a line search along the step the key poses ask for), and the best scale that passes
+is kept; if none passes, the motion is left as it was, with a warning. Balancing never makes the measured
+balance worse.
+
+**Passes.** Up to ``passes`` times, the whole step — key frames, balance poses, displacement, acceptance —
+runs again on the motion the last accepted pass left, with the support feet held where the input had them,
+until a pass is not accepted. A second pass finds what the first left outside between its keys, or what its
+scaled-down step did not reach.
 
 Dynamic balance
 ---------------
@@ -64,10 +96,17 @@ the cart-table model ``p = c − (c_h / g) · c̈`` (horizontal components, ``c_
 floor) and the multibody form ``p = Σ m_i ((z̈_i + g) x_i − ẍ_i z_i) / Σ m_i (z̈_i + g)`` over the segments of
 the body model. Accelerations are Savitzky–Golay second derivatives over about ``ZMP_WINDOW`` seconds. The
 segments are point masses: the rate of change of their angular momentum about their own COMs is neglected.
-With ``target='zmp'`` the balance pose moves the COM so that the frame's ZMP (taken as the COM projection plus
-its current dynamic offset, which the pose change leaves as it is) enters the polygon. The accelerations
-that the displacement itself adds are not accounted for; balancing the result once more does not converge
-(each pass overcorrects the accelerations of the one before), so one pass is made.
+
+With ``target='zmp'`` a balance pose moves the COM so that the frame's ZMP, taken as the COM projection plus
+its current dynamic offset ``p − c``, enters the polygon. That offset is not fixed: the displacement itself
+accelerates the COM, and by the cart-table model a COM shift ``Δc`` spread over a bump of width ``T`` moves
+the ZMP by about ``Δc · (1 + (c_h / g)(2π / T)²)`` — for key frames 0.2–0.4 s apart, several to some 25
+times the static shift. Key poses added at full scale overshoot by that factor and can leave the ZMP worse
+than it was. The passes and the acceptance above handle the coupling by measurement: the line search over
+the scale finds the step that the amplification allows, and every pass re-measures the ZMP, accelerations
+included, before the next key poses are solved. It can only improve; where the ZMP leaves the polygon for
+reasons no nearby pose changes (a walk whose contacts switch feet without double support puts the ZMP 25 cm
+outside the new stance foot), no pass is accepted and the motion is kept.
 """
 
 from __future__ import annotations
@@ -119,6 +158,18 @@ ZMP_WINDOW = 0.15
 #: after the leg IK; key frames whose displacement slides a foot farther are dropped, FOOT_GUARD_TRIES times.
 MAX_FOOT_SLIDE = 0.01
 FOOT_GUARD_TRIES = 4
+#: the scales at which a pass's displacement is tried, largest first (module docstring, *Acceptance*).
+SCALES = (1.0, 0.5, 0.25, 0.125, 0.0625)
+#: passes of :func:`balance_window` at most (each balances what the last accepted one left).
+PASSES = 3
+#: a pass is applied only if it lowers the mean distance outside the polygon over the supported frames
+#: (share outside × mean outside) by at least this fraction, besides making neither worse.
+MIN_GAIN = 0.02
+#: a frame is quasi-static, where static balance (the COM target) applies, when its COM moves over the
+#: ground slower than STATIC_SPEED (body heights per second; 0.43 m/s for a 1.7 m person) and its ZMP lies
+#: within STATIC_ZMP_OFFSET body heights (8.5 cm) of the COM projection.
+STATIC_SPEED = 0.25
+STATIC_ZMP_OFFSET = 0.05
 #: how close to a held end of the window (a seam) a key frame may lie, seconds.
 EDGE_SECONDS = 0.2
 #: L-BFGS-B memory (pairs of correction vectors): the support term makes the problem stiff, and a longer
@@ -375,14 +426,15 @@ def support_polygons(
 # --- Zero moment point ------------------------------------------------------------------------------------
 
 
-def _second_derivative(values: np.ndarray, fps: float) -> np.ndarray:
-    """Savitzky–Golay second derivative along frames (per second squared) over about ``ZMP_WINDOW`` seconds."""
+def _derivative(values: np.ndarray, fps: float, order: int) -> np.ndarray:
+    """Savitzky–Golay derivative of ``order`` along frames (per second, per second squared) over about
+    ``ZMP_WINDOW`` seconds."""
     frames = len(values)
     window = max(5, int(round(ZMP_WINDOW * fps)) | 1)
     if frames < 5:
         return np.zeros_like(values)
     window = min(window, frames if frames % 2 else frames - 1)
-    return savgol_filter(values, window, 3, deriv=2, delta=1.0 / fps, axis=0, mode="interp")
+    return savgol_filter(values, window, 3, deriv=order, delta=1.0 / fps, axis=0, mode="interp")
 
 
 def zmp(motion: Motion, body: BodyModel, scene: Scene, method: str = "multibody") -> np.ndarray:
@@ -394,13 +446,13 @@ def zmp(motion: Motion, body: BodyModel, scene: Scene, method: str = "multibody"
     gravity = GRAVITY / scene.metres_per_unit
     if method == "cart-table":
         com = motion_com(motion, body)
-        acceleration = _second_derivative(com, motion.fps)
+        acceleration = _derivative(com, motion.fps, 2)
         return scene.ground(com) - (scene.height_of(com) / gravity)[:, None] * scene.ground(acceleration)
     if method != "multibody":
         raise ValueError(f"ZMP method {method!r}: expected 'cart-table' or 'multibody'")
     world_rot, world_pos = fk(motion)
     segments = segment_positions(body, world_rot, world_pos)
-    acceleration = _second_derivative(segments, motion.fps)
+    acceleration = _derivative(segments, motion.fps, 2)
     vertical = acceleration @ scene.up + gravity  # z̈_i + g, (F, S)
     load = body.mass * vertical
     numerator = np.einsum("fs,fsc->fc", load, scene.ground(segments)) - np.einsum(
@@ -919,28 +971,51 @@ def outside_stats(distance: np.ndarray) -> dict:
 
 
 @dataclass(frozen=True, eq=False)
+class BalancePass:
+    """One accepted pass of :func:`balance_window`: key poses on the motion the previous pass left, their
+    displacement map, and the scale it was added at.
+
+    Attributes:
+        key_frames: the frames balanced ``(K,)``.
+        results: the :class:`BalanceResult` of each key frame.
+        displacement: the displacement map (at scale 1); its channels are the log-map offsets of the report's
+            ``joints`` (3 each) then the translation joint's translation.
+        scale: the factor the map was added with (module docstring, *Acceptance*).
+        after: :func:`outside_stats` of the COM and of the ZMP over the window after this pass.
+    """
+
+    key_frames: np.ndarray
+    results: tuple[BalanceResult, ...]
+    displacement: DisplacementMap
+    scale: float
+    after: dict
+
+
+@dataclass(frozen=True, eq=False)
 class BalanceReport:
     """What :func:`balance_window` did.
 
     Attributes:
-        motion: the balanced motion (every frame; only ``[start, stop]`` changed).
+        motion: the balanced motion (every frame; only ``[start, stop]`` changed), or the input when no pass
+            made the balance better.
         start, stop: the edited window (the displacement is zero at its ends inside the clip).
-        key_frames: the frames balanced ``(K,)``.
-        results: the :class:`BalanceResult` of each key frame.
-        skipped: ``(frame, reason)`` of frames that were asked for or considered but not balanced.
-        displacement: the displacement map (None when nothing changed); its channels are the log-map offsets
-            of ``joints`` (3 each) then the translation joint's translation.
-        joints: the joints the rotation channels of the map belong to.
+        target: ``'com'`` or ``'zmp'``.
+        key_frames, results: the frames balanced and their :class:`BalanceResult` s, over the accepted passes.
+        skipped: ``(frame, reason)`` of frames that were asked for or considered but not balanced, and of
+            passes that were not applied.
+        passes: the accepted :class:`BalancePass` es, in order.
+        joints: the joints the rotation channels of the maps belong to.
         before, after: :func:`outside_stats` of the COM and of the ZMP over the window, before and after.
     """
 
     motion: Motion
     start: int
     stop: int
+    target: str
     key_frames: np.ndarray
     results: tuple[BalanceResult, ...]
     skipped: tuple[tuple[int, str], ...]
-    displacement: DisplacementMap | None
+    passes: tuple[BalancePass, ...]
     joints: np.ndarray
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
@@ -949,9 +1024,11 @@ class BalanceReport:
         """What was done, as plain JSON-able values (distances in body heights)."""
         return {
             "window": [self.start, self.stop],
+            "target": self.target,
             "key_frames": [
                 {
                     "frame": int(frame),
+                    "pass": number,
                     "accepted": result.accepted,
                     "reason": result.reason,
                     "distance_before": result.distance_before,
@@ -959,10 +1036,14 @@ class BalanceReport:
                     "drift": result.drift,
                     "evaluations": result.evaluations,
                 }
-                for frame, result in zip(self.key_frames, self.results)
+                for number, attempt in enumerate(self.passes, 1)
+                for frame, result in zip(attempt.key_frames, attempt.results)
             ],
             "skipped": [{"frame": frame, "reason": reason} for frame, reason in self.skipped],
-            "levels": 0 if self.displacement is None else len(self.displacement.levels),
+            "passes": [
+                {"key_frames": len(attempt.key_frames), "scale": attempt.scale, "levels": len(attempt.displacement.levels), "after": attempt.after}
+                for attempt in self.passes
+            ],
             "before": self.before,
             "after": self.after,
         }
@@ -976,6 +1057,39 @@ def balance_targets(motion: Motion, model: BalanceModel, target: str = "com") ->
     if target == "zmp":
         return com, zmp(motion, model.body, model.scene)
     raise ValueError(f"balance target {target!r}: expected 'com' or 'zmp'")
+
+
+def quasi_static(motion: Motion, model: BalanceModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where static balance is a meaningful target (module docstring, *Static or dynamic*): a bool mask
+    ``(F,)``, the COM's ground speed ``(F,)`` (body heights per second) and the distance of the ZMP from the
+    COM projection ``(F,)`` (body heights)."""
+    scene = model.scene
+    com = motion_com(motion, model.body)
+    speed = np.linalg.norm(scene.ground(_derivative(com, motion.fps, 1)), axis=-1) / scene.height
+    offset = np.linalg.norm(zmp(motion, model.body, scene) - scene.ground(com), axis=-1) / scene.height
+    return (speed <= STATIC_SPEED) & (offset <= STATIC_ZMP_OFFSET), speed, offset
+
+
+def window_balance(motion: Motion, contacts, model: BalanceModel, support_points, window: slice) -> dict:
+    """:func:`outside_stats` of the COM and of the ZMP over the frames ``window``, with the motion's own
+    support polygons."""
+    scene = model.scene
+    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
+    com, dynamic = balance_targets(motion, model, "zmp")
+    return {
+        name: outside_stats(signed_distance(polygons, point)[0][window] / scene.height)
+        for name, point in (("com", com), ("zmp", dynamic))
+    }
+
+
+def _outside_integral(stats: dict) -> float:
+    """The mean over the supported frames of the distance outside (body heights): share × mean outside."""
+    return stats["share_outside"] * stats["mean_outside"]
+
+
+def _no_worse(new: dict, old: dict) -> bool:
+    """Neither the share of frames outside nor the mean distance outside has grown (beyond rounding)."""
+    return new["share_outside"] <= old["share_outside"] + 1e-12 and new["mean_outside"] <= old["mean_outside"] + 1e-12
 
 
 def balance_window(
@@ -996,8 +1110,10 @@ def balance_window(
     min_gap: float = 0.2,
     max_gap: float = 0.25,
     plant: bool = True,
+    passes: int = PASSES,
 ) -> BalanceReport:
-    """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps.
+    """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps,
+    in passes that are kept only where they make the balance better (module docstring).
 
     Args:
         motion: the motion.
@@ -1008,10 +1124,10 @@ def balance_window(
             within ``EDGE_SECONDS`` of it; an end that is the clip's own is free.
         model: the balance model (built from the motion when None).
         support_points: user-given support points (hands on a table, a seat).
-        key_frames: frames to balance in addition to the automatic ones.
-        max_keys: most automatic key frames (no cap when None: one at least every ``max_gap`` seconds of
-            the frames that need balance).
-        target: ``'com'`` (static balance) or ``'zmp'`` (dynamic balance).
+        key_frames: frames to balance in addition to the automatic ones (in the first pass).
+        max_keys: most automatic key frames per pass (no cap when None: one at least every ``max_gap``
+            seconds of the frames that need balance).
+        target: ``'com'`` (static balance, on the quasi-static frames only) or ``'zmp'`` (dynamic balance).
         term, margin, weights: passed to :func:`balance_pose`.
         tolerance: displacement-map tolerance for rotation offsets, radians (translation: this times the body
             height).
@@ -1019,6 +1135,7 @@ def balance_window(
             the polygon at most ``max_gap`` seconds from one (see :func:`select_key_frames`).
         plant: after adding the displacement, put the supporting feet back where they were with the leg IK
             (:func:`plant_support_feet`), so contacts are exact again.
+        passes: most passes; each balances the motion the last accepted one left.
     """
     frames = motion.num_frames
     stop = frames - 1 if stop is None else stop
@@ -1030,31 +1147,19 @@ def balance_window(
         raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
     contacts = _contact_array(contacts, frames)
     model = balance_model(motion) if model is None else model
-    scene = model.scene
-    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
-    com, goal = balance_targets(motion, model, target)
-    distance = signed_distance(polygons, goal)[0] / scene.height
+    support_points = list(support_points)
+    polygons = support_polygons(motion, contacts, model.body_map, model.scene, support_points)
     window = slice(start, stop + 1)
     # The displacement is held at zero at a window end inside the clip (a seam); it needs some time to get
     # there, so no key lies closer to a held end than EDGE_SECONDS. An end of the clip is left free.
     held = (start > 0, stop < frames - 1)
     edge = max(2, int(round(EDGE_SECONDS * motion.fps)))
     first, last = start + edge * held[0], stop - edge * held[1]
-    keys = set(
-        select_key_frames(
-            distance,
-            first,
-            last,
-            max_keys=max_keys,
-            margin=margin,
-            min_gap=max(1, int(round(min_gap * motion.fps))),
-            max_gap=max(1, int(round(max_gap * motion.fps))),
-        ).tolist()
-    )
     skipped: list[tuple[int, str]] = []
     flight = np.flatnonzero(~polygons.supported[window]) + start
     if len(flight):
         skipped.append((int(flight[0]), f"{len(flight)} frames of the window have no support (flight): not balanced"))
+    wanted = []
     for frame in key_frames:
         frame = int(frame)
         if not first <= frame <= last:
@@ -1062,13 +1167,114 @@ def balance_window(
         elif not polygons.supported[frame]:
             skipped.append((frame, f"frame {frame} has no support (flight)"))
         else:
+            wanted.append(frame)
+    before = window_balance(motion, contacts, model, support_points, window)
+    settings = _PassSettings(
+        contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
+        tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
+    )
+    current, stats, accepted = motion, before, []
+    for number in range(1, passes + 1):
+        label = "" if number == 1 else f"pass {number}: "
+        keys, results, notes = _key_poses(motion, current, model, settings, wanted if number == 1 else ())
+        skipped += [(frame, label + reason) for frame, reason in notes]
+        offsets = _key_offsets(current, model, keys, results)
+        if not np.any(offsets):
+            break
+        best = None
+        for scale in SCALES:
+            candidate = _displaced(motion, current, model, settings, keys, scale * offsets)
+            if candidate is None:
+                continue
+            balanced, displacement, dropped = candidate
+            measured = window_balance(balanced, contacts, model, support_points, window)
+            if not _no_worse(measured[target], stats[target]):
+                continue
+            if best is not None and _outside_integral(measured[target]) >= _outside_integral(best[1][target]):
+                break  # smaller scales only get worse from here
+            best = (balanced, measured, displacement, scale, dropped)
+        if best is None or not _outside_integral(best[1][target]) < (1.0 - MIN_GAIN) * _outside_integral(stats[target]):
+            if number == 1:
+                warnings.warn(
+                    f"frames {start}..{stop}: balancing would not make the {target.upper()} balance better (share of "
+                    "frames outside the support polygon and mean distance outside); the motion is left as it was",
+                    BalanceWarning,
+                    stacklevel=2,
+                )
+            reason = f"no scale of the displacement makes the {target.upper()} balance better by {MIN_GAIN:.0%} without making it worse"
+            skipped.append((start, f"{label}{reason}: not applied"))
+            break
+        balanced, measured, displacement, scale, dropped = best
+        skipped += [(frame, label + "dropped: the displacement around it would slide a support foot") for frame in dropped]
+        accepted.append(BalancePass(keys, tuple(results), displacement, scale, measured))
+        current, stats = balanced, measured
+    all_keys = np.concatenate([p.key_frames for p in accepted]) if accepted else np.zeros(0, dtype=np.intp)
+    all_results = tuple(r for p in accepted for r in p.results)
+    return BalanceReport(current, start, stop, target, all_keys, all_results, tuple(skipped), tuple(accepted),
+                         model.free_joints, before, stats)
+
+
+@dataclass(frozen=True, eq=False)
+class _PassSettings:
+    """What stays fixed over the passes of :func:`balance_window` (frames are absolute)."""
+
+    contacts: np.ndarray
+    polygons: SupportPolygons
+    support_points: list
+    start: int
+    stop: int
+    first: int
+    last: int
+    held: tuple[bool, bool]
+    window: slice
+    target: str
+    term: str
+    margin: float
+    weights: BalanceWeights
+    tolerance: float
+    max_keys: int | None
+    min_gap: int
+    max_gap: int
+    plant: bool
+
+
+def _key_poses(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, wanted) -> tuple:
+    """One pass's key frames and balance poses on ``motion``: ``(keys (K,), results, notes)``, ``notes`` the
+    ``(frame, reason)`` of what was not balanced. The support polygons are the source's (its feet are put back
+    where they were)."""
+    scene, polygons = model.scene, settings.polygons
+    com, goal = balance_targets(motion, model, settings.target)
+    distance = signed_distance(polygons, goal)[0] / scene.height
+    notes: list[tuple[int, str]] = []
+    eligible = np.ones(motion.num_frames, dtype=bool)
+    if settings.target == "com":
+        eligible, speed, offset = quasi_static(motion, model)
+        moving = np.flatnonzero(~eligible[settings.window] & (distance[settings.window] > -settings.margin)) + settings.start
+        if len(moving):
+            reason = (
+                f"{len(moving)} frames near or outside the support polygon move too fast for static balance (COM faster "
+                f"than {STATIC_SPEED:g} body heights/s, or ZMP farther than {STATIC_ZMP_OFFSET:g} from it; up to "
+                f"{speed[moving].max():.2g} and {offset[moving].max():.2g}): not balanced for the COM (the ZMP target covers them)"
+            )
+            notes.append((int(moving[0]), reason))
+    keys = set(
+        select_key_frames(
+            np.where(eligible, distance, np.nan),
+            settings.first,
+            settings.last,
+            max_keys=settings.max_keys,
+            margin=settings.margin,
+            min_gap=settings.min_gap,
+            max_gap=settings.max_gap,
+        ).tolist()
+    )
+    for frame in wanted:
+        if eligible[frame]:
             keys.add(frame)
+        else:
+            reason = f"frame {frame} moves too fast for static balance (COM {speed[frame]:.2g} body heights/s, ZMP {offset[frame]:.2g} from it)"
+            notes.append((frame, reason))
     keys = np.array(sorted(keys), dtype=np.intp)
-    before = {"com": outside_stats(signed_distance(polygons, com)[0][window] / scene.height)}
-    before["zmp"] = outside_stats(signed_distance(polygons, zmp(motion, model.body, scene))[0][window] / scene.height)
-    joints = model.free_joints
-    if not len(keys):
-        return BalanceReport(motion, start, stop, keys, (), tuple(skipped), None, joints, before, before)
     results = []
     for frame in keys:
         with warnings.catch_warnings():
@@ -1078,17 +1284,25 @@ def balance_window(
                 motion.rotations[frame],
                 motion.translations[frame],
                 polygons.polygon(frame),
-                contacts[frame],
+                settings.contacts[frame],
                 target_offset=goal[frame] - com[frame],
-                term=term,
-                margin=margin,
-                weights=weights,
+                term=settings.term,
+                margin=settings.margin,
+                weights=settings.weights,
             )
         if not result.accepted and result.reason.startswith("infeasible"):
-            warnings.warn(f"frame {frame}: {result.reason}; the pose is left as it was", BalanceWarning, stacklevel=2)
-            skipped.append((int(frame), result.reason))
+            warnings.warn(f"frame {frame}: {result.reason}; the pose is left as it was", BalanceWarning, stacklevel=3)
+            notes.append((int(frame), result.reason))
         results.append(result)
-    tj = model.dofs.translation_joint
+    return keys, results, notes
+
+
+def _key_offsets(motion: Motion, model: BalanceModel, keys: np.ndarray, results: list) -> np.ndarray:
+    """Displacement channels ``(K, 3 · joints + 3)`` from the poses of ``motion`` at ``keys`` to the results'
+    (zero for a pose left as it was: no change, not rounding)."""
+    joints, tj = model.free_joints, model.dofs.translation_joint
+    if not len(keys):
+        return np.zeros((0, 3 * len(joints) + 3))
     offsets = np.concatenate(
         (
             rotation_offsets(motion.rotations[keys][:, joints], np.stack([r.rotations[joints] for r in results])).reshape(len(keys), -1),
@@ -1096,40 +1310,35 @@ def balance_window(
         ),
         axis=1,
     )
-    offsets[[not r.accepted for r in results]] = 0.0  # a pose left as it was asks for no change (not rounding)
-    if not np.any(offsets):
-        return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
-    tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
-    source_points = world_positions(motion, end_sites=True)
-    gap = max(1, int(round(max_gap * motion.fps)))
+    offsets[[not r.accepted for r in results]] = 0.0
+    return offsets
+
+
+def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, keys: np.ndarray, offsets: np.ndarray):
+    """``motion`` plus the displacement map through ``offsets`` at ``keys``, support feet put back where they
+    are in ``source``: ``(motion, map, dropped key frames)``, or None when the feet would slide whatever keys
+    are dropped. Keys whose displacement would slide a support foot by more than ``MAX_FOOT_SLIDE`` (where
+    the leg IK cannot bring it back) are dropped and the map fitted again, up to ``FOOT_GUARD_TRIES`` times."""
+    scene, joints, tj = model.scene, model.free_joints, model.dofs.translation_joint
+    offsets = offsets.copy()
+    tolerances = np.concatenate((np.full(3 * len(joints), settings.tolerance), np.full(3, settings.tolerance * scene.height)))
+    source_points = world_positions(source, end_sites=True)
+    dropped: list[int] = []
     for _ in range(FOOT_GUARD_TRIES):
-        displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
+        if not np.any(offsets):
+            return None
+        displacement = fit_displacement(keys, offsets, settings.start, settings.stop, tolerances, held=settings.held)
         balanced = apply_displacement(motion, displacement, joints, tj)
-        if plant:
-            balanced = plant_support_feet(motion, balanced, contacts, model.body_map, start, stop, held)
-        # Between key frames the smooth displacement can carry a support foot off its place where the leg IK
-        # cannot bring it back: the keys near such frames are dropped (their poses kept) and the map refitted.
-        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), contacts, model.body_map)
-        if not (sliding > MAX_FOOT_SLIDE * scene.height).any():
-            break
+        if settings.plant:
+            balanced = plant_support_feet(source, balanced, settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
+        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
         slid = np.flatnonzero(sliding > MAX_FOOT_SLIDE * scene.height)
-        dropped = (np.min(np.abs(keys[:, None] - slid[None, :]), axis=1) <= gap) & np.any(offsets != 0.0, axis=1)
-        for frame in keys[dropped]:
-            skipped.append((int(frame), "dropped: the displacement around it would slide a support foot"))
-        offsets[dropped] = 0.0
-    else:
-        warnings.warn(
-            f"frames {start}..{stop}: the support feet would slide by up to {sliding.max() / scene.height:.3g} body "
-            "heights; the motion is left as it was",
-            BalanceWarning,
-            stacklevel=2,
-        )
-        return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
-    polygons_after = support_polygons(balanced, contacts, model.body_map, scene, support_points)
-    com_after, _ = balance_targets(balanced, model, "com")
-    after = {"com": outside_stats(signed_distance(polygons_after, com_after)[0][window] / scene.height)}
-    after["zmp"] = outside_stats(signed_distance(polygons_after, zmp(balanced, model.body, scene))[0][window] / scene.height)
-    return BalanceReport(balanced, start, stop, keys, tuple(results), tuple(skipped), displacement, joints, before, after)
+        if not len(slid):
+            return balanced, displacement, dropped
+        near = (np.min(np.abs(keys[:, None] - slid[None, :]), axis=1) <= settings.max_gap) & np.any(offsets != 0.0, axis=1)
+        dropped += keys[near].tolist()
+        offsets[near] = 0.0
+    return None
 
 
 def _sliding_frames(before: np.ndarray, after: np.ndarray, contacts: np.ndarray, body: BodyMap) -> np.ndarray:
