@@ -686,7 +686,9 @@ class _PoseObjective:
         self.body = BodyModel(names, mass, kept, centre / mass[:, None], model.body.sex)
         self.hold_joints, self.hold_offsets = self.tree.attach(*hold)
         self.x0 = np.concatenate((angles[model.free], translations[model.dofs.translation_joint] / self.height))
-        self.targets = self.hold_positions(self.kinematics(self.x0))
+        # Where the held points are now: from the pose's own world transforms, which the reduced tree keeps.
+        hold_joints, hold_offsets = hold
+        self.targets = self.tree.world_pos[hold_joints] + np.einsum("pij,pj->pi", self.tree.world_rot[hold_joints], hold_offsets)
         if term == "area":
             # The paper's term: Σ_i ((P − P_i) × (P − P_{i+1}))², each cross product affine in P.
             a, b = polygon, np.roll(polygon, -1, axis=0)
