@@ -833,8 +833,9 @@ def balance_pose(
         max_turn: largest accepted change of a joint's rotation, degrees (a balance pose stays close to the
             pose it corrects; a target that needs more is infeasible).
         max_iterations: L-BFGS-B iteration cap.
-        gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (scipy's two-point
-            differences of the objective, one evaluation per variable: for checking and comparison).
+        gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (forward differences
+            of the residuals for the Gauss–Newton steps, scipy's two-point differences of the objective in
+            L-BFGS-B, one evaluation per variable each time: for checking and comparison).
     """
     if term not in ("distance", "area"):
         raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
