@@ -8,6 +8,9 @@ only (the LaFAN1 task); a second table lets them also see the 10 frames after th
 between two complete clips does. Rows: zero velocity (the last context frame held), ``interp`` (LaFAN1's
 interpolation baseline) and segue's methods.
 
+Sections that other modules write into the same document (between ``<!-- NAME -->`` and ``<!-- end NAME
+-->``, such as ``benchmarks.balance_eval``'s "Balance") are kept, at the end.
+
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default ``$SEGUE_SHARED_MOCAP``
 or ``../shared/mocap``), ``--print`` (also print the document).
 """
@@ -18,6 +21,7 @@ import argparse
 import importlib
 import os
 import platform
+import re
 import sys
 import time
 from datetime import datetime, timezone
@@ -60,6 +64,8 @@ SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
 #: the default: the default method with its support feet held (segue's default behaviour).
 DEFAULT_ROW = f"{engine.DEFAULT_METHOD} + support"
 FUTURE = 10
+#: a section another module writes into the document: kept when this module rewrites the rest.
+KEPT_SECTION = re.compile(r"<!-- (\w+) -->\n.*?<!-- end \1 -->\n", re.DOTALL)
 BLEND_TIMES = (0.15, 0.3, 0.5)
 
 
@@ -294,6 +300,9 @@ def main(argv=None) -> int:
         all_results[name] = evaluate(windows, scene)
         print(f"{name}: {len(windows)} windows ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
     text = document(all_results, counts, time.perf_counter() - start)
+    if args.output.exists():
+        kept = [match.group(0) for match in KEPT_SECTION.finditer(args.output.read_text(encoding="utf-8"))]
+        text += "".join("\n" + section for section in kept)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.output) as handle:
         handle.write(text)

@@ -174,14 +174,6 @@ def test_version():
     assert result.stdout.strip() == f"segue {__version__}"
 
 
-def test_demo_shows_the_bundled_clips(tmp_path):
-    result = runner.invoke(app, ["demo", "-o", str(tmp_path / "demo")])
-    assert result.exit_code == 0, result.stderr
-    for path in bundled():
-        assert path.name in result.stdout
-    assert (tmp_path / "demo").is_dir()
-
-
 def test_no_arguments_shows_help():
     result = runner.invoke(app, [])
     assert "info" in result.stdout and "convert" in result.stdout

@@ -930,6 +930,7 @@ def balance_window(
     min_gap: float = 0.2,
     max_gap: float = 0.25,
     plant: bool = True,
+    held: tuple[bool, bool] | None = None,
 ) -> BalanceReport:
     """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps.
 
@@ -953,6 +954,8 @@ def balance_window(
             the polygon at most ``max_gap`` seconds from one (see :func:`select_key_frames`).
         plant: after adding the displacement, put the supporting feet back where they were with the leg IK
             (:func:`plant_support_feet`), so contacts are exact again.
+        held: whether the displacement is held at zero at ``start`` and at ``stop`` (default: at an end
+            inside the clip); in-betweening holds both, its target frame being a clip's last one.
     """
     frames = motion.num_frames
     stop = frames - 1 if stop is None else stop
@@ -971,7 +974,7 @@ def balance_window(
     window = slice(start, stop + 1)
     # The displacement is held at zero at a window end inside the clip (a seam); it needs some time to get
     # there, so no key lies closer to a held end than EDGE_SECONDS. An end of the clip is left free.
-    held = (start > 0, stop < frames - 1)
+    held = (start > 0, stop < frames - 1) if held is None else tuple(held)
     edge = max(2, int(round(EDGE_SECONDS * motion.fps)))
     first, last = start + edge * held[0], stop - edge * held[1]
     keys = set(

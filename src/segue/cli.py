@@ -28,7 +28,7 @@ from .files import OverwriteError, check_not_input
 from .footskate import BLEND_SECONDS
 from .motion import resample
 from .scene import infer_scene
-from .transition import DEFAULT_METHOD, METHODS
+from .transition import DEFAULT_BALANCE, DEFAULT_METHOD, METHODS
 from .transition import inbetween as make_inbetween
 from .transition import transition as make_transition
 
@@ -276,6 +276,33 @@ OVERLAYS_HELP = (
 )
 
 
+BALANCE_TARGET_HELP = "Balance target: com (static balance) or zmp (dynamic balance)."
+SUPPORT_POINTS_HELP = ("JSON file of extra support points for the balance (a seat, a hand on a table), as "
+                       "segue.balance.read_support_points reads it.")
+REPORT_HELP = "Write an HTML report (index.html, report.json) into this folder."
+QUIET_HELP = "Print nothing but errors."
+
+
+def _support_points(path: Path | None) -> list:
+    from .balance import read_support_points
+
+    return read_support_points(path) if path is not None else []
+
+
+def _check_report(report: Path | None, inputs: tuple[Path, ...]) -> None:
+    """Refuse a report folder that is an input file (before any work is done)."""
+    if report is not None and report.exists() and not report.is_dir():
+        raise ValueError(f"{report}: the report goes into a folder, not a file")
+    if report is not None:
+        check_not_input(report / "index.html", inputs)
+
+
+def say(quiet: bool, text: str) -> None:
+    """Print one plain line unless ``quiet``."""
+    if not quiet:
+        console.print(text, markup=False, highlight=False, emoji=False, soft_wrap=True)
+
+
 @app.command("render")
 @user_errors
 def render_command(
@@ -381,6 +408,8 @@ def balance_command(
     max_keys: Optional[int] = typer.Option(None, "--max-keys", help="Most automatic key frames (default: no cap)."),
     arms: bool = typer.Option(False, "--arms", help="Let the arms move as well as the root, spine and legs."),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
+    report_dir: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Balance a clip: at key frames move the COM (or ZMP) into the support polygon, spread the change smoothly."""
     from .balance import balance_model, balance_window, read_support_points
@@ -389,6 +418,7 @@ def balance_command(
     from .scene import REFERENCE_HEIGHT_M
 
     check_not_input(output, (source,))
+    _check_report(report_dir, (source, output))
     motion = read_bvh(source)
     window = parse_frames(frames, motion.num_frames)
     start, stop, step = window.indices(motion.num_frames)
@@ -398,53 +428,74 @@ def balance_command(
     limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
     model = balance_model(motion, arms=arms, limits=limits)
     contacts = read_contacts(contacts_file, motion.num_frames) if contacts_file else detect_contacts(motion, model.body_map, model.scene)
-    report = balance_window(
-        motion,
-        contacts,
-        start,
-        stop - 1,
-        model=model,
-        support_points=read_support_points(support_points) if support_points else (),
-        key_frames=keys,
-        max_keys=max_keys,
-        target=target,
-        term=term,
-    )
+    points = read_support_points(support_points) if support_points else []
+    with progress_bar(f"balancing {source.name}", quiet or as_json):
+        report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
+                                key_frames=keys, max_keys=max_keys, target=target, term=term)
     write_bvh(report.motion, output, inputs=(source,))
+    if report_dir is not None:
+        from .reports import write_edit_report
+
+        settings = {"input": str(source), "frames": f"{start}:{stop}", "balance target": target, "term": term,
+                    "key frames given": key_frames or "none", "max keys": max_keys or "no cap", "arms": arms,
+                    "contacts": str(contacts_file) if contacts_file else "detected",
+                    "limits": str(limits_file) if limits_file else "data (the clip's ranges widened by 10°)",
+                    "support points": str(support_points) if support_points else "none"}
+        with progress_bar(f"writing {report_dir}", quiet or as_json) as progress:
+            page = write_edit_report(report_dir, f"Balance {source.name}", {"original": motion, "result": report.motion},
+                                     contacts,
+                                     body=model.body_map, scene=model.scene, windows=[(start, stop - 1)],
+                                     balance=[report], support_points=points, settings=settings,
+                                     inputs=(source, output), progress=progress)
     if as_json:
         print(json.dumps(report.summary(), indent=2))
         return
     moved = sum(result.accepted for result in report.results)
-    console.print(f"wrote {output}: frames {start}..{stop - 1} balanced at {len(report.key_frames)} key frames ({moved} moved)")
+    say(quiet, f"wrote {output}: frames {start}..{stop - 1} balanced at {len(report.key_frames)} key frames ({moved} moved)")
     cm = 100 * REFERENCE_HEIGHT_M
     for name in ("com", "zmp"):
         before, after = report.before[name], report.after[name]
-        console.print(
+        say(quiet,
             f"  {name.upper()} outside the support polygon: {before['share_outside']:.0%} -> {after['share_outside']:.0%} "
             f"of {before['frames']} supported frames, mean {before['mean_outside'] * cm:.1f} -> "
-            f"{after['mean_outside'] * cm:.1f} cm (for a {REFERENCE_HEIGHT_M:g} m person)",
-            highlight=False,
-        )
+            f"{after['mean_outside'] * cm:.1f} cm (for a {REFERENCE_HEIGHT_M:g} m person)")
     for frame, reason in report.skipped:
-        console.print(f"  frame {frame}: {reason}", highlight=False)
+        say(quiet, f"  frame {frame}: {reason}")
+    if report_dir is not None:
+        say(quiet, f"wrote {page}")
 
 
 @app.command()
 @user_errors
 def demo(
     output: Path = typer.Option(Path("segue-demo"), "-o", "--output", help="Folder for the outputs."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
-    """Run segue's main job on the bundled clips and write the results into a folder."""
-    from .data import bundled
+    """Run segue's main job on the bundled clips (GAMES-105 idle -> walk, support feet and balance) and write
+    the BVH, the report and a GIF into a folder."""
+    from .demo import CLIPS, run_demo
+    from .scene import REFERENCE_HEIGHT_M
 
-    output.mkdir(parents=True, exist_ok=True)
-    for path in bundled():
-        fact = describe(path)
-        console.print(
-            f"{path.name}: {fact['joints']} joints, {fact['frames']} frames at {fact['fps']:.6g} fps, "
-            f"up {fact['scene']['up']}, height ≈ {fact['scene']['height_m']:.2f} m",
-            soft_wrap=True,
-        )
+    if output.exists() and not output.is_dir():
+        raise ValueError(f"{output}: expected a folder for the demo's outputs")
+    with progress_bar("segue demo", quiet) as progress:
+        made = run_demo(output, None if progress is None else lambda step, done, total: progress(done, total))
+    result, cut = made.result, made.result.cut
+    say(quiet, f"transition {CLIPS[0]} -> {CLIPS[1]}: A frame {cut.from_frame} -> {cut.length} new frames "
+               f"({result.method}, support feet held by the limb IK, balanced) -> B frame {cut.to_frame}")
+    for what, path in made.files.items():
+        say(quiet, f"wrote {path} ({what})")
+    for name, report in made.metrics.items():
+        skate = report["foot_skate"]["all"]
+        jumps = ", ".join(f"{entry['velocity_jump']['per_s_cm']:.1f} cm/s ({entry['velocity_jump']['ratio']:.1f}x typical)"
+                          for entry in report["seams"].values())
+        say(quiet, f"{name}: foot skate {skate['mean_per_s_cm']:.2f} cm/s during contacts; velocity jumps at the seams "
+                   f"{jumps}; COM outside the support polygon on {report['balance']['com']['share_outside']:.0%} of "
+                   f"the supported frames (mean {report['balance']['com']['mean_outside_cm']:.1f} cm)")
+    from .reports import balance_summary
+
+    say(quiet, f"new frames, {balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M)}")
+    say(quiet, f"lengths for a {REFERENCE_HEIGHT_M:g} m person; open {made.files['report']} in a browser")
 
 
 class _GapPairs(TyperCommand):
@@ -499,6 +550,10 @@ def print_report(report: dict, title: str) -> None:
         console.print(table)
 
 
+TRANSITION_NOTES = ("blend: the method's new frames alone, without support feet and balance; result: with them "
+                    "(the output). Both are measured with the contacts the result used.")
+
+
 @app.command()
 @user_errors
 def transition(
@@ -514,17 +569,51 @@ def transition(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
         "(first of B), inclusive: left:0-12,right:8-30. Default: detected on the new frames; 'none' to leave "
         "the feet as the method makes them."),
+    balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
+                                 help="Balance the new frames (key frames, balance poses, displacement maps)."),
+    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP + " Frames of the output."),
+    report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
-    result = make_transition(read_bvh(first), read_bvh(second), from_frame, to_frame, length, method,
-                             _support_option(support))
+    from .scene import REFERENCE_HEIGHT_M
+
+    check_not_input(output, (first, second))
+    _check_report(report, (first, second, output))
+    points = _support_points(support_points)
+    a, b = read_bvh(first), read_bvh(second)
+    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
+                             balance_target=balance_target, support_points=points)
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
-    console.print(f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
+    say(quiet, f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
     if cut.reason != "given":
-        console.print(f"why: {cut.reason}", soft_wrap=True)
-    console.print(f"wrote {output}: {result.motion.num_frames} frames at {result.motion.fps:.6g} fps, "
-                  f"new frames {result.generated.start}-{result.generated.stop - 1}")
+        say(quiet, f"why: {cut.reason}")
+    say(quiet, f"wrote {output}: {result.motion.num_frames} frames at {result.motion.fps:.6g} fps, "
+               f"new frames {result.generated.start}-{result.generated.stop - 1}")
+    if result.balance is not None:
+        from .reports import balance_summary
+
+        say(quiet, balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M))
+    if report is not None:
+        from .reports import write_edit_report
+
+        motions = {"result": result.motion}
+        if support != "none" or balance:
+            plain = make_transition(a, b, cut.from_frame, cut.to_frame, cut.length, method, False, balance=False)
+            motions = {"blend": plain.motion, "result": result.motion}
+        settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
+                    "length": cut.length, "cut": cut.reason, "method": method, "support": support or "detected",
+                    "balance": balance, "balance target": balance_target,
+                    "support points": str(support_points) if support_points else "none"}
+        with progress_bar(f"writing {report}", quiet) as progress:
+            page = write_edit_report(report, f"Transition {first.name} → {second.name}", motions, result.contacts,
+                                     seams=(result.seams[0] + 1, result.seams[1]), windows=[result.seams],
+                                     balance=[result.balance] if result.balance else [], support_points=points,
+                                     settings=settings, notes=TRANSITION_NOTES if len(motions) > 1 else None,
+                                     inputs=(first, second, output), progress=progress)
+        say(quiet, f"wrote {page}")
 
 
 @app.command(cls=_GapPairs)
@@ -538,12 +627,42 @@ def inbetween(
     support: Optional[str] = typer.Option(
         None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
         "right:60-70. Default: detected on the new frames; 'none' to leave the feet as the method makes them."),
+    balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
+    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
+    report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
+    from .scene import REFERENCE_HEIGHT_M
+    from .transition import inbetween_result
+
+    check_not_input(output, (source,))
+    _check_report(report, (source, output))
     gaps = _gap_pairs(gap)
-    result = make_inbetween(read_bvh(source), gaps, method, _support_option(support))
-    write_bvh(result, output, inputs=(source,))
-    console.print(f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.num_frames} frames")
+    points = _support_points(support_points)
+    motion = read_bvh(source)
+    result = inbetween_result(motion, gaps, method, _support_option(support), balance=balance,
+                              balance_target=balance_target, support_points=points)
+    write_bvh(result.motion, output, inputs=(source,))
+    say(quiet, f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.motion.num_frames} frames")
+    if result.balance:
+        from .reports import balance_summary
+
+        say(quiet, balance_summary(result.balance, 100 * REFERENCE_HEIGHT_M))
+    if report is not None:
+        from .reports import write_edit_report
+
+        settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
+                    "support": support or "detected", "balance": balance, "balance target": balance_target,
+                    "support points": str(support_points) if support_points else "none"}
+        seams = sorted({frame for a, b in result.gaps for frame in (a + 1, b)})
+        with progress_bar(f"writing {report}", quiet) as progress:
+            page = write_edit_report(report, f"In-betweening {source.name}", {"original": motion, "result": result.motion},
+                                     result.contacts, seams=seams, windows=list(result.gaps), balance=result.balance,
+                                     support_points=points, settings=settings, inputs=(source, output),
+                                     progress=progress)
+        say(quiet, f"wrote {page}")
 
 
 @app.command()
@@ -580,14 +699,16 @@ def metrics(
     contacts_file: Optional[Path] = typer.Option(
         None, "--contacts", help="Contacts file (JSON or CSV) instead of detection."
     ),
+    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
 ) -> None:
-    """Foot skate, ground penetration and floating, jerk, seam jumps and bone-length drift of a clip."""
+    """Foot skate, ground penetration and floating, jerk, seam jumps, bone-length drift and balance (COM and
+    ZMP against the support polygon) of a clip."""
     from .contacts import read_contacts
     from .metrics import measure
 
     motion = read_bvh(source)
     given = read_contacts(contacts_file, motion.num_frames) if contacts_file is not None else None
-    report = measure(motion, contacts=given, seams=seam)
+    report = measure(motion, contacts=given, seams=seam, support_points=_support_points(support_points))
     if as_json:
         print(json.dumps(report, indent=2))
     else:
@@ -604,6 +725,8 @@ def cleanup(
     ),
     report_json: Optional[Path] = typer.Option(None, "--report-json", help="Write metrics before and after (JSON)."),
     blend: float = typer.Option(BLEND_SECONDS, "--blend", help="Seconds over which corrections fade in and out."),
+    report_dir: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
     from .contacts import detect_contacts, read_contacts
@@ -614,6 +737,7 @@ def cleanup(
     check_not_input(output, (source,))
     if report_json is not None:
         check_not_input(report_json, (source, output))
+    _check_report(report_dir, (source, output))
     motion = read_bvh(source)
     body = find_body_map(motion.skeleton)
     scene = infer_scene(motion, body)
@@ -621,17 +745,27 @@ def cleanup(
         found = read_contacts(contacts_file, motion.num_frames)
     else:
         found = detect_contacts(motion, body, scene)
-    cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
+    with progress_bar(f"cleaning {source.name}", quiet):
+        cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
     write_bvh(cleaned, output, inputs=(source,))
     report = cleanup_report(motion, cleaned, found, body, scene)
     if report_json is not None:
         with atomic_write(report_json, inputs=(source, output)) as handle:
             handle.write(json.dumps(report, indent=2) + "\n")
     skate = [report[when]["foot_skate"]["all"] for when in ("before", "after")]
-    console.print(
+    say(quiet,
         f"wrote {output}: foot skate during contacts {skate[0]['mean_cm']:.3g} → {skate[1]['mean_cm']:.3g} cm "
-        f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm"
-    )
+        f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm")
+    if report_dir is not None:
+        from .reports import write_edit_report
+
+        settings = {"input": str(source), "contacts": str(contacts_file) if contacts_file else "detected",
+                    "blend (s)": blend}
+        with progress_bar(f"writing {report_dir}", quiet) as progress:
+            page = write_edit_report(report_dir, f"Footskate cleanup {source.name}",
+                                     {"original": motion, "result": cleaned}, found, body=body, scene=scene,
+                                     settings=settings, inputs=(source, output), progress=progress)
+        say(quiet, f"wrote {page}")
 
 
 def run() -> None:

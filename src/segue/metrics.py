@@ -29,6 +29,11 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
 * **Bone-length drift**: per bone, the range over frames of the distance between a joint and its parent;
   the largest, absolute and as a fraction of that bone's length. (A joint with position channels right
   below a root carries the body's motion, as Bandai's ``Hips``: that link is not a bone.)
+* **Balance**: on the frames with support (a contact, or a user-given support point such as a seat), the
+  signed distance of the ground projection of the COM (de Leva body model, :mod:`segue.body`) and of the
+  zero moment point (multibody form, :func:`segue.balance.zmp`) to the support polygon
+  (:func:`segue.balance.support_polygons`; negative inside): the share of those frames outside, and the
+  mean and largest distance outside over the frames outside.
 """
 
 from __future__ import annotations
@@ -64,6 +69,8 @@ class Clip:
         positions: world positions with End Sites ``(F, J + E, 3)``, file units.
         seams: seam frames (each the first frame after a cut).
         seam_window: half-width in seconds of the window of typical values around a seam.
+        support_points: user-given support points (:class:`segue.balance.SupportPoint`: a seat, a hand on a
+            table) added to the feet's support polygons.
     """
 
     motion: Motion
@@ -74,6 +81,7 @@ class Clip:
     positions: np.ndarray
     seams: tuple[int, ...] = ()
     seam_window: float = 0.5
+    support_points: tuple = ()
 
     def lengths(self, value, name: str) -> dict:
         """``{name: value / height, name_cm: ...}`` for a length (or lengths) ``value`` in file units."""
@@ -95,6 +103,7 @@ def prepare(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     seam_window: float = 0.5,
+    support_points: Sequence = (),
 ) -> Clip:
     """A :class:`Clip` of ``motion``: body map, scene and contacts found where not given; seams checked."""
     body = body or find_body_map(motion.skeleton)
@@ -109,7 +118,7 @@ def prepare(
     for s in seams:
         if not 1 <= s < motion.num_frames:
             raise ValueError(f"seam frame {s}: expected 1 to {motion.num_frames - 1} (the first frame after a cut)")
-    return Clip(motion, body, scene, contacts, given, positions, seams, seam_window)
+    return Clip(motion, body, scene, contacts, given, positions, seams, seam_window, tuple(support_points))
 
 
 def contact_point_positions(clip: Clip) -> np.ndarray:
@@ -298,6 +307,57 @@ def contacts_section(clip: Clip) -> dict:
     return result
 
 
+@dataclass(frozen=True, eq=False)
+class BalanceSignals:
+    """What the balance section measures, per frame.
+
+    Attributes:
+        com: whole-body centre of mass ``(F, 3)``, world, file units (de Leva body model).
+        zmp: zero moment point ``(F, 2)`` in ground-plane coordinates, file units.
+        polygons: the support polygons (:class:`segue.balance.SupportPolygons`).
+        distance: ``{'com': (F,), 'zmp': (F,)}`` signed distances of the COM's ground projection and of the
+            ZMP to the polygon, body heights (negative inside; NaN without support).
+    """
+
+    com: np.ndarray
+    zmp: np.ndarray
+    polygons: object
+    distance: dict
+
+
+def balance_signals(clip: Clip) -> BalanceSignals:
+    """COM, ZMP, support polygons and their signed distances of every frame of ``clip``."""
+    # segue.balance builds on segue.footskate, which measures with this module: imported when first used.
+    from .balance import signed_distance, support_polygons, zmp
+    from .body import body_model
+    from .com import motion_com
+
+    motion, scene = clip.motion, clip.scene
+    model = body_model(motion.skeleton, clip.body, height=scene.height, translations=motion.translations)
+    polygons = support_polygons(motion, clip.contacts, clip.body, scene, list(clip.support_points))
+    com = motion_com(motion, model)
+    ground = {"com": scene.ground(com), "zmp": zmp(motion, model, scene)}
+    distance = {name: signed_distance(polygons, point)[0] / scene.height for name, point in ground.items()}
+    return BalanceSignals(com, ground["zmp"], polygons, distance)
+
+
+def outside_summary(clip: Clip, distance: np.ndarray) -> dict:
+    """Supported frames, the share of them outside the polygon, and the mean and largest distance outside
+    (body heights and cm at 1.7 m) of signed distances ``(F,)`` in body heights (NaN without support)."""
+    from .balance import outside_stats
+
+    stats = outside_stats(distance)
+    result = {"frames": stats["frames"], "share_outside": stats["share_outside"]}
+    for key in ("mean_outside", "max_outside"):
+        result.update(clip.lengths(stats[key] * clip.scene.height, key))
+    return result
+
+
+def balance_section(clip: Clip) -> dict:
+    """COM and ZMP against the support polygon (see the module docstring)."""
+    return {name: outside_summary(clip, distance) for name, distance in balance_signals(clip).distance.items()}
+
+
 #: the report's sections, in order: name → function of a :class:`Clip` returning a dict.
 SECTIONS: dict[str, Callable[[Clip], dict]] = {
     "clip": clip_section,
@@ -307,6 +367,7 @@ SECTIONS: dict[str, Callable[[Clip], dict]] = {
     "jerk": jerk_section,
     "seams": seams_section,
     "bones": bones_section,
+    "balance": balance_section,
 }
 
 
@@ -318,6 +379,7 @@ def measure(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     sections: Sequence[str] | None = None,
+    support_points: Sequence = (),
 ) -> dict:
     """The metrics report of ``motion``: ``{section name: {...}}`` (see the module docstring).
 
@@ -328,11 +390,12 @@ def measure(
         seams: seam frames, each the first frame after a cut (the ``seams`` section is empty without them).
         body, scene: body map and scene (found when left out).
         sections: names of the sections to compute (default: all of :data:`SECTIONS`).
+        support_points: extra support points of the ``balance`` section (:class:`segue.balance.SupportPoint`).
     """
     if isinstance(motion, Clip):
         clip = motion
     else:
-        clip = prepare(motion, contacts=contacts, seams=seams, body=body, scene=scene)
+        clip = prepare(motion, contacts=contacts, seams=seams, body=body, scene=scene, support_points=support_points)
     names = list(SECTIONS) if sections is None else list(sections)
     unknown = [n for n in names if n not in SECTIONS]
     if unknown:

@@ -93,6 +93,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .balance import BalanceReport, BalanceWarning, SupportPoint, balance_model, balance_window
 from .bodymap import BodyMap, BodyMapError, find_body_map
 from .contacts import Contacts, detect_contacts, intervals
 from .footskate import BLEND_SECONDS, FEET, FootTargets, _body_joint, pin_targets, plant_feet, smootherstep
@@ -124,6 +125,8 @@ GLIDE_SPEED = 0.03
 #: a detected plant lets go of the foot where its pose lies farther from the hip than this share of the
 #: leg's length and than the unconstrained ankle: the foot steps rather than drag the body.
 PLANT_REACH = 0.99
+#: whether :func:`transition` balances its new frames unless told (``docs/evaluation.md``, section "Balance").
+DEFAULT_BALANCE = False
 #: seconds over which ``inertialize`` decays a seam's velocity offset (capped at the gap's duration).
 BLEND_TIME = 0.3
 #: half-life (seconds) of the seam velocity in the extrapolated tracks of ``crossfade``.
@@ -543,26 +546,56 @@ def _track(side: _Side, real, count: int, fps: float, halflife: float, momentum)
 # ---------------------------------------------------------------------------------------------- in-betweening
 
 
-def inbetween(
+def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str = DEFAULT_METHOD, support=None,
+              **options) -> Motion:
+    """The motion of :func:`inbetween_result`: every gap's frames regenerated from the frames around it."""
+    return inbetween_result(motion, gaps, method, support, **options).motion
+
+
+@dataclass(frozen=True)
+class InbetweenResult:
+    """In-betweening and what it used.
+
+    Attributes:
+        motion: the motion with every gap filled.
+        gaps: the gaps ``(A, B)``, sorted.
+        contacts: the foot contacts of ``motion`` (:func:`support_contacts`); None without legs.
+        balance: per gap, what balancing it did (:func:`segue.balance.balance_window`); empty when not asked.
+    """
+
+    motion: Motion
+    gaps: tuple[tuple[int, int], ...]
+    contacts: Contacts | None
+    balance: tuple[BalanceReport, ...] = ()
+
+
+def inbetween_result(
     motion: Motion,
     gaps: Sequence[tuple[int, int]],
     method: str = DEFAULT_METHOD,
     support=None,
     *,
+    balance: bool = False,
+    balance_target: str = "com",
+    support_points: Sequence[SupportPoint] = (),
     scene: Scene | None = None,
     blend_time: float = BLEND_TIME,
     halflife: float = HALFLIFE,
-) -> Motion:
+) -> InbetweenResult:
     """Regenerate the frames strictly inside each gap ``(A, B)`` from the frames ``<= A`` and ``>= B``.
 
     Frames outside the gaps keep their values exactly; nothing inside a gap is read (it may hold garbage).
     Gaps may share an end frame but not overlap. ``support`` holds the support feet still
     (:func:`plant_support`): None detects them on the filled frames; ``False`` leaves the feet as the method
     made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
-    the motion (inclusive), each inside one gap ``A..B``. ``scene`` (default: inferred from the frames outside
-    the gaps) gives the up axis and body height. See the module docstring for the methods.
+    the motion (inclusive), each inside one gap ``A..B``. ``balance`` balances each gap's frames
+    (:func:`balance_gaps`, with ``balance_target`` and the extra ``support_points``, frames of the motion).
+    ``scene`` (default: inferred from the frames outside the gaps) gives the up axis and body height. See the
+    module docstring for the methods. Returns the filled motion with the contacts it used and the balance
+    reports.
     """
     check_method(method)
+    check_balance_target(balance_target)
     gaps = check_gaps(gaps, motion.num_frames)
     outside = np.ones(motion.num_frames, dtype=bool)
     for start, end in gaps:
@@ -578,6 +611,7 @@ def inbetween(
         raise ValueError("support feet need a body map (legs) of the skeleton")
     rotations = motion.rotations.copy()
     translations = motion.translations.copy()
+    held: list[dict[str, np.ndarray] | None] = [None] * len(gaps)
     for index, (start, end) in enumerate(gaps):
         # Known frames only: back to the previous gap's end (filled already) and up to the next gap's start.
         first = gaps[index - 1][1] if index else 0
@@ -591,10 +625,16 @@ def inbetween(
         rotations[start + 1 : end] = new_rot
         translations[start + 1 : end] = new_trans
         if support is not False and body is not None and masks[index] != {}:
-            filled = plant_support(motion.with_arrays(rotations, translations), start, end, masks[index],
-                                   context=(first, last), body=body, scene=scene)
+            filled, held[index] = hold_support(motion.with_arrays(rotations, translations), start, end,
+                                               masks[index], context=(first, last), body=body, scene=scene)
             rotations, translations = filled.rotations, filled.translations
-    return motion.with_arrays(rotations, translations)
+    filled = motion.with_arrays(rotations, translations)
+    contacts = None if body is None else support_contacts(filled, gaps, held, body, scene)
+    reports: tuple[BalanceReport, ...] = ()
+    if balance:
+        filled, reports = balance_gaps(filled, gaps, contacts, target=balance_target, support_points=support_points,
+                                       body=body, scene=scene)
+    return InbetweenResult(filled, tuple(gaps), contacts, reports)
 
 
 def _gap_support(support, gaps: list[tuple[int, int]]) -> list[dict[str, np.ndarray] | None]:
@@ -785,6 +825,10 @@ class TransitionResult:
         generated: the frames of ``motion`` made by the method.
         turn: rotation of ``b`` about the up axis (radians, see :func:`yaw`).
         shift: ground translation of ``b``'s root at its seam ``(3,)`` (file units).
+        contacts: the foot contacts of ``motion`` (:func:`support_contacts`: detected on the sources, the
+            support feet held on the new frames); None for a skeleton without legs.
+        balance: what balancing the new frames did (:func:`segue.balance.balance_window`), None when not
+            asked for.
     """
 
     motion: Motion
@@ -794,6 +838,8 @@ class TransitionResult:
     generated: range
     turn: float
     shift: np.ndarray
+    contacts: Contacts | None = None
+    balance: BalanceReport | None = None
 
 
 def _same_rate(a: float, b: float) -> bool:
@@ -836,6 +882,9 @@ def transition(
     method: str = DEFAULT_METHOD,
     support=None,
     *,
+    balance: bool = DEFAULT_BALANCE,
+    balance_target: str = "com",
+    support_points: Sequence[SupportPoint] = (),
     blend_time: float = BLEND_TIME,
     halflife: float = HALFLIFE,
 ) -> TransitionResult:
@@ -852,9 +901,13 @@ def transition(
             last frame of ``a``) to ``length + 1`` (the first frame of ``b``): ``"left:0-12,right:8-30"`` or
             ``{"left": [(0, 12)], "right": [(8, 30)]}`` (inclusive); None detects them on the blended
             frames; ``False`` leaves the feet as the method made them (:func:`plant_support`).
+        balance: balance the new frames and the seams (:func:`balance_gaps`); default :data:`DEFAULT_BALANCE`.
+        balance_target: ``'com'`` (static balance) or ``'zmp'`` (dynamic balance).
+        support_points: extra support points for the balance (a seat, a hand on a table), frames of the result.
         blend_time, halflife: parameters of ``inertialize`` and ``crossfade``.
     """
     check_method(method)
+    check_balance_target(balance_target)
     b = on_skeleton(a.skeleton, b)
     if from_frame is not None:
         from_frame = _frame_index(from_frame, a.num_frames, "from_frame")
@@ -903,16 +956,23 @@ def transition(
         np.concatenate((a.translations[: start + 1], new_trans, translations[seam:])),
         a.fps,
     )
+    end = start + count + 1
+    held = None
     if support is not False:
-        end = start + count + 1
         masks = None if support is None else _support_masks(
             support, 0, count + 1, f"the transition has frames 0 (the last of A) to {count + 1} (the first of B)")
         margin = round(a.fps)
-        motion = plant_support(motion, start, end, masks, context=(max(0, start - margin),
-                                                                   min(motion.num_frames - 1, end + margin)),
-                               scene=facing.scene)
-    return TransitionResult(motion, cut, method, (start, start + count + 1), range(start + 1, start + count + 1),
-                            turn, target - ground_b[seam])
+        motion, held = hold_support(motion, start, end, masks, context=(max(0, start - margin),
+                                                                      min(motion.num_frames - 1, end + margin)),
+                                    scene=facing.scene)
+    body = _body_map(motion)
+    contacts = None if body is None else support_contacts(motion, [(start, end)], [held], body, facing.scene)
+    report = None
+    if balance:
+        motion, (report,) = balance_gaps(motion, [(start, end)], contacts, target=balance_target,
+                                         support_points=support_points, body=body, scene=facing.scene)
+    return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn, target - ground_b[seam],
+                            contacts, report)
 
 
 # ---------------------------------------------------------------------------------------------- support feet
@@ -967,7 +1027,13 @@ def _split_at_middle(mask: np.ndarray, handover: int) -> np.ndarray:
     return cleared
 
 
-def plant_support(
+def plant_support(motion: Motion, start: int, end: int, support=None, **options) -> Motion:
+    """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``: the
+    motion of :func:`hold_support`."""
+    return hold_support(motion, start, end, support, **options)[0]
+
+
+def hold_support(
     motion: Motion,
     start: int,
     end: int,
@@ -977,8 +1043,12 @@ def plant_support(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     blend_frames: int | None = None,
-) -> Motion:
+) -> tuple[Motion, dict[str, np.ndarray] | None]:
     """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``.
+
+    Returns the motion and the support held: per foot a mask over frames ``start..end`` of the frames on
+    which the foot is planted (the seams as the masks say, though every correction fades to zero there), or
+    None without a body map.
 
     ``support`` gives, per foot, boolean masks over frames ``start..end`` (``{"left": mask, ...}``, the
     seams included); None detects them (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo,
@@ -1008,7 +1078,7 @@ def plant_support(
     if body is None:
         if support is not None:
             raise ValueError("support feet need a body map (legs) of the skeleton")
-        return motion
+        return motion, None
     scene = scene or infer_scene(motion, body)
     window = motion[start : end + 1]
     count = window.num_frames
@@ -1038,6 +1108,7 @@ def plant_support(
     contacts = Contacts(masks["left"], masks["left"], masks["right"], masks["right"])
     targets = pin_targets(window, contacts, body, blend_frames)
     s = np.arange(count) / (count - 1)
+    held: dict[str, np.ndarray] = {}
     for foot, leg in zip(FEET, body.legs):
         mask, goal = masks[foot], targets[foot]
         positions = goal.positions.copy()
@@ -1055,6 +1126,7 @@ def plant_support(
                 if orientations is not None:
                     orientations[first:stop] = seam_poses[touching[0]][1]
         planted = mask.copy()
+        held[foot] = mask.copy()
         for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
             planted[seam] = True
             positions[seam] = seam_poses[k][0]
@@ -1067,6 +1139,7 @@ def plant_support(
             far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
             far[[0, -1]] = False
             planted &= ~far
+            held[foot] &= ~far
         targets[foot] = FootTargets(planted, positions, orientations)
     result = plant_feet(window, body=body, targets=targets, blend_frames=blend_frames)
     if np.abs(result.root_offset[[0, -1]]).max() > 1e-9 * scene.height:
@@ -1082,7 +1155,69 @@ def plant_support(
     translations = motion.translations.copy()
     rotations[start + 1 : end] = result.motion.rotations[1:-1]
     translations[start + 1 : end] = result.motion.translations[1:-1]
-    return motion.with_arrays(rotations, translations)
+    return motion.with_arrays(rotations, translations), held
+
+
+def check_balance_target(target: str) -> str:
+    """Return ``target`` after checking it is ``'com'`` or ``'zmp'``."""
+    if target not in ("com", "zmp"):
+        raise ValueError(f"balance target {target!r}: expected 'com' or 'zmp'")
+    return target
+
+
+def support_contacts(
+    motion: Motion,
+    gaps: Sequence[tuple[int, int]],
+    held: Sequence[dict[str, np.ndarray] | None],
+    body: BodyMap,
+    scene: Scene,
+) -> Contacts:
+    """The foot contacts of a motion with filled gaps: detected (:func:`segue.contacts.detect_contacts`) on
+    the motion, and on the frames ``A..B`` of each gap whose support feet were held, also the frames where
+    :func:`hold_support` planted them (``held``, one per gap or None), heel and toe alike. (A foot the IK
+    left alone, such as one under a straight leg, still counts where it rests on the ground.)"""
+    contacts = detect_contacts(motion, body, scene).array.copy()
+    for (start, end), masks in zip(gaps, held):
+        if masks is None:
+            continue
+        for side, foot in enumerate(FEET):
+            contacts[start : end + 1, 2 * side : 2 * side + 2] |= masks[foot][:, None]
+    return Contacts.from_array(contacts)
+
+
+def balance_gaps(
+    motion: Motion,
+    gaps: Sequence[tuple[int, int]],
+    contacts: Contacts | None,
+    *,
+    target: str = "com",
+    support_points: Sequence[SupportPoint] = (),
+    body: BodyMap | None = None,
+    scene: Scene | None = None,
+) -> tuple[Motion, tuple[BalanceReport, ...]]:
+    """Balance the frames ``A..B`` of each gap (paper §2) with :func:`segue.balance.balance_window`.
+
+    The window of a gap runs from seam to seam: its displacement is held at zero at both (C2), also at a
+    seam that is the clip's first or last frame, so the frames outside the gaps keep their values; no key
+    frame lies within :data:`segue.balance.EDGE_SECONDS` of a seam (a gap shorter than twice that gets
+    none). The support polygons come from ``contacts`` (the support feet held on the new frames,
+    :func:`support_contacts`) and ``support_points``; the joint limits from the whole motion (its ranges
+    widened by 10°). Key frames that cannot be balanced are left as they were and listed in
+    each report's ``skipped`` (no warning per frame). Returns the motion and one report per gap.
+    """
+    if contacts is None:
+        raise ValueError("balance needs a body map (legs and spine) of the skeleton")
+    body = body or find_body_map(motion.skeleton)
+    model = balance_model(motion, body, scene)
+    reports = []
+    for start, end in gaps:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BalanceWarning)
+            report = balance_window(motion, contacts, start, end, model=model, support_points=list(support_points),
+                                    target=target, held=(True, True))
+        reports.append(report)
+        motion = report.motion
+    return motion, tuple(reports)
 
 
 def _detected_support(motion: Motion, start: int, end: int, lo: int, hi: int, body: BodyMap, scene: Scene,

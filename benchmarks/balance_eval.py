@@ -1,0 +1,334 @@
+"""Balance in transitions and in-betweening, with and without: ``python -m benchmarks.balance_eval`` writes
+the section "Balance" of ``docs/evaluation.md`` (the rest of the document, written by
+``python -m benchmarks.inbetween``, is kept).
+
+Every case is made twice, once with ``balance=False`` and once with ``balance=True``, on the same cut, the
+same support feet and the same contacts (those the transition used,
+:func:`segue.transition.support_contacts`), and measured on the new frames and their seams only:
+
+* **COM / ZMP outside**: among the frames with support, the share whose COM ground projection (or zero
+  moment point) lies outside the support polygon, and the mean distance outside over those frames (cm for a
+  1.7 m person) — :func:`segue.metrics.balance_signals`;
+* **skate**: foot skate, the mean horizontal speed (cm/s) of the heels and toes over the steps where they
+  are in contact at both ends (:func:`segue.metrics.skate_steps`);
+* **jerk**: the joint-averaged third difference of joint positions times fps³ (m/s³ for a 1.7 m person),
+  mean over the new frames.
+
+Transitions (shared clips, ``../shared/mocap``): stand → sit from the standing end of Mixamo's Mia
+sitToStand into the seated part of standToSit, with a seat — support points fixed at the seated hips and
+knees (under the thighs), active on the frames where the pelvis is within ``SEAT_CONTACT`` body heights of its
+seated height (the chair is not in the data; the paper's user names it); idle → walk (GAMES-105); walk →
+run (Bandai, GAMES-105); stand → kick (Bandai). Each with the cut searched and with fixed lengths.
+Stand → sit in-betweening, the paper's Fig. 9 case: the sitting down of Mia's standToSit and of the
+mocapbank take regenerated between their standing and seated frames (both fixed in the world), with and
+without the seat. In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context
+frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set.
+
+Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
+``$SEGUE_SHARED_MOCAP`` or ``../shared/mocap``), ``--print`` (also print the section), ``--quick`` (one
+length per data set in the in-betweening part).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks import inbetween as lafan_benchmark
+from benchmarks import shared_mocap
+from segue import read_bvh
+from segue.balance import SupportPoint
+from segue.bodymap import find_body_map
+from segue.contacts import intervals
+from segue.files import atomic_write
+from segue.kinematics import world_positions
+from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, joint_differences, prepare, skate_steps
+from segue.scene import REFERENCE_HEIGHT_M, infer_scene
+from segue.transition import DEFAULT_BALANCE, inbetween_result, transition
+
+lafan = lafan_benchmark.lafan
+SECTION = "balance_eval"
+MARKERS = (f"<!-- {SECTION} -->\n", f"<!-- end {SECTION} -->\n")
+#: a seat supports where the pelvis is at most this far above its seated height, body heights (5 cm).
+SEAT_CONTACT = 0.03
+#: (label, clip A, clip B, fixed cut ``{from_frame, to_frame}`` or searched, seat, lengths in seconds: None
+#: searched).
+TRANSITIONS = (
+    ("stand → sit, seat (Mia: sitToStand's end → standToSit's seat)", "mixamo-mia__sitToStand.bvh",
+     "mixamo-mia__standToSit.bvh", {"from_frame": 220, "to_frame": 120}, True, (0.5, 1.0, 1.5)),
+    ("idle → walk (GAMES-105)", "games105__idle.bvh", "games105__walk60.bvh", {}, False, (None, 0.5, 1.0)),
+    ("walk → run (GAMES-105)", "games105__walk60.bvh", "games105__run_forward.bvh", {}, False, (None, 0.5)),
+    ("walk → run (Bandai)", "bandai__dataset-2_walk_normal_001.bvh", "bandai__dataset-2_run_normal_001.bvh", {},
+     False, (None, 1.0)),
+    ("stand → kick (Bandai)", "bandai__dataset-1_bow_normal_001.bvh", "bandai__dataset-1_kick_normal_001.bvh", {},
+     False, (None, 0.5, 1.0)),
+)
+#: (label, clip, gap, seat): the sitting down of a clip regenerated between its standing and seated frames,
+#: both fixed in the world (the paper's Fig. 9 case).
+SITTING = (
+    ("stand → sit, seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), True),
+    ("stand → sit, no seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), False),
+    ("stand → sit, seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), True),
+    ("stand → sit, no seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), False),
+)
+METRICS = ("COM outside", "COM cm", "ZMP outside", "ZMP cm", "skate cm/s", "jerk m/s³")
+
+
+def seat(motion, body, scene, frame: int) -> list[SupportPoint]:
+    """A chair's seat under the thighs of the seated ``frame``: support points fixed at the hips and knees of
+    that frame, active where the pelvis is no more than :data:`SEAT_CONTACT` body heights above its seated
+    height (the buttocks on the seat)."""
+    points = world_positions(motion)
+    pelvis = scene.height_of(points[:, body.pelvis])
+    on_seat = pelvis <= pelvis[frame] + SEAT_CONTACT * scene.height
+    spans = tuple(intervals(on_seat))
+    corners = [joint for leg in body.legs for joint in (leg.upper, leg.middle)]
+    return [SupportPoint(tuple(float(v) for v in points[frame, joint]), None, spans) for joint in corners]
+
+
+class Totals:
+    """Sums over windows of what the table shows (pooled: frames, not windows, weigh equally)."""
+
+    def __init__(self) -> None:
+        self.values = {key: 0.0 for key in ("com_frames", "com_out", "com_sum", "zmp_frames", "zmp_out", "zmp_sum",
+                                             "skate_sum", "skate_pairs", "jerk_sum", "jerk_frames")}
+        self.moved = self.keys = 0
+        self.seconds = 0.0
+
+    def add(self, motion, contacts, frames: slice, body, scene, support_points=(), report=None) -> None:
+        """Add the measures of ``frames`` (the new frames and their seams) of ``motion``."""
+        clip = prepare(motion, contacts=contacts, body=body, scene=scene, support_points=support_points)
+        signals = balance_signals(clip)
+        v = self.values
+        for name in ("com", "zmp"):
+            distance = signals.distance[name][frames]
+            distance = distance[~np.isnan(distance)]
+            v[f"{name}_frames"] += distance.size
+            v[f"{name}_out"] += int((distance > 0).sum())
+            v[f"{name}_sum"] += float(distance[distance > 0].sum())
+        steps, in_contact = skate_steps(clip)
+        inside = slice(frames.start, frames.stop - 1)  # step k joins frames k and k + 1
+        v["skate_sum"] += float(steps[inside][in_contact[inside]].sum()) * motion.fps / scene.height
+        v["skate_pairs"] += int(in_contact[inside].sum())
+        joints = motion.skeleton.num_joints
+        jerk = joint_differences(clip.positions[:, :joints], 3).mean(axis=1) * motion.fps**3 / scene.height
+        window = jerk[max(0, frames.start - 3) : frames.stop]  # stencils k..k+3 that touch the frames
+        v["jerk_sum"] += float(window.sum())
+        v["jerk_frames"] += window.size
+        if report is not None:
+            dropped = {frame for frame, reason in report.skipped if reason.startswith("dropped")}
+            moved = report.displacement is not None
+            self.keys += len(report.key_frames)
+            self.moved += sum(moved and r.accepted and int(k) not in dropped
+                              for k, r in zip(report.key_frames, report.results))
+
+    def row(self) -> list[str]:
+        v = self.values
+
+        def share(name):
+            return f"{v[f'{name}_out'] / v[f'{name}_frames']:.0%}" if v[f"{name}_frames"] else "—"
+
+        def mean(name):
+            return f"{v[f'{name}_sum'] / v[f'{name}_out'] * CM_PER_BODY_HEIGHT:.1f}" if v[f"{name}_out"] else "0.0"
+
+        skate = v["skate_sum"] / v["skate_pairs"] * CM_PER_BODY_HEIGHT if v["skate_pairs"] else 0.0
+        jerk = v["jerk_sum"] / v["jerk_frames"] * REFERENCE_HEIGHT_M if v["jerk_frames"] else 0.0
+        return [share("com"), mean("com"), share("zmp"), mean("zmp"), f"{skate:.1f}", f"{jerk:.0f}"]
+
+
+def _load(shared: Path, name: str):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_bvh(shared / name)
+
+
+def evaluate_transitions(shared: Path) -> list[list[str]]:
+    """Rows ``[case, length, without..., with..., keys, seconds]`` of the transitions."""
+    rows = []
+    for label, first, second, cut, with_seat, durations in TRANSITIONS:
+        if not (shared / first).exists() or not (shared / second).exists():
+            continue
+        a, b = _load(shared, first), _load(shared, second)
+        for duration in durations:
+            length = None if duration is None else max(1, round(duration * a.fps))
+            plain = transition(a, b, length=length, **cut, balance=False)
+            found = plain.cut
+            body = find_body_map(plain.motion.skeleton)
+            scene = infer_scene(plain.motion, body)
+            points = seat(plain.motion, body, scene, plain.seams[1]) if with_seat else []
+            begin = time.perf_counter()
+            balanced = transition(a, b, found.from_frame, found.to_frame, found.length, balance=True,
+                                  support_points=points)
+            seconds = time.perf_counter() - begin
+            shown = f"{found.length} ({found.length / a.fps:.2f} s{', searched' if duration is None else ''})"
+            rows.append([label, shown, *_compare(plain, balanced, slice(plain.seams[0], plain.seams[1] + 1), body,
+                                                 scene, points, balanced.balance), f"{seconds:.2f}"])
+            print(f"{label}, {shown}: {seconds:.1f} s", file=sys.stderr)
+    return rows
+
+
+def evaluate_sitting(shared: Path) -> list[list[str]]:
+    """Rows of the stand → sit in-betweening cases."""
+    rows = []
+    for label, name, gap, with_seat in SITTING:
+        if not (shared / name).exists():
+            continue
+        motion = _load(shared, name)
+        plain = inbetween_result(motion, [gap])
+        body = find_body_map(motion.skeleton)
+        scene = infer_scene(motion, body)
+        points = seat(plain.motion, body, scene, gap[1]) if with_seat else []
+        begin = time.perf_counter()
+        balanced = inbetween_result(motion, [gap], balance=True, support_points=points)
+        seconds = time.perf_counter() - begin
+        shown = f"{gap[1] - gap[0] - 1} ({(gap[1] - gap[0] - 1) / motion.fps:.2f} s)"
+        rows.append([label, shown, *_compare(plain, balanced, slice(gap[0], gap[1] + 1), body, scene, points,
+                                             balanced.balance[0]), f"{seconds:.2f}"])
+        print(f"{label}: {seconds:.1f} s", file=sys.stderr)
+    return rows
+
+
+def _compare(plain, balanced, frames: slice, body, scene, points, report) -> list[str]:
+    """The cells without and with balance, measured on ``frames`` with the contacts ``plain`` used."""
+    without, with_ = Totals(), Totals()
+    without.add(plain.motion, plain.contacts, frames, body, scene, points)
+    with_.add(balanced.motion, plain.contacts, frames, body, scene, points, report)
+    return [*without.row(), *with_.row(), f"{with_.moved}/{with_.keys}"]
+
+
+def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS) -> list[list[str]]:
+    """Rows ``[data set, length, without..., with..., keys]`` over LaFAN1's windows."""
+    rows = []
+    for name, files in lafan_benchmark.DATASETS.items():
+        if not all((shared / f).exists() for f in files):
+            continue
+        windows, scene = lafan_benchmark.load(files, shared)
+        body = find_body_map(windows.skeleton)
+        for length in lengths:
+            begin = time.perf_counter()
+            without, with_ = Totals(), Totals()
+            gap = (lafan.CONTEXT - 1, lafan.CONTEXT + length)
+            frames = slice(gap[0], gap[1] + 1)
+            for index in range(len(windows)):
+                motion = windows.motion(index, slice(0, lafan.CONTEXT + length + 1))
+                plain = inbetween_result(motion, [gap], scene=scene)
+                balanced = inbetween_result(motion, [gap], scene=scene, balance=True)
+                without.add(plain.motion, plain.contacts, frames, body, scene)
+                with_.add(balanced.motion, plain.contacts, frames, body, scene, report=balanced.balance[0])
+            seconds = time.perf_counter() - begin
+            rows.append([f"{name} ({len(windows)} windows)", str(length), *without.row(), *with_.row(),
+                         f"{with_.moved}/{with_.keys}", f"{seconds:.1f}"])
+            print(f"{name}, {length} frames: {seconds:.1f} s", file=sys.stderr)
+    return rows
+
+
+def table(first: str, rows: list[list[str]]) -> list[str]:
+    head = [first, "length", *[f"{m} (off)" for m in METRICS], *[f"{m} (on)" for m in METRICS], "keys moved",
+            "seconds (on)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
+def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening: list[list[str]], seconds: float) -> str:
+    lines = [
+        "## Balance",
+        "",
+        f"Written by `python -m benchmarks.balance_eval` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} "
+        f"({platform.machine()}, Python {platform.python_version()}, {seconds:.0f} s); method and cases in the "
+        "module's docstring.",
+        "",
+        "Each case is made with balance off and on, on the same cut, support feet and contacts (those the "
+        "transition used), and measured on the new frames and their seams: **COM outside** / **ZMP outside**, "
+        "the share of the supported frames whose COM ground projection (zero moment point) lies outside the "
+        "support polygon; **cm**, the mean distance outside over those frames (1.7 m person); **skate**, foot "
+        "skate during contacts (cm/s); **jerk**, mean joint jerk (m/s³); **keys moved**, key frames balanced "
+        "out of those chosen. The balance window runs from seam to seam and no key frame lies within 0.2 s "
+        "of a seam, so transitions shorter than 0.4 s are left as they are.",
+        "",
+        "### Transitions",
+        "",
+        *table("case", transitions),
+        "",
+        "### Stand → sit, in-betweening",
+        "",
+        "The sitting down of a clip regenerated (`segue.inbetween`) between its standing and its seated "
+        "frames, both fixed in the world, as in the paper's Fig. 9:",
+        "",
+        *table("case", sitting),
+        "",
+        "### In-betweening (LaFAN1's windows)",
+        "",
+        *table("data set", inbetweening),
+        "",
+        "### Default",
+        "",
+        f"`segue.transition(balance=...)` and `segue transition --balance/--no-balance` default to "
+        f"**{'on' if DEFAULT_BALANCE else 'off'}** (`segue.transition.DEFAULT_BALANCE`); in-betweening balances "
+        "only when asked (`--balance`). " + DEFAULT_REASON,
+    ]
+    return "\n".join(lines) + "\n"
+
+
+DEFAULT_REASON = (
+    "Why off: on every transition whose cut is searched (0.25–0.5 s) balance changes nothing, as no key frame "
+    "fits 0.2 s away from both seams. Where it acts (gaps of 0.5 s and more) it lowers the share of supported "
+    "frames whose COM lies outside the support polygon — by 10 to 20 points on LaFAN1's windows at 30 and 45 "
+    "frames, and on the paper's stand → sit case — but the frames it cannot balance stay as far outside, the "
+    "ZMP goes farther outside (the balance poses do not see the accelerations the displacement adds) and the "
+    "jerk rises by a third or more; foot skate stays within a few tenths of a cm/s. Locomotion and kicks are "
+    "dynamically balanced: their COM leaves the polygon of the supporting foot by design, and most of their "
+    "key frames cannot be balanced within the joint limits with the feet held. Balance is a tool for slow, "
+    "statically balanced edits — standing, sitting down with the seat given as support points "
+    "(`--support-points`) — that the user asks for with `--balance`."
+)
+
+
+def write_section(path: Path, text: str) -> None:
+    """Put ``text`` between the section's markers in ``path`` (appended when absent), keeping the rest
+    (``benchmarks.inbetween`` keeps the section in turn when it rewrites the rest)."""
+    document = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = MARKERS[0] + text + MARKERS[1]
+    for match in lafan_benchmark.KEPT_SECTION.finditer(document):
+        if match.group(1) == SECTION:
+            document = document[: match.start()] + block + document[match.end() :]
+            break
+    else:
+        document = document.rstrip("\n") + ("\n\n" if document else "") + block
+    with atomic_write(path, encoding="utf-8") as handle:
+        handle.write(document)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.balance_eval", description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=lafan_benchmark.REPO / "docs" / "evaluation.md")
+    found = shared_mocap("SOURCES.md")
+    parser.add_argument("--shared", type=Path, default=found.parent if found else lafan_benchmark.SHARED,
+                        help="folder of the shared mocap corpus")
+    parser.add_argument("--print", action="store_true", help="also print the section")
+    parser.add_argument("--quick", action="store_true", help="in-betweening at 30 frames only")
+    args = parser.parse_args(argv)
+    if not args.shared.is_dir():
+        print(f"the shared mocap corpus is not at {args.shared} (give --shared)", file=sys.stderr)
+        return 2
+    begin = time.perf_counter()
+    transitions = evaluate_transitions(args.shared)
+    sitting = evaluate_sitting(args.shared)
+    inbetweening = evaluate_inbetweening(args.shared, (30,) if args.quick else lafan.LENGTHS)
+    text = section(transitions, sitting, inbetweening, time.perf_counter() - begin)
+    write_section(args.output, text)
+    if args.print:
+        print(text)
+    print(f"wrote the section Balance of {args.output}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Balance joined to transitions, in-betweening and metrics: what changes, what stays, what is measured."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.path import Path as PolygonPath
+
+from segue import Motion, inbetween, measure, read_bvh, transition, world_positions
+from segue.balance import EDGE_SECONDS, SupportPoint, balance_model, balance_window
+from segue.bodymap import find_body_map
+from segue.contacts import detect_contacts
+from segue.data import bundled_path
+from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, prepare
+from segue.rotation import quat_identity
+from segue.skeleton import Skeleton
+from segue.transition import DEFAULT_BALANCE, inbetween_result
+
+from .conftest import shared
+
+
+@pytest.fixture(scope="module")
+def walk() -> Motion:
+    return read_bvh(bundled_path("games105__walk60"))
+
+
+@pytest.fixture(scope="module")
+def idle_to_walk():
+    """A one-second transition from the GAMES-105 idle into the walk, without and with balance (same cut)."""
+    idle, walk = read_bvh(bundled_path("games105__idle")), read_bvh(bundled_path("games105__walk60"))
+    plain = transition(idle, walk, length=60, balance=False)
+    cut = plain.cut
+    balanced = transition(idle, walk, cut.from_frame, cut.to_frame, cut.length, balance=True)
+    return plain, balanced
+
+
+def _outside_distance(point: np.ndarray, polygon: np.ndarray) -> float:
+    """Distance of a ground point ``(2,)`` outside a polygon ``(n, 2)`` (0 inside), by brute force."""
+    if len(polygon) >= 3 and PolygonPath(polygon).contains_point(point):
+        return 0.0
+    if len(polygon) == 1:
+        return float(np.linalg.norm(point - polygon[0]))
+    best = np.inf
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        edge = b - a
+        t = np.clip(np.dot(point - a, edge) / max(np.dot(edge, edge), 1e-300), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(point - (a + t * edge))))
+    return best
+
+
+def test_metrics_balance_section_against_brute_force_geometry(walk):
+    clip = prepare(walk)
+    section = measure(clip, sections=["balance"])["balance"]
+    signals = balance_signals(clip)
+    com = clip.scene.ground(signals.com) / clip.scene.height
+    for name, points in (("com", com), ("zmp", signals.zmp / clip.scene.height)):
+        distances = np.array([
+            _outside_distance(points[f], signals.polygons.polygon(f) / clip.scene.height)
+            for f in range(walk.num_frames) if signals.polygons.counts[f] > 0
+        ])
+        outside = distances[distances > 1e-9]
+        entry = section[name]
+        assert entry["frames"] == int(signals.polygons.supported.sum()) == len(distances)
+        assert entry["share_outside"] == pytest.approx(len(outside) / len(distances))
+        assert entry["mean_outside"] == pytest.approx(outside.mean(), rel=1e-6)
+        assert entry["max_outside"] == pytest.approx(outside.max(), rel=1e-6)
+        assert entry["mean_outside_cm"] == pytest.approx(outside.mean() * CM_PER_BODY_HEIGHT, rel=1e-6)
+    # A walk's COM leaves the polygon of its supporting foot: the section sees it.
+    assert 0.3 < section["com"]["share_outside"] < 0.9
+
+
+def test_support_points_enlarge_the_support(walk):
+    """A support point only adds support: every frame gets support, no distance grows."""
+    far = SupportPoint(tuple(world_positions(walk)[0, 0] + np.array([0.0, 0.0, 5.0])), None, ())
+    without = balance_signals(prepare(walk))
+    with_point = balance_signals(prepare(walk, support_points=[far]))
+    assert with_point.polygons.supported.all()
+    both = without.polygons.supported
+    for name in ("com", "zmp"):
+        assert np.all(with_point.distance[name][both] <= without.distance[name][both] + 1e-9)
+    report = measure(walk, support_points=[far], sections=["balance"])["balance"]
+    assert report["com"]["frames"] == walk.num_frames
+
+
+def test_balance_is_off_by_default_and_checks_its_target(walk):
+    assert DEFAULT_BALANCE is False
+    assert transition(walk, walk, 60, 120, 20).balance is None
+    with pytest.raises(ValueError, match="balance target 'cop'"):
+        transition(walk, walk, 60, 120, 20, balance=True, balance_target="cop")
+    with pytest.raises(ValueError, match="balance target"):
+        inbetween(walk, [(40, 80)], balance=True, balance_target="cop")
+
+
+def test_transition_balance_changes_only_the_new_frames(idle_to_walk):
+    plain, balanced = idle_to_walk
+    start, end = balanced.seams
+    report = balanced.balance
+    assert report is not None and (report.start, report.stop) == (start, end)
+    assert any(result.accepted for result in report.results) and report.displacement is not None
+    for name in ("rotations", "translations"):
+        before, after = getattr(plain.motion, name), getattr(balanced.motion, name)
+        assert np.array_equal(before[: start + 1], after[: start + 1])
+        assert np.array_equal(before[end:], after[end:])
+        assert not np.allclose(before[start + 1 : end], after[start + 1 : end])
+    # Fewer supported frames of the new frames have their COM outside the support polygon.
+    assert report.after["com"]["share_outside"] < report.before["com"]["share_outside"]
+
+
+def test_transition_balance_keeps_support_feet_and_seams(idle_to_walk):
+    plain, balanced = idle_to_walk
+    start, end = balanced.seams
+    body = find_body_map(plain.motion.skeleton)
+    scene = prepare(plain.motion).scene
+    before, after = world_positions(plain.motion, end_sites=True), world_positions(balanced.motion, end_sites=True)
+    contacts = balanced.contacts
+    for side, leg in enumerate(body.legs):
+        planted = contacts.array[:, 2 * side : 2 * side + 2].any(axis=1)
+        moved = np.linalg.norm(after[planted, leg.end] - before[planted, leg.end], axis=-1)
+        assert moved.max() <= 0.01 * scene.height * (1 + 1e-6)  # balance.MAX_FOOT_SLIDE
+    seams = [start + 1, end]
+    jumps = [measure(m.motion, contacts=contacts, seams=seams, sections=["seams"])["seams"] for m in idle_to_walk]
+    for seam in map(str, seams):
+        for kind, unit in (("velocity_jump", "per_s"), ("acceleration_jump", "per_s2")):
+            assert jumps[1][seam][kind][unit] <= 1.05 * jumps[0][seam][kind][unit] + 1e-9
+
+
+def test_transition_contacts_are_those_the_support_used(idle_to_walk):
+    plain, _ = idle_to_walk
+    detected = detect_contacts(plain.motion).array
+    assert plain.contacts.num_frames == plain.motion.num_frames
+    # Detected everywhere, plus the frames the IK planted: never fewer contacts than detection finds.
+    assert np.all(plain.contacts.array >= detected)
+
+
+def test_inbetween_balance_keeps_every_frame_outside_the_gaps(walk):
+    last = walk.num_frames - 1
+    gaps = [(40, 70), (150, last)]  # the second ends on the clip's last frame: still held
+    result = inbetween_result(walk, gaps, balance=True)
+    assert len(result.balance) == 2 and result.gaps == tuple(gaps)
+    outside = np.ones(walk.num_frames, dtype=bool)
+    for a, b in gaps:
+        outside[a + 1 : b] = False
+    plain = inbetween(walk, gaps)
+    assert np.array_equal(result.motion.rotations[outside], walk.rotations[outside])
+    assert np.array_equal(result.motion.translations[outside], walk.translations[outside])
+    assert np.array_equal(inbetween(walk, gaps, balance=True).rotations, result.motion.rotations)
+    assert not np.array_equal(plain.rotations, result.motion.rotations)
+
+
+@pytest.mark.filterwarnings("ignore::segue.balance.BalanceWarning")
+def test_balance_window_can_hold_the_clip_end(walk):
+    model = balance_model(walk)
+    contacts = detect_contacts(walk, model.body_map, model.scene)
+    last = walk.num_frames - 1
+    held = balance_window(walk, contacts, 100, last, model=model, held=(True, True))
+    assert np.array_equal(held.motion.rotations[last], walk.rotations[last])
+    assert np.array_equal(held.motion.translations[last], walk.translations[last])
+    assert held.key_frames.max(initial=0) <= last - round(EDGE_SECONDS * walk.fps)
+
+
+def test_balance_needs_legs():
+    skeleton = Skeleton(("root", "a", "b"), np.array([-1, 0, 1]), np.array([[0.0, 0, 0], [0, 1, 0], [0, 1, 0]]),
+                        (("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"),
+                         ("Zrotation", "Xrotation", "Yrotation"), ("Zrotation", "Xrotation", "Yrotation")),
+                        np.array([2]), np.array([[0.0, 1, 0]]))
+    frames = 40
+    translations = np.broadcast_to(skeleton.offsets, (frames, 3, 3)).copy()
+    translations[:, 0, 0] = np.linspace(0, 1, frames)
+    chain = Motion(skeleton, quat_identity((frames, 3)), translations, 30.0)
+    assert inbetween_result(chain, [(5, 30)]).contacts is None
+    with pytest.raises(ValueError, match="balance needs a body map"):
+        inbetween(chain, [(5, 30)], balance=True)
+
+
+def test_stand_to_sit_with_a_seat_is_balanced_better():
+    """The paper's Fig. 9 case on real data: the sitting down regenerated, the seat given as support points."""
+    motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
+    body = find_body_map(motion.skeleton)
+    gap = (15, 55)
+    plain = inbetween_result(motion, [gap])
+    scene = prepare(plain.motion, contacts=plain.contacts).scene
+    points = world_positions(plain.motion)
+    pelvis = scene.height_of(points[:, body.pelvis])
+    seated = pelvis <= pelvis[gap[1]] + 0.03 * scene.height
+    spans = ((int(np.argmax(seated)), motion.num_frames),)
+    seat = [SupportPoint(tuple(points[gap[1], j]), None, spans) for leg in body.legs for j in (leg.upper, leg.middle)]
+    balanced = inbetween_result(motion, [gap], balance=True, support_points=seat)
+    window = slice(gap[0], gap[1] + 1)
+    shares = []
+    for result in (plain, balanced):
+        distance = balance_signals(prepare(result.motion, contacts=plain.contacts, support_points=seat)).distance["com"]
+        values = distance[window][~np.isnan(distance[window])]
+        shares.append((values > 0).mean())
+    assert shares[1] < shares[0] - 0.2

@@ -1,0 +1,180 @@
+"""``--report DIR`` on transition, inbetween, balance and cleanup, ``--quiet``, and ``segue demo``: the files
+are written and hold the sections, metrics and plots each edit should show."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from segue import read_bvh
+from segue.cli import app
+from segue.data import bundled_path
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+IDLE, WALK = str(bundled_path("games105__idle")), str(bundled_path("games105__walk60"))
+runner = CliRunner()
+#: the headings every edit report has, in order.
+HEADINGS = ["Motions", "Settings", "Metrics", "Player", "Strips", "Plots"]
+
+
+def read_report(folder: Path) -> tuple[str, dict, list[str]]:
+    """The page, report.json and the captions of its figures."""
+    page = (folder / "index.html").read_text(encoding="utf-8")
+    summary = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page)
+    return page, summary, captions
+
+
+def check_common(folder: Path, motions: list[str]) -> tuple[str, dict, list[str]]:
+    page, summary, captions = read_report(folder)
+    assert re.findall(r"<h2>(.*?)</h2>", page) == HEADINGS
+    assert summary["motions"] == motions
+    for when in (["metrics_before"] if len(motions) > 1 else []) + ["metrics_after"]:
+        metrics = summary[when]
+        for key in ("foot_skate.all.mean_cm", "jerk.mean_per_s3", "balance.com.share_outside",
+                    "balance.zmp.mean_outside_cm"):
+            assert isinstance(metrics[key], (int, float)), key
+    assert any(c.startswith("COM and ZMP margin") for c in captions)
+    assert any(c.endswith("foot heights") for c in captions)
+    assert sum(c.startswith("side view") or c.startswith("three-quarter view") for c in captions) == 2
+    assert 'id="segue-data"' in page and "http://" not in page and "https://" not in page
+    return page, summary, captions
+
+
+def test_transition_report_with_balance(tmp_path):
+    out, folder = tmp_path / "t.bvh", tmp_path / "report"
+    result = runner.invoke(app, ["transition", IDLE, WALK, "--length", "60", "--balance", "-o", str(out),
+                                 "--report", str(folder)])
+    assert result.exit_code == 0, result.stderr
+    assert "balance: " in result.stdout and f"wrote {folder / 'index.html'}" in result.stdout
+    page, summary, captions = check_common(folder, ["blend", "result"])
+    assert summary["settings"]["balance"] is True and summary["settings"]["length"] == 60
+    motion = read_bvh(out)
+    start = summary["settings"]["from"]
+    assert f"Joint curves around frames {start}–{start + 61} (angle from the first frame shown)" in captions
+    assert any(c.startswith("Balance displacement per level") and c.endswith("largest joint rotation")
+               for c in captions)
+    assert any(c.endswith("root translation") for c in captions)
+    # The seams of the transition are measured in both.
+    assert f"seams.{start + 1}.velocity_jump.per_s" in summary["metrics_after"]
+    data = json.loads(re.search(r'<script type="application/json" id="segue-data">(.*?)</script>', page).group(1))
+    assert [m["frames"] for m in data["motions"]] == [motion.num_frames] * 2
+    assert all(m["com"] is not None and m["support"] is not None for m in data["motions"])
+
+
+def test_transition_quiet_and_without_report(tmp_path):
+    result = runner.invoke(app, ["transition", IDLE, WALK, "-o", str(tmp_path / "t.bvh"), "--quiet"])
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout == ""
+    assert (tmp_path / "t.bvh").exists() and not (tmp_path / "report").exists()
+
+
+def test_transition_report_without_support_or_balance_shows_the_result_alone(tmp_path):
+    folder = tmp_path / "r"
+    result = runner.invoke(app, ["transition", IDLE, WALK, "--support", "none", "--no-balance", "-q",
+                                 "-o", str(tmp_path / "t.bvh"), "--report", str(folder)])
+    assert result.exit_code == 0, result.stderr
+    _, summary, captions = check_common(folder, ["result"])
+    assert summary["metrics_before"] == {}
+    assert not any(c.startswith("Balance displacement") for c in captions)
+
+
+def test_inbetween_report(tmp_path):
+    folder = tmp_path / "r"
+    result = runner.invoke(app, ["inbetween", WALK, "--gap", "40", "70", "--gap", "150", "181", "--balance",
+                                 "-o", str(tmp_path / "f.bvh"), "--report", str(folder), "-q"])
+    assert result.exit_code == 0, result.stderr
+    assert result.stdout == ""
+    _, summary, captions = check_common(folder, ["original", "result"])
+    assert summary["settings"]["gaps"] == ["40-70", "150-181"]
+    assert [c for c in captions if c.startswith("Joint curves")] == [
+        "Joint curves around frames 40–70 (angle from the first frame shown)",
+        "Joint curves around frames 150–181 (angle from the first frame shown)",
+    ]
+    for seam in (41, 70, 151, 181):
+        assert f"seams.{seam}.velocity_jump.ratio" in summary["metrics_before"]
+
+
+@pytest.mark.filterwarnings("ignore::segue.balance.BalanceWarning")
+def test_balance_report(tmp_path):
+    folder = tmp_path / "r"
+    result = runner.invoke(app, ["balance", WALK, "--frames", "20:120", "-o", str(tmp_path / "b.bvh"),
+                                 "--report", str(folder)])
+    assert result.exit_code == 0, result.stderr
+    assert "COM outside the support polygon" in result.stdout
+    _, summary, captions = check_common(folder, ["original", "result"])
+    assert summary["settings"]["frames"] == "20:120"
+    assert "Joint curves around frames 20–119 (angle from the first frame shown)" in captions
+
+
+def test_cleanup_report(tmp_path):
+    folder, report_json = tmp_path / "r", tmp_path / "c.json"
+    result = runner.invoke(app, ["cleanup", WALK, "-o", str(tmp_path / "c.bvh"), "--report", str(folder),
+                                 "--report-json", str(report_json)])
+    assert result.exit_code == 0, result.stderr
+    _, summary, _ = check_common(folder, ["original", "result"])
+    # The page's metrics are those of --report-json (same contacts, same definitions).
+    written = json.loads(report_json.read_text())
+    assert summary["metrics_after"]["foot_skate.all.mean_cm"] == pytest.approx(
+        written["after"]["foot_skate"]["all"]["mean_cm"])
+    assert summary["metrics_before"]["foot_skate.all.mean_cm"] > summary["metrics_after"]["foot_skate.all.mean_cm"]
+
+
+def test_report_errors_are_one_line(tmp_path):
+    plain = tmp_path / "file.txt"
+    plain.write_text("not a folder")
+    cases = [
+        ["transition", IDLE, WALK, "-o", str(tmp_path / "t.bvh"), "--report", str(plain)],
+        ["transition", IDLE, WALK, "-o", str(tmp_path / "t.bvh"), "--balance", "--balance-target", "cop"],
+        ["inbetween", WALK, "--gap", "10", "50", "-o", str(tmp_path / "i.bvh"), "--support-points",
+         str(tmp_path / "missing.json")],
+        ["cleanup", WALK, "-o", str(tmp_path / "c.bvh"), "--report", WALK],
+    ]
+    for args in cases:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, args
+        assert result.stderr.startswith("segue: error:") and len(result.stderr.strip().splitlines()) == 1, args
+
+
+def test_metrics_support_points_on_the_command_line(tmp_path):
+    points = tmp_path / "seat.json"
+    points.write_text(json.dumps({"points": [{"joint": "RootJoint"}]}))
+    with_points = runner.invoke(app, ["metrics", WALK, "--json", "--support-points", str(points)])
+    without = runner.invoke(app, ["metrics", WALK, "--json"])
+    assert with_points.exit_code == 0 and without.exit_code == 0, with_points.stderr
+    supported = [json.loads(r.stdout)["balance"]["com"] for r in (without, with_points)]
+    assert supported[1]["frames"] == read_bvh(WALK).num_frames >= supported[0]["frames"]
+    assert supported[1]["share_outside"] <= supported[0]["share_outside"]
+
+
+def test_demo_on_the_bundled_clips(tmp_path):
+    """``segue demo`` as a user runs it: in a fresh folder, default output ``./segue-demo``."""
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    done = subprocess.run([sys.executable, "-m", "segue", "demo"], capture_output=True, text=True, env=env,
+                          cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr
+    folder = tmp_path / "segue-demo"
+    bvh, gif = folder / "idle_to_walk.bvh", folder / "idle_to_walk.gif"
+    for path in (bvh, gif, folder / "report" / "index.html", folder / "report" / "report.json"):
+        assert path.is_file() and path.stat().st_size > 0, path
+        assert f"wrote {path.relative_to(tmp_path)}" in done.stdout
+    motion = read_bvh(bvh)
+    assert motion.num_frames > read_bvh(IDLE).num_frames
+    frames = iio.imread(gif, index=None)
+    assert frames.ndim == 4 and len(frames) > 10 and frames.shape[1:3] == (360, 480)
+    assert np.ptp(frames[len(frames) // 2]) > 100  # something is drawn
+    check_common(folder / "report", ["blend", "result"])
+    for words in ("foot skate", "velocity jumps at the seams", "COM outside the support polygon", "key frames moved"):
+        assert words in done.stdout
+    again = subprocess.run([sys.executable, "-m", "segue", "demo", "-o", str(bvh)], capture_output=True, text=True,
+                           env=env, cwd=tmp_path, timeout=120)
+    assert again.returncode == 2 and again.stderr.startswith("segue: error:")
