@@ -231,7 +231,7 @@ def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS) -> list[list[str]
 
 def table(first: str, rows: list[list[str]]) -> list[str]:
     head = [first, "length", *[f"{m} (off)" for m in METRICS], *[f"{m} (on)" for m in METRICS], "keys moved",
-            "seconds (on)"]
+            "seconds"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return lines
