@@ -19,6 +19,8 @@ from segue import read_bvh
 from segue.cli import app
 from segue.data import bundled_path
 
+from .chromium import run_check
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 IDLE, WALK = str(bundled_path("games105__idle")), str(bundled_path("games105__walk60"))
 runner = CliRunner()
@@ -69,6 +71,20 @@ def test_transition_report_with_balance(tmp_path):
     data = json.loads(re.search(r'<script type="application/json" id="segue-data">(.*?)</script>', page).group(1))
     assert [m["frames"] for m in data["motions"]] == [motion.num_frames] * 2
     assert all(m["com"] is not None and m["support"] is not None for m in data["motions"])
+
+
+def test_edit_report_plays_in_chromium(tmp_path):
+    """The player of an edit report (support polygons and COM of both motions) runs without errors."""
+    folder = tmp_path / "report"
+    result = runner.invoke(app, ["transition", IDLE, WALK, "--length", "60", "--balance", "-q",
+                                 "-o", str(tmp_path / "t.bvh"), "--report", str(folder)])
+    assert result.exit_code == 0, result.stderr
+    step = 170
+    checked = run_check("check_report.js", (folder / "index.html").as_uri(), str(step))
+    assert checked["errors"] == []
+    assert all(url.startswith(("file://", "data:")) for url in checked["requests"]), checked["requests"]
+    assert checked["whilePlaying"]["playing"] and checked["whilePlaying"]["frame"] > checked["started"]
+    assert [m["frame"] for m in checked["drawn"]["motions"]] == [step, step]
 
 
 def test_transition_quiet_and_without_report(tmp_path):

@@ -280,7 +280,7 @@ BALANCE_TARGET_HELP = "Balance target: com (static balance) or zmp (dynamic bala
 SUPPORT_POINTS_HELP = ("JSON file of extra support points for the balance (a seat, a hand on a table), as "
                        "segue.balance.read_support_points reads it.")
 REPORT_HELP = "Write an HTML report (index.html, report.json) into this folder."
-QUIET_HELP = "Print nothing but errors."
+QUIET_HELP = "Print nothing but warnings and errors (on stderr)."
 
 
 def _support_points(path: Path | None) -> list:
@@ -429,9 +429,8 @@ def balance_command(
     model = balance_model(motion, arms=arms, limits=limits)
     contacts = read_contacts(contacts_file, motion.num_frames) if contacts_file else detect_contacts(motion, model.body_map, model.scene)
     points = read_support_points(support_points) if support_points else []
-    with progress_bar(f"balancing {source.name}", quiet or as_json):
-        report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
-                                key_frames=keys, max_keys=max_keys, target=target, term=term)
+    report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
+                            key_frames=keys, max_keys=max_keys, target=target, term=term)
     write_bvh(report.motion, output, inputs=(source,))
     if report_dir is not None:
         from .reports import write_edit_report
@@ -443,8 +442,7 @@ def balance_command(
                     "support points": str(support_points) if support_points else "none"}
         with progress_bar(f"writing {report_dir}", quiet or as_json) as progress:
             page = write_edit_report(report_dir, f"Balance {source.name}", {"original": motion, "result": report.motion},
-                                     contacts,
-                                     body=model.body_map, scene=model.scene, windows=[(start, stop - 1)],
+                                     contacts, body=model.body_map, scene=model.scene, windows=[(start, stop - 1)],
                                      balance=[report], support_points=points, settings=settings,
                                      inputs=(source, output), progress=progress)
     if as_json:
@@ -745,8 +743,7 @@ def cleanup(
         found = read_contacts(contacts_file, motion.num_frames)
     else:
         found = detect_contacts(motion, body, scene)
-    with progress_bar(f"cleaning {source.name}", quiet):
-        cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
+    cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
     write_bvh(cleaned, output, inputs=(source,))
     report = cleanup_report(motion, cleaned, found, body, scene)
     if report_json is not None:
