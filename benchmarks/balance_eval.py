@@ -237,7 +237,8 @@ def table(first: str, rows: list[list[str]]) -> list[str]:
     return lines
 
 
-def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening: list[list[str]], seconds: float) -> str:
+def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening: list[list[str]],
+            seconds: float) -> str:
     lines = [
         "## Balance",
         "",

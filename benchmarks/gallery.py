@@ -131,8 +131,9 @@ def balance_pose_figure(folder: Path) -> tuple[str, dict]:
     both = concatenate([pose, balanced])
     touching = np.array([contacts, contacts])
     polygons = support_polygons(both, touching, model.body_map, model.scene)
+    left = model.body_map.left_leg
     overlays = Overlays(com=motion_com(both, model.body), support=polygons.world(model.scene),
-                        contacts=touching[:, :2], contact_points=(model.body_map.left_leg.end, model.body_map.left_leg.tip))
+                        contacts=touching[:, :2], contact_points=(left.end, left.tip))
     images = [render_strip({"unbalanced → balance pose": both}, frames=[0, 1], layout="spread", view=view,
                            overlays=overlays, size=(WIDTH // 2, 420)).image() for view in ("side", "three-quarter")]
     name = "fig8-balance-pose.png"

@@ -29,7 +29,6 @@ from .footskate import BLEND_SECONDS
 from .motion import resample
 from .scene import infer_scene
 from .transition import DEFAULT_BALANCE, DEFAULT_METHOD, METHODS
-from .transition import inbetween as make_inbetween
 from .transition import transition as make_transition
 
 app = typer.Typer(
@@ -441,22 +440,25 @@ def balance_command(
                     "limits": str(limits_file) if limits_file else "data (the clip's ranges widened by 10°)",
                     "support points": str(support_points) if support_points else "none"}
         with progress_bar(f"writing {report_dir}", quiet or as_json) as progress:
-            page = write_edit_report(report_dir, f"Balance {source.name}", {"original": motion, "result": report.motion},
-                                     contacts, body=model.body_map, scene=model.scene, windows=[(start, stop - 1)],
-                                     balance=[report], support_points=points, settings=settings,
-                                     inputs=(source, output), progress=progress)
+            page = write_edit_report(report_dir, f"Balance {source.name}",
+                                     {"original": motion, "result": report.motion}, contacts, body=model.body_map,
+                                     scene=model.scene, windows=[(start, stop - 1)], balance=[report],
+                                     support_points=points, settings=settings, inputs=(source, output),
+                                     progress=progress)
     if as_json:
         print(json.dumps(report.summary(), indent=2))
         return
     moved = sum(result.accepted for result in report.results)
-    say(quiet, f"wrote {output}: frames {start}..{stop - 1} balanced at {len(report.key_frames)} key frames ({moved} moved)")
+    say(quiet, f"wrote {output}: frames {start}..{stop - 1} balanced at {len(report.key_frames)} key frames "
+               f"({moved} moved)")
     cm = 100 * REFERENCE_HEIGHT_M
     for name in ("com", "zmp"):
         before, after = report.before[name], report.after[name]
         say(quiet,
-            f"  {name.upper()} outside the support polygon: {before['share_outside']:.0%} -> {after['share_outside']:.0%} "
-            f"of {before['frames']} supported frames, mean {before['mean_outside'] * cm:.1f} -> "
-            f"{after['mean_outside'] * cm:.1f} cm (for a {REFERENCE_HEIGHT_M:g} m person)")
+            f"  {name.upper()} outside the support polygon: {before['share_outside']:.0%} -> "
+            f"{after['share_outside']:.0%} of {before['frames']} supported frames, mean "
+            f"{before['mean_outside'] * cm:.1f} -> {after['mean_outside'] * cm:.1f} cm "
+            f"(for a {REFERENCE_HEIGHT_M:g} m person)")
     for frame, reason in report.skipped:
         say(quiet, f"  frame {frame}: {reason}")
     if report_dir is not None:
@@ -485,8 +487,8 @@ def demo(
         say(quiet, f"wrote {path} ({what})")
     for name, report in made.metrics.items():
         skate = report["foot_skate"]["all"]
-        jumps = ", ".join(f"{entry['velocity_jump']['per_s_cm']:.1f} cm/s ({entry['velocity_jump']['ratio']:.1f}x typical)"
-                          for entry in report["seams"].values())
+        jumps = ", ".join(f"{jump['per_s_cm']:.1f} cm/s ({jump['ratio']:.1f}x typical)"
+                          for jump in (entry["velocity_jump"] for entry in report["seams"].values()))
         say(quiet, f"{name}: foot skate {skate['mean_per_s_cm']:.2f} cm/s during contacts; velocity jumps at the seams "
                    f"{jumps}; COM outside the support polygon on {report['balance']['com']['share_outside']:.0%} of "
                    f"the supported frames (mean {report['balance']['com']['mean_outside_cm']:.1f} cm)")
@@ -570,7 +572,8 @@ def transition(
     balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
                                  help="Balance the new frames (key frames, balance poses, displacement maps)."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
-    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP + " Frames of the output."),
+    support_points: Optional[Path] = typer.Option(None, "--support-points",
+                                                  help=SUPPORT_POINTS_HELP + " Frames of the output."),
     report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
@@ -656,10 +659,10 @@ def inbetween(
                     "support points": str(support_points) if support_points else "none"}
         seams = sorted({frame for a, b in result.gaps for frame in (a + 1, b)})
         with progress_bar(f"writing {report}", quiet) as progress:
-            page = write_edit_report(report, f"In-betweening {source.name}", {"original": motion, "result": result.motion},
-                                     result.contacts, seams=seams, windows=list(result.gaps), balance=result.balance,
-                                     support_points=points, settings=settings, inputs=(source, output),
-                                     progress=progress)
+            page = write_edit_report(report, f"In-betweening {source.name}",
+                                     {"original": motion, "result": result.motion}, result.contacts, seams=seams,
+                                     windows=list(result.gaps), balance=result.balance, support_points=points,
+                                     settings=settings, inputs=(source, output), progress=progress)
         say(quiet, f"wrote {page}")
 
 

@@ -194,7 +194,8 @@ def displacement_plots(report: BalanceReport, fps: float, height: float) -> list
     marks = {"key frame": [k / fps for k in report.key_frames]}
     window = f"frames {report.start}–{report.stop}"
     rotations = {f"level {k}": np.degrees(rotation[k].max(axis=1)) for k in range(len(levels))}
-    rotations["sum"] = np.degrees(np.linalg.norm(total[:, : 3 * count].reshape(len(frames), count, 3), axis=-1).max(axis=1))
+    total_rotation = np.linalg.norm(total[:, : 3 * count].reshape(len(frames), count, 3), axis=-1)
+    rotations["sum"] = np.degrees(total_rotation.max(axis=1))
     translations = {f"level {k}": translation[k] for k in range(len(levels))}
     translations["sum"] = np.linalg.norm(total[:, 3 * count :], axis=-1) / height
     return [
