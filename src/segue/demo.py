@@ -21,6 +21,7 @@ from .bvh import read_bvh, write_bvh
 from .data import bundled_path
 from .metrics import balance_signals, measure, prepare
 from .render import Animation
+from .reports import clip_overlays, write_edit_report
 from .transition import TransitionResult, transition
 
 CLIPS = ("games105__idle", "games105__walk60")
@@ -51,8 +52,6 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
 
     ``progress(step, done, total)`` is called as the slow steps (report, GIF) advance.
     """
-    from .reports import clip_overlays, write_edit_report
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     idle, walk = (read_bvh(bundled_path(name)) for name in CLIPS)
