@@ -536,7 +536,8 @@ def test_balancing_a_walk_never_makes_it_worse(target):
         warnings.simplefilter("ignore", BalanceWarning)
         report = balance_window(motion, contacts, model=model, target=target)
     before, after = report.before[target], report.after[target]
-    assert after["share_outside"] <= before["share_outside"] and after["mean_outside"] <= before["mean_outside"]
+    assert after["share_outside"] <= before["share_outside"]
+    assert after["share_outside"] * after["mean_outside"] <= before["share_outside"] * before["mean_outside"]
     if target == "com":
         assert any("too fast for static balance" in reason for _, reason in report.skipped)
         assert not len(report.key_frames)
@@ -549,7 +550,7 @@ def test_balancing_a_walk_never_makes_it_worse(target):
 def test_the_zmp_target_balances_sitting_down_on_a_seat():
     """Stand → sit with the seat given: the ZMP, outside the polygon where the body drops onto the seat,
     comes inside, accelerations of the displacement included (the one-pass method left it worse: 5 % → 12 %
-    of the frames, 2.4 → 26 cm), and the supporting feet stay where they were."""
+    of the frames, 2.4 → 26 cm over them), and the supporting feet stay where they were."""
     motion, model, contacts = shared_clip("mixamo-mia__standToSit.bvh")
     support = seat(motion, model)
     with warnings.catch_warnings():
@@ -558,7 +559,7 @@ def test_the_zmp_target_balances_sitting_down_on_a_seat():
     before, after = report.before["zmp"], report.after["zmp"]
     assert report.passes and before["share_outside"] > 0.02
     assert after["share_outside"] <= 0.5 * before["share_outside"]
-    assert after["mean_outside"] <= 0.5 * before["mean_outside"]
+    assert after["share_outside"] * after["mean_outside"] <= 0.2 * before["share_outside"] * before["mean_outside"]
     # Independent measure of the result: the ZMP of the written motion against its support polygons.
     polygons = support_polygons(report.motion, contacts, model.body_map, model.scene, support)
     distance = signed_distance(polygons, zmp(report.motion, model.body, model.scene))[0] / model.scene.height

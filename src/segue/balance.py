@@ -78,11 +78,12 @@ the map is fitted again.
 
 **Acceptance.** The result is measured as the input was — the share of the window's supported frames whose
 target (COM or ZMP, the one balanced) lies outside the support polygon, and the mean distance outside over
-those frames — and a displacement is applied only if it makes neither worse and lowers their product (the
-mean distance outside over all supported frames) by at least ``MIN_GAIN``. The map is tried at the
-``SCALES`` 1, ½, ¼, … (a line search along the step the key poses ask for), and the best scale that passes
-is kept; if none passes, the motion is left as it was, with a warning. Balancing never makes the measured
-balance worse.
+the supported frames (0 for a frame inside) — and a displacement is applied only if it makes neither worse
+and lowers the mean distance by at least ``MIN_GAIN``. (The mean over the frames outside alone, which the
+reports also give, rises when the frames nearest the edge come inside: sitting down with a seat, 83 % → 47 %
+of the frames outside, goes from 12 to 15 cm over those left.) The map is tried at the ``SCALES`` 1, ½,
+¼, … (a line search along the step the key poses ask for), and the best scale that passes is kept; if none
+passes, the motion is left as it was, with a warning. Balancing never makes the measured balance worse.
 
 **Passes.** Up to ``passes`` times, the whole step — key frames, balance poses, displacement, acceptance —
 runs again on the motion the last accepted pass left, with the support feet held where the input had them,
@@ -118,6 +119,7 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
 import numpy as np
+from scipy.interpolate import BSpline
 from scipy.ndimage import binary_dilation
 from scipy.optimize import Bounds, approx_fprime, minimize
 from scipy.signal import savgol_filter
@@ -128,6 +130,7 @@ from .body import BodyModel, body_model, center_of_mass, segment_positions, toe_
 from .bodymap import BodyMap, body_root, find_body_map, point_index
 from .com import com_jacobian, motion_com
 from .contacts import CONTACT_POINTS, detect_contacts
+from .displacement import DEGREE as DISPLACEMENT_DEGREE
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
 from .footskate import BLEND_SECONDS, FootTargets, plant_feet
 from .ik import JointLimits
@@ -163,7 +166,8 @@ SCALES = (1.0, 0.5, 0.25, 0.125, 0.0625)
 #: passes of :func:`balance_window` at most (each balances what the last accepted one left).
 PASSES = 3
 #: a pass is applied only if it lowers the mean distance outside the polygon over the supported frames
-#: (share outside × mean outside) by at least this fraction, besides making neither worse.
+#: (share outside × mean over the frames outside) by at least this fraction, and raises neither it nor the
+#: share outside.
 MIN_GAIN = 0.02
 #: a frame is quasi-static, where static balance (the COM target) applies, when its COM moves over the
 #: ground slower than STATIC_SPEED (body heights per second; 0.43 m/s for a 1.7 m person) and its ZMP lies
@@ -1023,6 +1027,23 @@ class BalanceReport:
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
 
+    @property
+    def displacement(self) -> DisplacementMap | None:
+        """What the passes added as one map (None when no pass was applied): their maps at their scales,
+        summed level by level (the levels share their knots). The passes apply them one after the other,
+        which for the rotation offsets is their sum to first order; the map has no key frames of its own
+        (``residual`` is empty)."""
+        if not self.passes:
+            return None
+        depth = max(len(p.displacement.levels) for p in self.passes)
+        first = max(self.passes, key=lambda p: len(p.displacement.levels)).displacement
+        levels = []
+        for level in range(depth):
+            knots = first.levels[level].t
+            coefficients = sum(p.scale * p.displacement.levels[level].c for p in self.passes if level < len(p.displacement.levels))
+            levels.append(BSpline(knots, coefficients, DISPLACEMENT_DEGREE, extrapolate=False))
+        return DisplacementMap(first.start, first.stop, tuple(levels), np.zeros((0, first.num_channels)), first.held)
+
     def summary(self) -> dict:
         """What was done, as plain JSON-able values (distances in body heights)."""
         return {
@@ -1086,13 +1107,15 @@ def window_balance(motion: Motion, contacts, model: BalanceModel, support_points
 
 
 def _outside_integral(stats: dict) -> float:
-    """The mean over the supported frames of the distance outside (body heights): share × mean outside."""
+    """The mean over the supported frames of the distance outside (0 inside; body heights): share × mean
+    over the frames outside."""
     return stats["share_outside"] * stats["mean_outside"]
 
 
 def _no_worse(new: dict, old: dict) -> bool:
-    """Neither the share of frames outside nor the mean distance outside has grown (beyond rounding)."""
-    return new["share_outside"] <= old["share_outside"] + 1e-12 and new["mean_outside"] <= old["mean_outside"] + 1e-12
+    """Neither the share of frames outside nor the mean distance outside over the supported frames has grown
+    (beyond rounding)."""
+    return new["share_outside"] <= old["share_outside"] + 1e-12 and _outside_integral(new) <= _outside_integral(old) + 1e-12
 
 
 def balance_window(
@@ -1113,6 +1136,7 @@ def balance_window(
     min_gap: float = 0.2,
     max_gap: float = 0.25,
     plant: bool = True,
+    held: tuple[bool, bool] | None = None,
     passes: int = PASSES,
 ) -> BalanceReport:
     """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps,
@@ -1138,6 +1162,8 @@ def balance_window(
             the polygon at most ``max_gap`` seconds from one (see :func:`select_key_frames`).
         plant: after adding the displacement, put the supporting feet back where they were with the leg IK
             (:func:`plant_support_feet`), so contacts are exact again.
+        held: whether the displacement is held at zero at ``start`` and at ``stop`` (default: at an end
+            inside the clip); in-betweening holds both, its target frame being a clip's last one.
         passes: most passes; each balances the motion the last accepted one left.
     """
     frames = motion.num_frames
@@ -1155,7 +1181,7 @@ def balance_window(
     window = slice(start, stop + 1)
     # The displacement is held at zero at a window end inside the clip (a seam); it needs some time to get
     # there, so no key lies closer to a held end than EDGE_SECONDS. An end of the clip is left free.
-    held = (start > 0, stop < frames - 1)
+    held = (start > 0, stop < frames - 1) if held is None else tuple(held)
     edge = max(2, int(round(EDGE_SECONDS * motion.fps)))
     first, last = start + edge * held[0], stop - edge * held[1]
     skipped: list[tuple[int, str]] = []
@@ -1178,9 +1204,9 @@ def balance_window(
     )
     current, stats, accepted = motion, before, []
     for number in range(1, passes + 1):
-        label = "" if number == 1 else f"pass {number}: "
+        label = "" if number == 1 else f" (pass {number})"
         keys, results, notes = _key_poses(motion, current, model, settings, wanted if number == 1 else ())
-        skipped += [(frame, label + reason) for frame, reason in notes]
+        skipped += [(frame, reason + label) for frame, reason in notes]
         offsets = _key_offsets(current, model, keys, results)
         if not np.any(offsets):
             break
@@ -1200,15 +1226,15 @@ def balance_window(
             if number == 1:
                 warnings.warn(
                     f"frames {start}..{stop}: balancing would not make the {target.upper()} balance better (share of "
-                    "frames outside the support polygon and mean distance outside); the motion is left as it was",
+                    "frames outside the support polygon, mean distance outside); the motion is left as it was",
                     BalanceWarning,
                     stacklevel=2,
                 )
             reason = f"no scale of the displacement makes the {target.upper()} balance better by {MIN_GAIN:.0%} without making it worse"
-            skipped.append((start, f"{label}{reason}: not applied"))
+            skipped.append((start, f"{reason}: not applied{label}"))
             break
         balanced, measured, displacement, scale, dropped = best
-        skipped += [(frame, label + "dropped: the displacement around it would slide a support foot") for frame in dropped]
+        skipped += [(frame, "dropped: the displacement around it would slide a support foot" + label) for frame in dropped]
         accepted.append(BalancePass(keys, tuple(results), displacement, scale, measured))
         current, stats = balanced, measured
     all_keys = np.concatenate([p.key_frames for p in accepted]) if accepted else np.zeros(0, dtype=np.intp)
