@@ -283,12 +283,13 @@ DEFAULT_REASON = (
     "fits 0.2 s away from both seams. Where it acts (gaps of 0.5 s and more) it lowers the share of supported "
     "frames whose COM lies outside the support polygon — by 10 to 20 points on LaFAN1's windows at 30 and 45 "
     "frames, and on the paper's stand → sit case — but the frames it cannot balance stay as far outside, the "
-    "ZMP goes farther outside (the balance poses do not see the accelerations the displacement adds) and the "
+    "ZMP goes farther outside (static balance, the COM target measured here, does not look at it) and the "
     "jerk rises by a third or more; foot skate stays within a few tenths of a cm/s. Locomotion and kicks are "
-    "dynamically balanced: their COM leaves the polygon of the supporting foot by design, and most of their "
-    "key frames cannot be balanced within the joint limits with the feet held. Balance is a tool for slow, "
-    "statically balanced edits — standing, sitting down with the seat given as support points "
-    "(`--support-points`) — that the user asks for with `--balance`."
+    "dynamically balanced: their COM leaves the polygon of the supporting foot by design, so the COM target "
+    "skips their frames as too fast for static balance (`--balance-target zmp` balances the ZMP instead, and "
+    "keeps the motion where that would not help). Balance is a tool for slow, statically balanced edits — "
+    "standing, sitting down with the seat given as support points (`--support-points`) — that the user asks "
+    "for with `--balance`."
 )
 
 
