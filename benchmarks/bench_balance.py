@@ -66,13 +66,16 @@ SEAT_HEIGHT = 0.4
 NOTE = (
     "Static balance suits slow motions (standing, sitting, bowing): the COM target acts only on quasi-static\n"
     "frames (COM slower than 0.25 body heights per second, ZMP within 0.05 of it) and skips the others with that\n"
-    "reason — every frame of the walk, the kick itself. Where a pass would not make the balance of its target\n"
-    "better (share outside and mean distance outside, neither worse, their product 2 % lower) at any scale, it is\n"
-    "not applied and the clip is kept: the walk's ZMP leaves its detected support polygon where the contacts\n"
+    "reason — every frame of the walk, the kick itself, and the moment Mia drops onto the seat (COM 0.26 body\n"
+    "heights/s, ZMP 0.12 from it), which the ZMP target then balances. A pass is applied only if neither the\n"
+    "share of frames outside nor the mean distance outside over the supported frames (0 inside) grows and the\n"
+    "latter drops by 2 %; otherwise the clip is kept. The *mean cm* columns are over the frames outside only and\n"
+    "may rise as the frames nearest the edge come inside (kick, ZMP: 45 % → 39 % of the frames outside, over the\n"
+    "supported frames 16.2 → 15.3 cm). The walk's ZMP leaves its detected support polygon where the contacts\n"
     "switch feet without a frame of double support (25 cm outside the new stance foot), which no pose near the\n"
-    "walk's changes. Before the passes, the ZMP target (one pass, each key frame's dynamic offset taken as fixed)\n"
-    "made the walk worse (ZMP outside 52 % → 81 % of the frames, mean 9.5 → 28.4 cm), the kick worse (45 % →\n"
-    "58 %) and sitting down on the seat worse (5 % → 12 %, 2.4 → 25.7 cm).\n"
+    "walk's changes: no pass helps and the walk is kept. Before the passes, the ZMP target (one pass, each key\n"
+    "frame's dynamic offset taken as fixed) made the walk worse (ZMP outside 52 % → 81 % of the frames, mean\n"
+    "9.5 → 28.4 cm), the kick worse (45 % → 58 %) and sitting down on the seat worse (5 % → 12 %, 2.4 → 25.7 cm).\n"
 )
 DOCUMENT = REPO / "docs" / "benchmarks-balance.md"
 
