@@ -210,6 +210,7 @@ class SupportPolygons:
 
     @property
     def num_frames(self) -> int:
+        """Number of frames ``F``."""
         return len(self.counts)
 
     @property
@@ -496,6 +497,7 @@ class BalanceModel:
 
     @property
     def skeleton(self) -> Skeleton:
+        """The skeleton the model was built for."""
         return self.dofs.skeleton
 
     @property

@@ -102,10 +102,12 @@ class BodyModel:
 
     @property
     def total_mass(self) -> float:
+        """Total mass ``M`` of the segments: kilograms, or 1 with ``mass=1``."""
         return float(self.mass.sum())
 
     @property
     def num_segments(self) -> int:
+        """Number of segments (point masses)."""
         return len(self.names)
 
     def joint_mass(self, num_joints: int) -> np.ndarray:

@@ -119,10 +119,12 @@ class BodyMap:
 
     @property
     def legs(self) -> tuple[Limb, Limb]:
+        """``(left_leg, right_leg)``."""
         return self.left_leg, self.right_leg
 
     @property
     def arms(self) -> tuple[Limb, Limb]:
+        """``(left_arm, right_arm)``."""
         return self.left_arm, self.right_arm
 
     def named(self, skeleton: Skeleton) -> dict:

@@ -94,6 +94,7 @@ def parse_frames(text: str | None, count: int) -> slice:
 
 
 def version_callback(value: bool) -> None:
+    """``--version``: print ``segue <version>`` and exit."""
     if value:
         console.print(f"segue {__version__}")
         raise typer.Exit()

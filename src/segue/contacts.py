@@ -95,6 +95,7 @@ class Contacts:
 
     @property
     def num_frames(self) -> int:
+        """Number of frames ``F`` of the masks."""
         return len(self.left_heel)
 
     def __len__(self) -> int:

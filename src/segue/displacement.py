@@ -60,6 +60,7 @@ class DisplacementMap:
 
     @property
     def num_channels(self) -> int:
+        """Number of channels ``C`` (curves) of the map."""
         return self.levels[0].c.shape[1]
 
     def level_values(self, frames: np.ndarray) -> np.ndarray:

@@ -159,6 +159,7 @@ class LimbChain:
         return (self.upper, self.middle) + (() if self.end_joint is None else (self.end_joint,))
 
     def name(self) -> str:
+        """``upper-middle-end`` joint names, for messages (e.g. ``LeftUpLeg-LeftLeg-LeftFoot``)."""
         sk = self.skeleton
         return f"{sk.names[self.upper]}-{sk.names[self.middle]}-{point_name(sk, self.end)}"
 

@@ -52,6 +52,7 @@ class Motion:
 
     @property
     def num_frames(self) -> int:
+        """Number of frames ``F``."""
         return self.rotations.shape[0]
 
     def __len__(self) -> int:

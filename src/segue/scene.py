@@ -53,10 +53,12 @@ class Scene:
 
     @property
     def up_name(self) -> str:
+        """The up direction as text: ``'+Y'``, ``'-Z'`` …"""
         return ("+" if self.up_sign > 0 else "-") + AXIS_NAMES[self.up_axis]
 
     @property
     def metres_per_unit(self) -> float:
+        """Metres per file unit, by the guessed or given unit."""
         return UNITS[self.unit]
 
     @property
@@ -83,6 +85,8 @@ class Scene:
         return value * self.metres_per_unit
 
     def as_dict(self) -> dict:
+        """The facts as plain values for JSON (``segue info --json``): up, floor, height, unit, height in
+        metres, forward."""
         return {
             "up": self.up_name,
             "floor": self.floor,

@@ -97,10 +97,12 @@ class Skeleton:
 
     @property
     def num_joints(self) -> int:
+        """Number of joints ``J`` (End Sites not counted)."""
         return len(self.names)
 
     @property
     def num_end_sites(self) -> int:
+        """Number of End Sites ``E``."""
         return len(self.end_site_parents)
 
     @cached_property

@@ -51,6 +51,7 @@ class Camera:
         return np.asarray(points, dtype=float) @ self.toward
 
     def as_dict(self) -> dict:
+        """The basis as lists (``right``, ``up``, ``toward``), for JSON."""
         return {"right": self.right.tolist(), "up": self.up.tolist(), "toward": self.toward.tolist()}
 
 

@@ -73,6 +73,7 @@ class Subject:
 
     @property
     def root(self) -> int:
+        """Index of the skeleton's first root joint."""
         return int(self.motion.skeleton.roots[0])
 
 

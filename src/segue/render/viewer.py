@@ -93,6 +93,7 @@ class Viewer:
 
     @property
     def url(self) -> str:
+        """The address the viewer is served on, ``http://host:port``."""
         return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     def _build_scene(self, camera) -> None:

@@ -1,0 +1,1 @@
+"""Developer tools of the segue checkout (not shipped with the package): ``python -m tools.gen_docs``."""
