@@ -17,8 +17,8 @@ against pinocchio, and balance before/after on real clips.
   (:func:`segue.contacts.detect_contacts`), for the COM and the ZMP target: the share of supported frames
   whose COM (and ZMP) lies outside the support polygon, and the mean distance outside, before and after.
 
-A section of ``python -m benchmarks`` (``python -m benchmarks balance``); run alone,
-``python -m benchmarks.bench_balance`` writes ``docs/benchmarks-balance.md``.
+A section of ``docs/benchmarks.md`` (``python -m benchmarks balance``; the same as
+``python -m benchmarks.bench_balance``).
 """
 
 from __future__ import annotations
@@ -28,13 +28,12 @@ import warnings
 
 import numpy as np
 
-from benchmarks import REPO, compare, machine_markdown, markdown_table, milliseconds, shared_mocap, version
+from benchmarks import compare, markdown_table, milliseconds, shared_mocap, version
 from segue import read_bvh
 from segue.balance import BalanceWarning, SupportPoint, balance_model, balance_pose, balance_window, support_polygons
 from segue.com import com_jacobian, motion_com_jacobian, pinocchio_model
 from segue.contacts import detect_contacts, intervals
 from segue.data import bundled_path
-from segue.files import atomic_write
 from segue.kinematics import dof_forward_kinematics, euler_angles, fk, world_positions
 from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from segue.scene import REFERENCE_HEIGHT_M
@@ -77,7 +76,6 @@ NOTE = (
     "frame's dynamic offset taken as fixed) made the walk worse (ZMP outside 52 % → 81 % of the frames, mean\n"
     "9.5 → 28.4 cm), the kick worse (45 % → 58 %) and sitting down on the seat worse (5 % → 12 %, 2.4 → 25.7 cm).\n"
 )
-DOCUMENT = REPO / "docs" / "benchmarks-balance.md"
 
 
 def _load(name: str):
@@ -349,20 +347,11 @@ def run() -> str:
 
 
 def main() -> None:
-    section = run()
-    text = (
-        "# Benchmark: balance control\n\n"
-        "Times are wall-clock, measured side by side with interleaved repetitions (`benchmarks.compare`) on a\n"
-        "shared machine: the best run is the least disturbed one; they vary by about 2× between runs.\n\n"
-        + machine_markdown()
-        + "\n\n"
-        + section.split("\n", 2)[2]
-        + "\nRun: `python -m benchmarks.bench_balance` (writes this file); `python -m benchmarks balance` puts the\n"
-        "same section into `docs/benchmarks.md`.\n"
-    )
-    with atomic_write(DOCUMENT, encoding="utf-8") as handle:
-        handle.write(text)
-    print(text)
+    """``python -m benchmarks.bench_balance``: this section of ``docs/benchmarks.md`` (``python -m benchmarks
+    balance``)."""
+    from benchmarks.__main__ import main as run_sections
+
+    raise SystemExit(run_sections(["balance"]))
 
 
 if __name__ == "__main__":

@@ -12,14 +12,13 @@ person (body-height units scaled by 170). Columns:
 * *body moved*: the largest translation the cleanup gave the body (where a goal was out of reach);
 * *time*: wall-clock of one ``cleanup`` call (contact detection excluded), on a shared machine.
 
-``run()`` returns the markdown section; ``python -m benchmarks.bench_cleanup`` prints it and writes
-``docs/benchmarks-cleanup.md``.
+``run()`` returns the markdown section of ``docs/benchmarks.md`` (``python -m benchmarks cleanup``; the same as
+``python -m benchmarks.bench_cleanup``).
 """
 
 from __future__ import annotations
 
 import os
-import platform
 import sys
 import time
 import warnings
@@ -135,24 +134,12 @@ def run() -> str:
     return "\n".join(lines) + "\n"
 
 
-def machine() -> str:
-    return (
-        f"{platform.machine()}, {os.cpu_count()} logical CPUs (shared with other jobs), "
-        f"Python {platform.python_version()}, NumPy {np.__version__}"
-    )
-
-
 def main() -> None:
-    section = run()
-    text = (
-        "# Benchmark: footskate cleanup\n\n"
-        f"Machine: {machine()}.\n\n" + section + "\nRun: `python -m benchmarks.bench_cleanup` (writes this file).\n"
-    )
-    print(text)
-    from segue.files import atomic_write
+    """``python -m benchmarks.bench_cleanup``: this section of ``docs/benchmarks.md`` (``python -m benchmarks
+    cleanup``)."""
+    from benchmarks.__main__ import main as run_sections
 
-    with atomic_write(ROOT / "docs" / "benchmarks-cleanup.md", encoding="utf-8") as handle:
-        handle.write(text)
+    raise SystemExit(run_sections(["cleanup"]))
 
 
 if __name__ == "__main__":

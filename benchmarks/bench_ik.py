@@ -7,14 +7,12 @@ ikpy (numerical least squares, its defaults) solves a few hundred from the same 
 its throughput is taken from those. Both are checked by forward kinematics: ikpy's by its own, segue's by
 :func:`segue.kinematics.forward_kinematics` (the two chains agree to rounding, checked below).
 
-``run()`` returns a markdown section; ``python -m benchmarks.bench_ik`` prints it and writes
-``docs/benchmarks-ik.md`` with the machine described.
+``run()`` returns a markdown section of ``docs/benchmarks.md`` (``python -m benchmarks ik``; the same as
+``python -m benchmarks.bench_ik``).
 """
 
 from __future__ import annotations
 
-import os
-import platform
 import sys
 import time
 import warnings
@@ -33,7 +31,6 @@ from segue.kinematics import forward_kinematics
 from segue.motion import Motion
 from segue.skeleton import Skeleton
 
-ROOT = Path(__file__).resolve().parents[1]
 HIP = np.array([0.1, 0.0, 0.0])
 THIGH = np.array([0.0, -0.45, 0.0])
 SHIN = np.array([0.0, -0.42, 0.0])
@@ -174,22 +171,6 @@ def chains_agree(angles: np.ndarray) -> float:
     return worst
 
 
-def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as handle:
-            model = next(line.split(":", 1)[1].strip() for line in handle if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    import ikpy
-    import scipy
-
-    return (
-        f"{model}, {os.cpu_count()} logical CPUs (shared), Python {platform.python_version()}, "
-        f"NumPy {np.__version__}, SciPy {scipy.__version__}, ikpy {ikpy.__version__}"
-    )
-
-
 def _row(name: str, stats: dict, orientation: bool) -> str:
     rate = stats["count"] / stats["seconds"]
     angle = f"{stats['angle'].max():.1e}" if orientation else "–"
@@ -232,19 +213,10 @@ def run() -> str:
 
 
 def main() -> None:
-    section = run()
-    text = (
-        "# Benchmark: analytic limb IK\n\n"
-        f"Machine: {machine()}. The CPUs are shared with other work, so solves per second vary by about 2× "
-        "between runs (the same call took 0.6–1.1 s for 100,000 solves within a minute).\n\n"
-        + section
-        + "\nRun: `python -m benchmarks.bench_ik` (writes this file).\n"
-    )
-    print(text)
-    from segue.files import atomic_write
+    """``python -m benchmarks.bench_ik``: this section of ``docs/benchmarks.md`` (``python -m benchmarks ik``)."""
+    from benchmarks.__main__ import main as run_sections
 
-    with atomic_write(ROOT / "docs" / "benchmarks-ik.md", encoding="utf-8") as handle:
-        handle.write(text)
+    raise SystemExit(run_sections(["ik"]))
 
 
 if __name__ == "__main__":

@@ -28,10 +28,10 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO / "src") not in sys.path:
     sys.path.insert(0, str(REPO / "src"))
 
-import typer.main  # noqa: E402
+import typer.main
 
-import segue  # noqa: E402
-import segue.cli  # noqa: E402
+import segue
+import segue.cli
 
 CLI_DOC = REPO / "docs" / "cli.md"
 API_DOC = REPO / "docs" / "api.md"
@@ -206,9 +206,9 @@ def public_names(name: str) -> list[str]:
     chosen = []
     for attribute in names:
         obj = getattr(mod, attribute)
-        if (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == name:
-            if inspect.unwrap(obj) not in callbacks:
-                chosen.append(attribute)
+        public = (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == name
+        if public and inspect.unwrap(obj) not in callbacks:
+            chosen.append(attribute)
     return chosen
 
 
