@@ -231,3 +231,32 @@ def test_every_corpus_file_is_drawn_upright(path):
         return
     pixels = expected_pixels(strip.axes[0], strip.camera, world[strip.frames[0][0]], image.shape[0])
     assert pixels[body.head, 0] < pixels[body.left_leg.end, 0]  # the head above the feet (rows grow downwards)
+
+
+def test_dots_only_on_the_body_not_on_face_and_fingers():
+    from segue.render.drawing import make_subjects
+
+    from .conftest import shared
+
+    motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
+    body = find_body_map(motion.skeleton)
+    (subject,) = make_subjects(motion[:2])
+    names = {motion.skeleton.names[p] for p in subject.markers if p < motion.skeleton.num_joints}
+    assert {"Hips", "Head", "LeftFoot", "LeftToeBase", "RightHand", "LeftArm"} <= names
+    assert not names & {"Jaw", "LeftEye", "TongueTip", "LeftLipCorner", "RightHandIndex1"}
+    for limb in (*body.legs, *body.arms):
+        assert {limb.upper, limb.middle, limb.end} <= set(subject.markers.tolist())
+    # without a body map every point keeps its dot
+    (chain,) = make_subjects(read_bvh(shared("odd/fairmotion__sinusoidal.bvh"))[:2])
+    assert len(chain.markers) == chain.points.shape[1]
+
+
+def test_a_frame_range_without_step_spreads_the_poses_over_it():
+    from segue.render.strip import pick_frames
+
+    assert list(pick_frames(250, slice(0, 250), poses=5)) == [0, 62, 124, 187, 249]
+    assert list(pick_frames(250, slice(100, 110), poses=20)) == list(range(100, 110))
+    assert list(pick_frames(250, slice(0, 250, 50), poses=5)) == [0, 50, 100, 150, 200]
+    assert list(pick_frames(250, [3, 7])) == [3, 7]
+    with pytest.raises(ValueError, match="no frames selected"):
+        pick_frames(250, slice(300, 400))

@@ -310,14 +310,14 @@ def render_command(
     frames: Optional[str] = typer.Option(
         None,
         "--frames",
-        help="Frames START:STOP:STEP (0-based, STOP excluded). Default: 8 poses (strip), every frame near 30 fps "
-        "(animation).",
+        help="Frames START:STOP[:STEP] (0-based, STOP excluded). A strip shows --poses poses spread over "
+        "START:STOP, or every STEP-th frame when STEP is given; an animation plays every frame near 30 fps.",
     ),
     size: Optional[str] = typer.Option(None, "--size", help="Image size WxH in pixels (MP4: even numbers)."),
     overlay: bool = typer.Option(False, "--overlay", help="Strip: poses overlaid, fading. Animation: a fading trail."),
     layout: str = typer.Option("auto", "--layout", help="Strip layout: auto, spread, path or overlay."),
     view: str = typer.Option("side", "--view", help="Camera: side or three-quarter."),
-    poses: int = typer.Option(8, "--poses", help="Poses of a strip when --frames is not given."),
+    poses: int = typer.Option(8, "--poses", help="Poses of a strip (spread over --frames when it has no STEP)."),
     overlays: list[Path] = typer.Option([], "--overlays", help=OVERLAYS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:

@@ -59,6 +59,8 @@ class Subject:
         points: world positions ``(F, P, 3)`` of joints then End Sites, file units.
         bones: point index pairs ``(B, 2)``, parent first.
         sides: ``(B,)`` 0 for the trunk and head, 1 for the left limbs, 2 for the right limbs.
+        markers: point indices drawn with a dot: the body map's joints (fingers, face and twist bones are
+            drawn as bones only, so they don't crowd the picture), or every point when there is no body map.
         scene: up axis, floor and body height.
         overlays: COM, support polygon and contacts (validated against ``points``).
     """
@@ -68,6 +70,7 @@ class Subject:
     points: np.ndarray
     bones: np.ndarray
     sides: np.ndarray
+    markers: np.ndarray
     scene: Scene
     overlays: Overlays
 
@@ -99,6 +102,20 @@ def bone_sides(skeleton: Skeleton, body: BodyMap | None, bones: np.ndarray) -> n
         point_mask = np.concatenate((mask, mask[skeleton.end_site_parents]))
         sides[point_mask[bones[:, 1]]] = code
     return sides
+
+
+def marker_points(skeleton: Skeleton, body: BodyMap | None) -> np.ndarray:
+    """Point indices worth a dot: pelvis, spine, neck, head and the limbs' joints, and the End Sites that end
+    them (toe tips, the top of the head); every point when there is no body map."""
+    if body is None:
+        return np.arange(skeleton.num_joints + skeleton.num_end_sites)
+    points = [body.pelvis, body.chest, body.head, *body.spine, *body.neck]
+    points += [body.head_top] if body.head_top is not None else []
+    for limb in (*body.legs, *body.arms):
+        points += [p for p in (limb.girdle, limb.upper, limb.middle, limb.end, limb.tip) if p is not None]
+    joints = [p for p in points if p < skeleton.num_joints]
+    sites = skeleton.num_joints + np.flatnonzero(np.isin(skeleton.end_site_parents, joints))
+    return np.unique(np.concatenate((points, sites))).astype(np.intp)
 
 
 def make_subjects(motions: Motions, overlays: OverlaysArg = None, scene: Scene | None = None) -> list[Subject]:
@@ -142,6 +159,7 @@ def make_subjects(motions: Motions, overlays: OverlaysArg = None, scene: Scene |
                 points,
                 bones,
                 bone_sides(motion.skeleton, body, bones),
+                marker_points(motion.skeleton, body),
                 scene or infer_scene(motion, body),
                 checked,
             )
@@ -257,7 +275,7 @@ class PoseArtist:
         order = np.argsort(camera.depth(points[subject.bones].mean(axis=1)))  # far bones first
         self.bones.set_segments(screen[subject.bones[order]])
         self.bones.set_color(np.concatenate((self.colours[order], np.full((len(order), 1), alpha)), axis=1))
-        self.joints.set_data(screen[:, 0], screen[:, 1])
+        self.joints.set_data(screen[subject.markers, 0], screen[subject.markers, 1])
         self.joints.set_alpha(alpha)
         overlays = subject.overlays
         if self.com is not None:

@@ -95,11 +95,17 @@ class Strip:
 def pick_frames(
     count: int, frames: slice | Sequence[int] | None = None, poses: int = DEFAULT_POSES, name: str = "the clip"
 ) -> np.ndarray:
-    """Frame indices ``(N,)`` to show of a motion of ``count`` frames: ``frames``, else ``poses`` evenly spaced."""
-    if frames is None:
+    """Frame indices ``(N,)`` to show of a motion of ``count`` frames.
+
+    ``frames`` as indices or a slice with a step: exactly those; a slice without a step (``10:200``): ``poses``
+    poses evenly spaced over that range; None: ``poses`` poses over the whole clip.
+    """
+    if frames is None or (isinstance(frames, slice) and frames.step is None):
         if poses < 1:
             raise ValueError(f"poses must be at least 1, got {poses}")
-        return np.unique(np.linspace(0, count - 1, min(poses, count)).round().astype(np.intp))
+        start, stop, _ = (frames or slice(None)).indices(count)
+        if stop > start:
+            return np.unique(np.linspace(start, stop - 1, min(poses, stop - start)).round().astype(np.intp))
     chosen = np.arange(count)[frames] if isinstance(frames, slice) else np.asarray(frames, dtype=np.intp).reshape(-1)
     if chosen.size == 0:
         raise ValueError(f"{name}: no frames selected (it has frames 0 to {count - 1})")
@@ -124,7 +130,8 @@ def render_strip(
 
     Args:
         motions: a Motion, a sequence, or ``{name: Motion}`` (names label the rows).
-        frames: frame indices (or a slice) to show, the same for every motion; default ``poses`` evenly spaced.
+        frames: frame indices, or a slice with a step, to show, the same for every motion; a slice without a
+            step: ``poses`` poses evenly spaced over it; default ``poses`` evenly spaced over the clip.
         poses: number of poses when ``frames`` is not given.
         layout: ``auto``, ``spread``, ``path`` or ``overlay`` (module docstring).
         view: ``side`` or ``three-quarter`` (:mod:`segue.render.camera`).
