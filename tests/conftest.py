@@ -21,6 +21,8 @@ def _find_shared() -> Path:
 
 SHARED = _find_shared()
 MALFORMED = "rgbd__head_malformed.bvh"
+#: shared files that are not human bodies (a hand, synthetic chains): no body map exists for them.
+NOT_HUMAN = ("odd/mocapnet__lhand.bvh", "odd/bvh_anim__test_simple.bvh", "odd/fairmotion__sinusoidal.bvh")
 
 
 def shared_files(include_odd: bool = True) -> list[Path]:
@@ -41,9 +43,12 @@ def shared(name: str) -> Path:
     return path
 
 
-def corpus_params(include_odd: bool = True):
-    """``pytest.mark.parametrize`` values over the shared files, or one skipped value if the corpus is absent."""
+def corpus_params(include_odd: bool = True, humans_only: bool = False):
+    """``pytest.mark.parametrize`` values over the shared files (only the human bodies with ``humans_only``),
+    or one skipped value if the corpus is absent."""
     files = shared_files(include_odd)
+    if humans_only:
+        files = [p for p in files if p.relative_to(SHARED).as_posix() not in NOT_HUMAN]
     if not files:
         return [pytest.param(None, marks=pytest.mark.skip(reason=f"shared mocap corpus not found at {SHARED}"))]
     return [pytest.param(p, id=p.name) for p in files]

@@ -18,7 +18,7 @@ from segue.data import bundled_path
 from segue.kinematics import fk
 from segue.skeleton import Skeleton
 
-from .conftest import SHARED, corpus_params, shared
+from .conftest import NOT_HUMAN, SHARED, corpus_params, shared
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "skeletons.md"
 
@@ -109,12 +109,16 @@ RIGS = {
         head="Head", pelvis="Hips", chest="Chest", mirror=mirror_words("Left", "Right"),
     ),
 }
-#: not bodies: what the message must say the geometry found.
+#: not bodies (conftest.NOT_HUMAN): what the message must say the geometry found.
 NOT_BODIES = {
     "odd/mocapnet__lhand.bvh": "both pairs of limbs hang from the joint 'lHand'",
     "odd/bvh_anim__test_simple.bvh": "found 0 of the two pairs of limbs",
     "odd/fairmotion__sinusoidal.bvh": "found 0 of the two pairs of limbs",
 }
+
+
+def test_the_non_human_files_are_the_ones_conftest_leaves_out():
+    assert set(NOT_BODIES) == set(NOT_HUMAN)
 
 
 def load(path: Path) -> Motion:
@@ -173,11 +177,9 @@ def test_body_map_of_every_shared_skeleton(path):
 BODY_ROOTS = {"bandai__": "Hips", "iclone-cmu__": "RL_BoneRoot", "cmu-cgspeed__": "Hips", "games105__": "RootJoint"}
 
 
-@pytest.mark.parametrize("path", corpus_params())
+@pytest.mark.parametrize("path", corpus_params(humans_only=True))
 def test_body_root_carries_the_body_on_every_shared_skeleton(path):
     name = path.relative_to(SHARED).as_posix()
-    if name in NOT_BODIES:
-        pytest.skip("not a human body")
     motion = load(path)
     skeleton = motion.skeleton
     body = find_body_map(motion)

@@ -15,7 +15,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
-from segue.bodymap import LIMBS, BodyMapError, Limb, find_body_map
+from segue.bodymap import LIMBS, Limb, find_body_map
 from segue.ik import JointLimits, hinge_axis, limb_chain, solve_limb, swivel_angle, swivel_reference
 from segue.kinematics import forward_kinematics
 from segue.motion import Motion
@@ -162,17 +162,14 @@ def test_reaches_random_targets_with_orientations_on_every_limb(name):
         assert np.allclose(np.linalg.norm(result.motion.rotations, axis=-1), 1.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("path", corpus_params())
+@pytest.mark.parametrize("path", corpus_params(humans_only=True))
 def test_every_shared_rig_solves_exactly_within_its_limits(path):
     """Every shared clip with a body map (at most 120 frames of it): random targets and the source's end
     orientations are met exactly, with and without the data's joint limits, which hold wherever feasible."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         motion = read_bvh(path)
-    try:
-        body = find_body_map(motion.skeleton)
-    except BodyMapError:
-        pytest.skip("no human body map (not a human skeleton)")
+    body = find_body_map(motion.skeleton)
     motion = motion[np.unique(np.linspace(0, motion.num_frames - 1, 120).astype(int))]
     sk = motion.skeleton
     rot, points = world(motion)
