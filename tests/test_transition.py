@@ -20,7 +20,7 @@ from segue.transition import METHODS, find_facing, yaw
 
 from .conftest import shared
 
-C1_METHODS = ("hermite", "crossfade", "inertialize")
+C1_METHODS = ("hermite", "crossfade", "inertialize", "match")
 
 
 @pytest.fixture(scope="module")

@@ -29,6 +29,11 @@ Methods (``method=``)
     ``A`` and the target the interpolation, so the offset starts at value 0 with velocity ``v_A - v_interp``;
     seam ``B`` is the same backwards in time. The correction stays near the seams, where the source velocity
     predicts the motion, instead of spreading over the whole gap as ``hermite`` does.
+``match``
+    A real segment of motion from a library (the clip itself outside its gaps, the two clips of a
+    transition, and clips the caller passes as ``library=``) chosen by matching the poses, velocities and root
+    trajectory at both seams, stretched to the gap and warped to meet both seams (:mod:`segue.matching`);
+    ``inertialize`` where nothing matches well enough.
 
 Velocities at a seam come from the frames on the seam's own side only (second-order one-sided differences,
 first order with two frames). Where a side has a single frame (a clip's end, LaFAN1's lone target frame) its
@@ -112,7 +117,7 @@ from .rotation import (
 from .scene import Scene, infer_scene
 from .skeleton import Skeleton
 
-METHODS = ("interp", "hermite", "crossfade", "inertialize")
+METHODS = ("interp", "hermite", "crossfade", "inertialize", "match")
 DEFAULT_METHOD = "inertialize"
 #: ankle ground speed (body heights / s) above which a source foot is moving at a seam, not resting (the exit
 #: speed of :func:`segue.contacts.detect_contacts`).
@@ -153,6 +158,11 @@ def check_method(method: str) -> str:
     if method not in METHODS:
         raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
     return method
+
+
+def _check_library(method: str, library) -> None:
+    if library is not None and method != "match":
+        raise ValueError(f"a motion library is searched by method 'match' only, not {method!r}")
 
 
 #: share of joints that may be named differently in two clips of one hierarchy (they are matched by place).
@@ -552,6 +562,7 @@ def inbetween(
     scene: Scene | None = None,
     blend_time: float = BLEND_TIME,
     halflife: float = HALFLIFE,
+    library=None,
 ) -> Motion:
     """Regenerate the frames strictly inside each gap ``(A, B)`` from the frames ``<= A`` and ``>= B``.
 
@@ -560,9 +571,13 @@ def inbetween(
     (:func:`plant_support`): None detects them on the filled frames; ``False`` leaves the feet as the method
     made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
     the motion (inclusive), each inside one gap ``A..B``. ``scene`` (default: inferred from the frames outside
-    the gaps) gives the up axis and body height. See the module docstring for the methods.
+    the gaps) gives the up axis and body height. ``library`` (method ``match`` only): clips or a
+    :class:`segue.matching.MotionLibrary` of the same skeleton searched besides the clip itself, or a
+    :class:`segue.matching.GapMatcher` (which records what filled each gap). See the module docstring for the
+    methods.
     """
     check_method(method)
+    _check_library(method, library)
     gaps = check_gaps(gaps, motion.num_frames)
     outside = np.ones(motion.num_frames, dtype=bool)
     for start, end in gaps:
@@ -574,6 +589,12 @@ def inbetween(
     body_root = body.pelvis if body is not None else int(motion.skeleton.roots[0])
     momentum = Momentum.of(motion.skeleton, body_root, scene.up)
     masks = _gap_support(support, gaps)
+    matcher = None
+    if method == "match":
+        from .matching import GapMatcher  # matching builds on this module
+
+        matcher = library if isinstance(library, GapMatcher) else GapMatcher.for_inbetween(
+            motion, gaps, library, scene=scene, blend_time=blend_time)
     if body is None and any(m is not None for m in masks):
         raise ValueError("support feet need a body map (legs) of the skeleton")
     rotations = motion.rotations.copy()
@@ -586,8 +607,11 @@ def inbetween(
                               translations[max(first, start - SEAM_FRAMES + 1) : start + 1])
         after = _Side.after(rotations[end : min(last, end + SEAM_FRAMES - 1) + 1],
                             translations[end : min(last, end + SEAM_FRAMES - 1) + 1])
-        new_rot, new_trans = fill_gap(before, after, end - start - 1, motion.fps, method, momentum,
-                                      blend_time=blend_time, halflife=halflife)
+        if matcher is not None:
+            new_rot, new_trans = matcher.fill(before, after, end - start - 1, (start, end))
+        else:
+            new_rot, new_trans = fill_gap(before, after, end - start - 1, motion.fps, method, momentum,
+                                          blend_time=blend_time, halflife=halflife)
         rotations[start + 1 : end] = new_rot
         translations[start + 1 : end] = new_trans
         if support is not False and body is not None and masks[index] != {}:
@@ -838,6 +862,7 @@ def transition(
     *,
     blend_time: float = BLEND_TIME,
     halflife: float = HALFLIFE,
+    library=None,
 ) -> TransitionResult:
     """A transition from clip ``a`` into clip ``b`` (see the module docstring).
 
@@ -853,8 +878,11 @@ def transition(
             ``{"left": [(0, 12)], "right": [(8, 30)]}`` (inclusive); None detects them on the blended
             frames; ``False`` leaves the feet as the method made them (:func:`plant_support`).
         blend_time, halflife: parameters of ``inertialize`` and ``crossfade``.
+        library: method ``match`` only: clips or a :class:`segue.matching.MotionLibrary` of the same skeleton
+            searched besides ``a`` and ``b``.
     """
     check_method(method)
+    _check_library(method, library)
     b = on_skeleton(a.skeleton, b)
     if from_frame is not None:
         from_frame = _frame_index(from_frame, a.num_frames, "from_frame")
@@ -895,8 +923,14 @@ def transition(
     after = _Side.after(rotations[seam : seam + SEAM_FRAMES], translations[seam : seam + SEAM_FRAMES])
     lead_out = (a.rotations[start + 1 : start + 1 + count], a.translations[start + 1 : start + 1 + count])
     lead_in = (rotations[max(0, seam - count) : seam], translations[max(0, seam - count) : seam])
-    new_rot, new_trans = fill_gap(before, after, count, a.fps, method, facing.momentum(skeleton),
-                                  blend_time=blend_time, halflife=halflife, lead_out=lead_out, lead_in=lead_in)
+    if method == "match":
+        from .matching import GapMatcher  # matching builds on this module
+
+        matcher = GapMatcher.for_transition(a, b, library, blend_time=blend_time)
+        new_rot, new_trans = matcher.fill(before, after, count, (start, start + count + 1))
+    else:
+        new_rot, new_trans = fill_gap(before, after, count, a.fps, method, facing.momentum(skeleton),
+                                      blend_time=blend_time, halflife=halflife, lead_out=lead_out, lead_in=lead_in)
     motion = Motion(
         skeleton,
         np.concatenate((a.rotations[: start + 1], new_rot, rotations[seam:])),
