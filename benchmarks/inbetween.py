@@ -8,6 +8,12 @@ only (the LaFAN1 task); a second table lets them also see the 10 frames after th
 between two complete clips does. Rows: zero velocity (the last context frame held), ``interp`` (LaFAN1's
 interpolation baseline) and segue's methods.
 
+``match`` (:mod:`segue.matching`) also reads a motion library: for a window, the other clips of its data set
+(and clips too short for a window, :data:`LIBRARY_ONLY`) and its own clip outside the window and
+:data:`GUARD` frames on either side of it. This is more data than the other rows see; the rows "nearest
+segment" (the best segment only, stretched and placed, not warped) and "one segment" (warped, not blended)
+show what the warping and the blending add.
+
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default ``$SEGUE_SHARED_MOCAP``
 or ``../shared/mocap``), ``--print`` (also print the document).
 """
@@ -20,8 +26,14 @@ import os
 import platform
 import sys
 import time
+import warnings
+from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
+
+# BLAS threads only slow down the search's small matrix products on a shared machine: one thread each.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO / "src") not in sys.path:
@@ -38,6 +50,7 @@ from segue.scene import infer_scene
 
 lafan = importlib.import_module("segue.lafan")
 engine = importlib.import_module("segue.transition")
+matching = importlib.import_module("segue.matching")
 
 SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", REPO.parent / "shared" / "mocap"))
 DATASETS = {
@@ -56,23 +69,41 @@ DATASETS = {
     "CMU": ["cmu-cgspeed__01_01.bvh", "cmu-cgspeed__walk.bvh"],
     "GAMES-105": ["games105__idle.bvh", "games105__walk60.bvh", "games105__walk_and_turn_left.bvh"],
 }
+#: clips of a data set's skeleton too short for a window, in its motion library only.
+LIBRARY_ONLY = {
+    "Bandai": ["bandai__dataset-1_dash_normal_001.bvh", "bandai__dataset-1_walk-back_normal_001.bvh"],
+    "GAMES-105": ["games105__run_forward.bvh"],
+}
+#: frames of a window's own clip left out of its library on either side of the window (1 s).
+GUARD = round(matching.GUARD_S * lafan.FPS)
 SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
+#: rows of the matching method: options of :class:`segue.matching.GapMatcher` (the feet as it makes them).
+MATCH_ROWS = {"nearest segment": {"neighbours": 1, "displace": False}, "one segment": {"neighbours": 1},
+              "match": {}}
+MATCH_DEFAULT_ROW = "match + support"
 #: the default: the default method with its support feet held (segue's default behaviour).
 DEFAULT_ROW = f"{engine.DEFAULT_METHOD} + support"
 FUTURE = 10
 BLEND_TIMES = (0.15, 0.3, 0.5)
 
 
-def load(files: list[str], shared: Path):
-    """Windows of the clips of one data set, and the scene of the first clip."""
-    parts, scene = [], None
+def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
+    """Windows of the clips of one data set, the scene of the first clip, and the motion library of all clips
+    (``files`` first, in order, then ``library_only``), at the protocol's rate."""
+    parts, scene, clips = [], None, []
     for name in files:
         motion = lafan.at_protocol_rate(read_bvh(shared / name))
         body = find_body_map(motion.skeleton)
         clip_scene = infer_scene(motion, body)
         scene = scene or clip_scene
         parts.append(lafan.make_windows(motion, engine.find_facing(motion, clip_scene, body), name))
-    return lafan.join_windows(parts), scene
+        clips.append(motion)
+    clips += [lafan.at_protocol_rate(read_bvh(shared / name)) for name in library_only]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # CMU: two finger joints named differently, matched by place
+        library = matching.MotionLibrary.build(clips, scene=scene, facing=engine.find_facing(clips[0], scene),
+                                               names=[*files, *library_only])
+    return lafan.join_windows(parts), scene, library
 
 
 def predict(windows, scene, length: int, method: str, future: int = 0, **options):
@@ -98,6 +129,35 @@ def predict(windows, scene, length: int, method: str, future: int = 0, **options
     return np.array(rotations), np.array(translations)
 
 
+def predict_match(windows, scene, library, length: int, future: int = 0, support: bool = False, **options):
+    """Predicted windows of a matching row (see :func:`predict`), with ``support`` the same with their support
+    feet held (else None), the share of windows filled by matching (the rest fell back) and the mean time of
+    a fill (ms, without the support feet). A window's library leaves out its own frames and :data:`GUARD`
+    frames on either side."""
+    context = lafan.CONTEXT
+    visible = context + length + 1 + future
+    gap = (context - 1, context + length)
+    body = find_body_map(windows.skeleton)
+    filled, held, matched, seconds = [], [], 0, 0.0
+    for index in range(len(windows)):
+        name, start = windows.origins[index]
+        own = library.excluding(library.names.index(name), start - GUARD, start + lafan.WINDOW + GUARD)
+        began = time.perf_counter()
+        result = matching.match_inbetween(windows.motion(index, slice(0, visible)), [gap], own, support=False,
+                                          scene=scene, **options)
+        seconds += time.perf_counter() - began
+        matched += result.fills[0].method == "match"
+        filled.append(result.motion)
+        if support:
+            held.append(engine.plant_support(result.motion, *gap, context=(0, visible - 1), body=body, scene=scene))
+
+    def stacked(motions):
+        return (np.array([m.rotations[: context + length + 1] for m in motions]),
+                np.array([m.translations[: context + length + 1] for m in motions]))
+
+    return stacked(filled), stacked(held) if support else None, matched / len(windows), 1e3 * seconds / len(windows)
+
+
 def scores(windows, truth, stats, predicted, length: int, body, scene, truth_contacts=None) -> dict:
     """L2Q, L2P and NPSS of the generated frames, and with ``truth_contacts`` (the truth's contacts per
     window) their foot skate (see :func:`skate`)."""
@@ -111,31 +171,38 @@ def scores(windows, truth, stats, predicted, length: int, body, scene, truth_con
         "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
     }
     if truth_contacts is not None:
-        result["skate"] = skate(windows, predicted, length, body, scene)
-        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)
+        result["skate"], result["steps"] = skate(windows, predicted, length, body, scene)
+        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)[0]
     return result
 
 
-def skate(windows, predicted, length: int, body, scene, contacts=None) -> float:
+def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[float, float]:
     """Foot skate of the generated frames (cm/s for a 1.7 m person): over every window, the mean horizontal
     speed of the contact points over the steps into, inside and out of the gap where the point is in contact
-    at both ends. Contacts are detected (:mod:`segue.contacts`) on the motion itself, or given per window."""
+    at both ends. Contacts are detected (:mod:`segue.contacts`) on the motion itself, or given per window.
+    Also the mean number per window of touchdowns in the gap: frames of the new ones where a foot's heel or
+    toe comes into contact."""
     context = lafan.CONTEXT
     shown = slice(0, context + length + 1)
     steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
-    total, pairs = 0.0, 0
+    total, pairs, touchdowns = 0.0, 0, 0
     for index in range(len(windows)):
         motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
         given = None if contacts is None else contacts[index]
-        steps, in_contact = skate_steps(prepare(motion, contacts=given, body=body, scene=scene))
+        clip = prepare(motion, contacts=given, body=body, scene=scene)
+        steps, in_contact = skate_steps(clip)
         chosen = in_contact[steps_in_gap]
         total += steps[steps_in_gap][chosen].sum()
         pairs += int(chosen.sum())
-    return total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT
+        feet = np.stack((clip.contacts.left, clip.contacts.right), axis=1)
+        touchdowns += int((feet[context : context + length] & ~feet[context - 1 : context + length - 1]).sum())
+    return (total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
+            touchdowns / len(windows))
 
 
-def evaluate(windows, scene) -> dict:
-    """``{(table, row): {length: scores}}`` for one data set; the ``truth`` row holds the truth's own skate."""
+def evaluate(windows, scene, library) -> dict:
+    """``{(table, row): {length: scores}}`` for one data set; the ``truth`` row holds the truth's own skate,
+    matching rows also the share of windows they filled by matching (``matched``)."""
     body = find_body_map(windows.skeleton)
     truth = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)
     stats = lafan.position_stats(truth[1])
@@ -144,14 +211,25 @@ def evaluate(windows, scene) -> dict:
     for length in lafan.LENGTHS:
         shown = slice(0, lafan.CONTEXT + length + 1)
         contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
-        own = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body, scene)
-        results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own}
+        own, steps = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body,
+                           scene)
+        results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own,
+                                                              "steps": steps}
         future_rows = ("interp", *SEGUE_METHODS, DEFAULT_ROW)
         for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
                 predicted = predict(windows, scene, length, method, future=future)
                 results.setdefault((table, method), {})[length] = scores(windows, truth, stats, predicted, length,
                                                                           body, scene, contacts)
+        for row, options in MATCH_ROWS.items():
+            for table, future in (("task", 0), ("future", FUTURE)) if row == "match" else (("task", 0),):
+                free, held, share, ms = predict_match(windows, scene, library, length, future,
+                                                      support=row == "match", **options)
+                for name, predicted in ((row, free), (MATCH_DEFAULT_ROW, held)):
+                    if predicted is not None:
+                        results.setdefault((table, name), {})[length] = {
+                            **scores(windows, truth, stats, predicted, length, body, scene, contacts),
+                            "matched": share, "ms": ms}
         for blend in BLEND_TIMES:
             predicted = predict(windows, scene, length, "inertialize", blend_time=blend)
             results.setdefault(("blend", blend), {})[length] = scores(windows, truth, stats, predicted, length,
@@ -176,8 +254,8 @@ def metric_table(results: dict, table: str, rows) -> list[str]:
     return lines
 
 
-def goal_line(name: str, results: dict, table: str) -> str:
-    default, baseline = results[(table, DEFAULT_ROW)], results[(table, "interp")]
+def goal_line(name: str, results: dict, table: str, row: str = DEFAULT_ROW) -> str:
+    default, baseline = results[(table, row)], results[(table, "interp")]
     misses = [f"{metric} at {n}" for n in lafan.LENGTHS for metric in ("L2Q", "L2P")
               if not default[n][metric] < baseline[n][metric]]
     truth = results[("task", "truth")]
@@ -186,11 +264,12 @@ def goal_line(name: str, results: dict, table: str) -> str:
                else f"does **not** beat `interp` on {', '.join(misses)}")
     skate_verdict = ("foot skate no higher than the truth's at every length" if not skates
                      else f"foot skate **higher** than the truth's at length {', '.join(skates)}")
-    return f"* {name}: `{DEFAULT_ROW}` {verdict}; {skate_verdict}."
+    return f"* {name}: `{row}` {verdict}; {skate_verdict}."
 
 
 def document(all_results: dict, counts: dict, seconds: float) -> str:
-    rows = ("truth", "zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,)
+    rows = ("truth", "zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,) + tuple(MATCH_ROWS) + (MATCH_DEFAULT_ROW,)
+    future_rows = ("interp",) + SEGUE_METHODS + (DEFAULT_ROW, "match", MATCH_DEFAULT_ROW)
     lines = [
         "# Evaluation: LaFAN1's transition benchmark on the shared clips",
         "",
@@ -213,6 +292,23 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "limb IK (`segue.transition.plant_support`, contacts detected on the new frames). No training, no "
         "data beyond the window.",
         "",
+        "**match** (`segue.matching`) fills the gap with real motion: the 8 segments of a motion library that "
+        "best match the context and the target (poses, orientations, velocities, root trajectory), each "
+        "stretched to the gap, placed and bent onto the seams and displaced to meet both exactly, then "
+        "blended; where the best segment lies farther than "
+        f"{matching.MATCH_LIMIT:g} body heights from the seams, or the gap is shorter than "
+        f"{matching.SHORTEST_S:g} s, it falls back to `{matching.FALLBACK}` (the share of windows matched is "
+        f"tabled below). **{MATCH_DEFAULT_ROW}** holds its support feet as the default does. **It reads more "
+        "data than the other rows**: the library of a window is the other clips of its data set and its own "
+        f"clip except the window and {GUARD} frames (1 s) on either side of it — the LaFAN1-format take is one "
+        "long clip (so its windows match other parts of the same take, same actor and session), Bandai's "
+        "library holds its 11 clips (2 of them too short for a window), CMU's its 2 clips, GAMES-105's its 4. "
+        "LaFAN1's published numbers train on other subjects than they test; this protocol is closer to "
+        "filling a gap in a long capture from the rest of it. **nearest segment** is the best segment "
+        "only, stretched and placed at the last context frame without any warping (no bend, no displacement, "
+        "no blend), **one segment** the same segment warped onto both seams but not blended: they show what "
+        "the warping and the blending add (the same windows fall back in all matching rows).",
+        "",
         "**skate**: foot skate of the new frames, cm/s for a 1.7 m person — the mean horizontal speed of the "
         "heels and toes over the steps into, inside and out of the gap where the point is in contact at both "
         "ends, contacts detected on each motion itself (`segue.metrics`; detection: `segue.contacts`).",
@@ -221,11 +317,31 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
     ]
     lines += [goal_line(name, results, "task") for name, results in all_results.items()]
+    lines += [goal_line(name, results, "task", MATCH_DEFAULT_ROW) for name, results in all_results.items()]
     lines += ["", "With the 10 frames after the target visible (second part below):", ""]
     lines += [goal_line(name, results, "future") for name, results in all_results.items()]
+    lines += [goal_line(name, results, "future", MATCH_DEFAULT_ROW) for name, results in all_results.items()]
     for name, results in all_results.items():
         lines += ["", f"## {name} ({counts[name][0]} clips, {counts[name][1]} windows)", ""]
         lines += metric_table(results, "task", rows)
+    lines += [
+        "",
+        "## Windows filled by matching",
+        "",
+        f"Share of windows `match` filled from the library (the others fell back to `{matching.FALLBACK}`: gap "
+        f"shorter than {matching.SHORTEST_S:g} s, which is every 5-frame gap, or no segment within "
+        f"{matching.MATCH_LIMIT:g} body heights of the seams), at 5 / 15 / 30 / 45 frames, only the target "
+        "frame seen and with the 10 frames after it; and the mean time of a fill (search, warps and blend of "
+        "one gap, without the support feet; one thread), with the library's size:",
+        "",
+        "| data set | library frames | target only | with 10 frames after | ms per gap |",
+        "|---|---|---|---|---|",
+    ]
+    for name, results in all_results.items():
+        cells = [" / ".join(f"{results[(table, 'match')][n]['matched']:.0%}" for n in lafan.LENGTHS)
+                 for table in ("task", "future")]
+        times = " / ".join(f"{results[('task', 'match')][n]['ms']:.0f}" for n in lafan.LENGTHS)
+        lines.append(f"| {name} | {counts[name][2]} | " + " | ".join(cells) + f" | {times} |")
     lines += [
         "",
         "## Foot skate where the truth's feet rest",
@@ -243,6 +359,22 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         cells = [" / ".join(f"{results[('task', row)][n]['skate where the truth rests']:.1f}" for n in lafan.LENGTHS)
                  for results in all_results.values()]
         lines.append(f"| {row} | " + " | ".join(cells) + " |")
+    stepping = ("truth", "interp", DEFAULT_ROW, "one segment", "match", MATCH_DEFAULT_ROW)
+    lines += [
+        "",
+        "## Steps in the gap",
+        "",
+        "Touchdowns per window inside the gap: new frames where a foot's heel or toe comes into contact "
+        "(detected on each motion itself), at 15 / 30 / 45 frames. A gap the truth fills with steps and a method "
+        "with a glide shows as fewer touchdowns than the truth's.",
+        "",
+        "| row | " + " | ".join(all_results) + " |",
+        "|---|" + "---|" * len(all_results),
+    ]
+    for row in stepping:
+        cells = [" / ".join(f"{results[('task', row)][n]['steps']:.2f}" for n in lafan.LENGTHS[1:])
+                 for results in all_results.values()]
+        lines.append(f"| {row} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## With the 10 frames after the target visible",
@@ -253,7 +385,7 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     ]
     for name, results in all_results.items():
         lines += ["", f"### {name}", ""]
-        lines += metric_table(results, "future", ("interp",) + SEGUE_METHODS + (DEFAULT_ROW,))
+        lines += metric_table(results, "future", future_rows)
     lines += [
         "",
         "## Sensitivity of inertialize to its blend time",
@@ -289,9 +421,9 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     all_results, counts = {}, {}
     for name, files in DATASETS.items():
-        windows, scene = load(files, args.shared)
-        counts[name] = (len(files), len(windows))
-        all_results[name] = evaluate(windows, scene)
+        windows, scene, library = load(files, args.shared, LIBRARY_ONLY.get(name, ()))
+        counts[name] = (len(files), len(windows), len(library))
+        all_results[name] = evaluate(windows, scene, library)
         print(f"{name}: {len(windows)} windows ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
     text = document(all_results, counts, time.perf_counter() - start)
     args.output.parent.mkdir(parents=True, exist_ok=True)

@@ -514,10 +514,12 @@ def transition(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
         "(first of B), inclusive: left:0-12,right:8-30. Default: detected on the new frames; 'none' to leave "
         "the feet as the method makes them."),
+    library: list[Path] = typer.Option(
+        [], "--library", help="Clip of the same skeleton searched by --method match besides A and B (repeatable)."),
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
     result = make_transition(read_bvh(first), read_bvh(second), from_frame, to_frame, length, method,
-                             _support_option(support))
+                             _support_option(support), library=[read_bvh(p) for p in library] or None)
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
     console.print(f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
@@ -538,10 +540,22 @@ def inbetween(
     support: Optional[str] = typer.Option(
         None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
         "right:60-70. Default: detected on the new frames; 'none' to leave the feet as the method makes them."),
+    library: list[Path] = typer.Option(
+        [], "--library", help="Clip of the same skeleton searched by --method match besides the clip itself "
+        "(repeatable)."),
 ) -> None:
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     gaps = _gap_pairs(gap)
-    result = make_inbetween(read_bvh(source), gaps, method, _support_option(support))
+    clips = [read_bvh(p) for p in library] or None
+    if method == "match":
+        from .matching import match_inbetween
+
+        matched = match_inbetween(read_bvh(source), gaps, clips, _support_option(support))
+        result = matched.motion
+        for fill in matched.fills:
+            console.print(fill.reason, soft_wrap=True, markup=False, highlight=False)
+    else:
+        result = make_inbetween(read_bvh(source), gaps, method, _support_option(support), library=clips)
     write_bvh(result, output, inputs=(source,))
     console.print(f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.num_frames} frames")
 

@@ -105,9 +105,12 @@ from .transition import (
     yaw,
 )
 
-#: pose distance of the best segment from the seams (body heights, :class:`Match`) above which a gap falls
-#: back (0.15: 25 cm for a 1.7 m person).
+#: distance of the best segment's poses from the seams' (body heights, :class:`Match`) above which a gap
+#: falls back (0.15: 25 cm for a 1.7 m person).
 MATCH_LIMIT = 0.15
+#: error of the best segment's root travel (body heights, :class:`Match`) above which a gap falls back (0.3:
+#: 50 cm for a 1.7 m person; bent that far, a segment would glide).
+TRAVEL_LIMIT = 0.3
 #: gaps shorter than this (seconds, seam to seam) fall back: too short for a step, their motion is what the
 #: seams' velocities predict.
 SHORTEST_S = 0.3
@@ -365,14 +368,16 @@ class _Seam:
 @dataclass(frozen=True)
 class Match:
     """A candidate segment for a gap: joined library frames ``first .. first + length + 1`` (standing for the
-    seams ``A`` and ``B``), its search cost (root mean square of the distances, body heights) and its pose
-    distance from the seams (root mean square of the weighted point distances at both ends, body heights);
-    ``spins``: the full turns it turns beyond the seams' shorter way."""
+    seams ``A`` and ``B``); its search cost (root mean square of the terms, body heights); its distance from
+    the seams' poses (root mean square of the weighted point distances at both ends, body heights); the error
+    of its root's ground travel from ``A`` to ``B`` (body heights); and ``spins``, the full turns it turns
+    beyond the seams' shorter way."""
 
     first: int
     length: int
     cost: float
     distance: float
+    travel: float
     spins: int
 
 
@@ -417,7 +422,8 @@ def search(library: MotionLibrary, before: _Seam, after: _Seam, count: int, neig
     cos_a, sin_a = np.cos(before.heading), np.sin(before.heading)
     wanted_move = after.ground - before.ground
     wanted = np.array([cos_a * wanted_move[0] + sin_a * wanted_move[1], cos_a * wanted_move[1] - sin_a * wanted_move[0]])
-    terms.append(np.sum((local - wanted) ** 2, axis=-1))
+    travel = np.sum((local - wanted) ** 2, axis=-1)
+    terms.append(travel)
     # The seams give the turn modulo a full turn (a body may spin further within the gap): the distance is to
     # the nearest full-turn branch, each full turn beyond the shorter way costing as much as SPIN radians.
     shorter = (after.heading - before.heading + np.pi) % (2.0 * np.pi) - np.pi
@@ -440,7 +446,7 @@ def search(library: MotionLibrary, before: _Seam, after: _Seam, count: int, neig
         if all(abs(column - m.first) >= spacing for m in chosen) and spins[row, column] == spins.flat[pool[0]]:
             pose = 0.5 * (terms[0][0, column] + terms[1][row, column])
             chosen.append(Match(column, int(lengths[row]), float(np.sqrt(cost[index])), float(np.sqrt(pose)),
-                                int(spins[row, column])))
+                                float(np.sqrt(travel[row, column])), int(spins[row, column])))
     return chosen
 
 
@@ -637,8 +643,9 @@ class GapFill:
         source: the library clip the best segment came from (None on a fallback).
         frames: the frames of that clip standing for ``A`` and ``B`` (at the motion's frame rate; None on a
             fallback).
-        distance: the pose distance of the best segment found from the seams (body heights, :class:`Match`),
+        distance: the distance of the best segment found from the seams (body heights, :class:`Match`),
             None where there was no candidate.
+        travel: the error of that segment's root travel (body heights, :class:`Match`), None likewise.
         segments: how many segments were blended (0 on a fallback).
         reason: one line saying what was chosen and why.
     """
@@ -648,6 +655,7 @@ class GapFill:
     source: str | None
     frames: tuple[int, int] | None
     distance: float | None
+    travel: float | None
     segments: int
     reason: str
 
@@ -659,7 +667,7 @@ class GapMatcher:
 
     Attributes:
         libraries: the libraries searched (the clip's own pieces first), sharing their conventions.
-        limit: the pose distance (:class:`Match`) of the best segment above which a gap falls back (body
+        limit: the distance (:class:`Match`) of the best segment above which a gap falls back (body
             heights).
         blend_time: seconds over which seam velocity offsets decay (here and in the fallback).
         displace: warp the segment to meet the seams (False: the nearest neighbour as found, for comparison).
@@ -668,6 +676,7 @@ class GapMatcher:
 
     libraries: list[MotionLibrary]
     limit: float = MATCH_LIMIT
+    travel_limit: float = TRAVEL_LIMIT
     blend_time: float = BLEND_TIME
     displace: bool = True
     neighbours: int = NEIGHBOURS
@@ -742,7 +751,7 @@ class GapMatcher:
                             for match in search(library, *seams, count, self.neighbours)), key=lambda f: f[0].cost)
             found = [f for f in found if f[0].spins == found[0][0].spins][: self.neighbours]
         best = found[0] if found else None
-        if best is None or best[0].distance > self.limit:
+        if best is None or best[0].distance > self.limit or best[0].travel > self.travel_limit:
             if duration < self.shortest:
                 why = f"the gap lasts {duration:.2f} s, less than {self.shortest:g} s"
             elif best is None:
@@ -751,11 +760,12 @@ class GapMatcher:
             else:
                 name, frame = best[1].where(best[0].first)
                 why = (f"the best segment ({name}, frame {frame}) is {best[0].distance:.3f} body heights from the "
-                       f"seams, more than {self.limit:g}")
+                       f"seams' poses, its root travels {best[0].travel:.3f} body heights off (at most "
+                       f"{self.limit:g} and {self.travel_limit:g})")
             reason = f"gap {gap}: {why}: filled by {FALLBACK}"
             warnings.warn(reason, MatchFallback, stacklevel=3)
             self.fills.append(GapFill(gap, FALLBACK, None, None, None if best is None else best[0].distance,
-                                      0, reason))
+                                      None if best is None else best[0].travel, 0, reason))
             momentum = Momentum.of(conventions.skeleton, conventions.facing.joint, conventions.scene.up)
             return fill_gap(before, after, count, conventions.fps, FALLBACK, momentum, blend_time=self.blend_time)
         groups: dict[int, tuple[MotionLibrary, list[Match]]] = {}
@@ -776,7 +786,7 @@ class GapMatcher:
         reason = (f"gap {gap}: frames {frame}-{frame + match.length + 1} of {name} ({match.length} new frames "
                   f"stretched to {count}, {match.distance:.3f} body heights from the seams){others}")
         self.fills.append(GapFill(gap, "match", name, (frame, frame + match.length + 1), match.distance,
-                                  len(found), reason))
+                                  match.travel, len(found), reason))
         return rotations, translations
 
 
