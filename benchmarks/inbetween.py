@@ -267,6 +267,16 @@ def goal_line(name: str, results: dict, table: str, row: str = DEFAULT_ROW) -> s
     return f"* {name}: `{row}` {verdict}; {skate_verdict}."
 
 
+def row_table(all_results: dict, rows, metric: str, lengths, form: str) -> list[str]:
+    """A table of one metric of the task table: a line per row, a column per data set, lengths joined by /."""
+    lines = ["| row | " + " | ".join(all_results) + " |", "|---|" + "---|" * len(all_results)]
+    for row in rows:
+        cells = [" / ".join(form.format(results[("task", row)][n][metric]) for n in lengths)
+                 for results in all_results.values()]
+        lines.append(f"| {row} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def document(all_results: dict, counts: dict, seconds: float) -> str:
     rows = ("truth", "zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,) + tuple(MATCH_ROWS) + (MATCH_DEFAULT_ROW,)
     future_rows = ("interp",) + SEGUE_METHODS + (DEFAULT_ROW, "match", MATCH_DEFAULT_ROW)
@@ -352,13 +362,8 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "can know; segue's support feet hold what the blend says rests. cm/s for a 1.7 m person, at 5 / 15 / "
         "30 / 45 frames.",
         "",
-        "| row | " + " | ".join(all_results) + " |",
-        "|---|" + "---|" * len(all_results),
     ]
-    for row in rows:
-        cells = [" / ".join(f"{results[('task', row)][n]['skate where the truth rests']:.1f}" for n in lafan.LENGTHS)
-                 for results in all_results.values()]
-        lines.append(f"| {row} | " + " | ".join(cells) + " |")
+    lines += row_table(all_results, rows, "skate where the truth rests", lafan.LENGTHS, "{:.1f}")
     stepping = ("truth", "interp", DEFAULT_ROW, "one segment", "match", MATCH_DEFAULT_ROW)
     lines += [
         "",
@@ -368,13 +373,8 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "(detected on each motion itself), at 15 / 30 / 45 frames. A gap the truth fills with steps and a method "
         "with a glide shows as fewer touchdowns than the truth's.",
         "",
-        "| row | " + " | ".join(all_results) + " |",
-        "|---|" + "---|" * len(all_results),
     ]
-    for row in stepping:
-        cells = [" / ".join(f"{results[('task', row)][n]['steps']:.2f}" for n in lafan.LENGTHS[1:])
-                 for results in all_results.values()]
-        lines.append(f"| {row} | " + " | ".join(cells) + " |")
+    lines += row_table(all_results, stepping, "steps", lafan.LENGTHS[1:], "{:.2f}")
     lines += [
         "",
         "## With the 10 frames after the target visible",

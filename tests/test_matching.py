@@ -32,11 +32,11 @@ from segue.matching import (
     match_inbetween,
 )
 from segue.scene import infer_scene
-from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_to_rotvec
+from segue.rotation import quat_angle, quat_from_rotvec, quat_mul
 from segue.transition import find_facing, on_skeleton, turn_on_ground
 
 from .conftest import shared
-from .test_transition import two_motions
+from .test_transition import seam_velocities, two_motions
 
 
 @pytest.fixture(scope="module")
@@ -118,12 +118,7 @@ def test_both_seams_are_met_with_their_velocities():
     assert result.fills[0].method == "match"
     out = result.motion
     for seam, inward in ((gap[0], 1), (gap[1], -1)):
-        frames = (seam, seam + inward, seam + 2 * inward)
-        x0, x1, x2 = (out.translations[f, 0] for f in frames)
-        linear = (-3 * x0 + 4 * x1 - x2) * motion.fps / 2 * inward
-        q0, q1, q2 = (out.rotations[f] for f in frames)
-        d1, d2 = quat_to_rotvec(quat_mul(quat_conj(q0), q1)), quat_to_rotvec(quat_mul(quat_conj(q1), q2))
-        angular = (1.5 * d1 - 0.5 * d2) * motion.fps * inward
+        linear, angular = seam_velocities(out, seam, inward)
         assert np.linalg.norm(linear - velocity[seam]) / np.linalg.norm(velocity[seam]) < 0.02
         assert np.linalg.norm(angular - omega[seam], axis=-1).max() / np.linalg.norm(omega[seam], axis=-1).min() < 0.02
         # ... and the new frames next to the seam lie next to it: the values meet.
@@ -193,6 +188,28 @@ def test_matched_steps_are_planted(lafan, gap):
             plants += 1
     assert plants >= 1
     assert touchdowns(held.motion, start, end) >= 1
+
+
+@pytest.mark.parametrize("name", ["games105__walk60.bvh", "bandai__dataset-1_walk_normal_001.bvh"])
+def test_a_library_holding_the_truth_reproduces_it(name):
+    """The gap of a window turned and moved elsewhere, its original clip as the library: the segment found is
+    the truth, and placing, bending and displacing it put it back exactly, whether the root carries the body
+    (GAMES-105) or stays at the origin with the hips below it (Bandai)."""
+    clip = read_bvh(bundled_path(name) if name.startswith("games105") else shared(name))
+    scene = infer_scene(clip)
+    window = clip[30:130]
+    rotations, translations = turn_on_ground(window.rotations, window.translations, clip.skeleton.roots, 1.0,
+                                             np.zeros(3), np.array([2.0, 0.0, -1.0]) * scene.height, scene)
+    window = window.with_arrays(rotations, translations)
+    gap = (20, 60)
+    # The clip's scene: inferred on the turned Bandai window, whose rig is not upright at rest, up comes out
+    # as -Z (segue.scene).
+    result = match_inbetween(with_nan(window, [gap], lambda shape: np.full(shape, np.nan)), [gap], [clip],
+                             support=False, guard=100.0, scene=scene)
+    fill = result.fills[0]
+    assert fill.method == "match" and fill.distance < 1e-6 and fill.frames == (50, 90), fill.reason
+    error = np.abs(world_positions(result.motion) - world_positions(window)).max()
+    assert error < 1e-9 * scene.height
 
 
 def test_poor_matches_fall_back_with_a_reason(walk):

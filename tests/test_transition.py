@@ -92,6 +92,18 @@ def two_motions(fps: float, frames: int, gap: tuple[int, int]):
     return Motion(skeleton, rotations, translations, fps), velocity, omega
 
 
+def seam_velocities(motion: Motion, seam: int, inward: int):
+    """Second-order one-sided velocities at ``seam`` from it and the two frames next to it ``inward`` (+1 into
+    a gap after it, -1 before it): the root's translation velocity ``(3,)`` and every joint's body angular
+    velocity ``(J, 3)``."""
+    frames = (seam, seam + inward, seam + 2 * inward)
+    x0, x1, x2 = (motion.translations[f, 0] for f in frames)
+    linear = (-3 * x0 + 4 * x1 - x2) * motion.fps / 2 * inward
+    q0, q1, q2 = (motion.rotations[f] for f in frames)
+    d1, d2 = quat_to_rotvec(quat_mul(quat_conj(q0), q1)), quat_to_rotvec(quat_mul(quat_conj(q1), q2))
+    return linear, (1.5 * d1 - 0.5 * d2) * motion.fps * inward
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_c1_methods_match_seam_velocities(method):
     # At 240 fps the one-sided difference measures the velocity at the seam to 0.2 % (its error is
@@ -100,13 +112,7 @@ def test_c1_methods_match_seam_velocities(method):
     motion, velocity, omega = two_motions(240.0, 480, gap)
     out = inbetween(motion, [gap], method)
     for seam, inward in ((gap[0], 1), (gap[1], -1)):
-        # Second-order one-sided velocities from the seam and the two new frames next to it.
-        frames = (seam, seam + inward, seam + 2 * inward)
-        x0, x1, x2 = (out.translations[f, 0] for f in frames)
-        linear = (-3 * x0 + 4 * x1 - x2) * motion.fps / 2 * inward
-        q0, q1, q2 = (out.rotations[f] for f in frames)
-        d1, d2 = quat_to_rotvec(quat_mul(quat_conj(q0), q1)), quat_to_rotvec(quat_mul(quat_conj(q1), q2))
-        angular = (1.5 * d1 - 0.5 * d2) * motion.fps * inward
+        linear, angular = seam_velocities(out, seam, inward)
         linear_error = np.linalg.norm(linear - velocity[seam]) / np.linalg.norm(velocity[seam])
         angular_error = (np.linalg.norm(angular - omega[seam], axis=-1).max()
                          / np.linalg.norm(omega[seam], axis=-1).min())

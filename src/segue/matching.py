@@ -1,71 +1,96 @@
-"""Motion matching for in-betweening and transitions: fill a gap with a real segment of motion from a library.
+"""Motion matching for in-betweening and transitions: fill a gap with real segments of motion from a library.
 
-Method ``match`` of :mod:`segue.transition`. Instead of inventing the frames between two seams, copy them from
-motion that was really captured: search a *library* of clips of the same skeleton for the segment that best
-continues the context before the gap and arrives at the target after it, stretch it in time to the gap's
-length, warp it so it meets both seams exactly, and hold its support feet with the limb IK.
+Method ``match`` of :mod:`segue.transition`. Instead of inventing the frames between two seams, take them
+from motion that was really captured: search a *library* of clips of the same skeleton for the segments that
+best continue the context before the gap and arrive at the target after it (motion graphs, Kovar, Gleicher,
+Pighin 2002; motion matching, Holden et al. 2020), stretch each to the gap's length, warp it so that it meets
+both seams exactly (motion warping, Witkin & Popović 1995), blend the nearest few, and hold the support feet
+with the limb IK.
 
 Library (:class:`MotionLibrary`)
 --------------------------------
-By default the library is the clip itself outside its gaps and a guard zone of :data:`GUARD_S` around each
-gap (in-betweening reads nothing inside a gap: the clip is cut into the pieces outside the gaps and guards
-before anything is computed), plus any clips of the same skeleton the caller passes; in a transition it is the
-two clips themselves. Every clip is brought onto the query's skeleton and frame rate. Per frame the library
-holds the features motion matching and motion graphs compare (Kovar, Gleicher, Pighin 2002; Holden et al.
-2020): the positions of the joints and of the feet's end points in the frame's own *heading frame* (origin on
-the ground under the body's root, first ground axis along its facing, so features do not depend on where the
-body is or which way it faces), their one-sided velocities in the same frame (backwards, as the context before
-a gap sees them, and forwards, as the frames after a target do), the root's ground position and its heading.
-Lengths are in body heights.
+By default the library is the clip itself outside its gaps and a guard of :data:`GUARD_S` around each gap
+(in-betweening reads nothing inside a gap: the clip is cut into the pieces outside the gaps and guards before
+anything is computed), plus any clips of the same skeleton the caller passes; in a transition it is the two
+clips. Every clip is brought onto the query's skeleton and frame rate. Per frame the library holds, in the
+frame's own *heading frame* (origin on the ground under the body's root, first ground axis along its facing,
+so that nothing depends on where the body is or which way it faces) and in body heights: the positions of the
+joints and of the feet's end points; their one-sided velocities, backwards (as the context before a gap sees
+them) and forwards (as the frames after a target do), each followed by the heading's rate (which way the body
+turns: few points move when it turns on the spot); and the joints' orientations as the first two columns of
+their rotation matrices (a Euclidean form: a twisted forearm moves no point, and LaFAN1's L2Q counts it).
+Also the root's ground position and heading.
 
-Search
-------
+Search (:func:`search`)
+-----------------------
 For a gap of ``n`` new frames between seams ``A`` and ``B``, a candidate is a library frame ``s`` standing for
-``A`` and a length ``m`` in ``n · [0.8, 1.25]``: frames ``s .. e = s + m + 1`` are stretched to ``n + 2`` frames.
-Its cost is the root mean square of six distances, each in body heights:
+``A`` and a length ``m`` in ``n · [0.8, 1.25]`` (:data:`STRETCH`): frames ``s .. e = s + m + 1`` will be
+stretched to ``n + 2``. Its cost is the root mean square of these terms, each a squared length in body
+heights:
 
-* the pose at ``s`` against ``A``'s and at ``e`` against ``B``'s (weighted mean of squared point distances,
-  the four foot points weighing :data:`FOOT_WEIGHT` joints each: they decide the phase of the steps);
-* the velocities at ``s`` (backwards) against ``A``'s and at ``e`` (forwards) against ``B``'s, times
-  :data:`VELOCITY_TIME`; a library velocity is scaled by ``(m + 1) / (n + 1)``, as the stretch will scale it;
-  a seam with one known frame (LaFAN1's lone target) has no velocity and drops the term;
-* the root's ground displacement from ``s`` to ``e`` in ``s``'s heading frame against that from ``A`` to
-  ``B`` in ``A``'s, and the heading change, an angle times :data:`TURN_LEVER`.
+* the poses at ``s`` and ``e`` against ``A``'s and ``B``'s: weighted mean squared point distances, the four
+  foot points weighing :data:`FOOT_WEIGHT` joints each (they decide the phase of the steps);
+* the orientations at ``s`` and ``e``: mean squared axis differences times :data:`TWIST_LEVER`²;
+* the velocities at ``s`` (backwards) and ``e`` (forwards) against the seams', times :data:`VELOCITY_TIME`,
+  a library velocity scaled by the stretch ``(m + 1) / (n + 1)``; a seam with one known frame (LaFAN1's lone
+  target) has no velocity and drops its term;
+* the root's ground travel from ``s`` to ``e`` in ``s``'s heading frame against that from ``A`` to ``B`` in
+  ``A``'s;
+* the heading change, times :data:`TURN_LEVER`. The seams give it modulo a full turn and bodies do spin
+  further within a second (Bandai's dances): the distance is to the nearest full-turn branch, each full turn
+  beyond the shorter way costing as much as a :data:`SPIN` error, so that a segment turning 190° one way is
+  not taken for a turn of 170° the other way unless everything else points to it.
 
-The terms of every candidate come from per-frame arrays by index arithmetic: one array operation over all
-start frames and lengths of the library (about 10⁵ candidates in 2 ms), no loop over frames. A candidate must
-lie inside one piece of allowed frames with the frames its velocities need. Where the best cost exceeds
-:data:`MATCH_LIMIT` (body heights), or no clip holds a segment long enough, the gap is filled by
-:data:`FALLBACK` (segue's default before matching) and the reason is reported (:class:`GapFill`, and a
-warning).
+Every term of every candidate comes from per-frame arrays by index arithmetic and one matrix-vector product
+per feature kind (``|x − q|² = |x|² − 2 x·q + |q|²``, the norms stored): one array operation over all start
+frames and lengths of the library, about 10⁵ candidates in 10–20 ms, no loop over frames. A candidate must lie
+inside one run of allowed frames of one clip with the frames its velocities need. The :data:`NEIGHBOURS`
+cheapest candidates whose starts lie ``n / 4`` frames apart and that turn the same number of full turns as the
+best are kept.
 
-Warping (motion warping, Witkin & Popović 1995)
+Fallback
+--------
+The gap is filled by :data:`FALLBACK` (segue's default before matching), and the reason reported
+(:class:`GapFill`, and a :class:`MatchFallback` warning), where it lasts less than :data:`SHORTEST_S` (no room
+for a step: what the seams' velocities predict is better), where no clip holds a long enough segment, where the
+best segment's poses lie farther than :data:`MATCH_LIMIT` from the seams' (root mean square of the weighted
+point distances at both ends, body heights), or where its root travels farther than :data:`TRAVEL_LIMIT` off
+the seams' travel (a segment bent that far would glide).
+
+Warping (:func:`warp`, all candidates at once)
 -----------------------------------------------
-The segment is resampled to ``n + 2`` frames (:func:`segue.motion.resample`: local slerp and lerp), then:
+Each segment is resampled to ``n + 2`` frames (:func:`segue.motion.resample`: local slerp and lerp), then:
 
 1. **Placed and bent.** The joint that carries the body (the deepest joint with position channels from the
    skeleton's root to the pelvis) is moved in the world: turned about the up axis and shifted on the ground so
-   that the root's ground position and heading equal ``A``'s at the first frame; the heading error left at the
-   last frame is spread over the gap by ``w = smootherstep(s)`` (``s = k / (n + 1)``), the ground steps turned
-   with it (the path bends rather than the body spinning on the spot), and the ground position error left at
-   the end added with the same ``w``. ``w`` has zero slope at both ends: the seams keep the segment's own
-   velocities.
+   that the root's ground position and heading equal ``A``'s at the first frame. The heading error left at
+   the last frame is spread over the gap by ``w = smootherstep(s)`` (``s = k / (n + 1)``) and the ground steps
+   turned with it (the path bends rather than the body spinning on the spot); the ground position error left
+   at the end is added with the same ``w``. ``w`` has zero slope at both ends: the seams keep the segment's
+   own velocities.
 2. **Displaced.** Every remaining difference at the seams is an offset: local rotations in the quaternion
    tangent space ``δ = log(q_seg⁻¹ q_seam)`` and translations for every joint, and the carrier's world
-   rotation and position. Each is faded over the gap with ``1 − smootherstep(s / ρ)`` from ``A`` and
-   ``1 − smootherstep((1 − s) / ρ)`` from ``B`` (``ρ`` the share of the gap over which a seam's offset fades,
-   :data:`OFFSET_TIME` seconds, all of it on short gaps), and the velocity differences at the seams decay
-   within :data:`segue.transition.BLEND_TIME` by Bollo's quintic, as in ``inertialize``. A rotation is
-   ``q_seg · exp(δ_value) · exp(δ_velocity)``: where the value offset's slope is zero (at the seams) the
-   velocity offset adds its rate to the body angular velocity of ``q_seg · exp(δ_value)``, which is the
-   segment's turned by ``exp(−δ_value)``, so the seam velocities are met exactly. Where a seam's velocity is
-   unknown, the segment keeps its own.
-3. The carrier's local transform is its world transform brought into its parent's frame (the joints above
-   it, e.g. a root that stays at the origin, are displaced like the others).
+   rotation and position. Each fades over the gap with ``1 − smootherstep(s / ρ)`` from ``A`` and
+   ``1 − smootherstep((1 − s) / ρ)`` from ``B`` (``ρ``: :data:`OFFSET_TIME` seconds as a share of the gap, all
+   of it on shorter gaps); the joints above the carrier (a root that stays at the origin) hold the seams'
+   values over the whole gap. The velocity differences at the seams decay within
+   :data:`segue.transition.BLEND_TIME` by Bollo's quintic, as in ``inertialize``; the segment's own velocity at
+   a seam is measured from the library frames around it the same way as the seam's (the two one-sided
+   estimates of a real motion differ by its acceleration). A rotation is ``q_seg · exp(δ_value) ·
+   exp(δ_velocity)``: where the value offset's slope is zero (at the seams) the velocity offset adds its rate
+   to the body angular velocity of ``q_seg · exp(δ_value)``, the segment's turned by ``exp(−δ_value)``, so the
+   seam velocities are met exactly. Where a seam's velocity is unknown the segment keeps its own.
+3. The carrier's local transform is its world transform in its parent's frame.
 
-Both seams are met exactly (value and velocity); the middle of a long gap is the real segment, bent and
-displaced. Support feet are then held by :func:`segue.transition.plant_support` as for every method: the
-contacts detected on the new frames are the real segment's own steps carried through the warp.
+Blend and support feet
+----------------------
+The warped segments are averaged, weighted by the inverse square of their costs (rotations aligned to one
+hemisphere and normalised): each meets both seams with their velocities, so the average does too. Under
+uncertainty a single plausible segment scores about √2 times worse than the conditional mean on L2 metrics;
+the blend of near neighbours, which agree on the phase of their steps, approaches it and keeps the steps
+(``docs/evaluation.md`` shows one segment, the nearest segment unwarped, and the blend). The support feet are
+then held by :func:`segue.transition.plant_support` as for every method: the contacts detected on the new
+frames are the segments' steps carried through the warp.
 """
 
 from __future__ import annotations
@@ -98,6 +123,7 @@ from .transition import (
     Momentum,
     _body_map,
     _decay,
+    _root_of,
     _Side,
     fill_gap,
     find_facing,
@@ -165,7 +191,7 @@ class _Conventions:
     def of(cls, skeleton: Skeleton, facing: Facing, scene: Scene, fps: float) -> _Conventions:
         try:
             body = find_body_map(skeleton)
-        except BodyMapError:
+        except BodyMapError:  # no legs: every joint weighs the same
             body = None
         joints = skeleton.num_joints
         feet = [] if body is None else [p for leg in body.legs for p in (leg.end, leg.tip) if p is not None]
@@ -228,7 +254,8 @@ class MotionLibrary:
         pose: points in each frame's heading frame, weighted and flattened ``(T, 3P)``
             (:meth:`_Conventions.scaled`).
         behind, ahead: their one-sided velocities (body heights / s) from the frame and the two before / after
-            it, in its heading frame, weighted ``(T, 3P)`` (zero where a clip lacks those frames).
+            it, in its heading frame, weighted, then the heading's rate ``(T, 3P + 1)`` (zero where a clip lacks
+            those frames).
         axes: the joints' orientations in the heading frame, weighted ``(T, 6J)`` (:meth:`_Conventions.frames`).
         norms: squared norms of ``pose``, ``behind``, ``ahead`` and ``axes`` per frame ``(T, 4)``.
         ground: the root's ground position ``(T, 2)``; heading: its heading ``(T,)`` (radians, unwrapped).
@@ -456,16 +483,10 @@ def search(library: MotionLibrary, before: _Seam, after: _Seam, count: int, neig
 def _carrier(skeleton: Skeleton, facing: Facing) -> tuple[int, list[int]]:
     """The joint moved in the world (the deepest joint with position channels from the root down to the
     facing joint, else that chain's root) and the joints above it."""
-    chain = skeleton.chain(_chain_root(skeleton, facing.joint), facing.joint)
+    chain = skeleton.chain(_root_of(skeleton, facing.joint), facing.joint)
     moving = [j for j in chain if skeleton.position_axes(j)]
     carrier = moving[-1] if moving else chain[0]
     return carrier, chain[: chain.index(carrier)]
-
-
-def _chain_root(skeleton: Skeleton, joint: int) -> int:
-    while skeleton.parents[joint] >= 0:
-        joint = int(skeleton.parents[joint])
-    return joint
 
 
 def _rotate_ground(vectors: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -527,10 +548,45 @@ def _tracks(rotations: np.ndarray, translations: np.ndarray, direction: int | No
     return (_Side.before if direction < 0 else _Side.after)(rotations, translations)
 
 
+def _untracks(tracks: np.ndarray, count: int) -> np.ndarray:
+    """Tracks ``(F, K·N, ·)`` back as ``(K, F, N, ·)``."""
+    return tracks.reshape(len(tracks), count, -1, tracks.shape[-1]).transpose(1, 0, 2, 3)
+
+
 def _repeated(side: _Side, copies: int, joints=slice(None)) -> _Side:
     """``side`` (of the given joints) repeated for ``copies`` candidates, as tracks (see :func:`_tracks`)."""
     return _Side(np.tile(side.rotations[:, joints], (1, copies, 1)), np.tile(side.translations[:, joints],
                  (1, copies, 1)), side.direction)
+
+
+def _ends(library: MotionLibrary, matches: Sequence[Match], before: int, after: int):
+    """The library frames at each segment's ends taken as the seams' sides are: ``before`` frames up to its
+    first frame and ``after`` frames from its last, as ``[(rotations, translations) (K, frames, J, ·)]`` for
+    the two ends (in time order)."""
+    spans = ([slice(m.first + 1 - before, m.first + 1) for m in matches],
+             [slice(m.first + m.length + 1, m.first + m.length + 1 + after) for m in matches])
+    return [(np.stack([library.rotations[f] for f in frames]), np.stack([library.translations[f] for f in frames]))
+            for frames in spans]
+
+
+def _displace_joints(rotations, translations, ends, before: _Side, after: _Side, stretch: np.ndarray,
+                     joints: np.ndarray, fps: float, blend_time: float, offset_time: float):
+    """The local values ``(K, F, len(joints), ·)`` of ``joints`` of the ``K`` stretched segments ``(K, F, J, ·)``
+    displaced onto the seams (:func:`_displace`, each candidate's joints as tracks); ``ends`` from
+    :func:`_ends`, ``stretch (K,)`` the candidates' stretch factors."""
+    count = len(rotations)
+    pick = [(r[:, :, joints], t[:, :, joints]) for r, t in ends]
+    displaced = _displace(*_tracks(rotations[:, :, joints], translations[:, :, joints]), _tracks(*pick[0], -1),
+                          _tracks(*pick[1], 1), np.repeat(stretch, len(joints))[:, None],
+                          _repeated(before, count, joints), _repeated(after, count, joints), fps, blend_time,
+                          offset_time)
+    return tuple(_untracks(track, count) for track in displaced)
+
+
+def _carried_side(skeleton: Skeleton, side: _Side, joint: int) -> _Side:
+    """The world transform of ``joint`` over a side's frames, as a one-joint side."""
+    world_rot, world_pos = forward_kinematics(skeleton, side.rotations, side.translations)
+    return _Side(world_rot[:, joint : joint + 1], world_pos[:, joint : joint + 1], side.direction)
 
 
 def warp(conventions: _Conventions, library: MotionLibrary, matches: Sequence[Match], before: _Side,
@@ -577,43 +633,27 @@ def warp(conventions: _Conventions, library: MotionLibrary, matches: Sequence[Ma
     carried_rot = quat_mul(turns, world_rot[..., carrier, :])
     carried_pos = moved + quat_rotate(turns, world_pos[..., carrier, :] - pivot)
     if displace:
-        # 2. Displaced: local values of every joint but the carrier, and the carrier's world transform. The
-        # segment's own velocities at its ends come from the library frames around it, taken as the seams'.
-        around = [np.stack([library.rotations[frames] for frames in spans]) for spans in (
-            [slice(m.first + 1 - len(before.rotations), m.first + 1) for m in matches],
-            [slice(m.first + m.length + 1, m.first + m.length + 1 + len(after.rotations)) for m in matches])]
-        placed = [np.stack([library.translations[frames] for frames in spans]) for spans in (
-            [slice(m.first + 1 - len(before.rotations), m.first + 1) for m in matches],
-            [slice(m.first + m.length + 1, m.first + m.length + 1 + len(after.rotations)) for m in matches])]
+        # 2. Displaced: local values of every joint (those above the carrier over the whole gap), and the
+        # carrier's world transform. The segment's own velocities at its ends come from the library frames
+        # around it, taken as the seams' are.
+        ends = _ends(library, matches, len(before.rotations), len(after.rotations))
         stretch = np.array([(m.length + 1) / (count + 1) for m in matches])
-        lead, trail = _tracks(around[0], placed[0], -1), _tracks(around[1], placed[1], 1)
-        per_joint = np.repeat(stretch, joints)[:, None]
-        tracks = _displace(*_tracks(rotations, translations), lead, trail, per_joint, _repeated(before, candidates),
-                           _repeated(after, candidates), fps, blend_time)
-        displaced = [t.reshape(frames, candidates, joints, -1).transpose(1, 0, 2, 3) for t in tracks]
-        if above:  # joints above the carrier hold the seams' values: the segment's are its clip's placement
-            ends = [_Side(side.rotations.reshape(len(side.rotations), candidates, joints, 4)[:, :, above].reshape(
-                len(side.rotations), -1, 4), side.translations.reshape(len(side.rotations), candidates, joints, 3)[
-                :, :, above].reshape(len(side.rotations), -1, 3), side.direction) for side in (lead, trail)]
-            held = _displace(*_tracks(rotations[:, :, above], translations[:, :, above]), *ends,
-                             np.repeat(stretch, len(above))[:, None], _repeated(before, candidates, above),
-                             _repeated(after, candidates, above), fps, blend_time, np.inf)
-            for array, values in zip(displaced, held):
-                array[:, :, above] = values.reshape(frames, candidates, len(above), -1).transpose(1, 0, 2, 3)
-        rotations, translations = displaced
-        ends = []
-        for side_rot, side_trans, edge in ((around[0], placed[0], 0), (around[1], placed[1], -1)):
-            side_world = forward_kinematics(skeleton, side_rot, side_trans)
+        stretched = rotations.copy(), translations.copy()
+        for chosen, offset_time in ((np.arange(joints), OFFSET_TIME), (np.array(above, dtype=np.intp), np.inf)):
+            if len(chosen):
+                rotations[:, :, chosen], translations[:, :, chosen] = _displace_joints(
+                    *stretched, ends, before, after, stretch, chosen, fps, blend_time, offset_time)
+        world_ends = []
+        for (end_rot, end_trans), edge in zip(ends, (0, -1)):
+            end_world_rot, end_world_pos = forward_kinematics(skeleton, end_rot, end_trans)
             spin = turns[:, edge, None]
-            ends.append((quat_mul(spin, side_world[0][..., carrier, :]), quat_rotate(spin, side_world[1][..., carrier, :])))
-        seams = [forward_kinematics(skeleton, side.rotations, side.translations) for side in (before, after)]
-        carried = _displace(
-            carried_rot.transpose(1, 0, 2), carried_pos.transpose(1, 0, 2),
-            _Side.before(*(a.transpose(1, 0, 2) for a in ends[0])), _Side.after(*(a.transpose(1, 0, 2) for a in ends[1])),
-            stretch[:, None], *(_Side(np.repeat(w[0][:, carrier, None], candidates, axis=1),
-                                      np.repeat(w[1][:, carrier, None], candidates, axis=1), side.direction)
-                                for w, side in zip(seams, (before, after))), fps, blend_time)
-        carried_rot, carried_pos = (a.transpose(1, 0, 2) for a in carried)
+            world_ends.append((quat_mul(spin, end_world_rot[..., carrier, :])[:, :, None],
+                               quat_rotate(spin, end_world_pos[..., carrier, :])[:, :, None]))
+        seams = [_carried_side(skeleton, side, carrier) for side in (before, after)]
+        carried = _displace(*_tracks(carried_rot[:, :, None], carried_pos[:, :, None]), _tracks(*world_ends[0], -1),
+                            _tracks(*world_ends[1], 1), stretch[:, None], _repeated(seams[0], candidates),
+                            _repeated(seams[1], candidates), fps, blend_time)
+        carried_rot, carried_pos = (_untracks(track, candidates)[:, :, 0] for track in carried)
     else:
         rotations[:, :, above] = before.rotation[above]
         translations[:, :, above] = before.translation[above]
