@@ -278,7 +278,7 @@ def row_table(all_results: dict, rows, metric: str, lengths, form: str) -> list[
 
 
 def document(all_results: dict, counts: dict, seconds: float) -> str:
-    rows = ("truth", "zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,) + tuple(MATCH_ROWS) + (MATCH_DEFAULT_ROW,)
+    rows = ("truth", "zero-velocity", "interp", *SEGUE_METHODS, DEFAULT_ROW, *MATCH_ROWS, MATCH_DEFAULT_ROW)
     future_rows = ("interp",) + SEGUE_METHODS + (DEFAULT_ROW, "match", MATCH_DEFAULT_ROW)
     lines = [
         "# Evaluation: LaFAN1's transition benchmark on the shared clips",
@@ -387,6 +387,22 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         lines += ["", f"### {name}", ""]
         lines += metric_table(results, "future", future_rows)
     lines += [
+        "",
+        "## How match's settings were chosen",
+        "",
+        "On these same windows (there is no separate training set), as `inertialize`'s blend time was, while "
+        "developing `segue.matching`, all at once with the other settings fixed: the blend of "
+        f"{matching.NEIGHBOURS} segments (one segment, the row above, loses to `inertialize` on L2Q at every "
+        "length but on CMU; 4 segments lay between; 16 gained 1–2 % more on the LaFAN1 take at twice the "
+        "warping time); the orientation weight and the time a seam's pose offset fades over (halving or "
+        "doubling either moved L2Q by 1–3 %, either way); the cost of a full turn beyond the seams' shorter "
+        "way (as much as a heading error of an eighth or a quarter turn wins most on the spins of the LaFAN1 take and "
+        "Bandai but takes the wrong way round on CMU's turns near 180°, L2Q at 30 frames 1.33 against "
+        "`inertialize`'s 1.08; as much as half a turn, the setting, wins on all four); the limits "
+        f"({matching.MATCH_LIMIT:g} body heights for the poses, {matching.TRAVEL_LIMIT:g} for the travel: the "
+        "travel limit turned GAMES-105's long gaps from losing to `inertialize` into ties, and cost the LaFAN1 "
+        "take about 1 % at 45 frames); and the fallback below "
+        f"{matching.SHORTEST_S:g} s (at 5 frames every variant lost to `inertialize` by 1–15 %).",
         "",
         "## Sensitivity of inertialize to its blend time",
         "",

@@ -18,7 +18,6 @@ from segue.cli import app
 from segue.contacts import detect_contacts, intervals
 from segue.data import bundled_path
 from segue.kinematics import fk
-from segue.metrics import prepare, skate_steps
 from segue.matching import (
     FALLBACK,
     FOOT_WEIGHT,
@@ -31,8 +30,9 @@ from segue.matching import (
     MotionLibrary,
     match_inbetween,
 )
-from segue.scene import infer_scene
+from segue.metrics import prepare, skate_steps
 from segue.rotation import quat_angle, quat_from_rotvec, quat_mul
+from segue.scene import infer_scene
 from segue.transition import find_facing, on_skeleton, turn_on_ground
 
 from .conftest import shared
@@ -177,7 +177,7 @@ def test_matched_steps_are_planted(lafan, gap):
     body = find_body_map(lafan.skeleton)
     height = infer_scene(lafan, body).height
     contacts = detect_contacts(free.motion, body)
-    world_rot, world_pos = fk(held.motion)
+    world_pos = fk(held.motion)[1]
     plants = 0
     for foot, leg in zip(("left", "right"), body.legs):
         for first, stop in intervals(getattr(contacts, foot)[start : end + 1]):
@@ -216,9 +216,9 @@ def test_poor_matches_fall_back_with_a_reason(walk):
     idle = read_bvh(bundled_path("games105__idle.bvh"))
     gap = (60, 120)  # walk60 is 3 s long: a 1 s gap and its 1 s guards leave no piece of it to search
     cases = [
-        (dict(library=[idle]), "its root travels"),
-        (dict(), "no library segment of 48 to 73 frames"),
-        (dict(library=[idle], limit=np.inf, travel_limit=np.inf, shortest=2.0), "less than 2 s"),
+        ({"library": [idle]}, "its root travels"),
+        ({}, "no library segment of 48 to 73 frames"),
+        ({"library": [idle], "limit": np.inf, "travel_limit": np.inf, "shortest": 2.0}, "less than 2 s"),
     ]
     expected = inbetween(walk, [gap], FALLBACK)
     for options, reason in cases:
@@ -282,7 +282,8 @@ def reference_cost(library: Motion, query: Motion, gap: tuple[int, int], first: 
     stretch = (length + 1) / (count + 1)
     a, b = frame(query, gap[0]), frame(query, gap[1])
     s, e = frame(library, first), frame(library, last)
-    terms = [np.sum(weights * np.sum((s[0] - a[0]) ** 2, axis=-1)), np.sum(weights * np.sum((e[0] - b[0]) ** 2, axis=-1)),
+    terms = [np.sum(weights * np.sum((s[0] - a[0]) ** 2, axis=-1)),
+             np.sum(weights * np.sum((e[0] - b[0]) ** 2, axis=-1)),
              TWIST_LEVER**2 * np.mean(np.sum((s[3] - a[3]) ** 2, axis=-1)),
              TWIST_LEVER**2 * np.mean(np.sum((e[3] - b[3]) ** 2, axis=-1))]
     for seam, own, direction in ((gap[0], first, -1), (gap[1], last, 1)):

@@ -6,6 +6,7 @@ from .contacts import Contacts, detect_contacts, read_contacts, write_contacts
 from .footskate import FootTargets, cleanup, plant_feet
 from .ik import IKResult, JointLimits, LimbChain, limb_chain, solve_limb
 from .kinematics import fk, forward_kinematics, world_positions
+from .matching import MotionLibrary, match_inbetween
 from .metrics import measure
 from .motion import Motion, concatenate, resample
 from .skeleton import Skeleton
@@ -22,6 +23,7 @@ __all__ = [
     "JointLimits",
     "LimbChain",
     "Motion",
+    "MotionLibrary",
     "Skeleton",
     "TransitionResult",
     "balance",
@@ -32,6 +34,7 @@ __all__ = [
     "inbetween",
     "forward_kinematics",
     "limb_chain",
+    "match_inbetween",
     "measure",
     "plant_feet",
     "read_bvh",

@@ -443,13 +443,10 @@ def search(library: MotionLibrary, before: _Seam, after: _Seam, count: int, neig
             terms.append(np.maximum(scale**2 * norms[frames, column] - 2.0 * scale * dot[frames]
                                     + seam.velocity @ seam.velocity, 0.0))
     heading = library.heading[start]
-    move = library.ground[end] - library.ground[start]
-    cos, sin = np.cos(heading), np.sin(heading)
-    local = np.stack((cos * move[..., 0] + sin * move[..., 1], cos * move[..., 1] - sin * move[..., 0]), axis=-1)
-    cos_a, sin_a = np.cos(before.heading), np.sin(before.heading)
-    wanted_move = after.ground - before.ground
-    wanted = np.array([cos_a * wanted_move[0] + sin_a * wanted_move[1], cos_a * wanted_move[1] - sin_a * wanted_move[0]])
-    travel = np.sum((local - wanted) ** 2, axis=-1)
+    # The root's travel in the heading frame of its start, the segment's against the seams'.
+    moved = _rotate_ground(library.ground[end] - library.ground[start], -heading)
+    wanted = _rotate_ground(after.ground - before.ground, -before.heading)
+    travel = np.sum((moved - wanted) ** 2, axis=-1)
     terms.append(travel)
     # The seams give the turn modulo a full turn (a body may spin further within the gap): the distance is to
     # the nearest full-turn branch, each full turn beyond the shorter way costing as much as SPIN radians.
@@ -540,7 +537,7 @@ def _tracks(rotations: np.ndarray, translations: np.ndarray, direction: int | No
     """Arrays ``(K, F, N, ·)`` of ``K`` candidates as ``(F, K·N, ·)``: each candidate's joints become tracks of
     their own (every displacement operation is per track). With ``direction``, a :class:`_Side` of those
     frames (in time order) going away from the seam that way."""
-    count, frames = rotations.shape[:2]
+    frames = rotations.shape[1]
     rotations = rotations.transpose(1, 0, 2, 3).reshape(frames, -1, 4)
     translations = translations.transpose(1, 0, 2, 3).reshape(frames, -1, 3)
     if direction is None:
@@ -730,7 +727,7 @@ class GapMatcher:
         """A matcher for gaps of ``motion``: its own frames outside the gaps and ``guard`` seconds around each
         (never read inside), plus ``library`` (clips or a :class:`MotionLibrary` of the same skeleton)."""
         allowed = np.ones(motion.num_frames, dtype=bool)
-        margin = int(round(guard * motion.fps))
+        margin = round(guard * motion.fps)
         for start, end in gaps:
             allowed[max(0, start + 1 - margin) : end + margin] = False
         changes = np.flatnonzero(np.diff(np.concatenate(([0], allowed.astype(np.int8), [0]))))
@@ -766,7 +763,7 @@ class GapMatcher:
         if clips is None:
             clips = [motion[a:b] for a, b in pieces]
             names = ("the clip itself",) * len(clips)
-        settings = dict(skeleton=motion.skeleton, fps=motion.fps, facing=facing, scene=scene)
+        settings = {"skeleton": motion.skeleton, "fps": motion.fps, "facing": facing, "scene": scene}
         libraries = [MotionLibrary.build(clips, names=names, origins=[a for a, _ in pieces] or None, **settings)]
         if given is not None and not isinstance(given, MotionLibrary):
             given = list(given) if isinstance(given, Sequence) else [given]

@@ -30,9 +30,9 @@ Methods (``method=``)
     seam ``B`` is the same backwards in time. The correction stays near the seams, where the source velocity
     predicts the motion, instead of spreading over the whole gap as ``hermite`` does.
 ``match``
-    A real segment of motion from a library (the clip itself outside its gaps, the two clips of a
-    transition, and clips the caller passes as ``library=``) chosen by matching the poses, velocities and root
-    trajectory at both seams, stretched to the gap and warped to meet both seams (:mod:`segue.matching`);
+    Real motion: the segments of a library (the clip itself outside its gaps, the two clips of a transition,
+    and clips the caller passes as ``library=``) that best match the poses, velocities and root trajectory at
+    both seams, each stretched to the gap and warped to meet both seams, blended (:mod:`segue.matching`);
     ``inertialize`` where nothing matches well enough.
 
 Velocities at a seam come from the frames on the seam's own side only (second-order one-sided differences,
