@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -13,7 +14,7 @@ from segue import read_bvh
 from segue.balance import (
     FOOT_WIDTH,
     MAX_FOOT_SLIDE,
-    PLANT_TOLERANCE,
+    STATIC_SPEED,
     BalanceWarning,
     BalanceWeights,
     SupportPoint,
@@ -24,6 +25,7 @@ from segue.balance import (
     convex_polygons,
     held_points,
     plant_support_feet,
+    quasi_static,
     read_support_points,
     select_key_frames,
     signed_distance,
@@ -32,6 +34,7 @@ from segue.balance import (
     zmp,
 )
 from segue.com import motion_com
+from segue.contacts import detect_contacts
 from segue.data import bundled_path
 from segue.displacement import rotation_offsets
 from segue.kinematics import euler_angles, fk, world_positions
@@ -293,7 +296,7 @@ def test_a_balanced_pose_is_left_alone():
     model = balance_model(motion)
     polygons = support_polygons(motion[100:101], np.ones((1, 4), dtype=bool), model.body_map, model.scene)
     result = balance_pose(model, motion.rotations[100], motion.translations[100], polygons.polygon(0), np.ones(4, dtype=bool))
-    assert result.reason == "already balanced" and result.evaluations == 0
+    assert result.reason == "already balanced" and result.evaluations == 1  # the one that measures it
     assert np.array_equal(result.rotations, motion.rotations[100])
 
 
@@ -352,9 +355,9 @@ def test_balancing_a_window_of_a_real_clip():
         near = slice(seam - 4, seam + 3)
         assert np.allclose(curvature_after[near], curvature_before[near], atol=1e-4 * height)
     assert curvature_after.max() <= 0.005 * height
-    # The supporting feet are back where they were (the leg IK) to about PLANT_TOLERANCE for the left foot,
-    # which supports throughout, and within MAX_FOOT_SLIDE for the right one.
-    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1.5 * PLANT_TOLERANCE), (model.body_map.right_leg, [2, 3], MAX_FOOT_SLIDE)):
+    # The supporting feet are back where they were (the leg IK): exactly for the left foot, which supports
+    # throughout, and within MAX_FOOT_SLIDE for the right one.
+    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1e-9), (model.body_map.right_leg, [2, 3], MAX_FOOT_SLIDE)):
         planted = contacts[:, columns].any(axis=1) & (np.arange(motion.num_frames) > start) & (np.arange(motion.num_frames) < stop)
         for point in (leg.end, leg.tip):
             assert np.linalg.norm(after[planted, point] - before[planted, point], axis=-1).max() <= exact * height
@@ -469,7 +472,7 @@ def test_planting_puts_moved_support_feet_back_exactly():
     lowered[:, model.dofs.translation_joint] -= 0.03 * height * bump[:, None] * model.scene.up
     moved = source.with_arrays(translations=lowered)
     contacts = np.ones((source.num_frames, 4), dtype=bool)
-    planted = plant_support_feet(source, moved, contacts, model.body_map, height, 30, 110)
+    planted = plant_support_feet(source, moved, contacts, model.body_map, 30, 110)
     before, after = world_positions(source, end_sites=True), world_positions(planted, end_sites=True)
     displaced = world_positions(moved, end_sites=True)
     for leg in model.body_map.legs:
@@ -484,3 +487,96 @@ def test_planting_puts_moved_support_feet_back_exactly():
     # The body stays lowered: only the legs changed.
     pelvis = model.body_map.pelvis
     assert np.allclose(after[:, pelvis], world_positions(moved)[:, pelvis])
+
+
+def test_nothing_to_correct_changes_nothing():
+    """Support feet already where they were: planting them changes no leg (the pops balance used to make on
+    straight stance legs). A balanced clip, with key frames named by the user, is given back as it was."""
+    for source in (idle(), read_bvh(bundled_path("games105__walk60"))):
+        model = balance_model(source)
+        contacts = detect_contacts(source, model.body_map, model.scene).array
+        planted = plant_support_feet(source, source, contacts, model.body_map, 0, source.num_frames - 1, (False, False))
+        change = np.abs(world_positions(planted, end_sites=True) - world_positions(source, end_sites=True)).max()
+        assert change <= 1e-9 * model.scene.height
+        assert np.array_equal(planted.translations, source.translations)
+    motion = idle()
+    contacts = np.ones((motion.num_frames, 4), dtype=bool)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BalanceWarning)
+        report = balance_window(motion, contacts, key_frames=[50, 100, 150])
+    assert report.passes == () and not len(report.key_frames) and report.skipped == ()
+    assert report.after == report.before
+    assert np.array_equal(report.motion.rotations, motion.rotations)
+    assert np.array_equal(report.motion.translations, motion.translations)
+
+
+def shared_clip(name: str):
+    """A shared clip with its balance model and contacts detected from the data."""
+    motion = read_bvh(shared(name))
+    model = balance_model(motion)
+    return motion, model, detect_contacts(motion, model.body_map, model.scene).array
+
+
+def seat(motion, model) -> list[SupportPoint]:
+    """A seat under the pelvis while it is lower than 0.4 body heights (the chair is not in the data)."""
+    pelvis = world_positions(motion)[:, model.body_map.pelvis]
+    low = model.scene.height_of(pelvis) < 0.4 * model.scene.height
+    start, stop = np.flatnonzero(low)[[0, -1]]
+    return [SupportPoint(None, motion.skeleton.names[model.body_map.pelvis], ((int(start), int(stop) + 1),))]
+
+
+@pytest.mark.parametrize("target", ["com", "zmp"])
+def test_balancing_a_walk_never_makes_it_worse(target):
+    """A walk is dynamically balanced: the COM leaves the stance foot by design (the COM target skips its
+    frames as too fast for static balance), and its ZMP leaves the detected polygon where contacts switch
+    feet, which no pose nearby changes. Whatever is done, the measured balance of the target is not worse;
+    a pass that would not help is not applied, and then the motion is the input's."""
+    motion, model, contacts = shared_clip("games105__walk60.bvh")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BalanceWarning)
+        report = balance_window(motion, contacts, model=model, target=target)
+    before, after = report.before[target], report.after[target]
+    assert after["share_outside"] <= before["share_outside"]
+    assert after["share_outside"] * after["mean_outside"] <= before["share_outside"] * before["mean_outside"]
+    if target == "com":
+        assert any("too fast for static balance" in reason for _, reason in report.skipped)
+        assert not len(report.key_frames)
+    if not report.passes:
+        assert np.array_equal(report.motion.rotations, motion.rotations)
+        assert np.array_equal(report.motion.translations, motion.translations)
+        assert after == before
+
+
+def test_the_zmp_target_balances_sitting_down_on_a_seat():
+    """Stand → sit with the seat given: the ZMP, outside the polygon where the body drops onto the seat,
+    comes inside, accelerations of the displacement included (the one-pass method left it worse: 5 % → 12 %
+    of the frames, 2.4 → 26 cm over them), and the supporting feet stay where they were."""
+    motion, model, contacts = shared_clip("mixamo-mia__standToSit.bvh")
+    support = seat(motion, model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BalanceWarning)
+        report = balance_window(motion, contacts, model=model, target="zmp", support_points=support)
+    before, after = report.before["zmp"], report.after["zmp"]
+    assert report.passes and before["share_outside"] > 0.02
+    assert after["share_outside"] <= 0.5 * before["share_outside"]
+    assert after["share_outside"] * after["mean_outside"] <= 0.2 * before["share_outside"] * before["mean_outside"]
+    # Independent measure of the result: the ZMP of the written motion against its support polygons.
+    polygons = support_polygons(report.motion, contacts, model.body_map, model.scene, support)
+    distance = signed_distance(polygons, zmp(report.motion, model.body, model.scene))[0] / model.scene.height
+    assert np.isclose(np.mean(distance > 0), after["share_outside"])
+    height = model.scene.height
+    points_before, points_after = world_positions(motion, end_sites=True), world_positions(report.motion, end_sites=True)
+    for side, leg in enumerate(model.body_map.legs):
+        planted = contacts[:, 2 * side : 2 * side + 2].any(axis=1)
+        moved = np.linalg.norm(points_after[planted, leg.end] - points_before[planted, leg.end], axis=-1)
+        assert moved.max() <= MAX_FOOT_SLIDE * height
+
+
+def test_static_balance_acts_on_quasi_static_frames_only():
+    """Idle standing is quasi-static on every frame, a walk on none (the COM crosses the ground at about
+    0.75 body heights per second)."""
+    for source, expected in ((idle(), True), (read_bvh(bundled_path("games105__walk60")), False)):
+        model = balance_model(source)
+        mask, speed, _ = quasi_static(source, model)
+        assert np.all(mask == expected)
+        assert (speed.max() < STATIC_SPEED) == expected

@@ -28,13 +28,21 @@ gradient projection) and the analytic gradient (COM and point Jacobians of :mod:
 * ``'distance'`` (default), ``max(0, sd(P) + margin)²``: the squared distance of P outside the polygon shrunk
   by a safety margin, zero safely inside, so a pose that is balanced stays as it is.
 
-The free variables are the root translation and orientation (the translation joint's position channels and
-the pelvis's rotation channels), the spine and the legs, optionally the arms. They are the **Euler angles of
-each joint's own channels**, in the channel order: the joint limits (per channel Euler ranges, as
-:class:`segue.ik.JointLimits` states them) are then plain box bounds, which L-BFGS-B handles exactly, and each
-channel is one of the paper's 1-DOF joints (eq. 11–13). Near gimbal lock two channels share an axis; the
-closeness term keeps the step well defined there. A local rotation-vector offset per joint would avoid that,
-but would turn the Euler limits into non-linear constraints.
+Every term is a sum of squares (``B`` of one residual ``max(0, sd + margin)`` or of one cross product per
+edge, the others of the angle changes and of the held points' moves), nearly linear in the pose for the small
+changes a balance pose makes. So L-BFGS-B starts from a **Gauss–Newton estimate**: up to
+``GAUSS_NEWTON_STEPS`` steps ``(JᵀJ + w2 I) δ = −(Jᵀ r + w2 (θ − θ_f))`` from the residuals ``r`` and their
+Jacobian ``J``, each projected on the bounds and kept only if it lowers ``g``. They land within about 1e-6
+body heights of the optimum, where L-BFGS-B confirms it in one to three evaluations (instead of some 35
+from the pose itself, and at a point nearer the optimum than its own tolerance reached from there).
+
+The free variables are the root translation and orientation (the position channels of the body root,
+:func:`segue.bodymap.body_root`, and the pelvis's rotation channels), the spine and the legs, optionally the
+arms. They are the **Euler angles of each joint's own channels**, in the channel order: the joint limits
+(per channel Euler ranges, as :class:`segue.ik.JointLimits` states them) are then plain box bounds, which
+L-BFGS-B handles exactly, and each channel is one of the paper's 1-DOF joints (eq. 11–13). Near gimbal lock
+two channels share an axis; the closeness term keeps the step well defined there. A local rotation-vector
+offset per joint would avoid that, but would turn the Euler limits into non-linear constraints.
 
 A result is accepted only if it puts P inside the polygon with the support points held; otherwise the pose
 is left as it was and a warning says why (an infeasible target never makes a pose worse).
@@ -43,11 +51,22 @@ Key frames
 ----------
 The frames where the balance target's signed distance to the support polygon has a local maximum (farthest
 outside, or nearest the edge from inside, within the margin), at most ``max_keys`` of them, at least
-``min_separation`` seconds apart, plus frames the user names. Frames with no support (flight) are skipped
+``min_gap`` seconds apart and every frame outside at most ``max_gap`` seconds from one, plus frames the user
+names. Frames with no support (flight) are skipped
 with a reason.
 
-Displacement
-------------
+Static or dynamic
+-----------------
+Static balance (the COM projection inside the support polygon) is the right demand on a body at rest or
+nearly so. A moving body is balanced when its ZMP is inside: walking and kicking leave the COM outside the
+stance foot by design, in every single-support phase, and no pose near theirs puts it back. So the COM
+target acts only on **quasi-static** frames (:func:`quasi_static`): where the COM moves over the ground
+slower than ``STATIC_SPEED`` body heights per second and the ZMP lies within ``STATIC_ZMP_OFFSET`` of the COM
+projection (standing, bowing, sitting down slowly). The other frames near or outside the polygon are
+skipped with that reason (the ZMP target covers them); on a walk that is every frame.
+
+Displacement and passes
+-----------------------
 The offsets between balance poses and current poses at the key frames (log-map vectors in each joint's
 local frame, translation vectors) become hierarchical B-spline displacement maps (:mod:`segue.displacement`)
 over the edited window, zero at its ends inside the clip (an end of the clip is left free), and are added to
@@ -55,7 +74,21 @@ every frame of the window. The support feet are then put back where they were by
 (:func:`segue.footskate.plant_feet`), so contacts are exact again wherever the displaced hips can reach them
 (:func:`plant_support_feet`). Where the smooth displacement between key frames would still slide a support
 foot by more than ``MAX_FOOT_SLIDE`` body heights, the key frames near it are dropped (their poses kept) and
-the map is fitted again; if that does not settle it, the window is left as it was, with a warning.
+the map is fitted again.
+
+**Acceptance.** The result is measured as the input was — the share of the window's supported frames whose
+target (COM or ZMP, the one balanced) lies outside the support polygon, and the mean distance outside over
+the supported frames (0 for a frame inside) — and a displacement is applied only if it makes neither worse
+and lowers the mean distance by at least ``MIN_GAIN``. (The mean over the frames outside alone, which the
+reports also give, rises when the frames nearest the edge come inside: sitting down with a seat, 83 % → 47 %
+of the frames outside, goes from 12 to 15 cm over those left.) The map is tried at the ``SCALES`` 1, ½,
+¼, … (a line search along the step the key poses ask for), and the best scale that passes is kept; if none
+passes, the motion is left as it was, with a warning. Balancing never makes the measured balance worse.
+
+**Passes.** Up to ``passes`` times, the whole step — key frames, balance poses, displacement, acceptance —
+runs again on the motion the last accepted pass left, with the support feet held where the input had them,
+until a pass is not accepted. A second pass finds what the first left outside between its keys, or what its
+scaled-down step did not reach.
 
 Dynamic balance
 ---------------
@@ -64,10 +97,17 @@ the cart-table model ``p = c − (c_h / g) · c̈`` (horizontal components, ``c_
 floor) and the multibody form ``p = Σ m_i ((z̈_i + g) x_i − ẍ_i z_i) / Σ m_i (z̈_i + g)`` over the segments of
 the body model. Accelerations are Savitzky–Golay second derivatives over about ``ZMP_WINDOW`` seconds. The
 segments are point masses: the rate of change of their angular momentum about their own COMs is neglected.
-With ``target='zmp'`` the balance pose moves the COM so that the frame's ZMP (taken as the COM projection plus
-its current dynamic offset, which the pose change leaves as it is) enters the polygon. The accelerations
-that the displacement itself adds are not accounted for; balancing the result once more does not converge
-(each pass overcorrects the accelerations of the one before), so one pass is made.
+
+With ``target='zmp'`` a balance pose moves the COM so that the frame's ZMP, taken as the COM projection plus
+its current dynamic offset ``p − c``, enters the polygon. That offset is not fixed: the displacement itself
+accelerates the COM, and by the cart-table model a COM shift ``Δc`` spread over a bump of width ``T`` moves
+the ZMP by about ``Δc · (1 + (c_h / g)(2π / T)²)`` — for key frames 0.2–0.4 s apart, several to some 25
+times the static shift. Key poses added at full scale overshoot by that factor and can leave the ZMP worse
+than it was. The passes and the acceptance above handle the coupling by measurement: the line search over
+the scale finds the step that the amplification allows, and every pass re-measures the ZMP, accelerations
+included, before the next key poses are solved. It can only improve; where the ZMP leaves the polygon for
+reasons no nearby pose changes (a walk whose contacts switch feet without double support puts the ZMP 25 cm
+outside the new stance foot), no pass is accepted and the motion is kept.
 """
 
 from __future__ import annotations
@@ -79,16 +119,18 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
 import numpy as np
+from scipy.interpolate import BSpline
 from scipy.ndimage import binary_dilation
-from scipy.optimize import minimize
+from scipy.optimize import Bounds, approx_fprime, minimize
 from scipy.signal import savgol_filter
 from scipy.spatial import ConvexHull, QhullError
 from threadpoolctl import ThreadpoolController
 
-from .body import BodyModel, body_model, segment_positions, toe_end_point
-from .bodymap import BodyMap, find_body_map, point_index
+from .body import BodyModel, body_model, center_of_mass, segment_positions, toe_end_point
+from .bodymap import BodyMap, body_root, find_body_map, point_index
 from .com import com_jacobian, motion_com
 from .contacts import CONTACT_POINTS, detect_contacts
+from .displacement import DEGREE as DISPLACEMENT_DEGREE
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
 from .footskate import BLEND_SECONDS, FootTargets, plant_feet
 from .ik import JointLimits
@@ -96,15 +138,16 @@ from .kinematics import (
     EulerDofs,
     euler_angles,
     euler_dofs,
+    euler_rotations,
     fk,
     point_jacobian,
     reduce_tree,
     world_positions,
 )
 from .motion import Motion
-from .rotation import quat_angle, quat_from_euler
+from .rotation import quat_angle
 from .scene import Scene, infer_scene
-from .skeleton import POSITION_CHANNELS, Skeleton
+from .skeleton import Skeleton
 
 #: foot width, as a fraction of body height (about 9.5 cm for a 1.7 m person).
 FOOT_WIDTH = 0.055
@@ -114,13 +157,23 @@ HEEL_BACK = 0.03
 GRAVITY = 9.80665
 #: time span of the Savitzky–Golay filter that differentiates positions twice for the ZMP, seconds.
 ZMP_WINDOW = 0.15
-#: a support foot that the balance moved by less than this (body heights; 1.7 mm for a 1.7 m person) is not
-#: solved again: the leg IK changes a nearly straight leg a little even when its foot has not moved.
-PLANT_TOLERANCE = 1e-3
 #: the largest slide of a support foot (body heights; 1.7 cm for a 1.7 m person) that balancing may leave
 #: after the leg IK; key frames whose displacement slides a foot farther are dropped, FOOT_GUARD_TRIES times.
 MAX_FOOT_SLIDE = 0.01
 FOOT_GUARD_TRIES = 4
+#: the scales at which a pass's displacement is tried, largest first (module docstring, *Acceptance*).
+SCALES = (1.0, 0.5, 0.25, 0.125, 0.0625)
+#: passes of :func:`balance_window` at most (each balances what the last accepted one left).
+PASSES = 3
+#: a pass is applied only if it lowers the mean distance outside the polygon over the supported frames
+#: (share outside × mean over the frames outside) by at least this fraction, and raises neither it nor the
+#: share outside.
+MIN_GAIN = 0.02
+#: a frame is quasi-static, where static balance (the COM target) applies, when its COM moves over the
+#: ground slower than STATIC_SPEED (body heights per second; 0.43 m/s for a 1.7 m person) and its ZMP lies
+#: within STATIC_ZMP_OFFSET body heights (8.5 cm) of the COM projection.
+STATIC_SPEED = 0.25
+STATIC_ZMP_OFFSET = 0.05
 #: how close to a held end of the window (a seam) a key frame may lie, seconds.
 EDGE_SECONDS = 0.2
 #: L-BFGS-B memory (pairs of correction vectors): the support term makes the problem stiff, and a longer
@@ -128,6 +181,12 @@ EDGE_SECONDS = 0.2
 LBFGS_MEMORY = 30
 #: L-BFGS-B relative tolerance on the objective.
 LBFGS_FTOL = 1e-8
+#: Gauss–Newton steps that warm-start L-BFGS-B (each kept only if it lowers the objective): the objective is
+#: a sum of squares nearly linear in the pose, so two or three steps land near the optimum and L-BFGS-B
+#: confirms it in a few evaluations instead of some 35 from the pose itself.
+GAUSS_NEWTON_STEPS = 3
+#: forward-difference step of the residuals' Jacobian with ``gradient='finite-differences'``.
+FINITE_DIFFERENCE_STEP = 1.5e-8
 
 
 class BalanceWarning(UserWarning):
@@ -228,21 +287,24 @@ def signed_distance(polygons: SupportPolygons, points: np.ndarray) -> tuple[np.n
     if points.shape != (polygons.num_frames, 2):
         raise ValueError(f"points must be shaped ({polygons.num_frames}, 2), got {points.shape}")
     edge, inverse, normal = polygons.edges
-    rel = points[:, None, :] - polygons.vertices
-    along = np.clip(np.sum(rel * edge, axis=-1) * inverse, 0.0, 1.0)
-    away = rel - along[..., None] * edge
-    squared = np.sum(away**2, axis=-1)
-    nearest = np.argmin(squared, axis=1)
+    # Per frame and edge (component arrays, few temporaries: this runs once per objective evaluation): P
+    # relative to the edge's start, the nearest point's place along the edge, and what is left of P from it.
+    rel_x = points[:, :1] - polygons.vertices[..., 0]
+    rel_y = points[:, 1:] - polygons.vertices[..., 1]
+    edge_x, edge_y = edge[..., 0], edge[..., 1]
+    along = np.minimum(np.maximum((rel_x * edge_x + rel_y * edge_y) * inverse, 0.0), 1.0)
+    away_x = rel_x - along * edge_x
+    away_y = rel_y - along * edge_y
+    nearest = np.argmin(away_x * away_x + away_y * away_y, axis=1)
     rows = np.arange(len(points))
-    distance = np.sqrt(squared[rows, nearest])
-    inside = (polygons.counts >= 3) & np.all(edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0, axis=1)
+    away = np.stack((away_x[rows, nearest], away_y[rows, nearest]), axis=1)
+    distance = np.hypot(away[:, 0], away[:, 1])
+    inside = (polygons.counts >= 3) & ((edge_x * rel_y - edge_y * rel_x).min(axis=1) >= 0.0)
     sign = np.where(inside, -1.0, 1.0)
     # The gradient points from the nearest boundary point to P (outwards): away / distance, or the edge's
     # outward normal when P is on the boundary.
     on_edge = distance <= 1e-12
-    gradient = np.where(
-        on_edge[:, None], normal[rows, nearest], sign[:, None] * away[rows, nearest] / np.where(on_edge, 1.0, distance)[:, None]
-    )
+    gradient = np.where(on_edge[:, None], normal[rows, nearest], (sign / np.where(on_edge, 1.0, distance))[:, None] * away)
     supported = polygons.counts > 0
     return np.where(supported, sign * distance, np.nan), np.where(supported[:, None], gradient, 0.0)
 
@@ -368,14 +430,15 @@ def support_polygons(
 # --- Zero moment point ------------------------------------------------------------------------------------
 
 
-def _second_derivative(values: np.ndarray, fps: float) -> np.ndarray:
-    """Savitzky–Golay second derivative along frames (per second squared) over about ``ZMP_WINDOW`` seconds."""
+def _derivative(values: np.ndarray, fps: float, order: int) -> np.ndarray:
+    """Savitzky–Golay derivative of ``order`` along frames (per second, per second squared) over about
+    ``ZMP_WINDOW`` seconds."""
     frames = len(values)
     window = max(5, int(round(ZMP_WINDOW * fps)) | 1)
     if frames < 5:
         return np.zeros_like(values)
     window = min(window, frames if frames % 2 else frames - 1)
-    return savgol_filter(values, window, 3, deriv=2, delta=1.0 / fps, axis=0, mode="interp")
+    return savgol_filter(values, window, 3, deriv=order, delta=1.0 / fps, axis=0, mode="interp")
 
 
 def zmp(motion: Motion, body: BodyModel, scene: Scene, method: str = "multibody") -> np.ndarray:
@@ -387,13 +450,13 @@ def zmp(motion: Motion, body: BodyModel, scene: Scene, method: str = "multibody"
     gravity = GRAVITY / scene.metres_per_unit
     if method == "cart-table":
         com = motion_com(motion, body)
-        acceleration = _second_derivative(com, motion.fps)
+        acceleration = _derivative(com, motion.fps, 2)
         return scene.ground(com) - (scene.height_of(com) / gravity)[:, None] * scene.ground(acceleration)
     if method != "multibody":
         raise ValueError(f"ZMP method {method!r}: expected 'cart-table' or 'multibody'")
     world_rot, world_pos = fk(motion)
     segments = segment_positions(body, world_rot, world_pos)
-    acceleration = _second_derivative(segments, motion.fps)
+    acceleration = _derivative(segments, motion.fps, 2)
     vertical = acceleration @ scene.up + gravity  # z̈_i + g, (F, S)
     load = body.mass * vertical
     numerator = np.einsum("fs,fsc->fc", load, scene.ground(segments)) - np.einsum(
@@ -415,7 +478,8 @@ class BalanceModel:
 
     Attributes:
         body_map, scene, body: the body map, scene facts and body model.
-        dofs: the skeleton's Euler channels, translation joint included.
+        dofs: the skeleton's Euler channels and the translation of the body root (:func:`segue.bodymap.body_root`;
+            the first root when no joint carries the body, whose translation then stays fixed).
         free: indices ``(n,)`` of the rotation channels the optimiser may change.
         lower, upper: bounds ``(D,)`` of every rotation channel, radians (infinite where unbounded).
         max_translation: how far the translation joint may move, in body heights.
@@ -438,20 +502,6 @@ class BalanceModel:
     def free_joints(self) -> np.ndarray:
         """Joints with at least one free channel, in skeleton order."""
         return np.unique(self.dofs.joint[self.free])
-
-
-def translation_joint(skeleton: Skeleton, body: BodyMap) -> int:
-    """The joint whose position channels carry the body: the lowest joint with position channels on the way
-    from the root to the pelvis (the first root when there is none)."""
-    path = []
-    joint = body.pelvis
-    while joint >= 0:
-        path.append(joint)
-        joint = int(skeleton.parents[joint])
-    for joint in path:
-        if any(c in POSITION_CHANNELS for c in skeleton.channels[joint]):
-            return joint
-    return int(skeleton.roots[0])
 
 
 def balance_model(
@@ -480,7 +530,8 @@ def balance_model(
     body_map = find_body_map(skeleton) if body_map is None else body_map
     scene = infer_scene(motion, body_map) if scene is None else scene
     body = body_model(skeleton, body_map, height=scene.height, sex=sex, mass=mass, translations=motion.translations)
-    dofs = euler_dofs(skeleton, translation_joint(skeleton, body_map))
+    mover = body_root(skeleton, body_map)
+    dofs = euler_dofs(skeleton, mover)
     joints = {body_map.pelvis, *body_map.spine}
     limbs = list(body_map.legs) + (list(body_map.arms) if arms else [])
     for limb in limbs:
@@ -492,7 +543,8 @@ def balance_model(
             raise ValueError(f"limits {limits!r}: expected 'data', JointLimits, (lower, upper) or None")
         limits = JointLimits.from_motions(motion)
     lower, upper = channel_limits(dofs, limits)
-    return BalanceModel(body_map, scene, body, dofs, free, lower, upper)
+    # Without position channels to carry it, the body keeps its place (the root's translation stays fixed).
+    return BalanceModel(body_map, scene, body, dofs, free, lower, upper, 0.1 if mover is not None else 0.0)
 
 
 def channel_limits(dofs: EulerDofs, limits) -> tuple[np.ndarray, np.ndarray]:
@@ -572,11 +624,33 @@ def held_points(model: BalanceModel, contacts_row: np.ndarray) -> tuple[np.ndarr
     return np.array(joints, dtype=np.intp), np.reshape(offsets, (-1, 3))
 
 
+@dataclass(frozen=True, eq=False)
+class _Evaluation:
+    """Eq. 10's residuals at one point ``x``: the objective is ``|balance|² + w2 |x − x0|² + |support|²``.
+
+    ``balance (B,)``, ``balance_jacobian (B, n)``: the balance term's residuals and their Jacobian (per scaled
+    variable); ``support (3P,)``, ``support_jacobian (3P, n)``: the held points' residuals and Jacobian;
+    ``distance``: signed distance of the target to the polygon, body heights; ``drift``: the largest move of a
+    held point, body heights.
+    """
+
+    balance: np.ndarray
+    balance_jacobian: np.ndarray
+    support: np.ndarray
+    support_jacobian: np.ndarray
+    distance: float
+    drift: float
+
+
 class _PoseObjective:
-    """Eq. 10 and its gradient for one pose, in scaled variables ``x = (free angles [rad], translation / H)``.
+    """Eq. 10 for one pose, in scaled variables ``x = (free angles [rad], translation / H)``, as a sum of squared
+    residuals (module docstring, *balance pose*): ``√w1 · max(0, sd(P)/H + margin)`` (or ``√w1 · cross_i / H²``
+    for the paper's term), ``√w2 · (x − x0)`` and ``√w3 · (e(x) − e) / H`` per held point and axis.
 
     Evaluated on the skeleton reduced to the free joints (:func:`segue.kinematics.reduce_tree`): the rest of
-    the body rides on them rigidly, as it does when only the free channels change.
+    the body rides on them rigidly, as it does when only the free channels change. Calling it gives the value
+    and the exact gradient for L-BFGS-B; :meth:`gauss_newton` takes Gauss–Newton steps from the residuals'
+    Jacobians. The last evaluation is kept, so asking again at the same point costs nothing.
     """
 
     def __init__(
@@ -591,12 +665,13 @@ class _PoseObjective:
         term: str,
         margin: float,
         weights: BalanceWeights,
+        analytic: bool = True,
     ) -> None:
         self.model = model
+        self.analytic = analytic
         self.angles = angles
         self.translations = translations
         self.polygon = SupportPolygons(polygon[None], np.array([len(polygon)]))
-        self.vertices = polygon
         self.target_offset = target_offset
         self.term = term
         self.margin = margin
@@ -605,12 +680,26 @@ class _PoseObjective:
         self.ground_axes = list(model.scene.ground_axes)
         self.free = len(model.free)
         self.tree = reduce_tree(model.dofs, model.free_joints, rotations, translations)
+        # The segments riding on one kept joint are one rigid point mass at their centre (same COM, same
+        # Jacobian): a handful of masses instead of every segment.
         joint, offset = self.tree.attach(model.body.joint, model.body.offset)
-        self.body = BodyModel(model.body.names, model.body.mass, joint, offset, model.body.sex)
+        kept, owner = np.unique(joint, return_inverse=True)
+        mass = np.bincount(owner, weights=model.body.mass)
+        centre = np.stack([np.bincount(owner, weights=model.body.mass * offset[:, c]) for c in range(3)], axis=1)
+        names = tuple(self.tree.dofs.skeleton.names[k] for k in kept)
+        self.body = BodyModel(names, mass, kept, centre / mass[:, None], model.body.sex)
         self.hold_joints, self.hold_offsets = self.tree.attach(*hold)
         self.x0 = np.concatenate((angles[model.free], translations[model.dofs.translation_joint] / self.height))
-        self.targets = self.hold_positions(self.kinematics(self.x0))
+        # Where the held points are now: from the pose's own world transforms, which the reduced tree keeps.
+        hold_joints, hold_offsets = hold
+        self.targets = self.tree.world_pos[hold_joints] + np.einsum("pij,pj->pi", self.tree.world_rot[hold_joints], hold_offsets)
+        if term == "area":
+            # The paper's term: Σ_i ((P − P_i) × (P − P_{i+1}))², each cross product affine in P.
+            a, b = polygon, np.roll(polygon, -1, axis=0)
+            self.cross_slope = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1)
+            self.cross_constant = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         self.evaluations = 0
+        self._last: tuple[np.ndarray, _Evaluation] | None = None
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Full channel angles ``(D,)`` and local translations ``(J, 3)`` of the scaled variables."""
@@ -627,56 +716,94 @@ class _PoseObjective:
         rot = kinematics.world_rot[self.hold_joints]
         return kinematics.world_pos[self.hold_joints] + np.einsum("pij,pj->pi", rot, self.hold_offsets)
 
-    def target(self, kinematics) -> tuple[np.ndarray, np.ndarray]:
-        """Ground target point ``(2,)`` and its Jacobian ``(2, n)`` in file units per scaled variable."""
-        com, jacobian = com_jacobian(self.body, kinematics)
-        scaled = jacobian[self.ground_axes]
-        scaled[:, self.free :] *= self.height
-        return com[self.ground_axes] + self.target_offset, scaled
-
-    def balance_term(self, point: np.ndarray) -> tuple[float, np.ndarray]:
-        """``B(P)`` (lengths in body heights) and its gradient with respect to ``P`` (per file unit)."""
-        h = self.height
-        if self.term == "distance":
-            distance, gradient = signed_distance(self.polygon, point[None])
-            excess = max(0.0, distance[0] / h + self.margin)
-            return excess**2, 2.0 * excess * gradient[0] / h
-        # The paper's term: Σ_i ((P − P_i) × (P − P_{i+1}))², each cross product affine in P.
-        a = self.vertices
-        b = np.roll(a, -1, axis=0)
-        cross2d = (point[0] - a[:, 0]) * (point[1] - b[:, 1]) - (point[1] - a[:, 1]) * (point[0] - b[:, 0])
-        d_cross = np.stack((a[:, 1] - b[:, 1], b[:, 0] - a[:, 0]), axis=1)
-        return float(np.sum(cross2d**2)) / h**4, 2.0 * (cross2d @ d_cross) / h**4
-
-    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def evaluate(self, x: np.ndarray) -> _Evaluation:
+        """The residuals, the distance and the drift at ``x``, with the residuals' Jacobians when the objective
+        is analytic (kept for the next call)."""
+        if self._last is not None and np.array_equal(self._last[0], x):
+            return self._last[1]
         self.evaluations += 1
-        w = self.weights
+        h, w, n = self.height, self.weights, len(x)
         kinematics = self.kinematics(x)
-        point, point_jacobian_ = self.target(kinematics)
-        balance, d_balance = self.balance_term(point)
-        step = x - self.x0
-        value = w.balance * balance + w.closeness * float(step @ step)
-        gradient = w.balance * (d_balance @ point_jacobian_) + 2.0 * w.closeness * step
+        if self.analytic:
+            com, jacobian = com_jacobian(self.body, kinematics)
+            point_jacobian_ = jacobian[self.ground_axes]
+            point_jacobian_[:, self.free :] *= h
+        else:
+            com = center_of_mass(self.body, kinematics.world_rot, kinematics.world_pos)
+        point = com[self.ground_axes] + self.target_offset
+        distance, direction = signed_distance(self.polygon, point[None])
+        distance = float(distance[0]) / h
+        if self.term == "distance":
+            excess = distance + self.margin
+            root = np.sqrt(w.balance)
+            balance = np.array([root * max(excess, 0.0)])
+            slope = (root / h) * direction if excess > 0.0 else np.zeros((1, 2))
+        else:
+            scale = np.sqrt(w.balance) / h**2
+            balance = scale * (self.cross_slope @ point + self.cross_constant)
+            slope = scale * self.cross_slope
+        balance_jacobian = slope @ point_jacobian_ if self.analytic else None
+        support, support_jacobian, drift = np.zeros(0), np.zeros((0, n)), 0.0
         if len(self.hold_joints):
             held = self.hold_positions(kinematics)
-            error = (held - self.targets) / self.height
-            jacobian = point_jacobian(kinematics, self.hold_joints, held)
-            jacobian[..., self.free :] *= self.height
-            value += w.support * float(np.sum(error**2))
-            gradient += (2.0 * w.support / self.height) * np.einsum("pc,pcn->n", error, jacobian)
-        return value, gradient
+            moved = held - self.targets
+            drift = float(np.sqrt(np.max(np.sum(moved**2, axis=1)))) / h
+            support = (np.sqrt(w.support) / h) * moved.ravel()
+            if self.analytic:
+                support_jacobian = point_jacobian(kinematics, self.hold_joints, held)
+                support_jacobian[..., self.free :] *= h
+                support_jacobian = (np.sqrt(w.support) / h) * support_jacobian.reshape(-1, n)
+        evaluation = _Evaluation(balance, balance_jacobian, support, support_jacobian if self.analytic else None, distance, drift)
+        self._last = (np.array(x, dtype=float), evaluation)
+        return evaluation
 
-    def distance_of(self, x: np.ndarray) -> float:
-        """Signed distance of the target to the polygon at ``x``, body heights."""
-        point, _ = self.target(self.kinematics(x))
-        return float(signed_distance(self.polygon, point[None])[0][0]) / self.height
+    def residual_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All residuals ``(R,)`` and their Jacobian ``(R, n)`` at ``x``: analytic, or by forward differences
+        (one evaluation per variable)."""
+        evaluation = self.evaluate(x)
+        residual = np.concatenate((evaluation.balance, evaluation.support))
+        if self.analytic:
+            return residual, np.concatenate((evaluation.balance_jacobian, evaluation.support_jacobian))
 
-    def drift_of(self, x: np.ndarray) -> float:
-        """Largest move of a held point at ``x``, body heights."""
-        if not len(self.hold_joints):
-            return 0.0
-        held = self.hold_positions(self.kinematics(x))
-        return float(np.linalg.norm(held - self.targets, axis=1).max()) / self.height
+        def residuals(y: np.ndarray) -> np.ndarray:
+            at = self.evaluate(y)
+            return np.concatenate((at.balance, at.support))
+
+        return residual, approx_fprime(x, residuals, FINITE_DIFFERENCE_STEP)
+
+    def value(self, evaluation: _Evaluation, x: np.ndarray) -> float:
+        step = x - self.x0
+        return float(evaluation.balance @ evaluation.balance + self.weights.closeness * (step @ step) + evaluation.support @ evaluation.support)
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """The objective and its exact gradient at ``x`` (for L-BFGS-B; an analytic objective only)."""
+        evaluation = self.evaluate(x)
+        gradient = 2.0 * (
+            evaluation.balance @ evaluation.balance_jacobian
+            + self.weights.closeness * (x - self.x0)
+            + evaluation.support @ evaluation.support_jacobian
+        )
+        return self.value(evaluation, x), gradient
+
+    def objective(self, x: np.ndarray) -> float:
+        """The objective alone at ``x``."""
+        return self.value(self.evaluate(x), x)
+
+    def gauss_newton(self, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, steps: int) -> np.ndarray:
+        """Up to ``steps`` Gauss–Newton steps from ``x``, each projected on the bounds and kept only if it lowers
+        the objective: ``(JᵀJ + w2 I) δ = −(Jᵀ r + w2 (x − x0))`` over the balance and support residuals."""
+        closeness = self.weights.closeness
+        value = self.objective(x)
+        for _ in range(steps):
+            residual, jacobian = self.residual_jacobian(x)
+            normal = jacobian.T @ jacobian
+            normal[np.diag_indices_from(normal)] += closeness
+            trial = np.clip(x + np.linalg.solve(normal, -(jacobian.T @ residual + closeness * (x - self.x0))), lower, upper)
+            trial_value = self.objective(trial)
+            if not trial_value < value:
+                break
+            x, value = trial, trial_value
+        return x
 
 
 def balance_pose(
@@ -710,8 +837,9 @@ def balance_pose(
         max_turn: largest accepted change of a joint's rotation, degrees (a balance pose stays close to the
             pose it corrects; a target that needs more is infeasible).
         max_iterations: L-BFGS-B iteration cap.
-        gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (scipy's two-point
-            differences of the objective, one evaluation per variable: for checking and comparison).
+        gradient: ``'analytic'`` (the COM and point Jacobians) or ``'finite-differences'`` (forward differences
+            of the residuals for the Gauss–Newton steps, scipy's two-point differences of the objective in
+            L-BFGS-B, one evaluation per variable each time: for checking and comparison).
     """
     if term not in ("distance", "area"):
         raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
@@ -725,38 +853,35 @@ def balance_pose(
     translations = np.asarray(translations, dtype=float)
     offset = np.zeros(2) if target_offset is None else np.asarray(target_offset, dtype=float)
     hold = held_points(model, np.asarray(contacts_row, dtype=bool))
-    objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights)
-    before = objective.distance_of(objective.x0)
+    analytic = gradient == "analytic"
+    objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights, analytic)
+    before = objective.evaluate(objective.x0).distance
 
     def unchanged(reason: str, after: float = before, drift: float = 0.0) -> BalanceResult:
         return BalanceResult(rotations, translations, False, reason, before, after, drift, objective.evaluations)
 
     if term == "distance" and before <= -margin:
         return unchanged("already balanced")
-    bounds = _bounds(model, objective.x0)
+    lower, upper = _bounds(model, objective.x0)
     options = {"maxiter": max_iterations, "maxcor": LBFGS_MEMORY, "ftol": LBFGS_FTOL}
     # scipy's L-BFGS-B calls BLAS on vectors of a few dozen numbers: extra BLAS threads only wait for each
     # other (several times slower on a busy machine), so one thread does it.
     with _blas_threads().limit(limits=1, user_api="blas"):
-        if gradient == "analytic":
-            solution = minimize(objective, objective.x0, jac=True, method="L-BFGS-B", bounds=bounds, options=options)
+        start = objective.gauss_newton(objective.x0, lower, upper, GAUSS_NEWTON_STEPS)
+        if analytic:
+            solution = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=Bounds(lower, upper), options=options)
         else:
             solution = minimize(
-                lambda x: objective(x)[0], objective.x0, jac="2-point", method="L-BFGS-B", bounds=bounds, options=options
+                objective.objective, start, jac="2-point", method="L-BFGS-B", bounds=Bounds(lower, upper), options=options
             )
-    after = objective.distance_of(solution.x)
-    drift = objective.drift_of(solution.x)
+    final = objective.evaluate(solution.x)
+    after, drift = final.distance, final.drift
     if after > 0.0:
         return unchanged(f"infeasible: the target stays {after:.3g} body heights outside the support polygon", after, drift)
     if drift > max_drift:
         return unchanged(f"infeasible: the support feet would move {drift:.3g} body heights", after, drift)
     new_angles, new_translations = objective.unpack(solution.x)
-    new_rotations = np.array(rotations, dtype=float)
-    skeleton = model.skeleton
-    for joint in model.free_joints:
-        new_rotations[joint] = quat_from_euler(
-            new_angles[model.dofs.joint == joint], skeleton.rotation_order(joint), degrees=False
-        )
+    new_rotations = euler_rotations(model.dofs, new_angles[None], rotations[None], model.free_joints)[0]
     turn = float(np.degrees(quat_angle(new_rotations, rotations).max()))
     if turn > max_turn:
         return unchanged(f"infeasible: a joint would turn by {turn:.0f} degrees", after, drift)
@@ -769,8 +894,9 @@ def _blas_threads() -> ThreadpoolController:
     return ThreadpoolController()
 
 
-def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
-    """Box bounds of the scaled variables: joint limits, then the translation.
+def _bounds(model: BalanceModel, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Box bounds ``(n,)`` of the scaled variables (lower, upper; infinite where free): joint limits, then the
+    translation.
 
     A range is taken at the multiple of 360° nearest the current angle (limits compare outer Euler angles
     modulo 360°) and widened to contain it, so a pose outside its limits is never thrown back into them."""
@@ -780,12 +906,11 @@ def _bounds(model: BalanceModel, x0: np.ndarray) -> list[tuple[float, float]]:
     finite = np.isfinite(lower) & np.isfinite(upper)
     middle = 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0))
     turns = np.where(finite, np.round((angles - middle) / (2 * np.pi)), 0.0)
-    lower = np.minimum(lower + turns * 2 * np.pi, angles)
-    upper = np.maximum(upper + turns * 2 * np.pi, angles)
-    bounds = [(None if np.isinf(lo) else lo, None if np.isinf(hi) else hi) for lo, hi in zip(lower, upper)]
     step = model.max_translation
-    bounds += [(value - step, value + step) for value in x0[free:]]
-    return bounds
+    return (
+        np.concatenate((np.minimum(lower + turns * 2 * np.pi, angles), x0[free:] - step)),
+        np.concatenate((np.maximum(upper + turns * 2 * np.pi, angles), x0[free:] + step)),
+    )
 
 
 # --- Key frames and balancing a window --------------------------------------------------------------------
@@ -853,39 +978,81 @@ def outside_stats(distance: np.ndarray) -> dict:
 
 
 @dataclass(frozen=True, eq=False)
+class BalancePass:
+    """One accepted pass of :func:`balance_window`: key poses on the motion the previous pass left, their
+    displacement map, and the scale it was added at.
+
+    Attributes:
+        key_frames: the frames balanced ``(K,)``.
+        results: the :class:`BalanceResult` of each key frame.
+        displacement: the displacement map (at scale 1); its channels are the log-map offsets of the report's
+            ``joints`` (3 each) then the translation joint's translation.
+        scale: the factor the map was added with (module docstring, *Acceptance*).
+        after: :func:`outside_stats` of the COM and of the ZMP over the window after this pass.
+    """
+
+    key_frames: np.ndarray
+    results: tuple[BalanceResult, ...]
+    displacement: DisplacementMap
+    scale: float
+    after: dict
+
+
+@dataclass(frozen=True, eq=False)
 class BalanceReport:
     """What :func:`balance_window` did.
 
     Attributes:
-        motion: the balanced motion (every frame; only ``[start, stop]`` changed).
+        motion: the balanced motion (every frame; only ``[start, stop]`` changed), or the input when no pass
+            made the balance better.
         start, stop: the edited window (the displacement is zero at its ends inside the clip).
-        key_frames: the frames balanced ``(K,)``.
-        results: the :class:`BalanceResult` of each key frame.
-        skipped: ``(frame, reason)`` of frames that were asked for or considered but not balanced.
-        displacement: the displacement map (None when nothing changed); its channels are the log-map offsets
-            of ``joints`` (3 each) then the translation joint's translation.
-        joints: the joints the rotation channels of the map belong to.
+        target: ``'com'`` or ``'zmp'``.
+        key_frames, results: the frames balanced and their :class:`BalanceResult` s, over the accepted passes.
+        skipped: ``(frame, reason)`` of frames that were asked for or considered but not balanced, and of
+            passes that were not applied.
+        passes: the accepted :class:`BalancePass` es, in order.
+        joints: the joints the rotation channels of the maps belong to.
         before, after: :func:`outside_stats` of the COM and of the ZMP over the window, before and after.
     """
 
     motion: Motion
     start: int
     stop: int
+    target: str
     key_frames: np.ndarray
     results: tuple[BalanceResult, ...]
     skipped: tuple[tuple[int, str], ...]
-    displacement: DisplacementMap | None
+    passes: tuple[BalancePass, ...]
     joints: np.ndarray
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
+
+    @property
+    def displacement(self) -> DisplacementMap | None:
+        """What the passes added as one map (None when no pass was applied): their maps at their scales,
+        summed level by level (the levels share their knots). The passes apply them one after the other,
+        which for the rotation offsets is their sum to first order; the map has no key frames of its own
+        (``residual`` is empty)."""
+        if not self.passes:
+            return None
+        depth = max(len(p.displacement.levels) for p in self.passes)
+        first = max(self.passes, key=lambda p: len(p.displacement.levels)).displacement
+        levels = []
+        for level in range(depth):
+            knots = first.levels[level].t
+            coefficients = sum(p.scale * p.displacement.levels[level].c for p in self.passes if level < len(p.displacement.levels))
+            levels.append(BSpline(knots, coefficients, DISPLACEMENT_DEGREE, extrapolate=False))
+        return DisplacementMap(first.start, first.stop, tuple(levels), np.zeros((0, first.num_channels)), first.held)
 
     def summary(self) -> dict:
         """What was done, as plain JSON-able values (distances in body heights)."""
         return {
             "window": [self.start, self.stop],
+            "target": self.target,
             "key_frames": [
                 {
                     "frame": int(frame),
+                    "pass": number,
                     "accepted": result.accepted,
                     "reason": result.reason,
                     "distance_before": result.distance_before,
@@ -893,10 +1060,14 @@ class BalanceReport:
                     "drift": result.drift,
                     "evaluations": result.evaluations,
                 }
-                for frame, result in zip(self.key_frames, self.results)
+                for number, attempt in enumerate(self.passes, 1)
+                for frame, result in zip(attempt.key_frames, attempt.results)
             ],
             "skipped": [{"frame": frame, "reason": reason} for frame, reason in self.skipped],
-            "levels": 0 if self.displacement is None else len(self.displacement.levels),
+            "passes": [
+                {"key_frames": len(attempt.key_frames), "scale": attempt.scale, "levels": len(attempt.displacement.levels), "after": attempt.after}
+                for attempt in self.passes
+            ],
             "before": self.before,
             "after": self.after,
         }
@@ -910,6 +1081,41 @@ def balance_targets(motion: Motion, model: BalanceModel, target: str = "com") ->
     if target == "zmp":
         return com, zmp(motion, model.body, model.scene)
     raise ValueError(f"balance target {target!r}: expected 'com' or 'zmp'")
+
+
+def quasi_static(motion: Motion, model: BalanceModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where static balance is a meaningful target (module docstring, *Static or dynamic*): a bool mask
+    ``(F,)``, the COM's ground speed ``(F,)`` (body heights per second) and the distance of the ZMP from the
+    COM projection ``(F,)`` (body heights)."""
+    scene = model.scene
+    com = motion_com(motion, model.body)
+    speed = np.linalg.norm(scene.ground(_derivative(com, motion.fps, 1)), axis=-1) / scene.height
+    offset = np.linalg.norm(zmp(motion, model.body, scene) - scene.ground(com), axis=-1) / scene.height
+    return (speed <= STATIC_SPEED) & (offset <= STATIC_ZMP_OFFSET), speed, offset
+
+
+def window_balance(motion: Motion, contacts, model: BalanceModel, support_points, window: slice) -> dict:
+    """:func:`outside_stats` of the COM and of the ZMP over the frames ``window``, with the motion's own
+    support polygons."""
+    scene = model.scene
+    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
+    com, dynamic = balance_targets(motion, model, "zmp")
+    return {
+        name: outside_stats(signed_distance(polygons, point)[0][window] / scene.height)
+        for name, point in (("com", com), ("zmp", dynamic))
+    }
+
+
+def _outside_integral(stats: dict) -> float:
+    """The mean over the supported frames of the distance outside (0 inside; body heights): share × mean
+    over the frames outside."""
+    return stats["share_outside"] * stats["mean_outside"]
+
+
+def _no_worse(new: dict, old: dict) -> bool:
+    """Neither the share of frames outside nor the mean distance outside over the supported frames has grown
+    (beyond rounding)."""
+    return new["share_outside"] <= old["share_outside"] + 1e-12 and _outside_integral(new) <= _outside_integral(old) + 1e-12
 
 
 def balance_window(
@@ -930,8 +1136,11 @@ def balance_window(
     min_gap: float = 0.2,
     max_gap: float = 0.25,
     plant: bool = True,
+    held: tuple[bool, bool] | None = None,
+    passes: int = PASSES,
 ) -> BalanceReport:
-    """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps.
+    """Balance the frames ``[start, stop]`` of ``motion`` (paper §2): key frames, balance poses, displacement maps,
+    in passes that are kept only where they make the balance better (module docstring).
 
     Args:
         motion: the motion.
@@ -942,10 +1151,10 @@ def balance_window(
             within ``EDGE_SECONDS`` of it; an end that is the clip's own is free.
         model: the balance model (built from the motion when None).
         support_points: user-given support points (hands on a table, a seat).
-        key_frames: frames to balance in addition to the automatic ones.
-        max_keys: most automatic key frames (no cap when None: one at least every ``max_gap`` seconds of
-            the frames that need balance).
-        target: ``'com'`` (static balance) or ``'zmp'`` (dynamic balance).
+        key_frames: frames to balance in addition to the automatic ones (in the first pass).
+        max_keys: most automatic key frames per pass (no cap when None: one at least every ``max_gap``
+            seconds of the frames that need balance).
+        target: ``'com'`` (static balance, on the quasi-static frames only) or ``'zmp'`` (dynamic balance).
         term, margin, weights: passed to :func:`balance_pose`.
         tolerance: displacement-map tolerance for rotation offsets, radians (translation: this times the body
             height).
@@ -953,6 +1162,9 @@ def balance_window(
             the polygon at most ``max_gap`` seconds from one (see :func:`select_key_frames`).
         plant: after adding the displacement, put the supporting feet back where they were with the leg IK
             (:func:`plant_support_feet`), so contacts are exact again.
+        held: whether the displacement is held at zero at ``start`` and at ``stop`` (default: at an end
+            inside the clip); in-betweening holds both, its target frame being a clip's last one.
+        passes: most passes; each balances the motion the last accepted one left.
     """
     frames = motion.num_frames
     stop = frames - 1 if stop is None else stop
@@ -964,31 +1176,19 @@ def balance_window(
         raise ValueError(f"balance term {term!r}: expected 'distance' or 'area'")
     contacts = _contact_array(contacts, frames)
     model = balance_model(motion) if model is None else model
-    scene = model.scene
-    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
-    com, goal = balance_targets(motion, model, target)
-    distance = signed_distance(polygons, goal)[0] / scene.height
+    support_points = list(support_points)
+    polygons = support_polygons(motion, contacts, model.body_map, model.scene, support_points)
     window = slice(start, stop + 1)
     # The displacement is held at zero at a window end inside the clip (a seam); it needs some time to get
     # there, so no key lies closer to a held end than EDGE_SECONDS. An end of the clip is left free.
-    held = (start > 0, stop < frames - 1)
+    held = (start > 0, stop < frames - 1) if held is None else tuple(held)
     edge = max(2, int(round(EDGE_SECONDS * motion.fps)))
     first, last = start + edge * held[0], stop - edge * held[1]
-    keys = set(
-        select_key_frames(
-            distance,
-            first,
-            last,
-            max_keys=max_keys,
-            margin=margin,
-            min_gap=max(1, int(round(min_gap * motion.fps))),
-            max_gap=max(1, int(round(max_gap * motion.fps))),
-        ).tolist()
-    )
     skipped: list[tuple[int, str]] = []
     flight = np.flatnonzero(~polygons.supported[window]) + start
     if len(flight):
         skipped.append((int(flight[0]), f"{len(flight)} frames of the window have no support (flight): not balanced"))
+    wanted = []
     for frame in key_frames:
         frame = int(frame)
         if not first <= frame <= last:
@@ -996,13 +1196,114 @@ def balance_window(
         elif not polygons.supported[frame]:
             skipped.append((frame, f"frame {frame} has no support (flight)"))
         else:
+            wanted.append(frame)
+    before = window_balance(motion, contacts, model, support_points, window)
+    settings = _PassSettings(
+        contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
+        tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
+    )
+    current, stats, accepted = motion, before, []
+    for number in range(1, passes + 1):
+        label = "" if number == 1 else f" (pass {number})"
+        keys, results, notes = _key_poses(motion, current, model, settings, wanted if number == 1 else ())
+        skipped += [(frame, reason + label) for frame, reason in notes]
+        offsets = _key_offsets(current, model, keys, results)
+        if not np.any(offsets):
+            break
+        best = None
+        for scale in SCALES:
+            candidate = _displaced(motion, current, model, settings, keys, scale * offsets)
+            if candidate is None:
+                continue
+            balanced, displacement, dropped = candidate
+            measured = window_balance(balanced, contacts, model, support_points, window)
+            if not _no_worse(measured[target], stats[target]):
+                continue
+            if best is not None and _outside_integral(measured[target]) >= _outside_integral(best[1][target]):
+                break  # smaller scales only get worse from here
+            best = (balanced, measured, displacement, scale, dropped)
+        if best is None or not _outside_integral(best[1][target]) < (1.0 - MIN_GAIN) * _outside_integral(stats[target]):
+            if number == 1:
+                warnings.warn(
+                    f"frames {start}..{stop}: balancing would not make the {target.upper()} balance better (share of "
+                    "frames outside the support polygon, mean distance outside); the motion is left as it was",
+                    BalanceWarning,
+                    stacklevel=2,
+                )
+            reason = f"no scale of the displacement makes the {target.upper()} balance better by {MIN_GAIN:.0%} without making it worse"
+            skipped.append((start, f"{reason}: not applied{label}"))
+            break
+        balanced, measured, displacement, scale, dropped = best
+        skipped += [(frame, "dropped: the displacement around it would slide a support foot" + label) for frame in dropped]
+        accepted.append(BalancePass(keys, tuple(results), displacement, scale, measured))
+        current, stats = balanced, measured
+    all_keys = np.concatenate([p.key_frames for p in accepted]) if accepted else np.zeros(0, dtype=np.intp)
+    all_results = tuple(r for p in accepted for r in p.results)
+    return BalanceReport(current, start, stop, target, all_keys, all_results, tuple(skipped), tuple(accepted),
+                         model.free_joints, before, stats)
+
+
+@dataclass(frozen=True, eq=False)
+class _PassSettings:
+    """What stays fixed over the passes of :func:`balance_window` (frames are absolute)."""
+
+    contacts: np.ndarray
+    polygons: SupportPolygons
+    support_points: list
+    start: int
+    stop: int
+    first: int
+    last: int
+    held: tuple[bool, bool]
+    window: slice
+    target: str
+    term: str
+    margin: float
+    weights: BalanceWeights
+    tolerance: float
+    max_keys: int | None
+    min_gap: int
+    max_gap: int
+    plant: bool
+
+
+def _key_poses(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, wanted) -> tuple:
+    """One pass's key frames and balance poses on ``motion``: ``(keys (K,), results, notes)``, ``notes`` the
+    ``(frame, reason)`` of what was not balanced. The support polygons are the source's (its feet are put back
+    where they were)."""
+    scene, polygons = model.scene, settings.polygons
+    com, goal = balance_targets(motion, model, settings.target)
+    distance = signed_distance(polygons, goal)[0] / scene.height
+    notes: list[tuple[int, str]] = []
+    eligible = np.ones(motion.num_frames, dtype=bool)
+    if settings.target == "com":
+        eligible, speed, offset = quasi_static(motion, model)
+        moving = np.flatnonzero(~eligible[settings.window] & (distance[settings.window] > -settings.margin)) + settings.start
+        if len(moving):
+            reason = (
+                f"{len(moving)} frames near or outside the support polygon move too fast for static balance (COM faster "
+                f"than {STATIC_SPEED:g} body heights/s, or ZMP farther than {STATIC_ZMP_OFFSET:g} from it; up to "
+                f"{speed[moving].max():.2g} and {offset[moving].max():.2g}): not balanced for the COM (the ZMP target covers them)"
+            )
+            notes.append((int(moving[0]), reason))
+    keys = set(
+        select_key_frames(
+            np.where(eligible, distance, np.nan),
+            settings.first,
+            settings.last,
+            max_keys=settings.max_keys,
+            margin=settings.margin,
+            min_gap=settings.min_gap,
+            max_gap=settings.max_gap,
+        ).tolist()
+    )
+    for frame in wanted:
+        if eligible[frame]:
             keys.add(frame)
+        else:
+            reason = f"frame {frame} moves too fast for static balance (COM {speed[frame]:.2g} body heights/s, ZMP {offset[frame]:.2g} from it)"
+            notes.append((frame, reason))
     keys = np.array(sorted(keys), dtype=np.intp)
-    before = {"com": outside_stats(signed_distance(polygons, com)[0][window] / scene.height)}
-    before["zmp"] = outside_stats(signed_distance(polygons, zmp(motion, model.body, scene))[0][window] / scene.height)
-    joints = model.free_joints
-    if not len(keys):
-        return BalanceReport(motion, start, stop, keys, (), tuple(skipped), None, joints, before, before)
     results = []
     for frame in keys:
         with warnings.catch_warnings():
@@ -1012,17 +1313,25 @@ def balance_window(
                 motion.rotations[frame],
                 motion.translations[frame],
                 polygons.polygon(frame),
-                contacts[frame],
+                settings.contacts[frame],
                 target_offset=goal[frame] - com[frame],
-                term=term,
-                margin=margin,
-                weights=weights,
+                term=settings.term,
+                margin=settings.margin,
+                weights=settings.weights,
             )
         if not result.accepted and result.reason.startswith("infeasible"):
-            warnings.warn(f"frame {frame}: {result.reason}; the pose is left as it was", BalanceWarning, stacklevel=2)
-            skipped.append((int(frame), result.reason))
+            warnings.warn(f"frame {frame}: {result.reason}; the pose is left as it was", BalanceWarning, stacklevel=3)
+            notes.append((int(frame), result.reason))
         results.append(result)
-    tj = model.dofs.translation_joint
+    return keys, results, notes
+
+
+def _key_offsets(motion: Motion, model: BalanceModel, keys: np.ndarray, results: list) -> np.ndarray:
+    """Displacement channels ``(K, 3 · joints + 3)`` from the poses of ``motion`` at ``keys`` to the results'
+    (zero for a pose left as it was: no change, not rounding)."""
+    joints, tj = model.free_joints, model.dofs.translation_joint
+    if not len(keys):
+        return np.zeros((0, 3 * len(joints) + 3))
     offsets = np.concatenate(
         (
             rotation_offsets(motion.rotations[keys][:, joints], np.stack([r.rotations[joints] for r in results])).reshape(len(keys), -1),
@@ -1030,39 +1339,35 @@ def balance_window(
         ),
         axis=1,
     )
-    if not np.any(offsets):
-        return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
-    tolerances = np.concatenate((np.full(3 * len(joints), tolerance), np.full(3, tolerance * scene.height)))
-    source_points = world_positions(motion, end_sites=True)
-    gap = max(1, int(round(max_gap * motion.fps)))
+    offsets[[not r.accepted for r in results]] = 0.0
+    return offsets
+
+
+def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, keys: np.ndarray, offsets: np.ndarray):
+    """``motion`` plus the displacement map through ``offsets`` at ``keys``, support feet put back where they
+    are in ``source``: ``(motion, map, dropped key frames)``, or None when the feet would slide whatever keys
+    are dropped. Keys whose displacement would slide a support foot by more than ``MAX_FOOT_SLIDE`` (where
+    the leg IK cannot bring it back) are dropped and the map fitted again, up to ``FOOT_GUARD_TRIES`` times."""
+    scene, joints, tj = model.scene, model.free_joints, model.dofs.translation_joint
+    offsets = offsets.copy()
+    tolerances = np.concatenate((np.full(3 * len(joints), settings.tolerance), np.full(3, settings.tolerance * scene.height)))
+    source_points = world_positions(source, end_sites=True)
+    dropped: list[int] = []
     for _ in range(FOOT_GUARD_TRIES):
-        displacement = fit_displacement(keys, offsets, start, stop, tolerances, held=held)
+        if not np.any(offsets):
+            return None
+        displacement = fit_displacement(keys, offsets, settings.start, settings.stop, tolerances, held=settings.held)
         balanced = apply_displacement(motion, displacement, joints, tj)
-        if plant:
-            balanced = plant_support_feet(motion, balanced, contacts, model.body_map, scene.height, start, stop, held)
-        # Between key frames the smooth displacement can carry a support foot off its place where the leg IK
-        # cannot bring it back: the keys near such frames are dropped (their poses kept) and the map refitted.
-        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), contacts, model.body_map)
-        if not (sliding > MAX_FOOT_SLIDE * scene.height).any():
-            break
+        if settings.plant:
+            balanced = plant_support_feet(source, balanced, settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
+        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
         slid = np.flatnonzero(sliding > MAX_FOOT_SLIDE * scene.height)
-        dropped = (np.min(np.abs(keys[:, None] - slid[None, :]), axis=1) <= gap) & np.any(offsets != 0.0, axis=1)
-        for frame in keys[dropped]:
-            skipped.append((int(frame), "dropped: the displacement around it would slide a support foot"))
-        offsets[dropped] = 0.0
-    else:
-        warnings.warn(
-            f"frames {start}..{stop}: the support feet would slide by up to {sliding.max() / scene.height:.3g} body "
-            "heights; the motion is left as it was",
-            BalanceWarning,
-            stacklevel=2,
-        )
-        return BalanceReport(motion, start, stop, keys, tuple(results), tuple(skipped), None, joints, before, before)
-    polygons_after = support_polygons(balanced, contacts, model.body_map, scene, support_points)
-    com_after, _ = balance_targets(balanced, model, "com")
-    after = {"com": outside_stats(signed_distance(polygons_after, com_after)[0][window] / scene.height)}
-    after["zmp"] = outside_stats(signed_distance(polygons_after, zmp(balanced, model.body, scene))[0][window] / scene.height)
-    return BalanceReport(balanced, start, stop, keys, tuple(results), tuple(skipped), displacement, joints, before, after)
+        if not len(slid):
+            return balanced, displacement, dropped
+        near = (np.min(np.abs(keys[:, None] - slid[None, :]), axis=1) <= settings.max_gap) & np.any(offsets != 0.0, axis=1)
+        dropped += keys[near].tolist()
+        offsets[near] = 0.0
+    return None
 
 
 def _sliding_frames(before: np.ndarray, after: np.ndarray, contacts: np.ndarray, body: BodyMap) -> np.ndarray:
@@ -1079,31 +1384,26 @@ def plant_support_feet(
     motion: Motion,
     contacts,
     body: BodyMap,
-    height: float,
     start: int,
     stop: int,
     held: tuple[bool, bool] = (True, True),
 ) -> Motion:
     """``motion`` with each foot's ankle back at its position and orientation in ``source`` on the frames of
-    the window ``[start, stop]`` where it supports and has moved by more than ``PLANT_TOLERANCE`` body heights
-    (``height``, file units), by the leg IK of :func:`segue.footskate.plant_feet`, which blends the correction
-    in and out. The root does not move: the balance pose put it where it should be. Where a goal (planted, or
-    blending in or out) is out of the displaced hip's reach the solver stops the leg straight, a jump from
-    the bent leg around it, so the frames within two blend times of those are left to the displacement.
-    Frames outside the window, and its ``held`` ends, are ``source``'s."""
+    the window ``[start, stop]`` where it supports, by the leg IK of :func:`segue.footskate.plant_feet`, which
+    blends the correction in and out and leaves a leg whose foot has not moved as it is. The root does not
+    move: the balance pose put it where it should be. Where a goal (planted, or blending in or out) is out of
+    the displaced hip's reach the solver stops the leg straight, a jump from the bent leg around it, so the
+    frames within two blend times of those are left to the displacement. Frames outside the window, and its
+    ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
     world_rot, _ = fk(source)
     points = world_positions(source, end_sites=True)
-    moved_points = world_positions(motion, end_sites=True)
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
     targets = {}
     for side, (foot, leg) in enumerate(zip(("left", "right"), body.legs)):
-        # Only where the balance moved the foot: the leg IK changes a nearly straight leg a little even when
-        # its goal has not moved.
         goal = points[:, leg.end]
-        moved = np.linalg.norm(moved_points[:, leg.end] - goal, axis=-1) > PLANT_TOLERANCE * height
-        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1) & moved
+        planted = inside & contacts[:, 2 * side : 2 * side + 2].any(axis=1)
         orientations = world_rot[:, leg.end] if leg.end < motion.skeleton.num_joints else None
         targets[foot] = FootTargets(planted, goal, orientations)
     result = plant_feet(motion, body=body, targets=targets, move_root=False)

@@ -125,6 +125,7 @@ from .transition import (
     _decay,
     _root_of,
     _Side,
+    check_gaps,
     fill_gap,
     find_facing,
     on_skeleton,
@@ -725,7 +726,9 @@ class GapMatcher:
     def for_inbetween(cls, motion: Motion, gaps: Sequence[tuple[int, int]], library=None, *,
                       scene: Scene | None = None, guard: float = GUARD_S, **options) -> GapMatcher:
         """A matcher for gaps of ``motion``: its own frames outside the gaps and ``guard`` seconds around each
-        (never read inside), plus ``library`` (clips or a :class:`MotionLibrary` of the same skeleton)."""
+        (never read inside), plus ``library`` (clips or a :class:`MotionLibrary` of the same skeleton). The
+        gaps are checked as :func:`segue.transition.inbetween` checks them."""
+        gaps = check_gaps(gaps, motion.num_frames)
         allowed = np.ones(motion.num_frames, dtype=bool)
         margin = round(guard * motion.fps)
         for start, end in gaps:
@@ -841,12 +844,11 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
 
     ``library``: clips (:class:`Motion`) or a :class:`MotionLibrary` of the same skeleton searched besides the
     clip itself; ``options``: ``limit``, ``blend_time``, ``displace``, ``guard`` (see :class:`GapMatcher`)."""
-    from .transition import check_gaps, inbetween
+    from .transition import inbetween
 
-    checked = check_gaps(gaps, motion.num_frames)
-    matcher = GapMatcher.for_inbetween(motion, checked, library, scene=scene, **options)
+    matcher = GapMatcher.for_inbetween(motion, gaps, library, scene=scene, **options)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MatchFallback)  # reported in the fills
-        filled = inbetween(motion, checked, "match", support, scene=scene, library=matcher,
+        filled = inbetween(motion, gaps, "match", support, scene=scene, library=matcher,
                            blend_time=matcher.blend_time)
     return MatchedInbetween(filled, tuple(matcher.fills))
