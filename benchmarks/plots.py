@@ -5,8 +5,8 @@ The numbers are read back from the tables that ``python -m benchmarks.inbetween`
 numbers and needs no second run:
 
 * ``docs/images/plots/lafan1.png``: LaFAN1's protocol, L2P and foot skate of the new frames against the
-  transition length, per data set, for ``interp``, segue's methods and the default (with the ground truth's
-  own skate); placed in ``docs/evaluation.md`` as the section "Plots" (between ``<!-- plots -->`` markers,
+  transition length, per data set, for ``interp``, segue's methods, the default and ``match`` with its support
+  feet (with the ground truth's own skate); placed in ``docs/evaluation.md`` as the section "Plots" (between ``<!-- plots -->`` markers,
   which ``benchmarks.inbetween`` keeps when it rewrites the rest).
 * ``docs/images/plots/cleanup.png``: the largest foot skate per frame during contacts on every shared clip,
   before and after ``segue cleanup`` (log scale); shown in ``docs/contacts.md``.
@@ -38,6 +38,7 @@ STYLES = {
     "crossfade": {"color": "#bdbdbd", "linewidth": 1.0, "linestyle": ":"},
     "inertialize": {"color": "#6baed6", "linewidth": 1.2},
     DEFAULT_ROW: {"color": "#08519c", "linewidth": 2.4, "marker": "o"},
+    "match + support": {"color": "#756bb1", "linewidth": 1.8, "marker": "s"},
     "truth": {"color": "#2ca02c", "linewidth": 1.5, "linestyle": "-."},
 }
 MARKER = "plots"

@@ -36,7 +36,10 @@ README = REPO / "README.md"
 DOCS = REPO / "docs"
 PAGES = [README, *sorted(DOCS.glob("*.md"))]
 #: files the examples use, by the name they use, made from bundled clips.
-EXAMPLE_FILES = {"walk.bvh": "games105__walk60", "run.bvh": "games105__run_forward", "idle.bvh": "games105__idle"}
+EXAMPLE_FILES = {
+    "walk.bvh": "games105__walk60", "run.bvh": "games105__run_forward", "idle.bvh": "games105__idle",
+    "take.bvh": "games105__walk_and_turn_left", "other.bvh": "games105__walk60", "more.bvh": "games105__run_forward",
+}
 _FENCE = re.compile(r"(?P<before>[^\n]*)\n```(?P<lang>[\w-]*)\n(?P<body>.*?)```", re.DOTALL)
 
 

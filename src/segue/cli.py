@@ -26,6 +26,7 @@ from .bodymap import BodyMapError, find_body_map
 from .bvh import BVHError, read_bvh, write_bvh
 from .files import OverwriteError, check_not_input
 from .footskate import BLEND_SECONDS
+from .matching import GapMatcher, MatchFallback
 from .motion import resample
 from .scene import infer_scene
 from .transition import DEFAULT_BALANCE, DEFAULT_METHOD, METHODS
@@ -577,6 +578,8 @@ def transition(
                                                   help=SUPPORT_POINTS_HELP + " Frames of the output."),
     report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    library: list[Path] = typer.Option(
+        [], "--library", help="Clip of the same skeleton searched by --method match besides A and B (repeatable)."),
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
     from .scene import REFERENCE_HEIGHT_M
@@ -586,7 +589,8 @@ def transition(
     points = _support_points(support_points)
     a, b = read_bvh(first), read_bvh(second)
     result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
-                             balance_target=balance_target, support_points=points)
+                             balance_target=balance_target, support_points=points,
+                             library=[read_bvh(p) for p in library] or None)
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
     say(quiet, f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
@@ -634,6 +638,9 @@ def inbetween(
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
     report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    library: list[Path] = typer.Option(
+        [], "--library", help="Clip of the same skeleton searched by --method match besides the clip itself "
+        "(repeatable)."),
 ) -> None:
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     from .scene import REFERENCE_HEIGHT_M
@@ -644,8 +651,15 @@ def inbetween(
     gaps = _gap_pairs(gap)
     points = _support_points(support_points)
     motion = read_bvh(source)
-    result = inbetween_result(motion, gaps, method, _support_option(support), balance=balance,
-                              balance_target=balance_target, support_points=points)
+    clips = [read_bvh(p) for p in library] or None
+    if method == "match":
+        clips = GapMatcher.for_inbetween(motion, gaps, clips)  # records what filled each gap
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MatchFallback)  # said below, with the matches
+        result = inbetween_result(motion, gaps, method, _support_option(support), balance=balance,
+                                  balance_target=balance_target, support_points=points, library=clips)
+    for fill in getattr(clips, "fills", ()):
+        say(quiet, fill.reason)
     write_bvh(result.motion, output, inputs=(source,))
     say(quiet, f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.motion.num_frames} frames")
     if result.balance:
