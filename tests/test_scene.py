@@ -130,3 +130,26 @@ def test_scene_without_a_body_map():
     motion = load(shared("odd/fairmotion__sinusoidal.bvh"))
     scene = infer_scene(motion)
     assert scene.height > 0 and scene.up_name in {"+X", "-X", "+Y", "-Y", "+Z", "-Z"}
+
+
+@pytest.mark.parametrize("path", corpus_params(humans_only=True))
+def test_the_body_map_is_found_when_not_given(path):
+    """Callers that pass no body map get the same facts as with it, also for a clip turned on the ground."""
+    from segue.rotation import quat_from_axis_angle, quat_mul, quat_rotate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = read_bvh(path)[:60]
+    given = infer_scene(motion, find_body_map(motion))
+    found = infer_scene(motion)
+    assert found.up_name == given.up_name
+    assert found.height == pytest.approx(given.height, rel=1e-12)
+    # Turn the clip by 90 degrees about its up axis (the root's rotation and translation).
+    turn = quat_from_axis_angle(given.up, np.pi / 2)
+    root = motion.skeleton.roots[0]
+    rotations, translations = motion.rotations.copy(), motion.translations.copy()
+    rotations[:, root] = quat_mul(turn, rotations[:, root])
+    translations[:, root] = quat_rotate(turn, translations[:, root])
+    turned = infer_scene(motion.with_arrays(rotations, translations))
+    assert turned.up_name == given.up_name
+    assert turned.height == pytest.approx(given.height, rel=1e-9)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bodymap import BodyMap
+from .bodymap import BodyMap, BodyMapError, find_body_map
 from .kinematics import world_positions
 from .motion import Motion
 
@@ -115,8 +115,9 @@ def infer_scene(
 ) -> Scene:
     """Infer the scene facts of ``motion``; every keyword overrides one fact.
 
-    Up is the mean direction from the feet to the head (with a body map), else the axis along which the body
-    extends most in most frames, signed so that most joints lie above the root. The floor is the 5th
+    ``body`` defaults to :func:`segue.bodymap.find_body_map` of the motion. Up is the mean direction from the
+    feet to the head (with a body map), else (not a human body) the axis along which the skeleton extends most
+    in most frames, signed so that most joints lie above the root. The floor is the 5th
     percentile over frames of the lowest foot point. The height is the stature of the skeleton standing
     straight (:func:`_stature`), so that every clip of one skeleton gets the same, whether it walks, runs,
     jumps or sits; without a body map, the body's extent along up where it is tallest (95th percentile over
@@ -124,6 +125,11 @@ def infer_scene(
     at most are used, evenly spaced.
     """
     frames = np.unique(np.linspace(0, motion.num_frames - 1, min(sample, motion.num_frames)).astype(int))
+    if body is None:
+        try:
+            body = find_body_map(motion)
+        except BodyMapError:
+            body = None
     points = world_positions(motion[frames], end_sites=True)
     if up is not None:
         up_axis, up_sign = parse_axis(up)
