@@ -25,7 +25,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 IDLE, WALK = str(bundled_path("games105__idle")), str(bundled_path("games105__walk60"))
 runner = CliRunner()
 #: the headings every edit report has, in order.
-HEADINGS = ["Motions", "Settings", "Metrics", "Player", "Strips", "Plots"]
+HEADINGS = ["Key metrics", "Player", "Strips", "Plots", "Settings", "All metrics", "Motions"]
 
 
 def read_report(folder: Path) -> tuple[str, dict, list[str]]:
@@ -45,6 +45,15 @@ def check_common(folder: Path, motions: list[str]) -> tuple[str, dict, list[str]
         for key in ("foot_skate.all.mean_cm", "jerk.mean_per_s3", "balance.com.share_outside",
                     "balance.zmp.mean_outside_cm"):
             assert isinstance(metrics[key], (int, float)), key
+        # The key metrics table shows the measured numbers (report.json holds them all).
+        column = 2 if when == "metrics_after" else 1
+        for label, key in (("foot skate during contacts, cm/s", "foot_skate.all.mean_per_s_cm"),
+                           ("share of supported frames with the COM outside the support polygon",
+                            "balance.com.share_outside")):
+            row = re.search(rf"<tr><td>{re.escape(label)}</td><td>(.*?)</td><td>(.*?)</td>", page)
+            assert row, label
+            assert float(row.group(column)) == pytest.approx(metrics[key], rel=1e-3, abs=1e-12), label
+    assert page.index("<h2>Key metrics</h2>") < page.index("<h2>Player</h2>") < page.index("<h2>All metrics</h2>")
     assert any(c.startswith("COM and ZMP margin") for c in captions)
     assert any(c.endswith("foot heights") for c in captions)
     assert sum(c.startswith("side view") or c.startswith("three-quarter view") for c in captions) == 2

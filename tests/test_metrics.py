@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from segue import read_bvh, world_positions
 from segue.cli import app
 from segue.contacts import Contacts
-from segue.metrics import CM_PER_BODY_HEIGHT, SECTIONS, measure
+from segue.metrics import CM_PER_BODY_HEIGHT, SECTIONS, key_metrics, measure
 from segue.motion import concatenate
 
 from .conftest import shared
@@ -106,6 +106,20 @@ def test_seam_in_a_real_clip_stands_out_only_when_frames_are_dropped():
     assert jumped["acceleration_jump"]["ratio"] > 3
     assert plain["velocity_jump"]["ratio"] < 2
     assert plain["acceleration_jump"]["ratio"] < 2
+
+
+def test_key_metrics_pick_the_report_numbers():
+    motion = read_bvh(shared("bandai__dataset-1_walk_normal_001.bvh"))
+    full = measure(motion, seams=[60, 100])
+    keys = key_metrics(full)
+    assert keys["foot skate during contacts, cm/s"] == full["foot_skate"]["all"]["mean_per_s_cm"]
+    assert keys["velocity jump at the seam into frame 100 / typical"] == full["seams"]["100"]["velocity_jump"]["ratio"]
+    assert keys["share of supported frames with the ZMP outside the support polygon"] == (
+        full["balance"]["zmp"]["share_outside"])
+    assert sum(label.startswith("velocity jump at the seam") for label in keys) == 4
+    without = key_metrics({name: section for name, section in full.items() if name not in ("seams", "balance")})
+    assert not any("seam" in label or "support polygon" in label for label in without)
+    assert key_metrics({"skate": 1.25}) == {}
 
 
 def test_penetration_and_floating_have_their_depths():

@@ -401,3 +401,38 @@ def measure(
     if unknown:
         raise ValueError(f"unknown metrics section(s) {', '.join(unknown)}: expected {', '.join(SECTIONS)}")
     return {name: SECTIONS[name](clip) for name in names}
+
+
+def key_metrics(report: dict) -> dict[str, float]:
+    """The headline numbers of a :func:`measure` report, labelled for people: ``{label: value}``.
+
+    Lengths in cm for a person of :data:`~segue.scene.REFERENCE_HEIGHT_M` (the report's ``_cm`` keys), shares
+    in ``[0, 1]``; one velocity jump and its ratio per seam. Sections missing from ``report`` are left out, so
+    a report of other numbers gives an empty dict.
+    """
+    values: dict[str, float] = {}
+
+    def take(label: str, *path: str) -> None:
+        entry = report
+        for key in path:
+            if not isinstance(entry, dict) or key not in entry:
+                return
+            entry = entry[key]
+        values[label] = entry
+
+    take("foot skate during contacts, cm/s", "foot_skate", "all", "mean_per_s_cm")
+    take("largest foot slide in one frame, cm", "foot_skate", "all", "max_cm")
+    take("share of contact frames skating faster than 0.5 m/s", "foot_skate", "skate_ratio")
+    take("share of frames with a foot below the floor", "ground", "penetration", "share")
+    take("deepest foot below the floor, cm", "ground", "penetration", "max_cm")
+    take("mean jerk, cm/s³", "jerk", "mean_per_s3_cm")
+    for seam in (report.get("seams") or {}):
+        take(f"velocity jump at the seam into frame {seam}, cm/s", "seams", seam, "velocity_jump", "per_s_cm")
+        take(f"velocity jump at the seam into frame {seam} / typical", "seams", seam, "velocity_jump", "ratio")
+    for point in ("com", "zmp"):
+        name = point.upper()
+        take(f"share of supported frames with the {name} outside the support polygon", "balance", point,
+             "share_outside")
+        take(f"mean distance of the {name} outside the support polygon, cm", "balance", point, "mean_outside_cm")
+    take("largest bone-length change, share of the bone", "bones", "max_relative_drift")
+    return values

@@ -1,4 +1,4 @@
-"""Self-contained HTML reports: settings, metrics before and after, plots, strips and a motion player.
+"""Self-contained HTML reports: key metrics, a motion player, strips, plots, settings and every metric.
 
 :func:`write_report` writes ``index.html`` (everything inline: CSS, the player script, images as PNG data
 URIs, joint positions as JSON) and ``report.json`` (title, settings and metrics, for scripts) into a
@@ -40,8 +40,9 @@ from .. import __version__
 from ..bodymap import BodyMapError, find_body_map, point_name
 from ..files import atomic_write
 from ..kinematics import world_positions
+from ..metrics import key_metrics
 from ..motion import Motion
-from ..scene import Scene, infer_scene
+from ..scene import REFERENCE_HEIGHT_M, Scene, infer_scene
 from .camera import VIEWS, make_camera
 from .drawing import PALETTE, Subject, floor_grid, make_subjects, new_figure, pixels
 from .overlays import Overlays
@@ -203,15 +204,16 @@ def write_report(
         f"<h1>{_escape(title)}</h1>",
         f'<p class="meta">segue {__version__} · {datetime.datetime.now().isoformat(timespec="seconds")}</p>',
         f"<p>{_escape(notes)}</p>" if notes else "",
-        _motions_table(subjects),
-        _settings_table(settings) if settings else "",
-        _metrics_table(metrics_before, metrics_after) if (metrics_before or metrics_after) else "",
+        _key_metrics_table(metrics_before, metrics_after),
         "<h2>Player</h2>",
         player,
         "<h2>Strips</h2>",
         *strips,
         "<h2>Plots</h2>" if figures else "",
         *figures,
+        _settings_table(settings) if settings else "",
+        _metrics_table(metrics_before, metrics_after) if (metrics_before or metrics_after) else "",
+        _motions_table(subjects),
     ]
     page = _page(title, "\n".join(part for part in body if part))
     with atomic_write(folder / "index.html", "w", inputs=inputs, encoding="utf-8") as handle:
@@ -360,11 +362,10 @@ def _settings_table(settings: Mapping[str, Any]) -> str:
     return f'<h2>Settings</h2><table class="settings"><tr><th>setting</th><th>value</th></tr>{rows}</table>'
 
 
-def _metrics_table(before: Mapping[str, Any] | None, after: Mapping[str, Any] | None) -> str:
-    before, after = _flatten(before or {}), _flatten(after or {})
-    names = list(before) + [k for k in after if k not in before]
+def _comparison_rows(before: Mapping[str, Any], after: Mapping[str, Any]) -> str:
+    """Table rows ``name | before | after | change`` of two flat mappings (names of both, in order)."""
     rows = []
-    for name in names:
+    for name in list(before) + [k for k in after if k not in before]:
         a, b = before.get(name), after.get(name)
         change = ""
         if _is_number(a) and _is_number(b):
@@ -375,9 +376,27 @@ def _metrics_table(before: Mapping[str, Any] | None, after: Mapping[str, Any] | 
             f"<tr><td>{_escape(name)}</td><td>{_escape(_format(a))}</td><td>{_escape(_format(b))}</td>"
             f"<td>{_escape(change)}</td></tr>"
         )
+    return "".join(rows)
+
+
+def _key_metrics_table(before: Mapping[str, Any] | None, after: Mapping[str, Any] | None) -> str:
+    """The headline numbers (:func:`segue.metrics.key_metrics`) first; empty when the metrics hold none."""
+    before, after = key_metrics(dict(before or {})), key_metrics(dict(after or {}))
+    if not (before or after):
+        return ""
     return (
-        '<h2>Metrics</h2><table class="metrics"><tr><th>metric</th><th>before</th><th>after</th>'
-        f"<th>change</th></tr>{''.join(rows)}</table>"
+        f'<h2>Key metrics</h2><p class="meta">lengths for a {REFERENCE_HEIGHT_M:g} m person; every number is '
+        'under All metrics below</p><table class="key-metrics"><tr><th>metric</th><th>before</th>'
+        f"<th>after</th><th>change</th></tr>{_comparison_rows(before, after)}</table>"
+    )
+
+
+def _metrics_table(before: Mapping[str, Any] | None, after: Mapping[str, Any] | None) -> str:
+    rows = _comparison_rows(_flatten(before or {}), _flatten(after or {}))
+    return (
+        '<h2>All metrics</h2><details><summary>every measured value, before and after</summary>'
+        '<table class="metrics"><tr><th>metric</th><th>before</th><th>after</th>'
+        f"<th>change</th></tr>{rows}</table></details>"
     )
 
 
