@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import warnings
 from types import SimpleNamespace
@@ -580,3 +581,19 @@ def test_static_balance_acts_on_quasi_static_frames_only():
         mask, speed, _ = quasi_static(source, model)
         assert np.all(mask == expected)
         assert (speed.max() < STATIC_SPEED) == expected
+
+
+def test_a_soft_support_term_is_stiffened_until_the_feet_hold(monkeypatch):
+    """The support term is a penalty: at the default weight the held foot drifts about 0.0007 body heights
+    on the tilted idle. With a stricter ``max_drift`` the pose is solved again with a stiffer support term
+    and accepted with the foot held that closely; without the continuation it would be refused."""
+    balance_module = importlib.import_module("segue.balance")  # segue.balance is also a function's name
+    model, tilted, contacts, polygon, frame = tilted_idle()
+    strict = 0.0002
+    result = balance_pose(model, tilted.rotations[frame], tilted.translations[frame], polygon, contacts[frame], max_drift=strict)
+    assert result.accepted, result.reason
+    assert result.drift <= strict and result.distance_after <= 0.0
+    monkeypatch.setattr(balance_module, "SUPPORT_STIFFENING_STEPS", 0)
+    soft = balance_pose(model, tilted.rotations[frame], tilted.translations[frame], polygon, contacts[frame], max_drift=strict)
+    assert not soft.accepted and "support feet would move" in soft.reason
+    assert soft.drift > strict

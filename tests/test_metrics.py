@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from segue import read_bvh, world_positions
 from segue.cli import app
 from segue.contacts import Contacts
-from segue.metrics import CM_PER_BODY_HEIGHT, SECTIONS, measure
+from segue.metrics import CM_PER_BODY_HEIGHT, SEAM_ACCELERATION_FLOOR, SEAM_VELOCITY_FLOOR, SECTIONS, measure
 from segue.motion import concatenate
 
 from .conftest import shared
@@ -91,7 +91,9 @@ def test_duplicated_frame_at_a_seam_is_a_velocity_jump():
     # The velocity drops from v to 0 and returns to v: a change of v either way.
     assert entry["velocity_jump"]["per_s"] == pytest.approx(v / HEIGHT, rel=1e-9)
     assert entry["velocity_jump"]["typical_per_s"] == pytest.approx(0.0, abs=1e-9)
-    assert entry["velocity_jump"]["ratio"] > 1e6
+    # Against a still neighbourhood the ratio is the jump over the perceptual floor.
+    assert entry["velocity_jump"]["floor_per_s"] == SEAM_VELOCITY_FLOOR
+    assert entry["velocity_jump"]["ratio"] == pytest.approx(v / HEIGHT / SEAM_VELOCITY_FLOOR, rel=1e-9)
     smooth = report(motion, seams=[seam])["seams"][str(seam)]
     assert smooth["velocity_jump"]["per_s"] == pytest.approx(0.0, abs=1e-9)
 
@@ -106,6 +108,29 @@ def test_seam_in_a_real_clip_stands_out_only_when_frames_are_dropped():
     assert jumped["acceleration_jump"]["ratio"] > 3
     assert plain["velocity_jump"]["ratio"] < 2
     assert plain["acceleration_jump"]["ratio"] < 2
+
+
+def test_a_seam_between_still_poses_is_no_pop_and_an_inserted_step_is():
+    """Against a body standing nearly still the typical change is tiny: the floor keeps a seam that changes
+    nothing at a ratio below 1, while a step of 1 % of the body height at the seam is a large ratio."""
+    from segue.data import bundled_path
+
+    idle = read_bvh(bundled_path("games105__idle"))
+    seam = 100
+    same = concatenate([idle[:seam], idle[seam:]])  # the idle cut and joined again: identical frames
+    plain = measure(same, seams=[seam])["seams"][str(seam)]
+    for name, unit, floor in (("velocity_jump", "per_s", SEAM_VELOCITY_FLOOR),
+                              ("acceleration_jump", "per_s2", SEAM_ACCELERATION_FLOOR)):
+        assert plain[name][f"typical_{unit}"] < 0.2 * floor  # without the floor the ratio would be about 1
+        assert plain[name]["ratio"] < 1.0
+    # The body moved by 1 % of its height from the seam on: a pop (0.6 body heights/s at 60 fps).
+    scene_height = measure(idle, sections=["clip"])["clip"]["height"]
+    translations = idle.translations.copy()
+    translations[seam:, 0] += np.array([0.01 * scene_height, 0.0, 0.0])
+    popped = measure(idle.with_arrays(translations=translations), seams=[seam])["seams"][str(seam)]
+    assert popped["velocity_jump"]["per_s"] == pytest.approx(0.01 * idle.fps, rel=1e-3)
+    assert popped["velocity_jump"]["ratio"] > 10
+    assert popped["acceleration_jump"]["ratio"] > 10
 
 
 def test_penetration_and_floating_have_their_depths():

@@ -44,6 +44,11 @@ L-BFGS-B handles exactly, and each channel is one of the paper's 1-DOF joints (e
 two channels share an axis; the closeness term keeps the step well defined there. A local rotation-vector
 offset per joint would avoid that, but would turn the Euler limits into non-linear constraints.
 
+The support term is a penalty, so the held points drift in proportion to how far P has to go; where that is
+more than ``max_drift``, the pose is solved again from its solution with w3 ``SUPPORT_STIFFENING`` times
+larger (a penalty continuation, up to ``SUPPORT_STIFFENING_STEPS`` times), so a large correction is not
+refused only because the penalty was soft.
+
 A result is accepted only if it puts P inside the polygon with the support points held; otherwise the pose
 is left as it was and a warning says why (an infeasible target never makes a pose worse).
 
@@ -115,7 +120,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -185,6 +190,10 @@ LBFGS_FTOL = 1e-8
 #: a sum of squares nearly linear in the pose, so two or three steps land near the optimum and L-BFGS-B
 #: confirms it in a few evaluations instead of some 35 from the pose itself.
 GAUSS_NEWTON_STEPS = 3
+#: when a balance pose moves a held support point by more than ``max_drift``, it is solved again from there
+#: with the support weight (w3) this many times larger, up to SUPPORT_STIFFENING_STEPS times.
+SUPPORT_STIFFENING = 10.0
+SUPPORT_STIFFENING_STEPS = 2
 #: forward-difference step of the residuals' Jacobian with ``gradient='finite-differences'``.
 FINITE_DIFFERENCE_STEP = 1.5e-8
 
@@ -571,9 +580,12 @@ def channel_limits(dofs: EulerDofs, limits) -> tuple[np.ndarray, np.ndarray]:
 class BalanceWeights:
     """Weights w1, w2, w3 of eq. 10 (lengths in body heights, angles in radians).
 
-    The defaults hold the support feet to about a millimetre for a 1.7 m person (the leg IK then makes them
-    exact): a stiffer support term makes the problem ill-conditioned for the quasi-Newton method and costs
-    several times the evaluations for no visible gain.
+    The defaults hold the support feet to about a millimetre for a 1.7 m person on small corrections (the
+    leg IK then makes them exact): a stiffer support term makes the problem ill-conditioned for the
+    quasi-Newton method and costs several times the evaluations for no visible gain. The drift grows with
+    the correction (some 9 mm for a COM 14 cm outside a single foot); where it exceeds ``max_drift``,
+    :func:`balance_pose` solves again from its solution with the support weight ``SUPPORT_STIFFENING``
+    times larger.
     """
 
     balance: float = 1e3
@@ -866,18 +878,32 @@ def balance_pose(
         return unchanged("already balanced")
     lower, upper = _bounds(model, objective.x0)
     options = {"maxiter": max_iterations, "maxcor": LBFGS_MEMORY, "ftol": LBFGS_FTOL}
-    # scipy's L-BFGS-B calls BLAS on vectors of a few dozen numbers: extra BLAS threads only wait for each
-    # other (several times slower on a busy machine), so one thread does it.
-    with _blas_threads().limit(limits=1, user_api="blas"):
-        start = objective.gauss_newton(objective.x0, lower, upper, GAUSS_NEWTON_STEPS)
-        if analytic:
-            solution = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=Bounds(lower, upper), options=options)
-        else:
-            solution = minimize(
-                objective.objective, start, jac="2-point", method="L-BFGS-B", bounds=Bounds(lower, upper), options=options
-            )
-    final = objective.evaluate(solution.x)
-    after, drift = final.distance, final.drift
+    x, used = objective.x0, 0
+    # The support term is a penalty: the feet drift in proportion to how far the COM has to go (about 5 mm
+    # per 10 cm at the default weight). Where that is more than max_drift, solve again from the solution
+    # with the support term SUPPORT_STIFFENING times stiffer (a penalty continuation), so a large correction
+    # is not refused only because the penalty was soft.
+    for stiffening in range(SUPPORT_STIFFENING_STEPS + 1):
+        if stiffening:
+            used += objective.evaluations
+            weights = replace(weights, support=weights.support * SUPPORT_STIFFENING)
+            objective = _PoseObjective(model, rotations, angles, translations, polygon, offset, hold, term, margin, weights, analytic)
+        # scipy's L-BFGS-B calls BLAS on vectors of a few dozen numbers: extra BLAS threads only wait for
+        # each other (several times slower on a busy machine), so one thread does it.
+        with _blas_threads().limit(limits=1, user_api="blas"):
+            start = objective.gauss_newton(x, lower, upper, GAUSS_NEWTON_STEPS)
+            if analytic:
+                solution = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=Bounds(lower, upper), options=options)
+            else:
+                solution = minimize(
+                    objective.objective, start, jac="2-point", method="L-BFGS-B", bounds=Bounds(lower, upper), options=options
+                )
+        x = solution.x
+        final = objective.evaluate(x)
+        after, drift = final.distance, final.drift
+        if after > 0.0 or drift <= max_drift:
+            break
+    objective.evaluations += used
     if after > 0.0:
         return unchanged(f"infeasible: the target stays {after:.3g} body heights outside the support polygon", after, drift)
     if drift > max_drift:

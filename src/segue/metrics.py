@@ -25,7 +25,11 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
   jump is the largest joint-averaged second difference whose stencil spans the cut, times fps (a change of
   velocity); the acceleration jump the same with third differences times ``fps²``. Each is compared with the
   median of the same statistic (the largest of as many consecutive stencils) within ``seam_window`` seconds
-  that shares no stencil with the seam's (``ratio``: about 1 is as smooth as the surroundings).
+  that shares no stencil with the seam's. The ``ratio`` divides the jump by that typical value or by a
+  perceptual floor, whichever is larger (:data:`SEAM_VELOCITY_FLOOR`, :data:`SEAM_ACCELERATION_FLOOR`): next
+  to a body standing nearly still the typical change is a few millimetres per second, and a jump too small
+  to see would otherwise read as dozens of times "typical". About 1 is as smooth as the surroundings; a
+  large ratio is a jump both unusual for the clip and large enough to see.
 * **Bone-length drift**: per bone, the range over frames of the distance between a joint and its parent;
   the largest, absolute and as a fraction of that bone's length. (A joint with position channels right
   below a root carries the body's motion, as Bandai's ``Hips``: that link is not a bone.)
@@ -54,6 +58,15 @@ SKATE_SPEED_M_S = 0.5
 CM_PER_BODY_HEIGHT = 100.0 * REFERENCE_HEIGHT_M
 #: depth (body heights) below which a foot does not count as below the floor in the penetration share.
 PENETRATION_TOLERANCE = 1e-3
+#: perceptual floors of the seam ratios' denominators, body heights per second and per second squared. A
+#: velocity step Δv moves the joints Δv·t away from where they were heading; over 0.1 s (a few frames, about
+#: as long as a viewer needs to see a change of motion) the floor 0.03 body heights/s (5.1 cm/s at 1.7 m)
+#: makes 0.003 body heights (5 mm), about the jitter of optical mocap and not visible on a whole body. An
+#: acceleration step Δa moves them ½·Δa·t²: the same 5 mm in 0.1 s is 0.6 body heights/s² (1 m/s² at
+#: 1.7 m). Both lie below the typical values of walking (about 0.05 body heights/s and 3.5 body heights/s² on
+#: the bundled walks), so they change only ratios measured against a body nearly at rest.
+SEAM_VELOCITY_FLOOR = 0.03
+SEAM_ACCELERATION_FLOOR = 0.6
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,12 +258,15 @@ def seams_section(clip: Clip) -> dict:
     result = {}
     for seam in clip.seams:
         entry = {}
-        for name, order, unit in (("velocity_jump", 2, "per_s"), ("acceleration_jump", 3, "per_s2")):
+        for name, order, unit, floor in (("velocity_jump", 2, "per_s", SEAM_VELOCITY_FLOOR),
+                                         ("acceleration_jump", 3, "per_s2", SEAM_ACCELERATION_FLOOR)):
             jump, typical = seam_jumps(positions, clip.motion.fps, seam, order, window)
             item = {}
             item.update(clip.lengths(jump, unit))
             item.update(clip.lengths(typical, f"typical_{unit}"))
-            item["ratio"] = jump / typical if typical > 0 else (0.0 if jump == 0 else float("inf"))
+            item.update(clip.lengths(floor * clip.scene.height, f"floor_{unit}"))
+            # NaN when the clip is too short for a typical value: the floor alone is then the reference.
+            item["ratio"] = jump / np.fmax(typical, floor * clip.scene.height)
             entry[name] = item
         result[str(seam)] = entry
     return result
