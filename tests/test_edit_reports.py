@@ -189,8 +189,59 @@ def test_demo_on_the_bundled_clips(tmp_path):
     assert frames.ndim == 4 and len(frames) > 10 and frames.shape[1:3] == (360, 480)
     assert np.ptp(frames[len(frames) // 2]) > 100  # something is drawn
     check_common(folder / "report", ["blend", "result"])
-    for words in ("foot skate", "velocity jumps at the seams", "COM outside the support polygon", "key frames moved"):
+    for words in ("foot skate", "velocity jumps at the seams", "COM outside the support polygon", "key frames moved",
+                  "balance poses at frames"):
         assert words in done.stdout
     again = subprocess.run([sys.executable, "-m", "segue", "demo", "-o", str(bvh)], capture_output=True, text=True,
                            env=env, cwd=tmp_path, timeout=120)
     assert again.returncode == 2 and again.stderr.startswith("segue: error:")
+
+
+def test_the_demo_shows_balance_acting(tmp_path):
+    """The demo's transition is one where balance has work: key poses are moved, the share of the new frames
+    with the COM outside the support polygon and the mean distance outside drop, the support feet stay where
+    the unbalanced transition held them, the frames outside the transition are untouched and its seams join
+    without a pop."""
+    from segue.balance import MAX_FOOT_SLIDE
+    from segue.bodymap import find_body_map
+    from segue.demo import CLIPS, run_demo
+    from segue.kinematics import world_positions
+    from segue.metrics import measure
+    from segue.scene import infer_scene
+    from segue.transition import transition
+
+    made = run_demo(tmp_path)
+    report = made.result.balance
+    assert sum(result.accepted for result in report.results) > 0
+    before, after = report.before["com"], report.after["com"]
+    assert after["share_outside"] < before["share_outside"] - 0.2  # 88 % -> 48 % of the supported new frames
+    assert after["share_outside"] * after["mean_outside"] < 0.5 * before["share_outside"] * before["mean_outside"]
+    assert report.after["zmp"]["share_outside"] <= report.before["zmp"]["share_outside"]
+    # Over the whole clip, measured as the user sees it: fewer frames outside than the blend, less foot skate.
+    blend, result = made.metrics["blend"], made.metrics["result"]
+    assert result["balance"]["com"]["share_outside"] < blend["balance"]["com"]["share_outside"]
+    assert result["foot_skate"]["all"]["mean_per_s"] < blend["foot_skate"]["all"]["mean_per_s"]
+    # The same transition without balance: frames outside the window identical, support feet in place, the
+    # seams as they were (the displacement is zero with zero velocity and acceleration there).
+    a, b = (read_bvh(bundled_path(name)) for name in CLIPS)
+    cut = made.result.cut
+    plain = transition(a, b, cut.from_frame, cut.to_frame, cut.length, balance=False)
+    start, stop = made.result.seams
+    unbalanced = measure(plain.motion, contacts=made.result.contacts, seams=(start + 1, stop), sections=["seams"])
+    for seam, entry in result["seams"].items():
+        assert entry["velocity_jump"]["ratio"] < 1.5
+        for name in ("velocity_jump", "acceleration_jump"):
+            assert entry[name]["ratio"] <= 1.1 * unbalanced["seams"][seam][name]["ratio"]
+    motion = made.result.motion
+    for frames in (slice(None, start + 1), slice(stop, None)):
+        assert np.array_equal(motion.rotations[frames], plain.motion.rotations[frames])
+        assert np.array_equal(motion.translations[frames], plain.motion.translations[frames])
+    assert not np.allclose(motion.rotations[start:stop], plain.motion.rotations[start:stop])
+    body = find_body_map(motion.skeleton)
+    height = infer_scene(motion, body).height
+    balanced, held = world_positions(motion, end_sites=True), world_positions(plain.motion, end_sites=True)
+    contacts = made.result.contacts.array
+    for side, leg in enumerate(body.legs):
+        supporting = contacts[:, 2 * side : 2 * side + 2].any(axis=1)
+        moved = np.linalg.norm(balanced[supporting, leg.end] - held[supporting, leg.end], axis=-1)
+        assert moved.max() <= MAX_FOOT_SLIDE * height

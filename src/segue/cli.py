@@ -473,9 +473,10 @@ def demo(
     output: Path = typer.Option(Path("segue-demo"), "-o", "--output", help="Folder for the outputs."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
-    """Run segue's main job on the bundled clips (GAMES-105 idle -> walk, support feet and balance) and write
-    the BVH, the report and a GIF into a folder."""
+    """Run segue's main job on the bundled clips (GAMES-105 idle -> walk and turn left, support feet and
+    balance) and write the BVH, the report and a GIF into a folder."""
     from .demo import CLIPS, run_demo
+    from .metrics import SEAM_VELOCITY_FLOOR
     from .scene import REFERENCE_HEIGHT_M
 
     if output.exists() and not output.is_dir():
@@ -489,14 +490,23 @@ def demo(
         say(quiet, f"wrote {path} ({what})")
     for name, report in made.metrics.items():
         skate = report["foot_skate"]["all"]
-        jumps = ", ".join(f"{jump['per_s_cm']:.1f} cm/s ({jump['ratio']:.1f}x typical)"
+        jumps = ", ".join(f"{jump['per_s_cm']:.1f} cm/s (ratio {jump['ratio']:.1f})"
                           for jump in (entry["velocity_jump"] for entry in report["seams"].values()))
         say(quiet, f"{name}: foot skate {skate['mean_per_s_cm']:.2f} cm/s during contacts; velocity jumps at the seams "
                    f"{jumps}; COM outside the support polygon on {report['balance']['com']['share_outside']:.0%} of "
                    f"the supported frames (mean {report['balance']['com']['mean_outside_cm']:.1f} cm)")
     from .reports import balance_summary
 
-    say(quiet, f"new frames, {balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M)}")
+    cm = 100 * REFERENCE_HEIGHT_M
+    say(quiet, f"new frames, {balance_summary([result.balance], cm)}")
+    moved = [(frame, r) for frame, r in zip(result.balance.key_frames, result.balance.results) if r.accepted]
+    if moved:
+        say(quiet, "  balance poses at frames " + ", ".join(
+            f"{frame} ({r.distance_before * cm:.1f} cm outside -> {-r.distance_after * cm:.1f} cm inside)"
+            for frame, r in moved) + ": the COM brought over the support foot, the displacement spread over the "
+            "new frames, the support feet put back by the leg IK")
+    say(quiet, f"ratio: a seam's velocity jump over the typical change nearby, or over {SEAM_VELOCITY_FLOOR * cm:.1f} "
+               "cm/s if that is larger (about 1: no pop)")
     say(quiet, f"lengths for a {REFERENCE_HEIGHT_M:g} m person; open {made.files['report']} in a browser")
 
 

@@ -1,13 +1,19 @@
 """``segue demo``: segue's main job on the bundled clips, written into a folder.
 
-A transition from the GAMES-105 idle (standing) into the GAMES-105 walk (``games105__idle`` →
-``games105__walk60``, both bundled, BSD 3-Clause): the cut searched with a fixed length of
-:data:`LENGTH_SECONDS` (long enough for balance key frames away from the seams), the support feet detected on
-the new frames and held by the limb IK, the new frames balanced (static COM). Written into the folder: the
-result as BVH, the report of the edit (:func:`segue.reports.write_edit_report`: the blend without support
-feet and balance against the result) and a GIF of the result with its COM, support polygon and contacts.
-The numbers printed — foot skate, seam jumps, balance — come from :func:`segue.metrics.measure` on the new
-frames' contacts.
+A transition from the GAMES-105 idle (standing) into the GAMES-105 walk with a left turn
+(``games105__idle`` → ``games105__walk_and_turn_left``, both bundled, BSD 3-Clause): the cut searched with a
+fixed length of :data:`LENGTH_SECONDS`, the support feet detected on the new frames and held by the limb IK,
+the new frames balanced (static COM). The pair and the length are chosen so that balance has work to do:
+while the blend starts the walk from standing, the body leans out over the foot it stands on, and on most of
+the supported new frames whose body moves slowly enough for static balance the COM projection lies outside
+the support polygon. Balance moves the poses at key frames there and brings about half of those frames
+inside (the numbers are printed; ``docs/balance.md``). (On the idle → straight-walk transition every new
+frame near the polygon's edge moves too fast for static balance: it has nothing to do there.)
+
+Written into the folder: the result as BVH, the report of the edit (:func:`segue.reports.write_edit_report`:
+the blend without support feet and balance against the result) and a GIF of the result with its COM, support
+polygon and contacts. The numbers printed — foot skate, seam jumps, balance — come from
+:func:`segue.metrics.measure` on the new frames' contacts and from the balance report.
 """
 
 from __future__ import annotations
@@ -24,9 +30,10 @@ from .render import Animation
 from .reports import clip_overlays, write_edit_report
 from .transition import TransitionResult, transition
 
-CLIPS = ("games105__idle", "games105__walk60")
-#: length of the transition, seconds.
-LENGTH_SECONDS = 1.0
+CLIPS = ("games105__idle", "games105__walk_and_turn_left")
+#: length of the transition, seconds: long enough for the lean to settle over the stance foot, where static
+#: balance applies.
+LENGTH_SECONDS = 2.0
 #: the GIF: one panel of this size, at about this frame rate.
 GIF_SIZE = (480, 360)
 GIF_FPS = 20.0
@@ -73,7 +80,7 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
 
     page = write_edit_report(
         folder / "report",
-        "segue demo: GAMES-105 idle → walk",
+        "segue demo: GAMES-105 idle → walk and turn left",
         motions,
         result.contacts,
         seams=seams,
@@ -89,8 +96,8 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
     demo.files["report data"] = page.parent / "report.json"
     overlays = clip_overlays(clips["result"], balance_signals(clips["result"]))
     step_frames = max(1, round(result.motion.fps / GIF_FPS))
-    animation = Animation({"idle → walk": result.motion}, frames=slice(None, None, step_frames), size=GIF_SIZE,
-                          overlays={"idle → walk": overlays})
+    animation = Animation({"idle → walk and turn": result.motion}, frames=slice(None, None, step_frames),
+                          size=GIF_SIZE, overlays={"idle → walk and turn": overlays})
     gif = folder / "idle_to_walk.gif"
     animation.save(gif, progress=step("GIF"))
     demo.files["GIF"] = gif
