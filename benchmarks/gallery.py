@@ -6,8 +6,9 @@ pictures into ``docs/images/gallery/``.
   the walk in the middle of a step on that foot. Poses where they are in the world, overlaid; the held
   foot's ankle marked on the frames it supports.
 * **Fig. 8** — an unbalanced pose and the balance pose computed from it (:func:`segue.balance.balance_pose`):
-  a standing frame of the GAMES-105 idle with the upper body turned 30° forward at each spine joint and the
-  right foot lifted, on the left foot only; the COM with its ground projection and the support polygon drawn.
+  the frame of the demo's transition (``segue demo``, bundled clips, not balanced) whose COM projection is
+  farthest outside its support polygon among the frames slow enough for static balance; the COM with its
+  ground projection and the support polygon drawn.
 * **Fig. 9** — stand → sit without and with balance: the sitting down of Mixamo's Mia ``standToSit``
   regenerated between its standing and seated frames (:func:`segue.inbetween`), the chair's seat given as
   support points (``benchmarks.balance_eval.seat``), with the metrics of each. This clip is not bundled: it
@@ -31,12 +32,13 @@ from PIL import Image
 
 from benchmarks import REPO, shared_mocap
 from benchmarks.balance_eval import Totals, seat
-from benchmarks.bench_balance import _unbalanced
 from segue import read_bvh, transition, world_positions
-from segue.balance import balance_model, balance_pose, support_polygons
+from segue.balance import balance_model, balance_pose, quasi_static, signed_distance, support_polygons
 from segue.bodymap import find_body_map
 from segue.com import motion_com
 from segue.data import bundled_path
+from segue.demo import CLIPS as DEMO_CLIPS
+from segue.demo import LENGTH_SECONDS as DEMO_SECONDS
 from segue.files import atomic_write
 from segue.kinematics import fk
 from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, prepare
@@ -53,10 +55,6 @@ SUPPORT_TO, SUPPORT_LENGTH = 40, 40
 SUPPORT_FRAMES = (0, 20)
 #: poses shown per row of Fig. 4/5.
 SUPPORT_POSES = 7
-#: Fig. 8: the idle frame made unbalanced, and the turns (degrees) of the right hip and knee that lift the
-#: right foot off the ground.
-UNBALANCED_FRAME = 100
-LIFT = (30.0, -60.0)
 #: Fig. 9: the clip and the gap regenerated (its standing and seated frames).
 SITTING = ("mixamo-mia__standToSit.bvh", (15, 55))
 #: pictures are written as palette PNGs of at most this many colours (line art: small files).
@@ -109,41 +107,47 @@ def support_figure(folder: Path) -> tuple[str, dict]:
     return name, facts
 
 
-def _turn_forward(pose, model, joint: int, degrees: float):
-    """``pose`` (one frame) with ``joint`` turned by ``degrees`` about the body's lateral axis."""
-    lateral = np.cross(model.scene.up, model.scene.forward)
-    world_rot = fk(pose)[0][0]
-    axis = quat_rotate(quat_conj(world_rot[pose.skeleton.parents[joint]]), lateral)
-    rotations = pose.rotations.copy()
-    rotations[0, joint] = quat_mul(quat_from_axis_angle(axis, np.radians(degrees)), rotations[0, joint])
-    return pose.with_arrays(rotations=rotations)
-
-
 def balance_pose_figure(folder: Path) -> tuple[str, dict]:
-    """Fig. 8: an unbalanced pose and its balance pose, with COM projection and support polygon."""
-    idle = read_bvh(bundled_path("games105__idle"))
-    model = balance_model(idle)
-    pose, contacts, polygon = _unbalanced(idle, model, UNBALANCED_FRAME)
-    for joint, degrees in zip((model.body_map.right_leg.upper, model.body_map.right_leg.middle), LIFT):
-        pose = _turn_forward(pose, model, joint, degrees)
-    result = balance_pose(model, pose.rotations[0], pose.translations[0], polygon, contacts)
-    balanced = pose.with_arrays(rotations=result.rotations[None], translations=result.translations[None])
+    """Fig. 8: an unbalanced pose and its balance pose, with COM projection and support polygon: the
+    supported, quasi-static frame of the demo's transition (support feet held, not balanced) whose COM
+    projection lies farthest outside its support polygon."""
+    first, second = (read_bvh(bundled_path(name)) for name in DEMO_CLIPS)
+    result = transition(first, second, length=round(DEMO_SECONDS * first.fps), balance=False)
+    motion, contacts = result.motion, result.contacts.array
+    model = balance_model(motion)
+    polygons = support_polygons(motion, contacts, model.body_map, model.scene)
+    com = model.scene.ground(motion_com(motion, model.body))
+    distance = signed_distance(polygons, com)[0]
+    static = quasi_static(motion, model)[0]
+    window = np.zeros(motion.num_frames, dtype=bool)
+    window[result.seams[0] : result.seams[1] + 1] = True
+    frame = int(np.nanargmax(np.where(window & static & polygons.supported, distance, np.nan)))
+    result_ = balance_pose(model, motion.rotations[frame], motion.translations[frame], polygons.polygon(frame),
+                           contacts[frame])
+    pose = motion[frame : frame + 1]
+    balanced = pose.with_arrays(rotations=result_.rotations[None], translations=result_.translations[None])
     both = concatenate([pose, balanced])
-    touching = np.array([contacts, contacts])
+    touching = np.repeat(contacts[frame : frame + 1], 2, axis=0)
     polygons = support_polygons(both, touching, model.body_map, model.scene)
-    left = model.body_map.left_leg
+    standing = touching[:, ::2] | touching[:, 1::2]  # (2, legs): the foot's heel or toe touches
+    sides = np.flatnonzero(standing[0])
     overlays = Overlays(com=motion_com(both, model.body), support=polygons.world(model.scene),
-                        contacts=touching[:, :2], contact_points=(left.end, left.tip))
+                        contacts=standing[:, sides], contact_points=tuple(model.body_map.legs[k].end for k in sides))
     images = [render_strip({"unbalanced → balance pose": both}, frames=[0, 1], layout="spread", view=view,
                            overlays=overlays, size=(WIDTH // 2, 420)).image() for view in ("side", "three-quarter")]
     name = "fig8-balance-pose.png"
     size = save_png(np.concatenate(images, axis=1), folder / name)
+    moved = np.linalg.norm(com[frame] - model.scene.ground(motion_com(balanced, model.body))[0])
     return name, {
-        "accepted": result.accepted,
-        "before_cm": result.distance_before * CM_PER_BODY_HEIGHT,
-        "after_cm": result.distance_after * CM_PER_BODY_HEIGHT,
-        "drift_cm": result.drift * CM_PER_BODY_HEIGHT,
-        "evaluations": result.evaluations,
+        "frame": frame,
+        "seams": result.seams,
+        "feet": [("left", "right")[k] for k in sides],
+        "accepted": result_.accepted,
+        "before_cm": result_.distance_before * CM_PER_BODY_HEIGHT,
+        "after_cm": result_.distance_after * CM_PER_BODY_HEIGHT,
+        "com_moved_cm": float(moved / model.scene.height * CM_PER_BODY_HEIGHT),
+        "drift_cm": result_.drift * CM_PER_BODY_HEIGHT,
+        "evaluations": result_.evaluations,
         "bytes": size,
     }
 
@@ -211,16 +215,19 @@ def document(support, pose, sitting, images: str) -> str:
         "",
         "## Fig. 8: an unbalanced pose and its balance pose",
         "",
-        f"GAMES-105 idle, frame {UNBALANCED_FRAME}, the upper body turned 30° forward at each spine joint and "
-        f"the right foot lifted (hip {LIFT[0]:g}°, knee {LIFT[1]:g}°), standing on the left foot only: side and "
-        "three-quarter views, the unbalanced pose first. The red dot "
-        "is the COM, the cross below it its ground projection, the outline the support polygon of the left "
-        "sole. The balance pose (paper eq. 10, L-BFGS-B within the joint limits, the support foot held) brings "
-        "the COM projection inside the polygon while changing the pose as little as it can.",
+        f"A real unbalanced pose: frame {p['frame']} of the demo's transition (GAMES-105 idle → walk and turn "
+        f"left, {DEMO_SECONDS:g} s, new frames {p['seams'][0] + 1}–{p['seams'][1] - 1}, support feet held, not "
+        "balanced), the frame whose COM projection lies farthest outside its support polygon among those slow "
+        f"enough for static balance. The body leans out over the {' and '.join(p['feet'])} foot it stands on. "
+        "Side and three-quarter views, the unbalanced pose first. The red dot is the COM, the cross below it its "
+        "ground projection, the outline the support polygon of the sole. The balance pose (paper eq. 10, "
+        "L-BFGS-B within the joint limits, the support foot held) brings the COM projection inside the polygon "
+        "while changing the pose as little as it can: the hips shift over the stance foot.",
         "",
         f"![Fig. 8]({images}/{pose_name})",
         "",
-        f"COM projection {p['before_cm']:.1f} cm outside the polygon → {-p['after_cm']:.1f} cm inside "
+        f"COM projection {p['before_cm']:.1f} cm outside the polygon → {-p['after_cm']:.1f} cm inside, moved "
+        f"{p['com_moved_cm']:.1f} cm "
         f"({'accepted' if p['accepted'] else 'not accepted'}; support foot moved {p['drift_cm']:.2f} cm before the "
         f"leg IK makes it exact; {p['evaluations']} objective evaluations).",
         "",
