@@ -143,7 +143,6 @@ def predict_match(windows, scene, library, length: int, future: int = 0, support
     context = lafan.CONTEXT
     visible = context + length + 1 + future
     gap = (context - 1, context + length)
-    body = find_body_map(windows.skeleton)
     filled, held, matched, seconds = [], [], 0, 0.0
     for index in range(len(windows)):
         name, start = windows.origins[index]
@@ -154,8 +153,9 @@ def predict_match(windows, scene, library, length: int, future: int = 0, support
         seconds += time.perf_counter() - began
         matched += result.fills[0].method == "match"
         filled.append(result.motion)
-        if support:
-            held.append(engine.plant_support(result.motion, *gap, context=(0, visible - 1), body=body, scene=scene))
+        if support:  # the same search again, the support feet held from the segments' own contacts
+            held.append(matching.match_inbetween(windows.motion(index, slice(0, visible)), [gap], own, scene=scene,
+                                                 **options).motion)
 
     def stacked(motions):
         return (np.array([m.rotations[: context + length + 1] for m in motions]),

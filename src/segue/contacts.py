@@ -25,6 +25,12 @@ the looser *exit* thresholds (each run of "loosely low and slow" frames that con
 slow" frame is a contact). Gaps shorter than ``max_gap`` seconds between contacts of a point are closed, and
 contacts shorter than ``min_duration`` seconds are dropped. All of it runs on whole arrays.
 
+**Pieces** (``breaks``): the frames may be runs of a clip that are not consecutive in time, joined (the known
+frames on both sides of a gap that in-betweening may not read). The floor and resting heights come from all of
+them; speeds, hysteresis, closing and dropping stay within each piece, and a contact reaching a break is kept
+however short (it goes on beyond the piece). A piece of one frame has no speed: it counts as slow, and its
+contacts follow its clearance.
+
 File format (``--contacts`` on the command line)
 ------------------------------------------------
 **JSON**: an object whose keys are contact points (``left_heel``, ``left_toe``, ``right_heel``, ``right_toe``)
@@ -43,8 +49,10 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +68,9 @@ from .scene import Scene, infer_scene
 
 #: the contact points, in the order of :attr:`Contacts.array` columns.
 CONTACT_POINTS = ("left_heel", "left_toe", "right_heel", "right_toe")
+#: contacts shorter than this (seconds) are dropped, and gaps shorter than this (seconds) between two closed.
+MIN_DURATION = 0.08
+MAX_GAP = 0.05
 #: whole feet and the points they stand for (in user files).
 FEET = {"left": ("left_heel", "left_toe"), "right": ("right_heel", "right_toe")}
 
@@ -208,6 +219,7 @@ def foot_signals(
     slow: float = 0.15,
     floor_window: float = 1.0,
     smoothing: float = 1.0 / 15.0,
+    breaks: Sequence[int] = (),
 ) -> FootSignals:
     """Clearance and horizontal speed of the four foot points (see the module docstring).
 
@@ -219,6 +231,7 @@ def foot_signals(
             resting height.
         floor_window: half-width in seconds of the window of the local floor.
         smoothing: length in seconds of the Savitzky–Golay window of the speed.
+        breaks: frames that start a new piece (module docstring): speeds are computed within each piece.
     """
     body = body or find_body_map(motion.skeleton)
     scene = scene or infer_scene(motion, body)
@@ -227,7 +240,9 @@ def foot_signals(
     present = np.array([point is not None for point in foot_points(body).values()])
     feet = positions[:, contact_point_indices(body)]
     heights = scene.height_of(feet) / scene.height
-    speed = _ground_speed(scene.ground(feet), motion.fps, smoothing) / scene.height
+    ground = scene.ground(feet)
+    speed = np.concatenate([_ground_speed(ground[a:b], motion.fps, smoothing)
+                            for a, b in _pieces(breaks, len(ground))]) / scene.height
     is_slow = (speed < slow) & present
     # The local floor: the lowest slow foot point within the window (a fast point, such as the T-pose frame
     # that opens many CMU files, says nothing about the ground); the scene's floor where none is slow.
@@ -241,6 +256,12 @@ def foot_signals(
         sample = above[is_slow[:, k], k] if is_slow[:, k].sum() >= 3 else above[:, k]
         resting[k] = np.percentile(sample, 5)
     return FootSignals(above - resting, speed, present)
+
+
+def _pieces(breaks: Sequence[int], count: int) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of the pieces of ``count`` frames split at ``breaks`` (each piece's first frame)."""
+    edges = sorted({0, count, *(int(b) for b in breaks if 0 < b < count)})
+    return list(itertools.pairwise(edges))
 
 
 def _ground_speed(ground: np.ndarray, fps: float, smoothing: float) -> np.ndarray:
@@ -267,10 +288,11 @@ def detect_contacts(
     height_exit: float = 0.035,
     speed: float = 0.15,
     speed_exit: float = 0.3,
-    min_duration: float = 0.08,
-    max_gap: float = 0.05,
+    min_duration: float = MIN_DURATION,
+    max_gap: float = MAX_GAP,
     positions: np.ndarray | None = None,
     signals: FootSignals | None = None,
+    breaks: Sequence[int] = (),
 ) -> Contacts:
     """Detect the contacts of heels and toes (see the module docstring for the method).
 
@@ -284,22 +306,35 @@ def detect_contacts(
         min_duration: contacts shorter than this (seconds) are dropped.
         max_gap: gaps shorter than this (seconds) between two contacts of a point are closed.
         positions: world positions with End Sites ``(F, J + E, 3)``, if already computed.
-        signals: the :func:`foot_signals`, if already computed.
+        signals: the :func:`foot_signals`, if already computed (with the same ``breaks``).
+        breaks: frames that start a new piece of frames not consecutive in time with the one before (module
+            docstring).
     """
     if not (0 < height <= height_exit and 0 < speed <= speed_exit):
         raise ValueError("contact thresholds: need 0 < height <= height_exit and 0 < speed <= speed_exit")
     if signals is None:
-        signals = foot_signals(motion, body, scene, positions=positions, slow=speed)
+        signals = foot_signals(motion, body, scene, positions=positions, slow=speed, breaks=breaks)
     strict = (signals.clearance < height) & (signals.speed < speed) & signals.present
     loose = (signals.clearance < height_exit) & (signals.speed < speed_exit) & signals.present
     masks = np.empty_like(strict)
     gap = int(np.floor(max_gap * motion.fps + 1e-9))
     shortest = int(np.ceil(min_duration * motion.fps - 1e-9))
+    pieces = _pieces(breaks, len(strict))
     for k in range(len(CONTACT_POINTS)):
-        mask = hysteresis(strict[:, k], loose[:, k])
-        mask = close_gaps(mask, gap)
-        masks[:, k] = drop_short(mask, shortest)
+        for first, stop in pieces:
+            mask = hysteresis(strict[first:stop, k], loose[first:stop, k])
+            mask = close_gaps(mask, gap)
+            # A contact reaching a break goes on beyond its piece: kept however short.
+            edges = np.zeros(len(mask), dtype=bool)
+            edges[0] |= first > 0
+            edges[-1] |= stop < len(strict)
+            masks[first:stop, k] = drop_short(mask, shortest) | keep_touching(mask, edges)
     return Contacts.from_array(masks)
+
+
+def keep_touching(mask: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The runs of True of ``mask (F,)`` that hold a frame of ``edges (F,)``."""
+    return hysteresis(np.asarray(mask, dtype=bool) & edges, mask)
 
 
 def hysteresis(strict: np.ndarray, loose: np.ndarray) -> np.ndarray:

@@ -102,6 +102,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .bodymap import BodyMapError, find_body_map
+from .contacts import detect_contacts
 from .footskate import smootherstep
 from .kinematics import end_site_positions, forward_kinematics
 from .motion import Motion, resample
@@ -119,6 +120,7 @@ from .skeleton import Skeleton
 from .transition import (
     BLEND_TIME,
     SAME_RATE,
+    CarriedContacts,
     Facing,
     Momentum,
     _body_map,
@@ -128,6 +130,7 @@ from .transition import (
     check_gaps,
     fill_gap,
     find_facing,
+    foot_contacts,
     on_skeleton,
     yaw,
 )
@@ -261,6 +264,8 @@ class MotionLibrary:
         norms: squared norms of ``pose``, ``behind``, ``ahead`` and ``axes`` per frame ``(T, 4)``.
         ground: the root's ground position ``(T, 2)``; heading: its heading ``(T,)`` (radians, unwrapped).
         allowed: ``(T,)`` frames a segment may use.
+        feet: ``(T, 2)`` whether the left and the right foot is in contact (heel or toe), detected on each clip
+            (:func:`segue.contacts.detect_contacts`; never without a body map).
     """
 
     conventions: _Conventions
@@ -277,6 +282,7 @@ class MotionLibrary:
     ground: np.ndarray
     heading: np.ndarray
     allowed: np.ndarray
+    feet: np.ndarray
 
     @classmethod
     def build(
@@ -301,13 +307,19 @@ class MotionLibrary:
         scene = scene or infer_scene(first)
         facing = facing or find_facing(first, scene)
         conventions = _Conventions.of(skeleton, facing, scene, fps)
+        try:
+            body = find_body_map(skeleton)
+        except BodyMapError:
+            body = None
         names = tuple(names) if names is not None else tuple(c.source or f"clip {k}" for k, c in enumerate(clips))
-        parts = []
+        parts, feet = [], []
         for clip in clips:
             clip = on_skeleton(skeleton, clip)
             if abs(clip.fps - fps) > SAME_RATE * fps:
                 clip = resample(clip, fps)
             parts.append(cls._features(conventions, clip.rotations, clip.translations))
+            feet.append(np.zeros((clip.num_frames, 2), dtype=bool) if body is None
+                        else foot_contacts(detect_contacts(clip, body, scene)))
         bounds = np.concatenate(([0], np.cumsum([len(p[0]) for p in parts]))).astype(np.intp)
         joints = skeleton.num_joints
         width = 3 * len(conventions.points)
@@ -317,7 +329,7 @@ class MotionLibrary:
         norms = np.stack([np.sum(x**2, axis=-1) for x in joined[2:6]], axis=-1)
         origins = np.asarray(origins if origins is not None else np.zeros(len(parts)), dtype=np.intp)
         return cls(conventions, names, origins, bounds, *joined[:6], norms, *joined[6:],
-                   np.ones(bounds[-1], dtype=bool))
+                   np.ones(bounds[-1], dtype=bool), np.concatenate(feet) if feet else np.zeros((0, 2), dtype=bool))
 
     @staticmethod
     def _features(conventions: _Conventions, rotations: np.ndarray, translations: np.ndarray):
@@ -686,6 +698,9 @@ class GapFill:
         travel: the error of that segment's root travel (body heights, :class:`Match`), None likewise.
         segments: how many segments were blended (0 on a fallback).
         reason: one line saying what was chosen and why.
+        feet: ``(n + 2, 2)`` over the frames ``A..B``: the blended segments' foot contacts (left, right), each
+            segment's own (detected on its library clip) stretched as its frames are and weighed as they are
+            in the blend; None on a fallback.
     """
 
     gap: tuple[int, int]
@@ -696,6 +711,14 @@ class GapFill:
     travel: float | None
     segments: int
     reason: str
+    feet: np.ndarray | None = None
+
+    def carried(self) -> CarriedContacts | None:
+        """The segments' contacts as :class:`segue.transition.CarriedContacts` (all known); None on a
+        fallback."""
+        if self.feet is None:
+            return None
+        return CarriedContacts(self.feet.astype(float), np.zeros(self.feet.shape))
 
 
 @dataclass(eq=False)
@@ -821,13 +844,17 @@ class GapMatcher:
         rotations = np.where(np.sum(rotations * rotations[:1], axis=-1, keepdims=True) < 0, -rotations, rotations)
         rotations = quat_normalize(np.einsum("k,k...->...", weights, rotations))
         translations = np.einsum("k,k...->...", weights, np.concatenate([t for _, t in warped]))
+        stretched = np.arange(count + 2) / (count + 1)
+        feet = np.stack([library.feet[m.first + np.round(stretched * (m.length + 1)).astype(np.intp)]
+                         for library, matches in groups.values() for m in matches])
+        feet = np.einsum("k,kfs->fs", weights, feet.astype(float))
         match, library = best
         name, frame = library.where(match.first)
         others = f" blended with {len(found) - 1} more" if len(found) > 1 else ""
         reason = (f"gap {gap}: frames {frame}-{frame + match.length + 1} of {name} ({match.length} new frames "
                   f"stretched to {count}, {match.distance:.3f} body heights from the seams){others}")
         self.fills.append(GapFill(gap, "match", name, (frame, frame + match.length + 1), match.distance,
-                                  match.travel, len(found), reason))
+                                  match.travel, len(found), reason, feet))
         return rotations, translations
 
 

@@ -100,7 +100,7 @@ import numpy as np
 
 from .balance import BalanceReport, BalanceWarning, SupportPoint, balance_model, balance_window
 from .bodymap import BodyMap, BodyMapError, body_root, find_body_map
-from .contacts import Contacts, detect_contacts, intervals
+from .contacts import MAX_GAP, MIN_DURATION, Contacts, close_gaps, detect_contacts, drop_short, intervals, keep_touching
 from .footskate import BLEND_SECONDS, FEET, FootTargets, pin_targets, plant_feet, smootherstep
 from .kinematics import end_site_positions, forward_kinematics, world_positions
 from .metrics import CM_PER_BODY_HEIGHT
@@ -130,6 +130,14 @@ GLIDE_SPEED = 0.03
 #: a detected plant lets go of the foot where its pose lies farther from the hip than this share of the
 #: leg's length and than the unconstrained ankle: the foot steps rather than drag the body.
 PLANT_REACH = 0.99
+#: seconds a side's contact state at a seam goes on into a gap where the side has no frames of its own (beyond
+#: it the state is unknown and detection on the new frames stands in).
+SEAM_CONTACT_S = 0.25
+#: contact evidence (a blend weight, :class:`CarriedContacts`) at which a foot of the new frames is in contact.
+CONTACT_EVIDENCE = 0.5
+#: a plant reaching a seam is cut where the new frames' foot lies farther than this from its seam pose (body
+#: heights; 8.5 cm at 1.7 m): the sources put the foot elsewhere there, so it steps.
+PLANT_DRIFT = 0.05
 #: whether :func:`transition` balances its new frames unless told (``docs/evaluation.md``, section "Balance").
 DEFAULT_BALANCE = False
 #: seconds over which ``inertialize`` decays a seam's velocity offset (capped at the gap's duration).
@@ -640,16 +648,21 @@ def inbetween_result(
                               translations[max(first, start - SEAM_FRAMES + 1) : start + 1])
         after = _Side.after(rotations[end : min(last, end + SEAM_FRAMES - 1) + 1],
                             translations[end : min(last, end + SEAM_FRAMES - 1) + 1])
+        carried = None
         if matcher is not None:
             new_rot, new_trans = matcher.fill(before, after, end - start - 1, (start, end))
+            carried = matcher.fills[-1].carried()
         else:
             new_rot, new_trans = fill_gap(before, after, end - start - 1, motion.fps, method, momentum,
                                           blend_time=blend_time, halflife=halflife)
+        if support is None and body is not None and carried is None:
+            carried = _seam_contacts(motion.with_arrays(rotations, translations), first, start, end, last, body, scene)
         rotations[start + 1 : end] = new_rot
         translations[start + 1 : end] = new_trans
         if support is not False and body is not None and masks[index] != {}:
             filled, held[index] = hold_support(motion.with_arrays(rotations, translations), start, end,
-                                               masks[index], context=(first, last), body=body, scene=scene)
+                                               masks[index], context=(first, last), body=body, scene=scene,
+                                               carried=carried)
             rotations, translations = filled.rotations, filled.translations
     filled = motion.with_arrays(rotations, translations)
     contacts = None if body is None else support_contacts(filled, gaps, held, body, scene)
@@ -658,6 +671,16 @@ def inbetween_result(
         filled, reports = balance_gaps(filled, gaps, contacts, target=balance_target, support_points=support_points,
                                        body=body, scene=scene)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
+
+
+def _seam_contacts(motion: Motion, first: int, start: int, end: int, last: int, body: BodyMap,
+                   scene: Scene) -> CarriedContacts:
+    """The contacts of the known frames ``first..start`` and ``end..last`` around a gap (detected on those two
+    pieces only: nothing inside the gap is read) carried into the gap's frames ``start..end``
+    (:func:`carried_from_seams`)."""
+    frames = np.r_[first : start + 1, end : last + 1]
+    feet = foot_contacts(detect_contacts(motion[frames], body, scene, breaks=[start - first + 1]))
+    return carried_from_seams(feet[start - first], feet[start - first + 1], end - start - 1, motion.fps)
 
 
 def _gap_support(support, gaps: list[tuple[int, int]]) -> list[dict[str, np.ndarray] | None]:
@@ -975,11 +998,13 @@ def transition(
     after = _Side.after(rotations[seam : seam + SEAM_FRAMES], translations[seam : seam + SEAM_FRAMES])
     lead_out = (a.rotations[start + 1 : start + 1 + count], a.translations[start + 1 : start + 1 + count])
     lead_in = (rotations[max(0, seam - count) : seam], translations[max(0, seam - count) : seam])
+    carried = None
     if method == "match":
         from .matching import GapMatcher  # matching builds on this module
 
         matcher = GapMatcher.for_transition(a, b, library, blend_time=blend_time)
         new_rot, new_trans = matcher.fill(before, after, count, (start, start + count + 1))
+        carried = matcher.fills[-1].carried()
     else:
         new_rot, new_trans = fill_gap(before, after, count, a.fps, method, facing.momentum(skeleton),
                                       blend_time=blend_time, halflife=halflife, lead_out=lead_out, lead_in=lead_in)
@@ -991,14 +1016,21 @@ def transition(
     )
     end = start + count + 1
     held = None
+    body = _body_map(motion)
+    if support is None and body is not None and carried is None:
+        # The sources' own contacts, detected on each clip where its feet are real: a's after the cut and b's
+        # before its seam, carried through the blend.
+        feet_a = foot_contacts(detect_contacts(a, body, facing.scene))
+        feet_b = foot_contacts(detect_contacts(b, body, facing.scene))
+        carried = carried_from_seams(feet_a[start], feet_b[seam], count, a.fps, feet_a[start + 1 : start + 1 + count],
+                                     feet_b[max(0, seam - count) : seam])
     if support is not False:
         masks = None if support is None else _support_masks(
             support, 0, count + 1, f"the transition has frames 0 (the last of A) to {count + 1} (the first of B)")
         margin = round(a.fps)
         motion, held = hold_support(motion, start, end, masks, context=(max(0, start - margin),
                                                                       min(motion.num_frames - 1, end + margin)),
-                                    scene=facing.scene)
-    body = _body_map(motion)
+                                    body=body, scene=facing.scene, carried=carried)
     contacts = None if body is None else support_contacts(motion, [(start, end)], [held], body, facing.scene)
     report = None
     if balance:
@@ -1051,6 +1083,25 @@ def _support_masks(support, first: int, last: int, where: str) -> dict[str, np.n
     return masks
 
 
+def _split_drifting(mask: np.ndarray, drift: Sequence[np.ndarray], handover: int) -> np.ndarray:
+    """``mask (N,)`` with a plant reaching a seam cut where the foot of the new frames has drifted farther than
+    :data:`PLANT_DRIFT` from its seam pose (``drift``: the distances ``(N,)`` from the pose at the first and at
+    the last frame, body heights), ``handover`` frames cleared there: the part beyond becomes a plant of its own
+    (a step between them) rather than be dragged to the seam's pose."""
+    cut = mask.copy()
+    for first, stop in intervals(mask):
+        for touching, away, distance in ((first == 0, 1, drift[0]), (stop == len(mask), -1, drift[1])):
+            if not touching:
+                continue
+            frames = np.arange(first, stop)[::away]
+            beyond = frames[distance[frames] > PLANT_DRIFT]
+            if len(beyond):
+                edge = int(beyond[0])
+                lo, hi = (edge, edge + handover) if away > 0 else (edge - handover + 1, edge + 1)
+                cut[max(first, lo) : min(stop, hi)] = False
+    return cut
+
+
 def _split_at_middle(mask: np.ndarray, handover: int) -> np.ndarray:
     """``mask`` (True at both ends) with ``handover`` frames around its middle cleared, leaving both ends."""
     count = len(mask)
@@ -1076,6 +1127,7 @@ def hold_support(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     blend_frames: int | None = None,
+    carried: CarriedContacts | None = None,
 ) -> tuple[Motion, dict[str, np.ndarray] | None]:
     """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``.
 
@@ -1084,9 +1136,11 @@ def hold_support(
     None without a body map.
 
     ``support`` gives, per foot, boolean masks over frames ``start..end`` (``{"left": mask, ...}``, the
-    seams included); None detects them (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo,
-    hi)`` of ``motion`` (default: the gap and one second around it), which hold the new frames: the sources'
-    feet carried through the blend. Each interval of a mask pins the foot (ankle position and world
+    seams included); None takes them from ``carried``, the sources' contacts carried through the blend
+    (:class:`CarriedContacts`), the share the sources do not know detected
+    (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo, hi)`` of ``motion`` (default: the gap
+    and one second around it), which hold the new frames; without ``carried``, all of it is detected there.
+    Each interval of a mask pins the foot (ankle position and world
     orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
     source without a jump, else the median of its positions and the mean of its orientations over the
     interval (:func:`segue.footskate.pin_targets`).
@@ -1124,7 +1178,8 @@ def hold_support(
     else:
         lo, hi = context if context is not None else (max(0, start - int(motion.fps)),
                                                         min(motion.num_frames - 1, end + int(motion.fps)))
-        masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames)
+        carried = carried if carried is not None else CarriedContacts.nothing_known(count)
+        masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames, carried)
     glide = {}
     for foot, leg in zip(FEET, body.legs):
         if masks[foot].all():
@@ -1138,6 +1193,10 @@ def hold_support(
             if not given and room and apart * motion.fps / (count - 1) > GLIDE_SPEED:
                 masks[foot] = _split_at_middle(masks[foot], blend_frames)
             glide[foot] = not given and masks[foot].all()
+        if not given and not glide.get(foot):
+            drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
+                     for k in (0, count - 1)]
+            masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
     contacts = Contacts(masks["left"], masks["left"], masks["right"], masks["right"])
     targets = pin_targets(window, contacts, body, blend_frames)
     s = np.arange(count) / (count - 1)
@@ -1189,6 +1248,94 @@ def hold_support(
     rotations[start + 1 : end] = result.motion.rotations[1:-1]
     translations[start + 1 : end] = result.motion.translations[1:-1]
     return motion.with_arrays(rotations, translations), held
+
+
+@dataclass(frozen=True)
+class CarriedContacts:
+    """The sources' foot contacts carried into the frames ``A..B`` of a gap (seams included), per foot
+    (columns left, right).
+
+    Attributes:
+        known: ``(N, 2)`` the contact evidence the sources know: the sum over the sources of their blend weight
+            where the source's foot is in contact.
+        unknown: ``(N, 2)`` the summed weight of the sources that do not know the foot's state there (beyond
+            their frames and :data:`SEAM_CONTACT_S`): detection on the new frames stands in for them.
+
+    A foot is in contact where ``known + unknown · detected`` reaches :data:`CONTACT_EVIDENCE`; contacts
+    shorter than the minimum duration of :func:`segue.contacts.detect_contacts` are dropped and gaps shorter
+    than its longest gap closed, except runs reaching a seam (the source's contact goes on beyond it).
+    """
+
+    known: np.ndarray
+    unknown: np.ndarray
+
+    @classmethod
+    def nothing_known(cls, count: int) -> CarriedContacts:
+        """Nothing known over ``count`` frames: detection decides everywhere."""
+        return cls(np.zeros((count, 2)), np.ones((count, 2)))
+
+    @classmethod
+    def blend(cls, tracks: Sequence[np.ndarray], weights: Sequence[np.ndarray]) -> CarriedContacts:
+        """Contacts of source tracks ``(N, 2)`` (1 in contact, 0 not, NaN unknown) blended with ``weights``
+        ``(N,)`` or ``(N, 2)`` (summing to one per frame)."""
+        known = np.zeros(np.shape(tracks[0]))
+        unknown = np.zeros(np.shape(tracks[0]))
+        for track, weight in zip(tracks, weights):
+            weight = np.asarray(weight, dtype=float)
+            weight = weight[:, None] if weight.ndim == 1 else weight
+            missing = np.isnan(track)
+            known += np.where(missing, 0.0, weight * np.nan_to_num(track))
+            unknown += np.where(missing, weight, 0.0)
+        return cls(known, unknown)
+
+    def masks(self, detected: np.ndarray, fps: float) -> dict[str, np.ndarray]:
+        """Contact masks per foot ``(N,)`` given ``detected (N, 2)`` on the new frames (class docstring)."""
+        evidence = self.known + self.unknown * np.asarray(detected, dtype=float)
+        gap = int(np.floor(MAX_GAP * fps + 1e-9))
+        shortest = int(np.ceil(MIN_DURATION * fps - 1e-9))
+        seams = np.zeros(len(evidence), dtype=bool)
+        seams[[0, -1]] = True
+        result = {}
+        for side, foot in enumerate(FEET):
+            mask = close_gaps(evidence[:, side] >= CONTACT_EVIDENCE - 1e-9, gap)
+            result[foot] = drop_short(mask, shortest) | keep_touching(mask, seams)
+        return result
+
+
+def source_track(feet: np.ndarray, frames: np.ndarray, horizon: int) -> np.ndarray:
+    """A source's contacts ``(N, 2)`` at ``frames (N,)`` of it (``feet (F, 2)``, its left and right foot
+    contacts): real where the frame exists, the nearest end frame's state up to ``horizon`` frames beyond the
+    source's ends (the contact or swing the source is in goes on a little), NaN (unknown) farther."""
+    feet = np.asarray(feet, dtype=float)
+    inside = np.clip(frames, 0, len(feet) - 1)
+    values = feet[inside]
+    values[np.abs(frames - inside) > horizon] = np.nan
+    return values
+
+
+def foot_contacts(contacts: Contacts) -> np.ndarray:
+    """``(F, 2)`` whether the left and the right foot (heel or toe) is in contact."""
+    return np.stack((contacts.left, contacts.right), axis=1)
+
+
+def carried_from_seams(at_a: np.ndarray, at_b: np.ndarray, count: int, fps: float,
+                       lead_out: np.ndarray | None = None, lead_in: np.ndarray | None = None) -> CarriedContacts:
+    """The contacts of the two sides of a gap of ``count`` new frames carried through the blend
+    ``w = smootherstep(s)`` (as ``crossfade`` weighs its tracks) into the frames ``A..B``.
+
+    ``at_a (2,)``: whether the left and right foot are in contact at seam ``A`` (detected on the source's
+    known frames) and ``lead_out (k, 2)`` the same on the source's own frames after it, where it has them (a
+    transition's clip ``A`` after its cut); ``at_b`` at seam ``B`` and ``lead_in`` on the source's frames just
+    before ``B`` (in time order). Beyond those, each side's seam state goes on for :data:`SEAM_CONTACT_S`, then is
+    unknown."""
+    horizon = round(SEAM_CONTACT_S * fps)
+    k = np.arange(count + 2)
+    out = np.concatenate((np.reshape(at_a, (1, 2)), np.zeros((0, 2)) if lead_out is None else lead_out))
+    into = np.concatenate((np.zeros((0, 2)) if lead_in is None else lead_in, np.reshape(at_b, (1, 2))))
+    track_a = source_track(out, k, horizon)
+    track_b = source_track(into, k - (count + 2 - len(into)), horizon)
+    w = smootherstep(k / (count + 1))
+    return CarriedContacts.blend([track_a, track_b], [1.0 - w, w])
 
 
 def check_balance_target(target: str) -> str:
@@ -1254,11 +1401,15 @@ def balance_gaps(
 
 
 def _detected_support(motion: Motion, start: int, end: int, lo: int, hi: int, body: BodyMap, scene: Scene,
-                      blend_frames: int) -> dict[str, np.ndarray]:
-    """Foot contact masks over frames ``start..end``, detected on frames ``lo..hi``; a plant reaching a seam
-    where the source's foot moves ends ``blend_frames`` before it (see :func:`plant_support`)."""
-    found = detect_contacts(motion[lo : hi + 1], body, scene)
-    masks = {foot: getattr(found, foot)[start - lo : end - lo + 1].copy() for foot in FEET}
+                      blend_frames: int, carried: CarriedContacts) -> dict[str, np.ndarray]:
+    """Foot contact masks over frames ``start..end`` from the ``carried`` contacts, the share they leave
+    unknown detected on frames ``lo..hi``; a plant reaching a seam where the source's foot moves ends
+    ``blend_frames`` before it (see :func:`plant_support`)."""
+    detected = np.zeros(carried.known.shape, dtype=bool)
+    if carried.unknown.any():
+        found = detect_contacts(motion[lo : hi + 1], body, scene)
+        detected = np.stack([getattr(found, foot)[start - lo : end - lo + 1] for foot in FEET], axis=1)
+    masks = carried.masks(detected, motion.fps)
     outside = motion[[max(lo, start - 1), start, end, min(hi, end + 1)]]
     for foot, speeds in _seam_foot_speeds(outside, body, scene).items():
         if masks[foot][0] and speeds[0] > SEAM_REST_SPEED:
