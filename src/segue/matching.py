@@ -89,8 +89,9 @@ hemisphere and normalised): each meets both seams with their velocities, so the 
 uncertainty a single plausible segment scores about √2 times worse than the conditional mean on L2 metrics;
 the blend of near neighbours, which agree on the phase of their steps, approaches it and keeps the steps
 (``docs/evaluation.md`` shows one segment, the nearest segment unwarped, and the blend). The support feet are
-then held by :func:`segue.transition.plant_support` as for every method: the contacts detected on the new
-frames are the segments' steps carried through the warp.
+then held by :func:`segue.transition.plant_support` as for every method, with the segments' own contacts
+(detected on their library clips, stretched as their frames are and weighed as in the blend:
+:attr:`GapFill.feet`).
 """
 
 from __future__ import annotations

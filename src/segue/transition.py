@@ -57,9 +57,14 @@ After the method, :func:`plant_support` holds the support feet still: on the new
 interval pins the foot's ankle at one world position and orientation and the leg is solved by the analytic
 limb IK (:func:`segue.footskate.plant_feet` over :mod:`segue.ik`: swivel continuity, corrections fading in
 and out, the body moved only where a goal is out of reach). Intervals come from the user (``support=``,
-frames of the transition or of the clip) or are detected on the blended frames
-(:func:`segue.contacts.detect_contacts`: the sources' feet carried through the blend), then adjusted so that
-a plant never fights the sources (see :func:`plant_support`). The seams are held at their own poses, so the
+frames of the transition or of the clip) or from the sources, through the blend (:class:`CarriedContacts`):
+each source's contacts are detected on the source itself, where its feet are real — clip ``A`` after the cut
+and ``B`` before its seam in a transition, the known frames ``<= A`` and ``>= B`` in in-betweening (nothing
+inside a gap is read; a seam's state goes on for :data:`SEAM_CONTACT_S` where the side has no frames of its
+own), the blended segments' own for ``match`` — and weighed as the blend weighs the sources; detection on the
+new frames stands in where no source knows. They are then adjusted so that a plant never fights the sources
+(see :func:`plant_support`; a plant reaching a seam is cut where the foot drifts farther than
+:data:`PLANT_DRIFT` from its seam pose). The seams are held at their own poses, so the
 seams stay continuous and only the new frames change.
 
 Transitions

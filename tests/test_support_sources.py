@@ -1,0 +1,100 @@
+"""Support feet of new frames carried from the sources' own contacts, and the knee at a seam."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from segue import read_bvh, transition
+from segue.bodymap import find_body_map
+from segue.contacts import detect_contacts, intervals
+from segue.data import bundled_path
+from segue.matching import GapMatcher, MatchFallback
+from segue.rotation import quat_angle
+from segue.scene import infer_scene
+from segue.transition import CarriedContacts, carried_from_seams, inbetween_result
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return read_bvh(bundled_path("games105__walk60.bvh"))
+
+
+@pytest.fixture(scope="module")
+def idle():
+    return read_bvh(bundled_path("games105__idle.bvh"))
+
+
+def test_transition_into_idle_has_support_feet_from_the_sources(walk, idle):
+    result = transition(walk, idle, length=60)
+    new = result.generated
+    supported = (result.contacts.left | result.contacts.right)[new.start : new.stop]
+    # Detection on the blended frames alone found a support foot on 5 of the 60 (the feet slide in the blend).
+    assert supported.mean() > 0.5
+
+
+def test_carried_contacts_follow_the_blend():
+    count = 20
+    carried = carried_from_seams(np.array([True, False]), np.array([False, True]), count, 30.0,
+                                 lead_out=np.tile([True, False], (count, 1)),
+                                 lead_in=np.tile([False, True], (count, 1)))
+    masks = carried.masks(np.zeros((count + 2, 2), dtype=bool), 30.0)
+    s = np.arange(count + 2) / (count + 1)
+    assert np.array_equal(masks["left"], s <= 0.5) and np.array_equal(masks["right"], s >= 0.5)
+    assert not carried.unknown.any()
+    # Without frames of their own the seams' states last SEAM_CONTACT_S; beyond, detection decides.
+    alone = carried_from_seams(np.array([True, True]), np.array([True, True]), 60, 30.0)
+    assert alone.unknown[30].all() and not alone.unknown[[0, -1]].any()
+    detected = np.zeros((62, 2), dtype=bool)
+    assert not alone.masks(detected, 30.0)["left"][25:37].any()
+    assert alone.masks(np.ones((62, 2), dtype=bool), 30.0)["left"].all()
+
+
+def test_unknown_everywhere_is_detection():
+    detected = np.zeros((30, 2), dtype=bool)
+    detected[5:20, 0] = True
+    masks = CarriedContacts.nothing_known(30).masks(detected, 30.0)
+    assert np.array_equal(masks["left"], detected[:, 0]) and not masks["right"].any()
+
+
+def test_contacts_on_pieces_keep_short_runs_at_a_break(walk):
+    body = find_body_map(walk.skeleton)
+    scene = infer_scene(walk, body)
+    whole = detect_contacts(walk, body, scene)
+    left = whole.left
+    # A frame where the left foot rests, then a lone frame of a later piece where it rests too.
+    runs = [(a, b) for a, b in intervals(left) if b - a >= 20 and a >= 10]
+    middle = (runs[0][0] + runs[0][1]) // 2
+    # The first piece ends in the middle of a contact; the lone frame of the second rests too.
+    frames = np.r_[0 : middle + 1, runs[-1][0] + 5]
+    pieces = detect_contacts(walk[frames], body, scene, breaks=[middle + 1])
+    assert pieces.left[-1] and pieces.left[-5:-1].all()
+    # Without the break the jump between the pieces is a fast foot.
+    joined = detect_contacts(walk[frames], body, scene)
+    assert not joined.left[-1]
+
+
+def test_match_fills_carry_the_segments_contacts(walk):
+    gap = (60, 90)
+    matcher = GapMatcher.for_inbetween(walk, [gap])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MatchFallback)
+        inbetween_result(walk, [gap], "match", library=matcher)
+    feet = matcher.fills[0].feet
+    assert feet.shape == (gap[1] - gap[0] + 1, 2)
+    assert feet.min() >= 0.0 and feet.max() <= 1.0 and feet.any()
+
+
+def test_knee_does_not_pop_at_the_seam(walk, idle):
+    result = transition(idle, walk, 165, 79, 60, method="inertialize")
+    body = find_body_map(idle.skeleton)
+    seam = result.seams[0]
+    for leg in body.legs:
+        knee = result.motion.rotations[:, leg.middle]
+        speed = quat_angle(knee[:-1], knee[1:]) * result.motion.fps  # speed[k]: frame k to k + 1
+        typical = speed[seam + 1 : seam + 11].max()
+        # The source knee bends backwards by 0.85° at the seam: it used to flip side on the first solved frame
+        # (3.3 rad/s, at most 1.7 over the next ten frames).
+        assert speed[seam] <= 1.5 * max(typical, 0.1)
