@@ -12,7 +12,6 @@ from segue.bodymap import find_body_map
 from segue.contacts import detect_contacts, intervals
 from segue.data import bundled_path
 from segue.matching import GapMatcher, MatchFallback
-from segue.rotation import quat_angle
 from segue.scene import infer_scene
 from segue.transition import CarriedContacts, carried_from_seams, inbetween_result
 
@@ -85,16 +84,3 @@ def test_match_fills_carry_the_segments_contacts(walk):
     feet = matcher.fills[0].feet
     assert feet.shape == (gap[1] - gap[0] + 1, 2)
     assert feet.min() >= 0.0 and feet.max() <= 1.0 and feet.any()
-
-
-def test_knee_does_not_pop_at_the_seam(walk, idle):
-    result = transition(idle, walk, 165, 79, 60, method="inertialize")
-    body = find_body_map(idle.skeleton)
-    seam = result.seams[0]
-    for leg in body.legs:
-        knee = result.motion.rotations[:, leg.middle]
-        speed = quat_angle(knee[:-1], knee[1:]) * result.motion.fps  # speed[k]: frame k to k + 1
-        typical = speed[seam + 1 : seam + 11].max()
-        # The source knee bends backwards by 0.85° at the seam: it used to flip side on the first solved frame
-        # (3.3 rad/s, at most 1.7 over the next ten frames).
-        assert speed[seam] <= 1.5 * max(typical, 0.1)

@@ -383,7 +383,6 @@ def plant_feet(
     weights = np.zeros((count, 2))
     plant_moves = np.zeros((count, 2))  # per frame, the largest foot move of its plant, spread over the blends
     orientations: list[np.ndarray | None] = []
-    idle = np.zeros((count, 2), dtype=bool)  # frames whose goal is the source's own pose
     for k, (foot, leg) in enumerate(zip(FEET, legs)):
         goal = targets[foot]
         planted = goal.planted
@@ -401,7 +400,6 @@ def plant_feet(
         plant_moves[:, k] = spread_corrections(_plant_peaks(corrections[:, :3], planted), planted, blend_frames)[0][:, 0]
         goals[:, k] = ankles[:, k] + spread[:, :3]
         orientations.append(quat_mul(quat_from_rotvec(spread[:, 3:]), source) if oriented else None)
-        idle[:, k] = np.abs(spread).max(axis=1) <= 1e-12 * max(1.0, float(np.abs(ankles).max()))
     solved = weights > 0
 
     chains = [limb_chain(motion.skeleton, leg, motion) for leg in legs]
@@ -424,9 +422,6 @@ def plant_feet(
         blending = solved & (weights < 1.0)
         scale = np.where(blending, eased / np.maximum(distance, 1e-300), 1.0)
         goals = hips + offset[:, None] + vectors * scale[..., None]
-    # A frame held at its own pose with the body unmoved (a seam) keeps the source's leg exactly: left
-    # unsolved, it is a source frame the solved ones join (which side the knee bends, segue.ik).
-    solved &= ~(idle & (np.abs(offset).max(axis=1) == 0.0)[:, None])
     moved, unreachable = _solve_legs(motion, chains, goals, orientations, solved, offset, mover, world_rot, limits)
     return PlantResult(moved, solved, offset, unreachable)
 

@@ -21,10 +21,7 @@ Goswami, Badler 2000), vectorised over frames:
    bend, and if that joins the frames around the span (the source's, or solved ones on the anatomical side)
    with no larger jump than turning the span to the anatomical side would: the sum over the frame steps
    touching the span of ``|Δθ − Δθ_s|``, the step's departure from the source's. Otherwise they bend
-   forwards by ``|θ|`` (the anatomical root) — except next to frames of the span left as the source (a seam
-   beside the solved frames): there the solved frames go evenly from the source's bend to the anatomical
-   ``+|θ|`` over ``SIDE_RAMP_FRAMES`` (through straight, where a small change of θ barely moves the end: under
-   a millimetre for a few degrees), so the knee does not flip between two frames.
+   forwards by ``|θ|`` (the anatomical root).
 2. **Swivel.** The limb axis is ``n = t / |t|`` (``t`` the target relative to the hip, in the frame of the hip's
    parent). The knee circle (eq. 5–7) is parameterised by the swivel angle ``φ`` of the limb's *bend direction*
    ``n × h`` about ``n``, measured from a reference ``u ⟂ n`` (``φ = 0``) towards ``v = n × u``. For a true hinge
@@ -122,10 +119,6 @@ TWO_PI = 2.0 * np.pi
 #: how much farther than the source a knee that bends backwards there may bend backwards (radians, 5°); a
 #: target that asks for more turns the knee's span to the anatomical side (module docstring, *which side*).
 BACKWARD_SLACK = np.radians(5.0)
-#: frames over which the knee of a backward span turned to the anatomical side passes through straight next to
-#: frames left as the source (``-|θ|`` to ``+|θ|``; near straight the end moves by ``L (1 - cos θ)``, under a
-#: millimetre at 3°), instead of flipping side between two frames.
-SIDE_RAMP_FRAMES = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -978,27 +971,7 @@ def _flexion_sides(source: np.ndarray, index: np.ndarray, flex: np.ndarray) -> n
     too_far = np.bincount(label[index], flex > -source[index] + BACKWARD_SLACK, minlength=spans) > 0
     keep = (cost_kept <= cost_forward) & ~too_far
     keep[0] = False
-    signed = np.where(keep[label[index]], -flex, flex)
-    # A span turned to the anatomical side next to frames left as the source (a seam): its solved frames
-    # there pass through straight over SIDE_RAMP_FRAMES instead of flipping on the first one.
-    position = np.full(len(source), -1)
-    position[index] = np.arange(len(index))
-    for span in np.flatnonzero(~keep[1:]) + 1:
-        frames = np.flatnonzero(label == span)
-        unsolved = frames[position[frames] < 0]
-        solved = frames[position[frames] >= 0]
-        if not len(unsolved) or not len(solved):
-            continue
-        nearest = unsolved[np.abs(solved[:, None] - unsolved[None]).argmin(axis=1)]
-        distance = np.abs(solved - nearest)
-        steps = min(SIDE_RAMP_FRAMES, int(distance.max()))  # on the anatomical side by the span's end
-        arrival = position[np.clip(nearest + steps * np.sign(solved - nearest), frames[0], frames[-1])]
-        goal = np.where(arrival >= 0, flex[np.maximum(arrival, 0)], flex[position[solved]])
-        ramp = np.minimum(distance, steps) / steps
-        # Evenly from the source's bend to the anatomical one: the knee's speed stays that of the move.
-        signed[position[solved]] = np.where(ramp < 1.0, (1.0 - ramp) * source[nearest] + ramp * goal,
-                                            flex[position[solved]])
-    return signed
+    return np.where(keep[label[index]], -flex, flex)
 
 
 def _same_sign(q: np.ndarray, like: np.ndarray) -> np.ndarray:
