@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 
 import numpy as np
@@ -12,6 +13,7 @@ from segue import Motion, fk, inbetween, read_bvh, transition, world_positions
 from segue.bodymap import find_body_map
 from segue.cli import app
 from segue.data import bundled_path
+from segue.matching import MatchFallback
 from segue.metrics import prepare, skate_steps
 from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
 from segue.scene import infer_scene
@@ -42,6 +44,12 @@ def max_step_angle(rotations: np.ndarray) -> np.ndarray:
     return quat_angle(rotations[1:], rotations[:-1]).max(axis=0)
 
 
+def falling_back(method: str):
+    """Method ``match`` on these gaps (synthetic motion, or gaps the rest of a short clip cannot fill) falls
+    back to inertialize and says so; the other methods warn nothing."""
+    return pytest.warns(MatchFallback) if method == "match" else contextlib.nullcontext()
+
+
 # ----------------------------------------------------------------------------------------- in-betweening
 
 
@@ -49,8 +57,10 @@ def max_step_angle(rotations: np.ndarray) -> np.ndarray:
 def test_inbetween_keeps_frames_outside_gaps_and_reads_nothing_inside(walk, method):
     gaps = [(10, 40), (40, 55), (100, 150)]
     rng = np.random.default_rng(0)
-    nan = inbetween(with_garbage(walk, gaps, lambda shape: np.full(shape, np.nan)), gaps, method)
-    noise = inbetween(with_garbage(walk, gaps, lambda shape: rng.normal(size=shape) * 1e3), gaps, method)
+    with falling_back(method):
+        nan = inbetween(with_garbage(walk, gaps, lambda shape: np.full(shape, np.nan)), gaps, method)
+    with falling_back(method):
+        noise = inbetween(with_garbage(walk, gaps, lambda shape: rng.normal(size=shape) * 1e3), gaps, method)
     assert np.isfinite(nan.rotations).all() and np.isfinite(nan.translations).all()
     assert np.array_equal(nan.rotations, noise.rotations)
     assert np.array_equal(nan.translations, noise.translations)
@@ -110,7 +120,8 @@ def test_c1_methods_match_seam_velocities(method):
     # dt^2 x'(3) / 3, and inertialize's quintic has a large third derivative near the seam).
     gap = (120, 360)
     motion, velocity, omega = two_motions(240.0, 480, gap)
-    out = inbetween(motion, [gap], method)
+    with falling_back(method):
+        out = inbetween(motion, [gap], method)
     for seam, inward in ((gap[0], 1), (gap[1], -1)):
         linear, angular = seam_velocities(out, seam, inward)
         linear_error = np.linalg.norm(linear - velocity[seam]) / np.linalg.norm(velocity[seam])
@@ -126,7 +137,8 @@ def test_c1_methods_match_seam_velocities(method):
 def test_seam_accelerations_stay_like_the_sources(walk, method):
     """A velocity jump at a seam shows as a large second difference of world positions there."""
     start, end = 40, 80
-    out = inbetween(walk, [(start, end)], method)
+    with falling_back(method):
+        out = inbetween(walk, [(start, end)], method)
     height = infer_scene(walk).height
     positions = world_positions(out, end_sites=True)
     second = np.linalg.norm(np.diff(positions, 2, axis=0), axis=-1).max(axis=1) / height  # at frames 1..F-2
@@ -164,7 +176,8 @@ def test_touching_gaps_and_errors(walk):
 def test_transition_of_a_clip_into_itself_reproduces_it(walk, method):
     """B = A cut where it would have been anyway: B must land exactly on A's own later frames (alignment),
     and crossfade of the real tracks reproduces the skipped frames too."""
-    result = transition(walk, walk, 50, 61, 10, method, support=False)
+    with falling_back(method):
+        result = transition(walk, walk, 50, 61, 10, method, support=False)
     assert result.seams == (50, 61) and result.generated == range(51, 61)
     assert abs(result.turn) < 1e-9 and np.abs(result.shift).max() < 1e-9
     assert np.allclose(result.motion.rotations[61:], walk.rotations[61:], atol=1e-12)
