@@ -84,9 +84,10 @@ SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
 #: rows of the matching method: options of :class:`segue.matching.GapMatcher` (the feet as it makes them).
 MATCH_ROWS = {"nearest segment": {"neighbours": 1, "displace": False}, "one segment": {"neighbours": 1},
               "match": {}}
-MATCH_DEFAULT_ROW = "match + support"
-#: the default: the default method with its support feet held (segue's default behaviour).
-DEFAULT_ROW = f"{engine.DEFAULT_METHOD} + support"
+#: the default of in-betweening: its default method with the support feet held (segue's default behaviour).
+DEFAULT_ROW = f"{engine.DEFAULT_INBETWEEN_METHOD} + support"
+#: the default of transitions, with the support feet held: the method that needs no library.
+TRANSITION_ROW = f"{engine.DEFAULT_METHOD} + support"
 FUTURE = 10
 #: a section another module writes into the document: kept when this module rewrites the rest.
 KEPT_SECTION = re.compile(r"<!-- (\w+) -->\n.*?<!-- end \1 -->\n", re.DOTALL)
@@ -115,7 +116,7 @@ def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
 def predict(windows, scene, length: int, method: str, future: int = 0, **options):
     """Predicted windows ``(W, context + length + 1, J, ·)`` of one row (``future`` frames after the target
     are visible to it, then dropped). Rows are a method with its feet as it makes them (``support=False``),
-    or :data:`DEFAULT_ROW`, segue's default with the support feet held."""
+    or :data:`TRANSITION_ROW`, the transitions' default with the support feet held."""
     context = lafan.CONTEXT
     visible = context + length + 1 + future
     rotations, translations = [], []
@@ -126,7 +127,7 @@ def predict(windows, scene, length: int, method: str, future: int = 0, **options
             rot[context : context + length] = rot[context - 1]
             trans[context : context + length] = trans[context - 1]
         else:
-            support = None if method == DEFAULT_ROW else False
+            support = None if method == TRANSITION_ROW else False
             filled = engine.inbetween(motion, [(context - 1, context + length)], method.split(" ")[0], support,
                                       scene=scene, **options)
             rot, trans = filled.rotations, filled.translations
@@ -212,7 +213,7 @@ def evaluate(windows, scene, library) -> dict:
     body = find_body_map(windows.skeleton)
     truth = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)
     stats = lafan.position_stats(truth[1])
-    rows = ("zero-velocity", "interp") + SEGUE_METHODS + (DEFAULT_ROW,)
+    rows = ("zero-velocity", "interp") + SEGUE_METHODS + (TRANSITION_ROW,)
     results: dict = {}
     for length in lafan.LENGTHS:
         shown = slice(0, lafan.CONTEXT + length + 1)
@@ -221,7 +222,7 @@ def evaluate(windows, scene, library) -> dict:
                            scene)
         results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own,
                                                               "steps": steps}
-        future_rows = ("interp", *SEGUE_METHODS, DEFAULT_ROW)
+        future_rows = ("interp", *SEGUE_METHODS, TRANSITION_ROW)
         for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
                 predicted = predict(windows, scene, length, method, future=future)
@@ -231,7 +232,7 @@ def evaluate(windows, scene, library) -> dict:
             for table, future in (("task", 0), ("future", FUTURE)) if row == "match" else (("task", 0),):
                 free, held, share, ms = predict_match(windows, scene, library, length, future,
                                                       support=row == "match", **options)
-                for name, predicted in ((row, free), (MATCH_DEFAULT_ROW, held)):
+                for name, predicted in ((row, free), (DEFAULT_ROW, held)):
                     if predicted is not None:
                         results.setdefault((table, name), {})[length] = {
                             **scores(windows, truth, stats, predicted, length, body, scene, contacts),
@@ -250,7 +251,8 @@ def metric_table(results: dict, table: str, rows) -> list[str]:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         values = results[(table, row)]
-        cells = [f"**{row}** (default)" if row == DEFAULT_ROW else row]
+        cells = [f"**{row}** (default)" if row == DEFAULT_ROW else f"**{row}** (transitions' default)"
+                 if row == TRANSITION_ROW else row]
         for metric in metrics:
             for n in lengths:
                 value = values[n].get(metric)
@@ -284,8 +286,8 @@ def row_table(all_results: dict, rows, metric: str, lengths, form: str) -> list[
 
 
 def document(all_results: dict, counts: dict, seconds: float) -> str:
-    rows = ("truth", "zero-velocity", "interp", *SEGUE_METHODS, DEFAULT_ROW, *MATCH_ROWS, MATCH_DEFAULT_ROW)
-    future_rows = ("interp",) + SEGUE_METHODS + (DEFAULT_ROW, "match", MATCH_DEFAULT_ROW)
+    rows = ("truth", "zero-velocity", "interp", *SEGUE_METHODS, TRANSITION_ROW, *MATCH_ROWS, DEFAULT_ROW)
+    future_rows = ("interp",) + SEGUE_METHODS + (TRANSITION_ROW, "match", DEFAULT_ROW)
     lines = [
         "# Evaluation: LaFAN1's transition benchmark on the shared clips",
         "",
@@ -304,9 +306,9 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "Rows: **truth** is the ground truth (its own foot skate); **zero-velocity** holds the last context "
         "frame; **interp** is LaFAN1's baseline (root lerp, local slerp); **hermite**, **crossfade** and "
         "**inertialize** are segue's methods with the feet as they make them; "
-        f"**{DEFAULT_ROW}** is segue's default: the default method with its support feet held still by the "
-        "limb IK (`segue.transition.plant_support`, contacts detected on the new frames). No training, no "
-        "data beyond the window.",
+        f"**{TRANSITION_ROW}** is segue's default for transitions: `{engine.DEFAULT_METHOD}` with its support "
+        "feet held still by the limb IK (`segue.transition.plant_support`; the new frames' contacts carried "
+        "from the context's and the target's own through the blend). No training, no data beyond the window.",
         "",
         "**match** (`segue.matching`) fills the gap with real motion: the 8 segments of a motion library that "
         "best match the context and the target (poses, orientations, velocities, root trajectory), each "
@@ -314,7 +316,8 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "blended; where the best segment lies farther than "
         f"{matching.MATCH_LIMIT:g} body heights from the seams, or the gap is shorter than "
         f"{matching.SHORTEST_S:g} s, it falls back to `{matching.FALLBACK}` (the share of windows matched is "
-        f"tabled below). **{MATCH_DEFAULT_ROW}** holds its support feet as the default does. **It reads more "
+        f"tabled below). **{DEFAULT_ROW}**, segue's default for in-betweening, holds its support feet the same "
+        "way, with the contacts of the matched segments. **It reads more "
         "data than the other rows**: the library of a window is the other clips of its data set and its own "
         f"clip except the window and {GUARD} frames (1 s) on either side of it — the LaFAN1-format take is one "
         "long clip (so its windows match other parts of the same take, same actor and session), Bandai's "
@@ -333,10 +336,10 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
     ]
     lines += [goal_line(name, results, "task") for name, results in all_results.items()]
-    lines += [goal_line(name, results, "task", MATCH_DEFAULT_ROW) for name, results in all_results.items()]
+    lines += [goal_line(name, results, "task", TRANSITION_ROW) for name, results in all_results.items()]
     lines += ["", "With the 10 frames after the target visible (second part below):", ""]
     lines += [goal_line(name, results, "future") for name, results in all_results.items()]
-    lines += [goal_line(name, results, "future", MATCH_DEFAULT_ROW) for name, results in all_results.items()]
+    lines += [goal_line(name, results, "future", TRANSITION_ROW) for name, results in all_results.items()]
     for name, results in all_results.items():
         lines += ["", f"## {name} ({counts[name][0]} clips, {counts[name][1]} windows)", ""]
         lines += metric_table(results, "task", rows)
@@ -370,7 +373,7 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
     ]
     lines += row_table(all_results, rows, "skate where the truth rests", lafan.LENGTHS, "{:.1f}")
-    stepping = ("truth", "interp", DEFAULT_ROW, "one segment", "match", MATCH_DEFAULT_ROW)
+    stepping = ("truth", "interp", TRANSITION_ROW, "one segment", "match", DEFAULT_ROW)
     lines += [
         "",
         "## Steps in the gap",

@@ -30,22 +30,24 @@ EVALUATION = REPO / "docs" / "evaluation.md"
 BENCHMARKS = REPO / "docs" / "benchmarks.md"
 FOLDER = REPO / "docs" / "images" / "plots"
 LENGTHS = (5, 15, 30, 45)
-DEFAULT_ROW = "inertialize + support"
+#: the in-betweening default and the transitions' default (with their support feet), as the evaluation names them.
+DEFAULT_ROW = "match + support"
+TRANSITION_ROW = "inertialize + support"
 #: rows drawn, with their style: the baseline and the default stand out, the other methods stay light.
 STYLES = {
     "interp": {"color": "#d62728", "linewidth": 2.0, "marker": "o"},
     "hermite": {"color": "#9e9e9e", "linewidth": 1.0, "linestyle": "--"},
     "crossfade": {"color": "#bdbdbd", "linewidth": 1.0, "linestyle": ":"},
     "inertialize": {"color": "#6baed6", "linewidth": 1.2},
-    DEFAULT_ROW: {"color": "#08519c", "linewidth": 2.4, "marker": "o"},
-    "match + support": {"color": "#756bb1", "linewidth": 1.8, "marker": "s"},
+    TRANSITION_ROW: {"color": "#08519c", "linewidth": 1.8, "marker": "s"},
+    DEFAULT_ROW: {"color": "#756bb1", "linewidth": 2.4, "marker": "o"},
     "truth": {"color": "#2ca02c", "linewidth": 1.5, "linestyle": "-."},
 }
 MARKER = "plots"
 
 
 def table_rows(text: str) -> dict[str, list[str]]:
-    """``{row name: cells}`` of the Markdown table that starts ``text`` (bold and "(default)" removed)."""
+    """``{row name: cells}`` of the Markdown table that starts ``text`` (bold and "(default)" / "(transitions' default)" removed)."""
     rows = {}
     for line in text.splitlines():
         if not line.startswith("| ") or line.startswith("|---") or line.startswith("| row") or line.startswith("| :"):
@@ -53,7 +55,7 @@ def table_rows(text: str) -> dict[str, list[str]]:
                 break
             continue
         cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
-        name = re.sub(r"\*\*|\s*\(default\)", "", cells[0]).strip()
+        name = re.sub(r"\*\*|\s*\((transitions' )?default\)", "", cells[0]).strip()
         rows[name] = cells[1:]
     return rows
 
@@ -120,7 +122,8 @@ def lafan_figure(tables: dict) -> np.ndarray:
         axes[0, 0].set_ylabel("L2P (lower is better)")
         axes[1, 0].set_ylabel("foot skate of the new frames, cm/s")
     handles, labels = axes[1, 0].get_legend_handles_labels()
-    labels = [f"{label} (default)" if label == DEFAULT_ROW else label for label in labels]
+    labels = [f"{label} (default)" if label == DEFAULT_ROW else f"{label} (transitions' default)"
+              if label == TRANSITION_ROW else label for label in labels]
     figure.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False, fontsize=9)
     figure.tight_layout(rect=(0, 0.06, 1, 1))
     return _image(figure)

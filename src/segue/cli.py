@@ -29,7 +29,7 @@ from .footskate import BLEND_SECONDS
 from .matching import GapMatcher, MatchFallback
 from .motion import resample
 from .scene import infer_scene
-from .transition import DEFAULT_BALANCE, DEFAULT_METHOD, METHODS
+from .transition import DEFAULT_BALANCE, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD, METHODS
 from .transition import transition as make_transition
 
 app = typer.Typer(
@@ -579,8 +579,8 @@ def transition(
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
     support: Optional[str] = typer.Option(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
-        "(first of B), inclusive: left:0-12,right:8-30. Default: detected on the new frames; 'none' to leave "
-        "the feet as the method makes them."),
+        "(first of B), inclusive: left:0-12,right:8-30. Default: the sources' contacts carried through the "
+        "blend; 'none' to leave the feet as the method makes them."),
     balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
                                  help="Balance the new frames (key frames, balance poses, displacement maps)."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
@@ -620,7 +620,7 @@ def transition(
             plain = make_transition(a, b, cut.from_frame, cut.to_frame, cut.length, method, False, balance=False)
             motions = {"blend": plain.motion, "result": result.motion}
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
-                    "length": cut.length, "cut": cut.reason, "method": method, "support": support or "detected",
+                    "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
                     "balance": balance, "balance target": balance_target,
                     "support points": str(support_points) if support_points else "none"}
         with progress_bar(f"writing {report}", quiet) as progress:
@@ -639,10 +639,11 @@ def inbetween(
     output: Path = typer.Option(..., "-o", "--output", help="Output BVH file (never the input)."),
     gap: list[int] = typer.Option(..., "--gap", metavar="A B",
                                   help="Regenerate the frames strictly between frames A and B (repeatable)."),
-    method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+    method: str = typer.Option(DEFAULT_INBETWEEN_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
     support: Optional[str] = typer.Option(
         None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
-        "right:60-70. Default: detected on the new frames; 'none' to leave the feet as the method makes them."),
+        "right:60-70. Default: the sources' contacts carried through the blend; 'none' to leave the feet as "
+        "the method makes them."),
     balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
@@ -680,7 +681,7 @@ def inbetween(
         from .reports import write_edit_report
 
         settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
-                    "support": support or "detected", "balance": balance, "balance target": balance_target,
+                    "support": support or "from the sources", "balance": balance, "balance target": balance_target,
                     "support points": str(support_points) if support_points else "none"}
         seams = sorted({frame for a, b in result.gaps for frame in (a + 1, b)})
         with progress_bar(f"writing {report}", quiet) as progress:

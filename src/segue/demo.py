@@ -2,7 +2,7 @@
 
 A transition from the GAMES-105 idle (standing) into the GAMES-105 walk with a left turn
 (``games105__idle`` → ``games105__walk_and_turn_left``, both bundled, BSD 3-Clause): the cut searched with a
-fixed length of :data:`LENGTH_SECONDS`, the support feet detected on the new frames and held by the limb IK,
+fixed length of :data:`LENGTH_SECONDS`, the support feet carried from the clips' contacts and held by the limb IK,
 the new frames balanced (static COM). The pair and the length are chosen so that balance has work to do:
 while the blend starts the walk from standing, the body leans out over the foot it stands on, and on most of
 the supported new frames whose body moves slowly enough for static balance the COM projection lies outside

@@ -41,10 +41,16 @@ velocity is unknown: ``hermite`` takes the natural end of its cubic there (zero 
 ``m_B = -m_A / 2``), ``inertialize`` no offset (the interpolation's own velocity: there is no source velocity
 to carry).
 
-The default is ``inertialize``, with the support feet held (below). On LaFAN1's transition protocol
-(``python -m benchmarks.inbetween``, ``docs/evaluation.md``, four skeleton families) the method alone has lower
-L2Q and L2P than ``interp`` at every length on every data set, whether it sees only the target frame or also
-the frames after it; ``hermite`` is better on the shortest gaps but its whole-gap tangents overshoot on long
+Defaults: in-betweening fills with ``match`` (:data:`DEFAULT_INBETWEEN_METHOD`), transitions with
+``inertialize`` (:data:`DEFAULT_METHOD`), both with the support feet held (below). On LaFAN1's transition
+protocol (``python -m benchmarks.inbetween``, ``docs/evaluation.md``, four skeleton families) ``match`` with its
+feet held has lower L2Q and L2P than ``interp`` at every length on every data set and, where a segment
+matches (gaps from 0.3 s), lower than ``inertialize`` (CMU at 15 frames: L2Q 0.487 against 0.600), with
+touchdowns in the gap nearest the truth's; where nothing matches it is ``inertialize``. A clip's own frames
+outside its gaps are a library in-betweening always has; a transition's library is only its two clips (and
+what the caller adds), where matching has nothing to show that a ground truth could check, so transitions keep
+``inertialize``, the best method that needs no library: alone it has lower L2Q and L2P than ``interp`` at
+every length on every data set, whether it sees only the target frame or also the frames after it; ``hermite`` is better on the shortest gaps but its whole-gap tangents overshoot on long
 ones (L2P at 45 frames 30 % to twice as bad as ``interp``), and ``crossfade`` can only extrapolate where the
 gap may not be read. Of the blend times tried, 0.5 s loses to ``interp`` on LaFAN1's L2Q at 15 to 45 frames
 and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend. Holding the support feet costs a
@@ -124,7 +130,10 @@ from .scene import Scene, infer_scene
 from .skeleton import Skeleton
 
 METHODS = ("interp", "hermite", "crossfade", "inertialize", "match")
+#: the default method of transitions (module docstring, *defaults*).
 DEFAULT_METHOD = "inertialize"
+#: the default method of in-betweening (module docstring, *defaults*).
+DEFAULT_INBETWEEN_METHOD = "match"
 #: ankle ground speed (body heights / s) above which a source foot is moving at a seam, not resting (the exit
 #: speed of :func:`segue.contacts.detect_contacts`).
 SEAM_REST_SPEED = 0.3
@@ -569,7 +578,7 @@ def _track(side: _Side, real, count: int, fps: float, halflife: float, momentum)
 # ---------------------------------------------------------------------------------------------- in-betweening
 
 
-def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str = DEFAULT_METHOD, support=None,
+def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str = DEFAULT_INBETWEEN_METHOD, support=None,
               **options) -> Motion:
     """The motion of :func:`inbetween_result`: every gap's frames regenerated from the frames around it."""
     return inbetween_result(motion, gaps, method, support, **options).motion
@@ -595,7 +604,7 @@ class InbetweenResult:
 def inbetween_result(
     motion: Motion,
     gaps: Sequence[tuple[int, int]],
-    method: str = DEFAULT_METHOD,
+    method: str = DEFAULT_INBETWEEN_METHOD,
     support=None,
     *,
     balance: bool = False,
@@ -610,8 +619,9 @@ def inbetween_result(
 
     Frames outside the gaps keep their values exactly; nothing inside a gap is read (it may hold garbage).
     Gaps may share an end frame but not overlap. ``support`` holds the support feet still
-    (:func:`plant_support`): None detects them on the filled frames; ``False`` leaves the feet as the method
-    made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
+    (:func:`plant_support`): None carries them from the frames around each gap through the blend
+    (:class:`CarriedContacts`; with ``match``, the segments' own contacts); ``False`` leaves the feet as the
+    method made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
     the motion (inclusive), each inside one gap ``A..B``. ``balance`` balances each gap's frames
     (:func:`balance_gaps`, with ``balance_target`` and the extra ``support_points``, frames of the motion).
     ``scene`` (default: inferred from the frames outside the gaps) gives the up axis and body height.
