@@ -92,3 +92,16 @@ def test_rotation_offsets_round_trip_in_the_local_frame():
     offsets = rotation_offsets(current, target)
     assert np.all(np.linalg.norm(offsets, axis=-1) <= np.pi + 1e-12)
     assert np.allclose(quat_angle(apply_rotation_offsets(current, offsets), target), 0.0, atol=1e-7)
+
+
+def test_min_spacing_caps_the_finest_level():
+    """Keys 9 frames apart with alternating offsets would refine to 1.25-frame knots; with ``min_spacing`` the
+    finest knot spacing stays at or above it (and its jerk, ~ offset / spacing³, bounded with it)."""
+    keys = np.arange(9.0, 80.0, 9.0)
+    offsets = np.where(np.arange(len(keys)) % 2, 1.0, -1.0)[:, None] * np.array([[0.2, 0.05]])
+    free = fit_displacement(keys, offsets, 0, 80, 1e-4)
+    capped = fit_displacement(keys, offsets, 0, 80, 1e-4, min_spacing=4.5)
+    spacing = [np.diff(level.t).max() for level in capped.levels]
+    assert min(spacing) >= 4.5 and np.diff(free.levels[-1].t).max() < 4.5
+    frames = np.arange(0.0, 81.0)
+    assert np.abs(capped.derivative(frames, 3)).max() < np.abs(free.derivative(frames, 3)).max()

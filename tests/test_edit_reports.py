@@ -211,7 +211,7 @@ def test_the_demo_shows_balance_acting(tmp_path):
     with the COM outside the support polygon and the mean distance outside drop, the support feet stay where
     the unbalanced transition held them, the frames outside the transition are untouched and its seams join
     without a pop."""
-    from segue.balance import MAX_FOOT_SLIDE
+    from segue.balance import FOOT_EXACT, JERK_TOLERANCE
     from segue.bodymap import find_body_map
     from segue.demo import CLIPS, run_demo
     from segue.kinematics import world_positions
@@ -248,9 +248,19 @@ def test_the_demo_shows_balance_acting(tmp_path):
     assert not np.allclose(motion.rotations[start:stop], plain.motion.rotations[start:stop])
     body = find_body_map(motion.skeleton)
     height = infer_scene(motion, body).height
+    # No rougher than JERK_TOLERANCE allows, measured over the window from third differences.
+    window = slice(report.start, report.stop + 1)
+    jerks = []
+    for clip in (plain.motion, motion):
+        positions = world_positions(clip)[:, : clip.skeleton.num_joints]
+        third = np.linalg.norm(np.diff(positions, 3, axis=0), axis=-1).mean(axis=1)
+        jerks.append(third[window.start - 3 : window.stop].mean())
+    assert jerks[1] <= (1 + JERK_TOLERANCE) * jerks[0]
+    # Support feet exact (the leg reaches everywhere here: no loose frames).
+    assert report.loose_feet == ()
     balanced, held = world_positions(motion, end_sites=True), world_positions(plain.motion, end_sites=True)
     contacts = made.result.contacts.array
     for side, leg in enumerate(body.legs):
         supporting = contacts[:, 2 * side : 2 * side + 2].any(axis=1)
         moved = np.linalg.norm(balanced[supporting, leg.end] - held[supporting, leg.end], axis=-1)
-        assert moved.max() <= MAX_FOOT_SLIDE * height
+        assert moved.max() <= FOOT_EXACT * height

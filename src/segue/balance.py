@@ -134,7 +134,7 @@ from threadpoolctl import ThreadpoolController
 from .body import BodyModel, body_model, center_of_mass, segment_positions, toe_end_point
 from .bodymap import BodyMap, body_root, find_body_map, point_index
 from .com import com_jacobian, motion_com
-from .contacts import CONTACT_POINTS, detect_contacts
+from .contacts import CONTACT_POINTS, detect_contacts, intervals
 from .displacement import DEGREE as DISPLACEMENT_DEGREE
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
 from .footskate import BLEND_SECONDS, FootTargets, plant_feet
@@ -149,6 +149,7 @@ from .kinematics import (
     reduce_tree,
     world_positions,
 )
+from .metrics import joint_differences
 from .motion import Motion
 from .rotation import quat_angle
 from .scene import Scene, infer_scene
@@ -166,6 +167,9 @@ ZMP_WINDOW = 0.15
 #: after the leg IK; key frames whose displacement slides a foot farther are dropped, FOOT_GUARD_TRIES times.
 MAX_FOOT_SLIDE = 0.01
 FOOT_GUARD_TRIES = 4
+#: a support foot counts as exact after balancing within this many body heights of its input place; frames
+#: where it is not (the leg cannot reach) are reported (:attr:`BalanceReport.loose_feet`).
+FOOT_EXACT = 1e-6
 #: the scales at which a pass's displacement is tried, largest first (module docstring, *Acceptance*).
 SCALES = (1.0, 0.5, 0.25, 0.125, 0.0625)
 #: passes of :func:`balance_window` at most (each balances what the last accepted one left).
@@ -174,6 +178,14 @@ PASSES = 3
 #: (share outside × mean over the frames outside) by at least this fraction, and raises neither it nor the
 #: share outside.
 MIN_GAIN = 0.02
+#: a pass is refused if it raises the window's mean joint jerk (:func:`window_jerk`) above (1 + JERK_TOLERANCE)
+#: times the input's (module docstring, *Acceptance*).
+JERK_TOLERANCE = 0.1
+#: a pass is refused if it puts the other target (the ZMP when balancing the COM, and vice versa) farther
+#: outside, on average over the supported frames, than (1 + CROSS_TOLERANCE) times the input's or CROSS_FLOOR
+#: body heights (0.34 cm) more, whichever allows more.
+CROSS_TOLERANCE = 0.1
+CROSS_FLOOR = 0.002
 #: a frame is quasi-static, where static balance (the COM target) applies, when its COM moves over the
 #: ground slower than STATIC_SPEED (body heights per second; 0.43 m/s for a 1.7 m person) and its ZMP lies
 #: within STATIC_ZMP_OFFSET body heights (8.5 cm) of the COM projection.
@@ -1041,6 +1053,11 @@ class BalanceReport:
         passes: the accepted :class:`BalancePass` es, in order.
         joints: the joints the rotation channels of the maps belong to.
         before, after: :func:`outside_stats` of the COM and of the ZMP over the window, before and after.
+        jerk_before, jerk_after: the window's mean joint jerk (:func:`window_jerk`, body heights per s³).
+        loose_feet: ``(frame, side, distance)`` of every supported frame of the window where the supporting
+            ankle of the ``'left'`` or ``'right'`` leg is more than ``FOOT_EXACT`` body heights from where the
+            input had it (the leg could not reach it), distance in body heights; empty when every support foot
+            is exact.
     """
 
     motion: Motion
@@ -1054,6 +1071,9 @@ class BalanceReport:
     joints: np.ndarray
     before: dict = field(default_factory=dict)
     after: dict = field(default_factory=dict)
+    jerk_before: float = 0.0
+    jerk_after: float = 0.0
+    loose_feet: tuple[tuple[int, str, float], ...] = ()
 
     @property
     def displacement(self) -> DisplacementMap | None:
@@ -1097,6 +1117,9 @@ class BalanceReport:
                 for attempt in self.passes
             ],
             "before": self.before,
+            "jerk_before": self.jerk_before,
+            "jerk_after": self.jerk_after,
+            "loose_feet": [{"frame": frame, "side": side, "distance": distance} for frame, side, distance in self.loose_feet],
             "after": self.after,
         }
 
@@ -1144,6 +1167,34 @@ def _no_worse(new: dict, old: dict) -> bool:
     """Neither the share of frames outside nor the mean distance outside over the supported frames has grown
     (beyond rounding)."""
     return new["share_outside"] <= old["share_outside"] + 1e-12 and _outside_integral(new) <= _outside_integral(old) + 1e-12
+
+
+def window_jerk(motion: Motion, window: slice, scene: Scene) -> float:
+    """Mean joint jerk over the frames ``window`` (body heights per s³): the joint-averaged norm of the third
+    difference of the joints' world positions, over the stencils (four frames each) that touch the window (the
+    measure of :func:`segue.metrics.jerk_section`)."""
+    joints = motion.skeleton.num_joints
+    positions = world_positions(motion[max(0, window.start - 3) : window.stop + 3])[:, :joints]
+    jerk = joint_differences(positions, 3).mean(axis=1)
+    return float(jerk.mean()) * motion.fps**3 / scene.height if jerk.size else 0.0
+
+
+def _refusal(measured: dict, jerk: float, before: dict, before_jerk: float, last: dict, target: str) -> str:
+    """Why a candidate is refused (module docstring, *Acceptance*), or "" when it is acceptable: ``measured``
+    and ``jerk`` are the candidate's :func:`window_balance` and :func:`window_jerk`, ``before`` and
+    ``before_jerk`` the input's, ``last`` the balance the last accepted pass left."""
+    if not _no_worse(measured[target], last[target]):
+        return f"the {target.upper()} balance would get worse"
+    if jerk > (1.0 + JERK_TOLERANCE) * before_jerk:
+        return f"the mean jerk would rise by {jerk / before_jerk - 1.0:.0%} (at most {JERK_TOLERANCE:.0%})"
+    other = "zmp" if target == "com" else "com"
+    allowed = max((1.0 + CROSS_TOLERANCE) * _outside_integral(before[other]), _outside_integral(before[other]) + CROSS_FLOOR)
+    if _outside_integral(measured[other]) > allowed:
+        return (
+            f"the {other.upper()} would lie {_outside_integral(measured[other]):.3g} body heights outside on average "
+            f"(input {_outside_integral(before[other]):.3g}, at most {allowed:.3g})"
+        )
+    return ""
 
 
 def balance_window(
@@ -1226,6 +1277,7 @@ def balance_window(
         else:
             wanted.append(frame)
     before = window_balance(motion, contacts, model, support_points, window)
+    before_jerk = window_jerk(motion, window, model.scene)
     settings = _PassSettings(
         contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
         tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
@@ -1238,27 +1290,32 @@ def balance_window(
         offsets = _key_offsets(current, model, keys, results)
         if not np.any(offsets):
             break
-        best = None
+        best, refusals = None, []
         for scale in SCALES:
             candidate = _displaced(motion, current, model, settings, keys, scale * offsets)
             if candidate is None:
+                refusals.append(f"at scale {scale:g} the displacement would slide a support foot")
                 continue
             balanced, displacement, dropped = candidate
             measured = window_balance(balanced, contacts, model, support_points, window)
-            if not _no_worse(measured[target], stats[target]):
+            jerk = window_jerk(balanced, window, model.scene)
+            refusal = _refusal(measured, jerk, before, before_jerk, stats, target)
+            if refusal:
+                refusals.append(f"at scale {scale:g} {refusal}")
                 continue
             if best is not None and _outside_integral(measured[target]) >= _outside_integral(best[1][target]):
                 break  # smaller scales only get worse from here
             best = (balanced, measured, displacement, scale, dropped)
         if best is None or not _outside_integral(best[1][target]) < (1.0 - MIN_GAIN) * _outside_integral(stats[target]):
+            why = "; ".join(refusals) if best is None else f"the best scale gains less than {MIN_GAIN:.0%}"
             if number == 1:
                 warnings.warn(
-                    f"frames {start}..{stop}: balancing would not make the {target.upper()} balance better (share of "
-                    "frames outside the support polygon, mean distance outside); the motion is left as it was",
+                    f"frames {start}..{stop}: no displacement makes the {target.upper()} balance better without making "
+                    f"the motion worse ({why}); the motion is left as it was",
                     BalanceWarning,
                     stacklevel=2,
                 )
-            reason = f"no scale of the displacement makes the {target.upper()} balance better by {MIN_GAIN:.0%} without making it worse"
+            reason = f"no scale of the displacement makes the {target.upper()} balance better by {MIN_GAIN:.0%} without making the motion worse ({why})"
             skipped.append((start, f"{reason}: not applied{label}"))
             break
         balanced, measured, displacement, scale, dropped = best
@@ -1267,8 +1324,20 @@ def balance_window(
         current, stats = balanced, measured
     all_keys = np.concatenate([p.key_frames for p in accepted]) if accepted else np.zeros(0, dtype=np.intp)
     all_results = tuple(r for p in accepted for r in p.results)
+    loose = loose_feet(motion, current, contacts, model.body_map, window, model.scene)
+    if loose:
+        mask = np.zeros(frames, dtype=bool)
+        mask[[frame for frame, _, _ in loose]] = True
+        runs = ", ".join(f"{a}-{b - 1}" if b - a > 1 else f"{a}" for a, b in intervals(mask))
+        worst = max(distance for _, _, distance in loose)
+        warnings.warn(
+            f"frames {start}..{stop}: on {int(mask.sum())} supported frames ({runs}) a support foot is out "
+            f"of the leg's reach and off its place by up to {worst:.2g} body heights",
+            BalanceWarning,
+            stacklevel=2,
+        )
     return BalanceReport(current, start, stop, target, all_keys, all_results, tuple(skipped), tuple(accepted),
-                         model.free_joints, before, stats)
+                         model.free_joints, before, stats, before_jerk, window_jerk(current, window, model.scene), loose)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1384,7 +1453,9 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
     for _ in range(FOOT_GUARD_TRIES):
         if not np.any(offsets):
             return None
-        displacement = fit_displacement(keys, offsets, settings.start, settings.stop, tolerances, held=settings.held)
+        spacing = key_spacing(keys[np.any(offsets != 0.0, axis=1)], settings.start, settings.stop, settings.held)
+        displacement = fit_displacement(keys, offsets, settings.start, settings.stop, tolerances, held=settings.held,
+                                        min_spacing=0.5 * spacing)
         balanced = apply_displacement(motion, displacement, joints, tj)
         if settings.plant:
             balanced = plant_support_feet(source, balanced, settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
@@ -1398,13 +1469,41 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
     return None
 
 
+def key_spacing(keys: np.ndarray, start: int, stop: int, held: tuple[bool, bool]) -> float:
+    """The smallest distance, in frames, between neighbouring key frames ``(K,)`` of the window ``[start,
+    stop]`` and its held ends (the window's length for no key)."""
+    bounds = [start] * held[0] + sorted(int(k) for k in keys) + [stop] * held[1]
+    gaps = np.diff(bounds)
+    return float(gaps.min()) if len(gaps) else float(stop - start)
+
+
+def loose_feet(source: Motion, motion: Motion, contacts: np.ndarray, body: BodyMap, window: slice, scene: Scene) -> tuple:
+    """``(frame, side, distance)`` of the supported frames of ``window`` where the supporting ankle of ``motion``
+    is more than ``FOOT_EXACT`` body heights from its place in ``source`` (distance in body heights)."""
+    moves = _ankle_moves(world_positions(source, end_sites=True), world_positions(motion, end_sites=True), contacts, body)
+    frames = np.arange(source.num_frames)[window]
+    return tuple(
+        (int(frame), side, float(moves[frame, k] / scene.height))
+        for k, side in enumerate(("left", "right"))
+        for frame in frames[moves[window, k] > FOOT_EXACT * scene.height]
+    )
+
+
+def _ankle_moves(before: np.ndarray, after: np.ndarray, contacts: np.ndarray, body: BodyMap) -> np.ndarray:
+    """Per frame and leg (left, right), the move ``(F, 2)`` of the ankle between two point arrays ``(F, P, 3)``
+    where that foot supports (0 elsewhere)."""
+    return np.stack(
+        [
+            np.where(contacts[:, 2 * side : 2 * side + 2].any(axis=1), np.linalg.norm(after[:, leg.end] - before[:, leg.end], axis=-1), 0.0)
+            for side, leg in enumerate(body.legs)
+        ],
+        axis=1,
+    )
+
+
 def _sliding_frames(before: np.ndarray, after: np.ndarray, contacts: np.ndarray, body: BodyMap) -> np.ndarray:
     """Per frame, the largest move ``(F,)`` of the ankle of a supporting foot between two point arrays ``(F, P, 3)``."""
-    moves = [
-        np.where(contacts[:, 2 * side : 2 * side + 2].any(axis=1), np.linalg.norm(after[:, leg.end] - before[:, leg.end], axis=-1), 0.0)
-        for side, leg in enumerate(body.legs)
-    ]
-    return np.max(moves, axis=0)
+    return _ankle_moves(before, after, contacts, body).max(axis=1)
 
 
 def plant_support_feet(

@@ -13,7 +13,10 @@ and the sum, has value, first and second derivative zero at ``start`` and ``stop
 untouched motion with C2 continuity. An end of the window that is an end of the clip has no seam to keep and
 may be left free. Level 0 fits the key offsets; each next level halves the knot spacing and
 fits what is left (the residual), until every residual is within the tolerance of its channel or the knot
-spacing would drop below half a frame (or ``max_level``). A channel whose residuals are all within tolerance gets
+spacing would drop below ``min_spacing`` frames (half a frame by default) or the level would pass ``max_level``.
+A caller that knows its keys can set ``min_spacing``: a cubic B-spline of knot spacing ``h`` has a jerk of
+about ``z / h³`` for a key offset ``z``, and levels much finer than the spacing of the keys add nothing the keys
+ask for but oscillation and jerk (balancing uses the spacing of its key frames, :mod:`segue.balance`). A channel whose residuals are all within tolerance gets
 no further levels, and a control point that no remaining key reaches stays zero, so fine levels appear only
 where the data ask for them.
 
@@ -36,7 +39,7 @@ from .rotation import quat_conj, quat_from_rotvec, quat_mul, quat_to_rotvec
 DEGREE = 3
 #: control points held at zero at each end of every level (value, slope and curvature zero at the ends).
 CLAMPED = 3
-#: the finest knot spacing, in frames.
+#: the finest knot spacing by default, in frames.
 MIN_SPACING = 0.5
 
 
@@ -97,6 +100,7 @@ def fit_displacement(
     *,
     base_spans: int = 4,
     max_level: int = 8,
+    min_spacing: float = MIN_SPACING,
     held: tuple[bool, bool] = (True, True),
 ) -> DisplacementMap:
     """Fit a hierarchical B-spline displacement map through ``offsets (K, C)`` at ``key_frames (K,)``.
@@ -107,7 +111,8 @@ def fit_displacement(
         start, stop: the window; the map is zero there (with zero slope and curvature).
         tolerance: largest residual accepted per channel, a scalar or ``(C,)``, in the channels' units.
         base_spans: spans of level 0 (at least 4, so that one control point is free).
-        max_level: the finest level allowed (fewer when the knot spacing would drop below half a frame).
+        max_level: the finest level allowed (fewer when the knot spacing would drop below ``min_spacing``).
+        min_spacing: the finest knot spacing allowed, frames (level 0 is always fitted).
         held: whether the map is held at zero at ``start`` and at ``stop``. An end of the clip itself needs
             no seam: there the end control points are free like the others.
     """
@@ -130,7 +135,7 @@ def fit_displacement(
     spans = base_spans
     for level in range(max_level + 1):
         open_channels = np.any(np.abs(residual) > tolerance, axis=0)
-        last = level == max_level or (stop - start) / (2 * spans) < MIN_SPACING
+        last = level == max_level or (stop - start) / (2 * spans) < min_spacing
         knots = _knots(start, stop, spans)
         coefficients = np.zeros((spans + DEGREE, channels))
         if len(key_frames) and open_channels.any():
