@@ -209,7 +209,7 @@ def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS) -> list[list[str]
     for name, files in lafan_benchmark.DATASETS.items():
         if not all((shared / f).exists() for f in files):
             continue
-        windows, scene = lafan_benchmark.load(files, shared)
+        windows, scene, _ = lafan_benchmark.load(files, shared)
         body = find_body_map(windows.skeleton)
         for length in lengths:
             begin = time.perf_counter()

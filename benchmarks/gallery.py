@@ -182,7 +182,8 @@ def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None
     size = save_png(strip.image(), folder / name)
     report = balanced.balance[0]
     return name, {"metrics": metrics, "bytes": size, "frames": shown.tolist(), "keys": report.key_frames.tolist(),
-                  "moved": sum(r.accepted for r in report.results), "clip": clip, "gap": gap}
+                  "moved": sum(r.accepted for r in report.results), "scales": [p.scale for p in report.passes],
+                  "clip": clip, "gap": gap}
 
 
 def document(support, pose, sitting, images: str) -> str:
@@ -248,16 +249,20 @@ def document(support, pose, sitting, images: str) -> str:
             "not in the data, so its seat is given as support points at the seated hips and knees, active once "
             "the pelvis is within 5 cm of its seated height. Shown: frames "
             f"{', '.join(map(str, q['frames']))}, with the COM and the support polygon. The interpolated poses "
-            "lower the pelvis while the COM hangs behind the feet; balanced, the body leans over the feet until "
-            f"the seat takes it ({q['moved']} of {len(q['keys'])} key frames balanced, the others left as they "
-            "were).",
+            "lower the pelvis while the COM hangs behind the feet; balanced, the body leans towards the feet. "
+            f"Balancing found balance poses at {q['moved']} of {len(q['keys'])} key frames (frames "
+            f"{', '.join(map(str, q['keys']))}) in {len(q['scales'])} accepted pass(es), added at scale "
+            f"{', '.join(f'{x:g}' for x in q['scales'])} of the step they ask for: larger steps raise the mean jerk by "
+            "more than the 10 % the acceptance allows (`segue.balance.JERK_TOLERANCE`), since the body would have to "
+            "shift back over 10 cm in the 0.2 s before the seated frame. So the COM comes nearer the polygon on "
+            "most frames rather than inside it.",
             "",
             f"![Fig. 9]({images}/{name})",
             "",
-            "| | COM outside | COM cm | ZMP outside | ZMP cm | skate cm/s | jerk m/s³ |",
-            "|---|---|---|---|---|---|---|",
-            f"| {label0} | " + " | ".join(row0) + " |",
-            f"| {label1} | " + " | ".join(row1) + " |",
+            "| | COM outside | COM cm | ZMP outside | ZMP cm | skate cm/s | jerk m/s³ | key frames |",
+            "|---|---|---|---|---|---|---|---|",
+            f"| {label0} | " + " | ".join(row0) + " | — |",
+            f"| {label1} | " + " | ".join(row1) + f" | {q['moved']} of {len(q['keys'])} |",
             "",
             "Measured on the regenerated frames as in `docs/evaluation.md` (section Balance): share of the "
             "supported frames whose COM (ZMP) lies outside the support polygon and mean distance outside (1.7 m "

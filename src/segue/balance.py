@@ -81,14 +81,39 @@ every frame of the window. The support feet are then put back where they were by
 foot by more than ``MAX_FOOT_SLIDE`` body heights, the key frames near it are dropped (their poses kept) and
 the map is fitted again.
 
-**Acceptance.** The result is measured as the input was — the share of the window's supported frames whose
-target (COM or ZMP, the one balanced) lies outside the support polygon, and the mean distance outside over
-the supported frames (0 for a frame inside) — and a displacement is applied only if it makes neither worse
-and lowers the mean distance by at least ``MIN_GAIN``. (The mean over the frames outside alone, which the
-reports also give, rises when the frames nearest the edge come inside: sitting down with a seat, 83 % → 47 %
-of the frames outside, goes from 12 to 15 cm over those left.) The map is tried at the ``SCALES`` 1, ½,
-¼, … (a line search along the step the key poses ask for), and the best scale that passes is kept; if none
-passes, the motion is left as it was, with a warning. Balancing never makes the measured balance worse.
+**Acceptance.** A pass must make the balance better without making the motion worse. The result is measured
+as the input was — the share of the window's supported frames whose target (COM or ZMP, the one balanced)
+lies outside the support polygon, the mean distance outside over the supported frames (0 for a frame
+inside), and the window's mean joint jerk (:func:`window_jerk`) — and a displacement is applied only if
+
+* it makes neither balance measure of its target worse and lowers the mean distance by at least
+  ``MIN_GAIN``;
+* the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's: a tenth is small against
+  what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case has 2.6
+  times the jerk of its in-betweened version, 85 against 33 m/s³) yet leaves room for a correction of a few
+  centimetres spread over a second; it refuses the maps that jerk the body back into place near a seam;
+* the other target (the ZMP when balancing the COM, the COM when balancing the ZMP) lies, on average over
+  the supported frames, no farther outside than ``CROSS_TOLERANCE`` (10 %) more than in the input, or
+  ``CROSS_FLOOR`` body heights (0.34 cm) more where that allows more (a ZMP inside everywhere must not
+  refuse every pass for a millimetre).
+
+Jerk and the other target are compared with the input of :func:`balance_window`, not with the last pass,
+so passes cannot add up past the tolerances. The map is tried at the ``SCALES`` 1, ½, ¼, … (a line search
+along the step the key poses ask for), and the best scale that passes is kept; if none passes, the motion
+is left as it was, with a warning naming what each scale would have made worse.
+
+**Finest level.** A cubic B-spline level of knot spacing ``h`` has a jerk of about ``z / h³`` for an offset
+``z``, so the map's finest knot spacing is kept at no less than half the smallest distance between
+neighbouring key frames and held window ends (:func:`key_spacing`, ``min_spacing`` of
+:func:`segue.displacement.fit_displacement`): finer levels only fit what lies between keys — with keys 6–9
+frames apart in the stand → sit case, a level of 2.5-frame knots that shifted the body 17 cm back in the
+0.2 s before the seated frame and raised the mean jerk from 33 to 203 m/s³ (and the ZMP from 12 to 57 cm
+outside). The key offsets are then met only approximately; the acceptance measures what the map does.
+
+**Support feet.** After the leg IK every supporting ankle of the window is compared with its place in the
+input; the supported frames where it is more than ``FOOT_EXACT`` body heights away (the displaced hips
+cannot reach it, or the IK left the frame to the displacement next to such a frame) are listed in
+:attr:`BalanceReport.loose_feet`, with a warning.
 
 **Passes.** Up to ``passes`` times, the whole step — key frames, balance poses, displacement, acceptance —
 runs again on the motion the last accepted pass left, with the support feet held where the input had them,
