@@ -6,9 +6,9 @@ pictures into ``docs/images/gallery/``.
   the walk in the middle of a step on that foot. Poses where they are in the world, overlaid; the held
   foot's ankle marked on the frames it supports.
 * **Fig. 8** — an unbalanced pose and the balance pose computed from it (:func:`segue.balance.balance_pose`):
-  the frame of the demo's transition (``segue demo``, bundled clips, not balanced) whose COM projection is
-  farthest outside its support polygon among the frames slow enough for static balance; the COM with its
-  ground projection and the support polygon drawn.
+  the frame of a 2 s transition from the GAMES-105 idle into the walk with a left turn (bundled clips, not
+  balanced) whose COM projection is farthest outside its support polygon among the frames slow enough for
+  static balance; the COM with its ground projection and the support polygon drawn.
 * **Fig. 9** — stand → sit without and with balance: the sitting down of Mixamo's Mia ``standToSit``
   regenerated between its standing and seated frames (:func:`segue.inbetween`), the chair's seat given as
   support points (``benchmarks.balance_eval.seat``), with the metrics of each. This clip is not bundled: it
@@ -37,14 +37,10 @@ from segue.balance import balance_model, balance_pose, quasi_static, signed_dist
 from segue.bodymap import find_body_map
 from segue.com import motion_com
 from segue.data import bundled_path
-from segue.demo import CLIPS as DEMO_CLIPS
-from segue.demo import LENGTH_SECONDS as DEMO_SECONDS
 from segue.files import atomic_write
-from segue.kinematics import fk
 from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, prepare
 from segue.motion import concatenate
 from segue.render import Overlays, render_strip
-from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from segue.scene import infer_scene
 from segue.transition import inbetween_result
 
@@ -106,13 +102,18 @@ def support_figure(folder: Path) -> tuple[str, dict]:
     facts["bytes"] = save_png(np.concatenate(strips, axis=1), folder / name)
     return name, facts
 
+#: Fig. 8's transition: starting to walk from standing, the body leans out over its stance foot slowly enough
+#: for static balance.
+FIG8_CLIPS = ("games105__idle", "games105__walk_and_turn_left")
+FIG8_SECONDS = 2.0
+
 
 def balance_pose_figure(folder: Path) -> tuple[str, dict]:
     """Fig. 8: an unbalanced pose and its balance pose, with COM projection and support polygon: the
-    supported, quasi-static frame of the demo's transition (support feet held, not balanced) whose COM
-    projection lies farthest outside its support polygon."""
-    first, second = (read_bvh(bundled_path(name)) for name in DEMO_CLIPS)
-    result = transition(first, second, length=round(DEMO_SECONDS * first.fps), balance=False)
+    supported, quasi-static frame of the :data:`FIG8_CLIPS` transition (support feet held, not balanced) whose
+    COM projection lies farthest outside its support polygon."""
+    first, second = (read_bvh(bundled_path(name)) for name in FIG8_CLIPS)
+    result = transition(first, second, length=round(FIG8_SECONDS * first.fps), balance=False)
     motion, contacts = result.motion, result.contacts.array
     model = balance_model(motion)
     polygons = support_polygons(motion, contacts, model.body_map, model.scene)
@@ -216,8 +217,8 @@ def document(support, pose, sitting, images: str) -> str:
         "",
         "## Fig. 8: an unbalanced pose and its balance pose",
         "",
-        f"A real unbalanced pose: frame {p['frame']} of the demo's transition (GAMES-105 idle → walk and turn "
-        f"left, {DEMO_SECONDS:g} s, new frames {p['seams'][0] + 1}–{p['seams'][1] - 1}, support feet held, not "
+        f"A real unbalanced pose: frame {p['frame']} of a transition from the GAMES-105 idle into the walk with a "
+        f"left turn ({FIG8_SECONDS:g} s, new frames {p['seams'][0] + 1}–{p['seams'][1] - 1}, support feet held, not "
         "balanced), the frame whose COM projection lies farthest outside its support polygon among those slow "
         f"enough for static balance. The body leans out over the {' and '.join(p['feet'])} foot it stands on. "
         "Side and three-quarter views, the unbalanced pose first. The red dot is the COM, the cross below it its "

@@ -332,7 +332,9 @@ def test_balancing_a_window_of_a_real_clip():
     contacts[60:140, 2:] = False  # the right foot does not support: the weight must go over the left
     contacts[150:155] = False  # five frames of flight
     start, stop = 30, 170
-    report = balance_window(motion, contacts, start, stop)
+    with pytest.warns(BalanceWarning, match="out of the leg's reach"):  # said, and listed in loose_feet
+        report = balance_window(motion, contacts, start, stop)
+    assert report.loose_feet
     assert report.before["com"]["share_outside"] > 0.4
     # The right foot cannot reach its place again at 140 once the weight is over the left foot, so the keys
     # near 140 are dropped (their poses kept) rather than slide it: the balance improves elsewhere.

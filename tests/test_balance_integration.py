@@ -150,21 +150,24 @@ def test_transition_contacts_are_those_the_support_used(idle_to_walk):
     assert np.all(plain.contacts.array >= detected)
 
 
-def test_inbetween_balance_keeps_every_frame_outside_the_gaps():
-    # Sitting down (quasi-static, so the COM target acts on it; a walk's frames are too fast for it).
+def test_inbetween_balance_keeps_every_frame_outside_the_gaps(stand_to_sit):
+    # Sitting down (quasi-static, so the COM target acts on it; a walk's frames are too fast for it), the seat
+    # given; the second gap ends on the clip's last frame, which stays held.
+    plain, (start, end), seat, body, scene = stand_to_sit
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
-    last = motion.num_frames - 1
-    gaps = [(15, 55), (220, last)]  # the second ends on the clip's last frame: still held
-    result = inbetween_result(motion, gaps, balance=True)
+    gaps = [(start, end), (220, motion.num_frames - 1)]
+    result = inbetween_result(motion, gaps, "inertialize", balance=True, support_points=seat)
     assert len(result.balance) == 2 and result.gaps == tuple(gaps)
     outside = np.ones(motion.num_frames, dtype=bool)
     for a, b in gaps:
         outside[a + 1 : b] = False
-    plain = inbetween(motion, gaps)
+    unbalanced = inbetween(motion, gaps, "inertialize")
     assert np.array_equal(result.motion.rotations[outside], motion.rotations[outside])
     assert np.array_equal(result.motion.translations[outside], motion.translations[outside])
-    assert np.array_equal(inbetween(motion, gaps, balance=True).rotations, result.motion.rotations)
-    assert not np.array_equal(plain.rotations, result.motion.rotations)
+    again = inbetween(motion, gaps, "inertialize", balance=True, support_points=seat)
+    assert np.array_equal(again.rotations, result.motion.rotations)
+    assert result.balance[0].passes  # the sitting down was balanced
+    assert not np.array_equal(unbalanced.rotations, result.motion.rotations)
 
 
 @pytest.mark.filterwarnings("ignore::segue.balance.BalanceWarning")
@@ -199,7 +202,7 @@ def stand_to_sit():
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     body = find_body_map(motion.skeleton)
     gap = (15, 55)
-    plain = inbetween_result(motion, [gap])
+    plain = inbetween_result(motion, [gap], "inertialize")  # no segment of the clip matches this gap
     scene = prepare(plain.motion, contacts=plain.contacts).scene
     points = world_positions(plain.motion)
     pelvis = scene.height_of(points[:, body.pelvis])
@@ -252,6 +255,7 @@ def test_a_pass_that_would_raise_the_jerk_is_refused(stand_to_sit, monkeypatch):
     motion comes back as it was and a warning says why."""
     plain, gap, seat, body, scene = stand_to_sit
     monkeypatch.setattr(balance_module, "JERK_TOLERANCE", 0.0)
+    monkeypatch.setattr(balance_module, "JERK_FLOOR", 0.0)
     with pytest.warns(BalanceWarning, match="mean jerk would rise"):
         report = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat)
     assert not report.passes and report.motion is plain.motion

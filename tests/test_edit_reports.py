@@ -188,17 +188,19 @@ def test_demo_on_the_bundled_clips(tmp_path):
                           cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stderr
     folder = tmp_path / "segue-demo"
-    bvh, gif = folder / "idle_to_walk.bvh", folder / "idle_to_walk.gif"
+    bvh, gif = folder / "walk_to_idle.bvh", folder / "walk_to_idle.gif"
     for path in (bvh, gif, folder / "report" / "index.html", folder / "report" / "report.json"):
         assert path.is_file() and path.stat().st_size > 0, path
         assert f"wrote {path.relative_to(tmp_path)}" in done.stdout
     motion = read_bvh(bvh)
-    assert motion.num_frames > read_bvh(IDLE).num_frames
+    from segue.demo import LENGTH_SECONDS
+
+    assert motion.num_frames > LENGTH_SECONDS * read_bvh(WALK).fps  # the new frames and both clips around them
     frames = iio.imread(gif, index=None)
     assert frames.ndim == 4 and len(frames) > 10 and frames.shape[1:3] == (360, 480)
     assert np.ptp(frames[len(frames) // 2]) > 100  # something is drawn
     check_common(folder / "report", ["blend", "result"])
-    for words in ("foot skate", "velocity jumps at the seams", "COM outside the support polygon", "key frames moved",
+    for words in ("foot skate", "velocity jumps at the seams", "ZMP outside the support polygon", "key frames moved",
                   "balance poses at frames"):
         assert words in done.stdout
     again = subprocess.run([sys.executable, "-m", "segue", "demo", "-o", str(bvh)], capture_output=True, text=True,
@@ -208,9 +210,9 @@ def test_demo_on_the_bundled_clips(tmp_path):
 
 def test_the_demo_shows_balance_acting(tmp_path):
     """The demo's transition is one where balance has work: key poses are moved, the share of the new frames
-    with the COM outside the support polygon and the mean distance outside drop, the support feet stay where
-    the unbalanced transition held them, the frames outside the transition are untouched and its seams join
-    without a pop."""
+    with the ZMP outside the support polygon and the distance outside drop, the COM gets no worse, the support
+    feet stay where the unbalanced transition held them, the frames outside the transition are untouched and
+    its seams join without a pop."""
     from segue.balance import FOOT_EXACT, JERK_TOLERANCE
     from segue.bodymap import find_body_map
     from segue.demo import CLIPS, run_demo
@@ -222,13 +224,15 @@ def test_the_demo_shows_balance_acting(tmp_path):
     made = run_demo(tmp_path)
     report = made.result.balance
     assert sum(result.accepted for result in report.results) > 0
-    before, after = report.before["com"], report.after["com"]
-    assert after["share_outside"] < before["share_outside"] - 0.2  # 88 % -> 48 % of the supported new frames
-    assert after["share_outside"] * after["mean_outside"] < 0.5 * before["share_outside"] * before["mean_outside"]
-    assert report.after["zmp"]["share_outside"] <= report.before["zmp"]["share_outside"]
+    assert report.target == "zmp"
+    before, after = report.before["zmp"], report.after["zmp"]
+    assert after["share_outside"] < before["share_outside"] - 0.15  # 52 % -> 32 % of the supported new frames
+    # the mean distance over all supported frames (0 inside), what the acceptance lowers by MIN_GAIN at least
+    assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
+    assert report.after["com"]["share_outside"] <= report.before["com"]["share_outside"]
     # Over the whole clip, measured as the user sees it: fewer frames outside than the blend, less foot skate.
     blend, result = made.metrics["blend"], made.metrics["result"]
-    assert result["balance"]["com"]["share_outside"] < blend["balance"]["com"]["share_outside"]
+    assert result["balance"]["zmp"]["share_outside"] < blend["balance"]["zmp"]["share_outside"]
     assert result["foot_skate"]["all"]["mean_per_s"] < blend["foot_skate"]["all"]["mean_per_s"]
     # The same transition without balance: frames outside the window identical, support feet in place, the
     # seams as they were (the displacement is zero with zero velocity and acceleration there).
@@ -240,7 +244,8 @@ def test_the_demo_shows_balance_acting(tmp_path):
     for seam, entry in result["seams"].items():
         assert entry["velocity_jump"]["ratio"] < 1.5
         for name in ("velocity_jump", "acceleration_jump"):
-            assert entry[name]["ratio"] <= 1.1 * unbalanced["seams"][seam][name]["ratio"]
+            # as the transition without balance made it, or far below a pop (a tenth of the typical change)
+            assert entry[name]["ratio"] <= max(1.1 * unbalanced["seams"][seam][name]["ratio"], 0.1)
     motion = made.result.motion
     for frames in (slice(None, start + 1), slice(stop, None)):
         assert np.array_equal(motion.rotations[frames], plain.motion.rotations[frames])

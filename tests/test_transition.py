@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from segue import Motion, fk, inbetween, read_bvh, transition, world_positions
+from segue.motion import resample
 from segue.bodymap import find_body_map
 from segue.cli import app
 from segue.data import bundled_path
@@ -151,6 +152,19 @@ def test_seam_accelerations_stay_like_the_sources(walk, method):
         assert seam_jump > 1.5 * typical  # interp pops: the check above can fail
 
 
+def test_the_default_is_match_falling_back_quietly(walk):
+    """No segment of the walk outside the gap matches (40, 80): the default fills it with inertialize without
+    a warning; asked for by name, match says so."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet = inbetween(walk, [(40, 80)])
+    with pytest.warns(MatchFallback, match=r"gap \(40, 80\).*filled by inertialize"):
+        told = inbetween(walk, [(40, 80)], "match")
+    plain = inbetween(walk, [(40, 80)], "inertialize")
+    for out in (quiet, told):
+        assert np.array_equal(out.rotations, plain.rotations) and np.array_equal(out.translations, plain.translations)
+
+
 def test_touching_gaps_and_errors(walk):
     out = inbetween(walk, [(10, 20), (20, 30)])
     assert np.array_equal(out.rotations[20], walk.rotations[20])
@@ -207,7 +221,11 @@ def test_transition_layout_and_rigid_placement(walk):
     turned = quat_rotate(yaw(result.turn, scene), original)
     offset = placed - turned
     assert np.allclose(offset, offset[0], atol=1e-9)
-    assert abs(offset[0, scene.up_axis]) < 1e-9
+    # ... the shift on the ground and up by the difference of the floors (B stands on A's floor).
+    lift = scene.floor - infer_scene(resample(b, walk.fps)).floor
+    assert abs(lift) > 1e-3 * scene.height  # the clips' floors differ: the check can fail
+    assert offset[0] @ scene.up == pytest.approx(lift, abs=1e-9)
+    assert np.allclose(result.shift @ scene.up, lift, atol=1e-9)
 
 
 def test_transition_resampling_keeps_the_seam_frame_and_speed(walk):

@@ -88,7 +88,8 @@ inside), and the window's mean joint jerk (:func:`window_jerk`) — and a displa
 
 * it makes neither balance measure of its target worse and lowers the mean distance by at least
   ``MIN_GAIN``;
-* the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's: a tenth is small against
+* the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's, or within ``JERK_FLOOR``
+  (0.5 body heights/s³) of it on a window that stands nearly still: a tenth is small against
   what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case has 2.6
   times the jerk of its in-betweened version, 85 against 33 m/s³) yet leaves room for a correction of a few
   centimetres spread over a second; it refuses the maps that jerk the body back into place near a seam;
@@ -206,6 +207,10 @@ MIN_GAIN = 0.02
 #: a pass is refused if it raises the window's mean joint jerk (:func:`window_jerk`) above (1 + JERK_TOLERANCE)
 #: times the input's (module docstring, *Acceptance*).
 JERK_TOLERANCE = 0.1
+#: or by JERK_FLOOR body heights per s³ (0.85 m/s³ at 1.7 m), whichever allows more: a window standing still
+#: has a jerk near zero, where any relative rise is infinite. The floor is below the mean jerk of the quietest
+#: captured motion at hand (mixamo-beta__idle: 0.67 body heights/s³; games105__idle: 3.5).
+JERK_FLOOR = 0.5
 #: a pass is refused if it puts the other target (the ZMP when balancing the COM, and vice versa) farther
 #: outside, on average over the supported frames, than (1 + CROSS_TOLERANCE) times the input's or CROSS_FLOOR
 #: body heights (0.34 cm) more, whichever allows more.
@@ -1210,8 +1215,9 @@ def _refusal(measured: dict, jerk: float, before: dict, before_jerk: float, last
     ``before_jerk`` the input's, ``last`` the balance the last accepted pass left."""
     if not _no_worse(measured[target], last[target]):
         return f"the {target.upper()} balance would get worse"
-    if jerk > (1.0 + JERK_TOLERANCE) * before_jerk:
-        return f"the mean jerk would rise by {jerk / before_jerk - 1.0:.0%} (at most {JERK_TOLERANCE:.0%})"
+    if jerk > max((1.0 + JERK_TOLERANCE) * before_jerk, before_jerk + JERK_FLOOR):
+        return (f"the mean jerk would rise from {before_jerk:.3g} to {jerk:.3g} body heights/s³ (at most "
+                f"{JERK_TOLERANCE:.0%} or {JERK_FLOOR:g} more)")
     other = "zmp" if target == "com" else "com"
     allowed = max((1.0 + CROSS_TOLERANCE) * _outside_integral(before[other]), _outside_integral(before[other]) + CROSS_FLOOR)
     if _outside_integral(measured[other]) > allowed:

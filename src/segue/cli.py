@@ -473,9 +473,9 @@ def demo(
     output: Path = typer.Option(Path("segue-demo"), "-o", "--output", help="Folder for the outputs."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
-    """Run segue's main job on the bundled clips (GAMES-105 idle -> walk and turn left, support feet and
-    balance) and write the BVH, the report and a GIF into a folder."""
-    from .demo import CLIPS, run_demo
+    """Run segue's main job on the bundled clips (GAMES-105 walk -> idle, support feet and dynamic balance)
+    and write the BVH, the report and a GIF into a folder."""
+    from .demo import BALANCE_TARGET, CLIPS, run_demo
     from .metrics import SEAM_VELOCITY_FLOOR
     from .scene import REFERENCE_HEIGHT_M
 
@@ -493,8 +493,9 @@ def demo(
         jumps = ", ".join(f"{jump['per_s_cm']:.1f} cm/s (ratio {jump['ratio']:.1f})"
                           for jump in (entry["velocity_jump"] for entry in report["seams"].values()))
         say(quiet, f"{name}: foot skate {skate['mean_per_s_cm']:.2f} cm/s during contacts; velocity jumps at the seams "
-                   f"{jumps}; COM outside the support polygon on {report['balance']['com']['share_outside']:.0%} of "
-                   f"the supported frames (mean {report['balance']['com']['mean_outside_cm']:.1f} cm)")
+                   f"{jumps}; {BALANCE_TARGET.upper()} outside the support polygon on "
+                   f"{report['balance'][BALANCE_TARGET]['share_outside']:.0%} of the supported frames (by "
+                   f"{report['balance'][BALANCE_TARGET]['mean_outside_cm']:.1f} cm on average where outside)")
     from .reports import balance_summary
 
     cm = 100 * REFERENCE_HEIGHT_M
@@ -502,12 +503,17 @@ def demo(
     moved = [(frame, r) for frame, r in zip(result.balance.key_frames, result.balance.results) if r.accepted]
     if moved:
         say(quiet, "  balance poses at frames " + ", ".join(
-            f"{frame} ({r.distance_before * cm:.1f} cm outside -> {-r.distance_after * cm:.1f} cm inside)"
-            for frame, r in moved) + ": the COM brought over the support foot, the displacement spread over the "
-            "new frames, the support feet put back by the leg IK")
+            f"{frame} ({_side_of_edge(r.distance_before * cm)} -> {_side_of_edge(r.distance_after * cm)})"
+            for frame, r in moved) + f": the {BALANCE_TARGET.upper()} brought over the support polygon, the "
+            "displacement spread over the new frames, the support feet put back by the leg IK")
     say(quiet, f"ratio: a seam's velocity jump over the typical change nearby, or over {SEAM_VELOCITY_FLOOR * cm:.1f} "
                "cm/s if that is larger (about 1: no pop)")
     say(quiet, f"lengths for a {REFERENCE_HEIGHT_M:g} m person; open {made.files['report']} in a browser")
+
+
+def _side_of_edge(distance_cm: float) -> str:
+    """A signed distance to the support polygon's edge (cm, positive outside) in words."""
+    return f"{distance_cm:.1f} cm outside" if distance_cm > 0 else f"{-distance_cm:.1f} cm inside"
 
 
 class _GapPairs(TyperCommand):

@@ -1,19 +1,21 @@
 """``segue demo``: segue's main job on the bundled clips, written into a folder.
 
-A transition from the GAMES-105 idle (standing) into the GAMES-105 walk with a left turn
-(``games105__idle`` → ``games105__walk_and_turn_left``, both bundled, BSD 3-Clause): the cut searched with a
-fixed length of :data:`LENGTH_SECONDS`, the support feet carried from the clips' contacts and held by the limb IK,
-the new frames balanced (static COM). The pair and the length are chosen so that balance has work to do:
-while the blend starts the walk from standing, the body leans out over the foot it stands on, and on most of
-the supported new frames whose body moves slowly enough for static balance the COM projection lies outside
-the support polygon. Balance moves the poses at key frames there and brings about half of those frames
-inside (the numbers are printed; ``docs/balance.md``). (On the idle → straight-walk transition every new
-frame near the polygon's edge moves too fast for static balance: it has nothing to do there.)
+A transition from the GAMES-105 walk into the GAMES-105 idle (``games105__walk60`` → ``games105__idle``, both
+bundled, BSD 3-Clause): a walk coming to a stop. The cut is searched with a fixed length of
+:data:`LENGTH_SECONDS`, the support feet are carried from the clips' own contacts and held by the limb IK, and
+the new frames are balanced for the zero moment point (:data:`BALANCE_TARGET`, dynamic balance): while the
+blend brings the walking body to rest its ZMP — where the ground must push to carry its accelerations — lies
+outside the feet on most of the supported frames; balance moves the poses at key frames so that it comes over
+the feet, spreads the change over the new frames by displacement maps and puts the support feet back by the
+leg IK, and keeps the change only because it makes the motion no rougher than
+:data:`segue.balance.JERK_TOLERANCE` allows (the numbers are printed; ``docs/balance.md``). (Static balance,
+the COM target, finds little to do on the bundled transitions: their frames near the polygon's edge move too
+fast for it.)
 
 Written into the folder: the result as BVH, the report of the edit (:func:`segue.reports.write_edit_report`:
 the blend without support feet and balance against the result) and a GIF of the result with its COM, support
 polygon and contacts. The numbers printed — foot skate, seam jumps, balance — come from
-:func:`segue.metrics.measure` on the new frames' contacts and from the balance report.
+:func:`segue.metrics.measure` on the transition's contacts and from the balance report.
 """
 
 from __future__ import annotations
@@ -30,10 +32,13 @@ from .render import Animation
 from .reports import clip_overlays, write_edit_report
 from .transition import TransitionResult, transition
 
-CLIPS = ("games105__idle", "games105__walk_and_turn_left")
-#: length of the transition, seconds: long enough for the lean to settle over the stance foot, where static
-#: balance applies.
-LENGTH_SECONDS = 2.0
+CLIPS = ("games105__walk60", "games105__idle")
+#: length of the transition, seconds: time for the walk to come to a stop.
+LENGTH_SECONDS = 1.0
+#: what the new frames are balanced for: the zero moment point (dynamic balance).
+BALANCE_TARGET = "zmp"
+#: the demo's name: its output files are NAME.bvh and NAME.gif.
+NAME = "walk_to_idle"
 #: the GIF: one panel of this size, at about this frame rate.
 GIF_SIZE = (480, 360)
 GIF_FPS = 20.0
@@ -61,13 +66,13 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    idle, walk = (read_bvh(bundled_path(name)) for name in CLIPS)
-    length = round(LENGTH_SECONDS * idle.fps)
-    result = transition(idle, walk, length=length, balance=True)
+    walk, idle = (read_bvh(bundled_path(name)) for name in CLIPS)
+    length = round(LENGTH_SECONDS * walk.fps)
+    result = transition(walk, idle, length=length, balance=True, balance_target=BALANCE_TARGET)
     cut = result.cut
-    blend = transition(idle, walk, cut.from_frame, cut.to_frame, cut.length, support=False, balance=False)
+    blend = transition(walk, idle, cut.from_frame, cut.to_frame, cut.length, support=False, balance=False)
     demo = Demo(result)
-    bvh = folder / "idle_to_walk.bvh"
+    bvh = folder / f"{NAME}.bvh"
     write_bvh(result.motion, bvh)
     demo.files["BVH"] = bvh
     seams = (result.seams[0] + 1, result.seams[1])
@@ -80,15 +85,15 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
 
     page = write_edit_report(
         folder / "report",
-        "segue demo: GAMES-105 idle → walk and turn left",
+        "segue demo: GAMES-105 walk → idle",
         motions,
         result.contacts,
         seams=seams,
         windows=[result.seams],
         balance=[result.balance],
         settings={"A": CLIPS[0], "B": CLIPS[1], "from": cut.from_frame, "to": cut.to_frame, "length": cut.length,
-                  "cut": cut.reason, "method": result.method, "support": "detected", "balance": True,
-                  "balance target": "com"},
+                  "cut": cut.reason, "method": result.method, "support": "from the sources", "balance": True,
+                  "balance target": BALANCE_TARGET},
         notes="blend: the method's new frames alone, without support feet and balance; result: with them.",
         progress=step("report"),
     )
@@ -96,9 +101,9 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
     demo.files["report data"] = page.parent / "report.json"
     overlays = clip_overlays(clips["result"], balance_signals(clips["result"]))
     step_frames = max(1, round(result.motion.fps / GIF_FPS))
-    animation = Animation({"idle → walk and turn": result.motion}, frames=slice(None, None, step_frames),
-                          size=GIF_SIZE, overlays={"idle → walk and turn": overlays})
-    gif = folder / "idle_to_walk.gif"
+    animation = Animation({"walk → idle": result.motion}, frames=slice(None, None, step_frames),
+                          size=GIF_SIZE, overlays={"walk → idle": overlays})
+    gif = folder / f"{NAME}.gif"
     animation.save(gif, progress=step("GIF"))
     demo.files["GIF"] = gif
     return demo

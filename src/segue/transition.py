@@ -41,21 +41,21 @@ velocity is unknown: ``hermite`` takes the natural end of its cubic there (zero 
 ``m_B = -m_A / 2``), ``inertialize`` no offset (the interpolation's own velocity: there is no source velocity
 to carry).
 
-Defaults: in-betweening fills with ``match`` (:data:`DEFAULT_INBETWEEN_METHOD`), transitions with
-``inertialize`` (:data:`DEFAULT_METHOD`), both with the support feet held (below). On LaFAN1's transition
-protocol (``python -m benchmarks.inbetween``, ``docs/evaluation.md``, four skeleton families) ``match`` with its
-feet held has lower L2Q and L2P than ``interp`` at every length on every data set and, where a segment
-matches (gaps from 0.3 s), lower than ``inertialize`` (CMU at 15 frames: L2Q 0.487 against 0.600), with
-touchdowns in the gap nearest the truth's; where nothing matches it is ``inertialize``. A clip's own frames
-outside its gaps are a library in-betweening always has; a transition's library is only its two clips (and
-what the caller adds), where matching has nothing to show that a ground truth could check, so transitions keep
-``inertialize``, the best method that needs no library: alone it has lower L2Q and L2P than ``interp`` at
-every length on every data set, whether it sees only the target frame or also the frames after it; ``hermite`` is better on the shortest gaps but its whole-gap tangents overshoot on long
-ones (L2P at 45 frames 30 % to twice as bad as ``interp``), and ``crossfade`` can only extrapolate where the
-gap may not be read. Of the blend times tried, 0.5 s loses to ``interp`` on LaFAN1's L2Q at 15 to 45 frames
-and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend. Holding the support feet costs a
-little L2Q (the legs differ from the interpolated ones) and removes most foot skate; the evaluation states
-where the default with its feet held still misses the goal.
+Defaults: in-betweening fills with ``match`` (:data:`DEFAULT_INBETWEEN_METHOD`), transitions with ``inertialize``
+(:data:`DEFAULT_METHOD`), both with the support feet held (below). On LaFAN1's transition protocol
+(``python -m benchmarks.inbetween``, ``docs/evaluation.md``, four skeleton families) ``match`` with its feet held has lower L2Q
+and L2P than ``interp`` at every length on every data set and, where a segment matches (gaps from 0.3 s), lower
+than ``inertialize`` (CMU at 15 frames: L2Q 0.487 against 0.600), with touchdowns in the gap nearer the truth's on
+the LaFAN1 take and Bandai; where nothing matches it is ``inertialize``. A clip's own frames outside its gaps are
+a library in-betweening always has; a transition's library is only its two clips (and what the caller adds), where
+matching has nothing to show that a ground truth could check, so transitions keep ``inertialize``, the best method
+that needs no library: alone it has lower L2Q and L2P than ``interp`` at every length on every data set, whether
+it sees only the target frame or also the frames after it; ``hermite`` is better on the shortest gaps but its
+whole-gap tangents overshoot on long ones (L2P at 45 frames 30 % to twice as bad as ``interp``), and ``crossfade``
+can only extrapolate where the gap may not be read. Of the blend times tried, 0.5 s loses to ``interp`` on
+LaFAN1's L2Q at 15 to 45 frames and 0.15 s gains less than 0.3 s wherever the gap is longer than the blend.
+Holding the support feet costs a little L2Q (the legs differ from the interpolated ones) and removes most foot
+skate; the evaluation states where the default with its feet held still misses the goal.
 
 Support feet (the paper's spacetime constraints)
 -------------------------------------------------
@@ -144,6 +144,9 @@ GLIDE_SPEED = 0.03
 #: a detected plant lets go of the foot where its pose lies farther from the hip than this share of the
 #: leg's length and than the unconstrained ankle: the foot steps rather than drag the body.
 PLANT_REACH = 0.99
+#: how many times a detected plant out of reach is split into two plants with a step between (each split
+#: halves it; 6 splits cut a plant into up to 64 steps).
+MAX_PLANT_SPLITS = 6
 #: seconds a side's contact state at a seam goes on into a gap where the side has no frames of its own (beyond
 #: it the state is unknown and detection on the new frames stands in).
 SEAM_CONTACT_S = 0.25
@@ -578,7 +581,7 @@ def _track(side: _Side, real, count: int, fps: float, halflife: float, momentum)
 # ---------------------------------------------------------------------------------------------- in-betweening
 
 
-def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str = DEFAULT_INBETWEEN_METHOD, support=None,
+def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | None = None, support=None,
               **options) -> Motion:
     """The motion of :func:`inbetween_result`: every gap's frames regenerated from the frames around it."""
     return inbetween_result(motion, gaps, method, support, **options).motion
@@ -604,7 +607,7 @@ class InbetweenResult:
 def inbetween_result(
     motion: Motion,
     gaps: Sequence[tuple[int, int]],
-    method: str = DEFAULT_INBETWEEN_METHOD,
+    method: str | None = None,
     support=None,
     *,
     balance: bool = False,
@@ -618,7 +621,10 @@ def inbetween_result(
     """Regenerate the frames strictly inside each gap ``(A, B)`` from the frames ``<= A`` and ``>= B``.
 
     Frames outside the gaps keep their values exactly; nothing inside a gap is read (it may hold garbage).
-    Gaps may share an end frame but not overlap. ``support`` holds the support feet still
+    Gaps may share an end frame but not overlap. ``method`` is one of :data:`METHODS`; None (the default) is
+    :data:`DEFAULT_INBETWEEN_METHOD`, ``match``, which fills a gap no library segment matches with
+    ``inertialize`` quietly (``method="match"`` warns :class:`segue.matching.MatchFallback` then, and
+    :func:`segue.matching.match_inbetween` reports what filled each gap). ``support`` holds the support feet still
     (:func:`plant_support`): None carries them from the frames around each gap through the blend
     (:class:`CarriedContacts`; with ``match``, the segments' own contacts); ``False`` leaves the feet as the
     method made them; intervals given as ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames of
@@ -630,7 +636,8 @@ def inbetween_result(
     gap). See the module docstring for the methods. Returns the filled motion with the contacts it used and the
     balance reports.
     """
-    check_method(method)
+    quiet = method is None
+    method = check_method(DEFAULT_INBETWEEN_METHOD if method is None else method)
     check_balance_target(balance_target)
     _check_library(method, library)
     gaps = check_gaps(gaps, motion.num_frames)
@@ -646,7 +653,7 @@ def inbetween_result(
     masks = _gap_support(support, gaps)
     matcher = None
     if method == "match":
-        from .matching import GapMatcher  # matching builds on this module
+        from .matching import GapMatcher, MatchFallback  # matching builds on this module
 
         matcher = library if isinstance(library, GapMatcher) else GapMatcher.for_inbetween(
             motion, gaps, library, scene=scene, blend_time=blend_time)
@@ -665,7 +672,10 @@ def inbetween_result(
                             translations[end : min(last, end + SEAM_FRAMES - 1) + 1])
         carried = None
         if matcher is not None:
-            new_rot, new_trans = matcher.fill(before, after, end - start - 1, (start, end))
+            with warnings.catch_warnings():
+                if quiet:  # the default's fallback is part of it (docstring)
+                    warnings.simplefilter("ignore", MatchFallback)
+                new_rot, new_trans = matcher.fill(before, after, end - start - 1, (start, end))
             carried = matcher.fills[-1].carried()
         else:
             new_rot, new_trans = fill_gap(before, after, end - start - 1, motion.fps, method, momentum,
@@ -885,7 +895,8 @@ class TransitionResult:
         seams: the two seam frames of ``motion``: ``(from_frame, from_frame + length + 1)``.
         generated: the frames of ``motion`` made by the method.
         turn: rotation of ``b`` about the up axis (radians, see :func:`yaw`).
-        shift: ground translation of ``b``'s root at its seam ``(3,)`` (file units).
+        shift: translation of ``b``'s roots ``(3,)`` (file units): on the ground, plus the difference of the
+            two clips' floors along the up axis (``b`` stands on ``a``'s floor).
         contacts: the foot contacts of ``motion`` (:func:`support_contacts`: detected on the sources, the
             support feet held on the new frames); None for a skeleton without legs.
         balance: what balancing the new frames did (:func:`segue.balance.balance_window`), None when not
@@ -1008,6 +1019,9 @@ def transition(
     target = ground_a[start] + 0.5 * (move_a + quat_rotate(yaw(turn, facing.scene), move_b))
     rotations, translations = turn_on_ground(b.rotations, b.translations, skeleton.roots, turn, ground_b[seam],
                                              target, facing.scene)
+    # b's floor onto a's: clips captured (or cleaned) apart may stand a few centimetres higher or lower.
+    lift = (facing.scene.floor - infer_scene(b, _body_map(b)).floor) * facing.scene.up
+    translations[:, skeleton.roots] += lift
     before = _Side.before(a.rotations[max(0, start - SEAM_FRAMES + 1) : start + 1],
                           a.translations[max(0, start - SEAM_FRAMES + 1) : start + 1])
     after = _Side.after(rotations[seam : seam + SEAM_FRAMES], translations[seam : seam + SEAM_FRAMES])
@@ -1051,8 +1065,8 @@ def transition(
     if balance:
         motion, (report,) = balance_gaps(motion, [(start, end)], contacts, target=balance_target,
                                          support_points=support_points, body=body, scene=facing.scene)
-    return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn, target - ground_b[seam],
-                            contacts, report)
+    return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn,
+                            target - ground_b[seam] + lift, contacts, report)
 
 
 # ---------------------------------------------------------------------------------------------- support feet
@@ -1212,50 +1226,80 @@ def hold_support(
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
-    contacts = Contacts(masks["left"], masks["left"], masks["right"], masks["right"])
-    targets = pin_targets(window, contacts, body, blend_frames)
     s = np.arange(count) / (count - 1)
-    held: dict[str, np.ndarray] = {}
-    for foot, leg in zip(FEET, body.legs):
-        mask, goal = masks[foot], targets[foot]
-        positions = goal.positions.copy()
-        orientations = None if goal.orientations is None else goal.orientations.copy()
-        seam_poses = [(points[k, leg.end], None if orientations is None else world_rot[k, leg.end])
-                      for k in (0, count - 1)]
-        for first, stop in intervals(mask):
-            touching = [k for k, at in ((0, first == 0), (1, stop == count)) if at]
-            if glide.get(foot):
-                positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+
+    def goals(masks: dict[str, np.ndarray]) -> tuple[dict[str, FootTargets], dict[str, np.ndarray]]:
+        """Per foot, the goals of the plants of ``masks`` (seams at their own poses) and the frames ``(N,)``
+        where a detected plant's pose lies beyond :data:`PLANT_REACH` (all False for given support)."""
+        contacts = Contacts(masks["left"], masks["left"], masks["right"], masks["right"])
+        targets = pin_targets(window, contacts, body, blend_frames)
+        far_frames = {}
+        for foot, leg in zip(FEET, body.legs):
+            mask, goal = masks[foot], targets[foot]
+            positions = goal.positions.copy()
+            orientations = None if goal.orientations is None else goal.orientations.copy()
+            seam_poses = [(points[k, leg.end], None if orientations is None else world_rot[k, leg.end])
+                          for k in (0, count - 1)]
+            for first, stop in intervals(mask):
+                touching = [k for k, at in ((0, first == 0), (1, stop == count)) if at]
+                if glide.get(foot):
+                    positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                    if orientations is not None:
+                        orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
+                elif touching:
+                    positions[first:stop] = seam_poses[touching[0]][0]
+                    if orientations is not None:
+                        orientations[first:stop] = seam_poses[touching[0]][1]
+            planted = mask.copy()
+            for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
+                planted[seam] = True
+                positions[seam] = seam_poses[k][0]
                 if orientations is not None:
-                    orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
-            elif touching:
-                positions[first:stop] = seam_poses[touching[0]][0]
-                if orientations is not None:
-                    orientations[first:stop] = seam_poses[touching[0]][1]
-        planted = mask.copy()
-        held[foot] = mask.copy()
-        for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
-            planted[seam] = True
-            positions[seam] = seam_poses[k][0]
-            if orientations is not None:
-                orientations[seam] = seam_poses[k][1]
-        if not given:
-            hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
-            length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
-            reach = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
-            far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
-            far[[0, -1]] = False
-            planted &= ~far
-            held[foot] &= ~far
-        targets[foot] = FootTargets(planted, positions, orientations)
-    result = plant_feet(window, body=body, targets=targets, blend_frames=blend_frames)
-    if np.abs(result.root_offset[[0, -1]]).max() > 1e-9 * scene.height:
-        frame = np.arange(count)
-        taper = smootherstep(np.minimum(frame, count - 1 - frame) / max(1, blend_frames))
-        shifted = _shift_body(window, body, result.root_offset * taper[:, None], world_rot)
-        result = plant_feet(shifted, body=body, targets=targets, blend_frames=blend_frames, move_root=False)
-    if given and result.unreachable[1:-1].any():
-        frames = np.flatnonzero(result.unreachable[1:-1].any(axis=1)) + start + 1
+                    orientations[seam] = seam_poses[k][1]
+            far = np.zeros(count, dtype=bool)
+            if not given:
+                hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
+                length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+                reach = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
+                far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
+                far[[0, -1]] = False
+            targets[foot] = FootTargets(planted & ~far, positions, orientations)
+            far_frames[foot] = far
+        return targets, far_frames
+
+    def solve(targets: dict[str, FootTargets]):
+        """The legs solved for ``targets``, a body shift the solver needs tapered to zero at the seams."""
+        solved = plant_feet(window, body=body, targets=targets, blend_frames=blend_frames)
+        if np.abs(solved.root_offset[[0, -1]]).max() > 1e-9 * scene.height:
+            frame = np.arange(count)
+            taper = smootherstep(np.minimum(frame, count - 1 - frame) / max(1, blend_frames))
+            shifted = _shift_body(window, body, solved.root_offset * taper[:, None], world_rot)
+            solved = plant_feet(shifted, body=body, targets=targets, blend_frames=blend_frames, move_root=False)
+        return solved
+
+    # A detected plant the body walks away from (its pose beyond the leg's reach at some frame, or met only
+    # as closely as the solver's soft reach allows) becomes two plants with a step between, each pinned where
+    # the foot is over its own frames, until every plant is held or too short to split (then the foot is let
+    # go where its pose is out of reach).
+    for attempt in range(MAX_PLANT_SPLITS + 1):
+        targets, far = goals(masks)
+        result = solve(targets)
+        if given or attempt == MAX_PLANT_SPLITS:
+            break
+        split = False
+        for side, foot in enumerate(FEET):
+            missed = far[foot] | result.unreachable[:, side]
+            for first, stop in intervals(masks[foot]):
+                if not glide.get(foot) and missed[first:stop].any() and stop - first >= 3 * blend_frames:
+                    masks[foot][first:stop] = _split_at_middle(masks[foot][first:stop], blend_frames)
+                    split = True
+        if not split:
+            break
+    held = {foot: masks[foot] & ~far[foot] for foot in FEET}
+    # Frames blending in or out of a given plant may be out of reach; the plant's own frames are what was asked.
+    missed = result.unreachable & np.stack([masks[foot] for foot in FEET], axis=1)
+    if given and missed[1:-1].any():
+        frames = np.flatnonzero(missed[1:-1].any(axis=1)) + start + 1
         warnings.warn(f"a support foot is out of the leg's reach on {len(frames)} frame(s) from {frames[0]}: "
                       "held as closely as the leg allows", stacklevel=3)
     rotations = motion.rotations.copy()
@@ -1417,14 +1461,16 @@ def balance_gaps(
 
 def _detected_support(motion: Motion, start: int, end: int, lo: int, hi: int, body: BodyMap, scene: Scene,
                       blend_frames: int, carried: CarriedContacts) -> dict[str, np.ndarray]:
-    """Foot contact masks over frames ``start..end`` from the ``carried`` contacts, the share they leave
-    unknown detected on frames ``lo..hi``; a plant reaching a seam where the source's foot moves ends
-    ``blend_frames`` before it (see :func:`plant_support`)."""
-    detected = np.zeros(carried.known.shape, dtype=bool)
-    if carried.unknown.any():
-        found = detect_contacts(motion[lo : hi + 1], body, scene)
-        detected = np.stack([getattr(found, foot)[start - lo : end - lo + 1] for foot in FEET], axis=1)
-    masks = carried.masks(detected, motion.fps)
+    """Foot contact masks over frames ``start..end`` from the ``carried`` contacts (the share they leave
+    unknown detected on frames ``lo..hi``), joined by the contacts detected on the new frames themselves; a
+    plant reaching a seam where the source's foot moves ends ``blend_frames`` before it (see
+    :func:`plant_support`)."""
+    found = detect_contacts(motion[lo : hi + 1], body, scene)
+    detected = np.stack([getattr(found, foot)[start - lo : end - lo + 1] for foot in FEET], axis=1)
+    carried_masks = carried.masks(detected, motion.fps)
+    # A foot the new frames rest on the ground is a support too, whatever the sources say: the blend of a
+    # standing and a walking clip shuffles its feet over the floor, and a shuffle held becomes steps.
+    masks = {foot: carried_masks[foot] | detected[:, side] for side, foot in enumerate(FEET)}
     outside = motion[[max(lo, start - 1), start, end, min(hi, end + 1)]]
     for foot, speeds in _seam_foot_speeds(outside, body, scene).items():
         if masks[foot][0] and speeds[0] > SEAM_REST_SPEED:
