@@ -280,16 +280,16 @@ def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening
 
 DEFAULT_REASON = (
     "Why off: on every transition whose cut is searched (0.25–0.5 s) balance changes nothing, as no key frame "
-    "fits 0.2 s away from both seams. Where it acts (gaps of 0.5 s and more) it lowers the share of supported "
-    "frames whose COM lies outside the support polygon — by 10 to 20 points on LaFAN1's windows at 30 and 45 "
-    "frames, and on the paper's stand → sit case — but the frames it cannot balance stay as far outside, the "
-    "ZMP goes farther outside (static balance, the COM target measured here, does not look at it) and the "
-    "jerk rises by a third or more; foot skate stays within a few tenths of a cm/s. Locomotion and kicks are "
-    "dynamically balanced: their COM leaves the polygon of the supporting foot by design, so the COM target "
-    "skips their frames as too fast for static balance (`--balance-target zmp` balances the ZMP instead, and "
-    "keeps the motion where that would not help). Balance is a tool for slow, statically balanced edits — "
-    "standing, sitting down with the seat given as support points (`--support-points`) — that the user asks "
-    "for with `--balance`."
+    "fits 0.2 s away from both seams. Where it acts (gaps of 0.5 s and more) its acceptance keeps only what "
+    "raises the jerk by at most 10 % and puts neither target farther outside, and within that it gains "
+    "little: on LaFAN1's windows of 45 frames the share of supported frames whose COM lies outside the "
+    "support polygon drops by 1 to 4 points (LaFAN1 take 54 % → 50 %, Bandai 47 % → 43 %), on the paper's "
+    "stand → sit case the COM comes nearer (9.0 → 6.8 cm on average) but stays outside on as many frames; "
+    "foot skate stays within a tenth of a cm/s. Locomotion and kicks are dynamically balanced: their COM "
+    "leaves the polygon of the supporting foot by design, so the COM target skips their frames as too fast "
+    "for static balance (`--balance-target zmp` balances the ZMP instead, and keeps the motion where that "
+    "would not help). Balance is a tool for slow, statically balanced edits — standing, sitting down with the "
+    "seat given as support points (`--support-points`) — that the user asks for with `--balance`."
 )
 
 
