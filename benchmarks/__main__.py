@@ -46,6 +46,22 @@ def discover() -> list[str]:
     return sorted(names, key=position)
 
 
+def missing_peers(names: list[str]) -> dict[str, list[str]]:
+    """The sections among ``names`` whose peers (their module's ``PEERS``, distributions of the ``bench``
+    extra) are not all installed, with the missing distributions. A section that fails to import is left
+    out (its error is reported when it runs)."""
+    missing = {}
+    for name in names:
+        try:
+            peers = getattr(importlib.import_module(f"benchmarks.bench_{name}"), "PEERS", ())
+        except Exception:  # reported by run_section
+            continue
+        absent = [peer for peer in peers if benchmarks.version(peer) is None]
+        if absent:
+            missing[name] = absent
+    return missing
+
+
 def parse_sections(text: str) -> dict[str, str]:
     """The sections of an existing document, by name (their text between the markers)."""
     return {match.group(1): match.group(2) for match in _SECTION.finditer(text)}
@@ -100,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
     chosen = args.names or order
     sections = parse_sections(args.output.read_text()) if args.names and args.output.exists() else {}
     order += [name for name in sections if name not in order]  # a partial run keeps every section it found
+    for name, absent in missing_peers(chosen).items():
+        print(f"warning: section {name} runs without {', '.join(absent)} of the bench extra "
+              "(pip install '.[bench]'): it will lack their numbers", file=sys.stderr)
     failed = []
     for name in chosen:
         print(f"running {name} ...", file=sys.stderr, flush=True)

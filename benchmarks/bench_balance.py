@@ -39,6 +39,7 @@ from segue.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotat
 from segue.scene import REFERENCE_HEIGHT_M
 
 ORDER = 50
+PEERS = ("pin",)  # distributions of the bench extra this section measures against (pinocchio)
 POSE_GOAL_MS = 10.0
 GRADIENT_GOAL = 10.0
 POSES = (

@@ -31,6 +31,7 @@ from segue.kinematics import forward_kinematics
 from segue.motion import Motion
 from segue.skeleton import Skeleton
 
+PEERS = ("ikpy",)  # distributions of the bench extra this section measures against
 HIP = np.array([0.1, 0.0, 0.0])
 THIGH = np.array([0.0, -0.45, 0.0])
 SHIN = np.array([0.0, -0.42, 0.0])

@@ -35,6 +35,7 @@ from segue.data import bundled_path
 from segue.scene import infer_scene
 
 ORDER = 0
+PEERS = ("upc-pymotion", "pybvh", "bvhio", "bvhtools")  # distributions of the bench extra; fairmotion is optional (README)
 CLIPS = ("cmu-cgspeed__01_01.bvh", "bandai__dataset-1_dance-short_normal_001.bvh")
 LOAD_GOAL = 1.5  # segue's load time at most this times np.loadtxt on the MOTION rows (issue 2)
 FK_GOAL = 0.5  # segue's FK time at most this times the fastest peer's FK (issue 2)
@@ -333,7 +334,7 @@ def run() -> str:
         'minima; "FK ÷ segue FK" above 1 means slower than segue. Peers: '
         + ", ".join(
             f"{name} {benchmarks.version(name) or 'not installed'}"
-            for name in ("upc-pymotion", "pybvh", "bvhio", "bvhtools", "fairmotion")
+            for name in (*PEERS, "fairmotion")
         )
         + ".",
         "",

@@ -13,9 +13,10 @@ Steps, in order (each in a fresh interpreter, as when run alone):
 * ``docs``: ``python -m tools.gen_docs`` writes ``docs/cli.md`` and ``docs/api.md``.
 
 ``--skip STEP`` leaves a step's documents as they are; ``--skip load`` (or any other section name of
-``python -m benchmarks``) runs the other benchmark sections and keeps that one, e.g. where the peers of the
-``bench`` extra are not installed. A full run takes some 15 minutes on two shared cores, most of it the load
-section's slow peers. Stops at the first step that fails.
+``python -m benchmarks``) runs the other benchmark sections and keeps that one. A section whose peers (the
+``bench`` extra) are not installed would lose their columns, so the run refuses to start (exit code 2, naming
+the missing distributions and the sections) unless those sections are skipped. A full run takes some 15
+minutes on two shared cores, most of it the load section's slow peers. Stops at the first step that fails.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import sys
 import time
 
 from benchmarks import REPO
-from benchmarks.__main__ import discover
+from benchmarks.__main__ import discover, missing_peers
 
 STEPS = {
     "benchmarks": ["-m", "benchmarks"],
@@ -49,9 +50,20 @@ def commands(skip: list[str]) -> list[tuple[str, list[str]]]:
         if step in skip:
             continue
         if step == "benchmarks" and any(name in sections for name in skip):
-            arguments = arguments + [name for name in sections if name not in skip]
+            kept = [name for name in sections if name not in skip]
+            if not kept:
+                continue
+            arguments = arguments + kept
         chosen.append((step, arguments))
     return chosen
+
+
+def benchmark_sections(chosen: list[tuple[str, list[str]]]) -> list[str]:
+    """The sections of ``python -m benchmarks`` that the ``benchmarks`` step among ``chosen`` runs."""
+    for step, arguments in chosen:
+        if step == "benchmarks":
+            return arguments[len(STEPS["benchmarks"]) :] or discover()
+    return []
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,7 +71,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip", action="append", default=[], metavar="STEP",
                         help=f"a step ({', '.join(STEPS)}) or a benchmark section to keep as it is")
     args = parser.parse_args(argv)
-    for step, arguments in commands(args.skip):
+    chosen = commands(args.skip)
+    missing = missing_peers(benchmark_sections(chosen))
+    if missing:
+        needed = "; ".join(f"section {name} needs {', '.join(absent)}" for name, absent in missing.items())
+        skips = " ".join(f"--skip {name}" for name in missing)
+        print(f"the bench extra is not installed in {sys.executable} ({needed}): pip install '.[bench]', or keep "
+              f"what docs/benchmarks.md has for them: {skips}", file=sys.stderr)
+        return 2
+    for step, arguments in chosen:
         begin = time.perf_counter()
         print(f"[{step}] python {' '.join(arguments)}", file=sys.stderr, flush=True)
         done = subprocess.run([sys.executable, *arguments], cwd=REPO, check=False)

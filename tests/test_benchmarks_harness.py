@@ -1,12 +1,20 @@
-"""The benchmark harness: section discovery, the document's sections kept across partial runs, interleaving.
+"""The benchmark harness: section discovery, the document's sections kept across partial runs, interleaving,
+regeneration refusing to drop the peers' columns.
 
 Nothing here is timed (speed is measured by ``python -m benchmarks`` itself).
 """
 
 from __future__ import annotations
 
+import re
+from importlib import import_module
+from types import SimpleNamespace
+
+import pytest
+
 import benchmarks
 from benchmarks import __main__ as harness
+from benchmarks import regenerate
 from benchmarks.__main__ import discover, parse_sections, render
 
 
@@ -46,3 +54,26 @@ def test_running_one_section_rewrites_only_that_section(tmp_path, monkeypatch):
     assert parse_sections(document.read_text()) == {"load": "## load\n\nnew\n", "ik": "## IK\n\nkept\n"}
     monkeypatch.setattr(harness, "run_section", lambda name: (f"## {name}\n\nbroken\n", False))
     assert harness.main(["load", "-o", str(document)]) == 1
+
+
+def test_the_sections_peers_are_the_bench_extra():
+    tomllib = pytest.importorskip("tomllib")
+    extra = tomllib.loads((benchmarks.REPO / "pyproject.toml").read_text())["project"]["optional-dependencies"]["bench"]
+    wanted = {re.split(r"[<>=~!\[; ]", requirement, maxsplit=1)[0] for requirement in extra}
+    declared = {peer for name in discover() for peer in getattr(import_module(f"benchmarks.bench_{name}"), "PEERS", ())}
+    assert declared == wanted
+
+
+def test_regenerate_refuses_without_the_bench_extra_unless_its_sections_are_skipped(monkeypatch, capsys):
+    monkeypatch.setattr(benchmarks, "version", lambda distribution: None if distribution == "bvhio" else "1")
+    ran: list[list[str]] = []
+    monkeypatch.setattr(regenerate.subprocess, "run", lambda command, **_: ran.append(command) or SimpleNamespace(returncode=0))
+    assert regenerate.main([]) == 2 and ran == []
+    assert "section load needs bvhio" in capsys.readouterr().err
+    assert regenerate.main(["--skip", "load"]) == 0
+    assert ran[0][1:3] == ["-m", "benchmarks"] and "load" not in ran[0] and "ik" in ran[0]
+    ran.clear()
+    assert regenerate.main(["--skip", "benchmarks"]) == 0 and all(command[2] != "benchmarks" for command in ran)
+    ran.clear()
+    everything = ["--skip", "load"] + [word for name in discover() if name != "load" for word in ("--skip", name)]
+    assert regenerate.main(everything) == 0 and all(command[2] != "benchmarks" for command in ran)
