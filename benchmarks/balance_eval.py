@@ -47,7 +47,6 @@ from segue import read_bvh
 from segue.balance import SupportPoint
 from segue.bodymap import find_body_map
 from segue.contacts import intervals
-from segue.files import atomic_write
 from segue.kinematics import world_positions
 from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, joint_differences, prepare, skate_steps
 from segue.scene import REFERENCE_HEIGHT_M, infer_scene
@@ -55,7 +54,6 @@ from segue.transition import DEFAULT_BALANCE, inbetween_result, transition
 
 lafan = lafan_benchmark.lafan
 SECTION = "balance_eval"
-MARKERS = (f"<!-- {SECTION} -->\n", f"<!-- end {SECTION} -->\n")
 #: a seat supports where the pelvis is at most this far above its seated height, body heights (5 cm).
 SEAT_CONTACT = 0.03
 #: (label, clip A, clip B, fixed cut ``{from_frame, to_frame}`` or searched, seat, lengths in seconds: None
@@ -293,21 +291,6 @@ DEFAULT_REASON = (
 )
 
 
-def write_section(path: Path, text: str) -> None:
-    """Put ``text`` between the section's markers in ``path`` (appended when absent), keeping the rest
-    (``benchmarks.inbetween`` keeps the section in turn when it rewrites the rest)."""
-    document = path.read_text(encoding="utf-8") if path.exists() else ""
-    block = MARKERS[0] + text + MARKERS[1]
-    for match in lafan_benchmark.KEPT_SECTION.finditer(document):
-        if match.group(1) == SECTION:
-            document = document[: match.start()] + block + document[match.end() :]
-            break
-    else:
-        document = document.rstrip("\n") + ("\n\n" if document else "") + block
-    with atomic_write(path, encoding="utf-8") as handle:
-        handle.write(document)
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.balance_eval", description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=lafan_benchmark.REPO / "docs" / "evaluation.md")
@@ -325,7 +308,7 @@ def main(argv=None) -> int:
     sitting = evaluate_sitting(args.shared)
     inbetweening = evaluate_inbetweening(args.shared, (30,) if args.quick else lafan.LENGTHS)
     text = section(transitions, sitting, inbetweening, time.perf_counter() - begin)
-    write_section(args.output, text)
+    lafan_benchmark.put_section(args.output, SECTION, text)
     if args.print:
         print(text)
     print(f"wrote the section Balance of {args.output}", file=sys.stderr)

@@ -434,6 +434,22 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def put_section(path: Path, name: str, body: str) -> None:
+    """Put ``body`` between the markers of section ``name`` (``<!-- name -->`` … ``<!-- end name -->``) in
+    ``path``, in place of the section's old text or appended when absent, keeping the rest; this module keeps
+    such sections in turn when it rewrites the rest."""
+    document = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = f"<!-- {name} -->\n{body}<!-- end {name} -->\n"
+    for match in KEPT_SECTION.finditer(document):
+        if match.group(1) == name:
+            document = document[: match.start()] + block + document[match.end() :]
+            break
+    else:
+        document = document.rstrip("\n") + ("\n\n" if document else "") + block
+    with atomic_write(path, encoding="utf-8") as handle:
+        handle.write(document)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.inbetween", description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=REPO / "docs" / "evaluation.md")

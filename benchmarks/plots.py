@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import re
 import sys
-from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -24,7 +23,7 @@ from matplotlib.figure import Figure
 
 from benchmarks import REPO
 from benchmarks.gallery import save_png
-from segue.files import atomic_write
+from benchmarks.inbetween import put_section
 
 EVALUATION = REPO / "docs" / "evaluation.md"
 BENCHMARKS = REPO / "docs" / "benchmarks.md"
@@ -151,28 +150,18 @@ def cleanup_figure(rows: list[tuple[str, float, float]]) -> np.ndarray:
 
 def evaluation_section() -> str:
     return (
-        f"<!-- {MARKER} -->\n## Plots\n\n"
+        "## Plots\n\n"
         "L2P and foot skate of the new frames against the transition length (the first tables above: only the "
         "target frame seen), written by `python -m benchmarks.plots` from those tables:\n\n"
         "![LaFAN1 protocol: L2P and foot skate against the length](images/plots/lafan1.png)\n"
-        f"<!-- end {MARKER} -->\n"
     )
-
-
-def put_section(path: Path, block: str) -> None:
-    """Replace the ``plots`` section of ``path``, or append it."""
-    text = path.read_text(encoding="utf-8")
-    pattern = re.compile(rf"<!-- {MARKER} -->\n.*?<!-- end {MARKER} -->\n", re.DOTALL)
-    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip("\n") + "\n\n" + block
-    with atomic_write(path, encoding="utf-8") as handle:
-        handle.write(text)
 
 
 def main(argv: list[str] | None = None) -> int:
     FOLDER.mkdir(parents=True, exist_ok=True)
     size = save_png(lafan_figure(lafan_tables(EVALUATION.read_text(encoding="utf-8"))), FOLDER / "lafan1.png")
     print(f"wrote {FOLDER / 'lafan1.png'} ({size / 1024:.0f} KB)", file=sys.stderr)
-    put_section(EVALUATION, evaluation_section())
+    put_section(EVALUATION, MARKER, evaluation_section())
     print(f"wrote the section Plots of {EVALUATION}", file=sys.stderr)
     size = save_png(cleanup_figure(cleanup_table(BENCHMARKS.read_text(encoding="utf-8"))), FOLDER / "cleanup.png")
     print(f"wrote {FOLDER / 'cleanup.png'} ({size / 1024:.0f} KB)", file=sys.stderr)

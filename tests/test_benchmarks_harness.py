@@ -77,3 +77,19 @@ def test_regenerate_refuses_without_the_bench_extra_unless_its_sections_are_skip
     ran.clear()
     everything = ["--skip", "load"] + [word for name in discover() if name != "load" for word in ("--skip", name)]
     assert regenerate.main(everything) == 0 and all(command[2] != "benchmarks" for command in ran)
+
+
+def test_a_marked_section_of_the_evaluation_is_replaced_in_place_or_appended(tmp_path):
+    from benchmarks.inbetween import KEPT_SECTION, put_section
+
+    path = tmp_path / "evaluation.md"
+    put_section(path, "plots", "## Plots\n\nfirst\n")
+    assert path.read_text() == "<!-- plots -->\n## Plots\n\nfirst\n<!-- end plots -->\n"
+    path.write_text("# Evaluation\n\n" + path.read_text() + "\n## After\n")
+    put_section(path, "balance_eval", "## Balance\n\nB\n")
+    put_section(path, "plots", "## Plots\n\nsecond\n")
+    assert path.read_text() == (
+        "# Evaluation\n\n<!-- plots -->\n## Plots\n\nsecond\n<!-- end plots -->\n\n## After\n\n"
+        "<!-- balance_eval -->\n## Balance\n\nB\n<!-- end balance_eval -->\n"
+    )
+    assert [match.group(1) for match in KEPT_SECTION.finditer(path.read_text())] == ["plots", "balance_eval"]
