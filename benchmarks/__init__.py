@@ -10,7 +10,7 @@ a header describing the machine, then one section per module. A module only has 
   and each case reports the minimum (the least disturbed run) and the median of its runs. Slow cases get
   fewer runs (a time budget per case), never fewer than three.
 * :func:`peak_memory` measures the peak of Python and NumPy allocations of one call (tracemalloc).
-* :func:`shared_mocap`, :func:`version`, :func:`markdown_table` and :func:`machine_markdown`.
+* :func:`shared_folder`, :func:`shared_mocap`, :func:`version`, :func:`markdown_table` and :func:`machine_markdown`.
 
 The checkout's ``src/`` comes first on ``sys.path``, so the code being measured is the code of this tree,
 not an installed copy.
@@ -110,8 +110,8 @@ def peak_memory(function: Callable[[], object]) -> int:
         tracemalloc.stop()
 
 
-def shared_mocap(name: str) -> Path | None:
-    """Path of a clip of the shared mocap corpus, or None if it is not there.
+def shared_folder() -> Path | None:
+    """The folder of the shared mocap corpus, or None if it is not there.
 
     The corpus is ``$SEGUE_SHARED_MOCAP``, else the first ``shared/mocap`` found beside the checkout or
     beside one of its parent folders (a git worktree sits deeper than the main checkout).
@@ -120,10 +120,13 @@ def shared_mocap(name: str) -> Path | None:
         folders = [Path(os.environ["SEGUE_SHARED_MOCAP"])]
     else:
         folders = [parent / "shared" / "mocap" for parent in REPO.parents]
-    for folder in folders:
-        if (folder / name).is_file():
-            return folder / name
-    return None
+    return next((folder for folder in folders if folder.is_dir()), None)
+
+
+def shared_mocap(name: str) -> Path | None:
+    """Path of a clip of the shared mocap corpus (:func:`shared_folder`), or None if it is not there."""
+    folder = shared_folder()
+    return folder / name if folder is not None and (folder / name).is_file() else None
 
 
 def version(distribution: str) -> str | None:

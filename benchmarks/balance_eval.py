@@ -25,7 +25,7 @@ without the seat. In-betweening: the windows of LaFAN1's protocol (``benchmarks.
 frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
-``$SEGUE_SHARED_MOCAP`` or ``../shared/mocap``), ``--print`` (also print the section), ``--quick`` (one
+``$SEGUE_SHARED_MOCAP`` or the first ``shared/mocap`` beside the checkout or a folder above it), ``--print`` (also print the section), ``--quick`` (one
 length per data set in the in-betweening part).
 """
 
@@ -42,7 +42,6 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import inbetween as lafan_benchmark
-from benchmarks import shared_mocap
 from segue import read_bvh
 from segue.balance import SupportPoint
 from segue.bodymap import find_body_map
@@ -294,8 +293,7 @@ DEFAULT_REASON = (
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.balance_eval", description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=lafan_benchmark.REPO / "docs" / "evaluation.md")
-    found = shared_mocap("SOURCES.md")
-    parser.add_argument("--shared", type=Path, default=found.parent if found else lafan_benchmark.SHARED,
+    parser.add_argument("--shared", type=Path, default=lafan_benchmark.SHARED,
                         help="folder of the shared mocap corpus")
     parser.add_argument("--print", action="store_true", help="also print the section")
     parser.add_argument("--quick", action="store_true", help="in-betweening at 30 frames only")

@@ -18,40 +18,29 @@ person (body-height units scaled by 170). Columns:
 
 from __future__ import annotations
 
-import os
-import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-try:
-    import segue
-except ImportError:  # run from a checkout without segue installed
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-    import segue
-
+import segue
+from benchmarks import shared_folder
 from segue.bodymap import BodyMapError, find_body_map
 from segue.data import bundled
 from segue.footskate import cleanup_report
 from segue.scene import infer_scene
 
-ROOT = Path(__file__).resolve().parents[1]
 CM = 170.0  # cm per body height for a 1.7 m person
 
 
 def corpus() -> tuple[list[Path], str]:
-    """The clips to measure and where they came from: ``$SEGUE_SHARED_MOCAP`` or the first ``shared/mocap``
-    beside the checkout or one of its parents; else the bundled clips."""
-    if "SEGUE_SHARED_MOCAP" in os.environ:
-        folders = [Path(os.environ["SEGUE_SHARED_MOCAP"])]
-    else:
-        folders = [parent / "shared" / "mocap" for parent in ROOT.parents]
-    for folder in folders:
-        clips = sorted(folder.glob("*.bvh"))
-        if clips:
-            return clips, f"the shared corpus ({len(clips)} clips)"
+    """The clips to measure and where they came from: the shared corpus (:func:`benchmarks.shared_folder`),
+    else the bundled clips."""
+    folder = shared_folder()
+    clips = sorted(folder.glob("*.bvh")) if folder is not None else []
+    if clips:
+        return clips, f"the shared corpus ({len(clips)} clips)"
     return bundled(), "the bundled clips (shared corpus not found)"
 
 

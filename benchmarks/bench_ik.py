@@ -13,18 +13,11 @@ its throughput is taken from those. Both are checked by forward kinematics: ikpy
 
 from __future__ import annotations
 
-import sys
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-try:
-    import segue  # noqa: F401
-except ImportError:  # run from a checkout without segue installed
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from segue.ik import limb_chain, solve_limb
 from segue.kinematics import forward_kinematics

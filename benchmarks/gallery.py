@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from benchmarks import REPO, shared_mocap
+from benchmarks import REPO, shared_folder
 from benchmarks.balance_eval import Totals, seat
 from segue import read_bvh, transition, world_positions
 from segue.balance import balance_model, balance_pose, quasi_static, signed_distance, support_polygons
@@ -276,8 +276,7 @@ def document(support, pose, sitting, images: str) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.gallery", description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=REPO / "docs" / "gallery.md")
-    found = shared_mocap("SOURCES.md")
-    parser.add_argument("--shared", type=Path, default=found.parent if found else None,
+    parser.add_argument("--shared", type=Path, default=shared_folder(),
                         help="folder of the shared mocap corpus")
     args = parser.parse_args(argv)
     folder = args.output.parent / "images" / "gallery"

@@ -18,7 +18,7 @@ Sections that other modules write into the same document (between ``<!-- NAME --
 -->``, such as ``benchmarks.balance_eval``'s "Balance") are kept, at the end.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default ``$SEGUE_SHARED_MOCAP``
-or ``../shared/mocap``), ``--print`` (also print the document).
+or the first ``shared/mocap`` beside the checkout or a folder above it), ``--print`` (also print the document).
 """
 
 from __future__ import annotations
@@ -39,11 +39,9 @@ from pathlib import Path
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO / "src") not in sys.path:
-    sys.path.insert(0, str(REPO / "src"))
-
 import numpy as np
+
+from benchmarks import REPO, shared_folder
 
 from segue import read_bvh
 from segue.bodymap import find_body_map
@@ -56,7 +54,7 @@ lafan = importlib.import_module("segue.lafan")
 engine = importlib.import_module("segue.transition")
 matching = importlib.import_module("segue.matching")
 
-SHARED = Path(os.environ.get("SEGUE_SHARED_MOCAP", REPO.parent / "shared" / "mocap"))
+SHARED = shared_folder() or REPO.parent / "shared" / "mocap"  # the default of --shared (named when absent)
 DATASETS = {
     "LaFAN1 take": ["lafan1-skeleton__bvhTools_test2.bvh"],
     "Bandai": [
