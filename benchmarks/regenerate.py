@@ -15,8 +15,10 @@ Steps, in order (each in a fresh interpreter, as when run alone):
 ``--skip STEP`` leaves a step's documents as they are; ``--skip load`` (or any other section name of
 ``python -m benchmarks``) runs the other benchmark sections and keeps that one. A section whose peers (the
 ``bench`` extra) are not installed would lose their columns, so the run refuses to start (exit code 2, naming
-the missing distributions and the sections) unless those sections are skipped. A full run takes some 15
-minutes on two shared cores, most of it the load section's slow peers. Stops at the first step that fails.
+the missing distributions and the sections) unless those sections are skipped. On two shared cores
+(2026-12-14) the steps took: the in-betweening evaluation 266 s, the balance evaluation 236 s, the benchmark
+sections 78 s without the load section's peers (whose slowest, bvhio and fairmotion, add a few minutes), the
+gallery, plots and API docs 16 s. Stops at the first step that fails.
 """
 
 from __future__ import annotations
