@@ -282,12 +282,35 @@ SUPPORT_POINTS_HELP = ("JSON file of extra support points for the balance (a sea
                        "segue.balance.read_support_points reads it.")
 REPORT_HELP = "Write an HTML report (index.html, report.json) into this folder."
 QUIET_HELP = "Print nothing but warnings and errors (on stderr)."
+#: options the edit commands (transition, inbetween, balance, cleanup) share.
+REPORT_OPTION = typer.Option(None, "--report", help=REPORT_HELP)
+QUIET_OPTION = typer.Option(False, "--quiet", "-q", help=QUIET_HELP)
 
 
 def _support_points(path: Path | None) -> list:
     from .balance import read_support_points
 
     return read_support_points(path) if path is not None else []
+
+
+def _contacts(path: Path | None, motion, body, scene):
+    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected."""
+    from .contacts import detect_contacts, read_contacts
+
+    return read_contacts(path, motion.num_frames) if path is not None else detect_contacts(motion, body, scene)
+
+
+def _given(path: Path | None, absent: str) -> str:
+    """A file option for a report's settings: the path, or what stands in for it when left out."""
+    return str(path) if path is not None else absent
+
+
+def _edit_report(folder: Path, quiet: bool, *args, **kwargs) -> Path:
+    """:func:`segue.reports.write_edit_report` into ``folder``, with a progress bar; returns the page."""
+    from .reports import write_edit_report
+
+    with progress_bar(f"writing {folder}", quiet) as progress:
+        return write_edit_report(folder, *args, progress=progress, **kwargs)
 
 
 def _check_report(report: Path | None, inputs: tuple[Path, ...]) -> None:
@@ -409,12 +432,11 @@ def balance_command(
     max_keys: Optional[int] = typer.Option(None, "--max-keys", help="Most automatic key frames (default: no cap)."),
     arms: bool = typer.Option(False, "--arms", help="Let the arms move as well as the root, spine and legs."),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
-    report_dir: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    report_dir: Optional[Path] = REPORT_OPTION,
+    quiet: bool = QUIET_OPTION,
 ) -> None:
     """Balance a clip: at key frames move the COM (or ZMP) into the support polygon, spread the change smoothly."""
-    from .balance import balance_model, balance_window, read_support_points
-    from .contacts import detect_contacts, read_contacts
+    from .balance import balance_model, balance_window
     from .ik import JointLimits
     from .scene import REFERENCE_HEIGHT_M
 
@@ -428,25 +450,21 @@ def balance_command(
     keys = [int(k) for k in key_frames.split(",") if k.strip()] if key_frames else []
     limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
     model = balance_model(motion, arms=arms, limits=limits)
-    contacts = read_contacts(contacts_file, motion.num_frames) if contacts_file else detect_contacts(motion, model.body_map, model.scene)
-    points = read_support_points(support_points) if support_points else []
+    contacts = _contacts(contacts_file, motion, model.body_map, model.scene)
+    points = _support_points(support_points)
     report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
                             key_frames=keys, max_keys=max_keys, target=target, term=term)
     write_bvh(report.motion, output, inputs=(source,))
     if report_dir is not None:
-        from .reports import write_edit_report
-
         settings = {"input": str(source), "frames": f"{start}:{stop}", "balance target": target, "term": term,
                     "key frames given": key_frames or "none", "max keys": max_keys or "no cap", "arms": arms,
-                    "contacts": str(contacts_file) if contacts_file else "detected",
-                    "limits": str(limits_file) if limits_file else "data (the clip's ranges widened by 10°)",
-                    "support points": str(support_points) if support_points else "none"}
-        with progress_bar(f"writing {report_dir}", quiet or as_json) as progress:
-            page = write_edit_report(report_dir, f"Balance {source.name}",
-                                     {"original": motion, "result": report.motion}, contacts, body=model.body_map,
-                                     scene=model.scene, windows=[(start, stop - 1)], balance=[report],
-                                     support_points=points, settings=settings, inputs=(source, output),
-                                     progress=progress)
+                    "contacts": _given(contacts_file, "detected"),
+                    "limits": _given(limits_file, "data (the clip's ranges widened by 10°)"),
+                    "support points": _given(support_points, "none")}
+        page = _edit_report(report_dir, quiet or as_json, f"Balance {source.name}",
+                            {"original": motion, "result": report.motion}, contacts, body=model.body_map,
+                            scene=model.scene, windows=[(start, stop - 1)], balance=[report],
+                            support_points=points, settings=settings, inputs=(source, output))
     if as_json:
         print(json.dumps(report.summary(), indent=2))
         return
@@ -471,7 +489,7 @@ def balance_command(
 @user_errors
 def demo(
     output: Path = typer.Option(Path("segue-demo"), "-o", "--output", help="Folder for the outputs."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    quiet: bool = QUIET_OPTION,
 ) -> None:
     """Run segue's main job on the bundled clips (GAMES-105 walk -> idle, support feet and dynamic balance)
     and write the BVH, the report and a GIF into a folder."""
@@ -592,8 +610,8 @@ def transition(
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points",
                                                   help=SUPPORT_POINTS_HELP + " Frames of the output."),
-    report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    report: Optional[Path] = REPORT_OPTION,
+    quiet: bool = QUIET_OPTION,
     library: list[Path] = typer.Option(
         [], "--library", help="Clip of the same skeleton searched by --method match besides A and B (repeatable)."),
 ) -> None:
@@ -604,7 +622,8 @@ def transition(
     _check_report(report, (first, second, output))
     points = _support_points(support_points)
     a, b = read_bvh(first), read_bvh(second)
-    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
+    feet = _support_option(support)
+    result = make_transition(a, b, from_frame, to_frame, length, method, feet, balance=balance,
                              balance_target=balance_target, support_points=points,
                              library=[read_bvh(p) for p in library] or None)
     write_bvh(result.motion, output, inputs=(first, second))
@@ -619,8 +638,6 @@ def transition(
 
         say(quiet, balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M))
     if report is not None:
-        from .reports import write_edit_report
-
         motions = {"result": result.motion}
         if support != "none" or balance:
             plain = make_transition(a, b, cut.from_frame, cut.to_frame, cut.length, method, False, balance=False)
@@ -628,13 +645,12 @@ def transition(
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
                     "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
                     "balance": balance, "balance target": balance_target,
-                    "support points": str(support_points) if support_points else "none"}
-        with progress_bar(f"writing {report}", quiet) as progress:
-            page = write_edit_report(report, f"Transition {first.name} → {second.name}", motions, result.contacts,
-                                     seams=(result.seams[0] + 1, result.seams[1]), windows=[result.seams],
-                                     balance=[result.balance] if result.balance else [], support_points=points,
-                                     settings=settings, notes=TRANSITION_NOTES if len(motions) > 1 else None,
-                                     inputs=(first, second, output), progress=progress)
+                    "support points": _given(support_points, "none")}
+        page = _edit_report(report, quiet, f"Transition {first.name} → {second.name}", motions, result.contacts,
+                            seams=(result.seams[0] + 1, result.seams[1]), windows=[result.seams],
+                            balance=[result.balance] if result.balance else [], support_points=points,
+                            settings=settings, notes=TRANSITION_NOTES if len(motions) > 1 else None,
+                            inputs=(first, second, output))
         say(quiet, f"wrote {page}")
 
 
@@ -653,8 +669,8 @@ def inbetween(
     balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
-    report: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    report: Optional[Path] = REPORT_OPTION,
+    quiet: bool = QUIET_OPTION,
     library: list[Path] = typer.Option(
         [], "--library", help="Clip of the same skeleton searched by --method match besides the clip itself "
         "(repeatable)."),
@@ -684,17 +700,14 @@ def inbetween(
 
         say(quiet, balance_summary(result.balance, 100 * REFERENCE_HEIGHT_M))
     if report is not None:
-        from .reports import write_edit_report
-
         settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
                     "support": support or "from the sources", "balance": balance, "balance target": balance_target,
-                    "support points": str(support_points) if support_points else "none"}
+                    "support points": _given(support_points, "none")}
         seams = sorted({frame for a, b in result.gaps for frame in (a + 1, b)})
-        with progress_bar(f"writing {report}", quiet) as progress:
-            page = write_edit_report(report, f"In-betweening {source.name}",
-                                     {"original": motion, "result": result.motion}, result.contacts, seams=seams,
-                                     windows=list(result.gaps), balance=result.balance, support_points=points,
-                                     settings=settings, inputs=(source, output), progress=progress)
+        page = _edit_report(report, quiet, f"In-betweening {source.name}",
+                            {"original": motion, "result": result.motion}, result.contacts, seams=seams,
+                            windows=list(result.gaps), balance=result.balance, support_points=points,
+                            settings=settings, inputs=(source, output))
         say(quiet, f"wrote {page}")
 
 
@@ -758,12 +771,11 @@ def cleanup(
     ),
     report_json: Optional[Path] = typer.Option(None, "--report-json", help="Write metrics before and after (JSON)."),
     blend: float = typer.Option(BLEND_SECONDS, "--blend", help="Seconds over which corrections fade in and out."),
-    report_dir: Optional[Path] = typer.Option(None, "--report", help=REPORT_HELP),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    report_dir: Optional[Path] = REPORT_OPTION,
+    quiet: bool = QUIET_OPTION,
 ) -> None:
     """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
-    from .contacts import detect_contacts, read_contacts
-    from .files import atomic_write, check_not_input
+    from .files import atomic_write
     from .footskate import cleanup as cleanup_motion
     from .footskate import cleanup_report
 
@@ -774,10 +786,7 @@ def cleanup(
     motion = read_bvh(source)
     body = find_body_map(motion.skeleton)
     scene = infer_scene(motion, body)
-    if contacts_file is not None:
-        found = read_contacts(contacts_file, motion.num_frames)
-    else:
-        found = detect_contacts(motion, body, scene)
+    found = _contacts(contacts_file, motion, body, scene)
     cleaned = cleanup_motion(motion, found, body=body, scene=scene, blend=blend)
     write_bvh(cleaned, output, inputs=(source,))
     report = cleanup_report(motion, cleaned, found, body, scene)
@@ -789,14 +798,10 @@ def cleanup(
         f"wrote {output}: foot skate during contacts {skate[0]['mean_cm']:.3g} → {skate[1]['mean_cm']:.3g} cm "
         f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm")
     if report_dir is not None:
-        from .reports import write_edit_report
-
-        settings = {"input": str(source), "contacts": str(contacts_file) if contacts_file else "detected",
-                    "blend (s)": blend}
-        with progress_bar(f"writing {report_dir}", quiet) as progress:
-            page = write_edit_report(report_dir, f"Footskate cleanup {source.name}",
-                                     {"original": motion, "result": cleaned}, found, body=body, scene=scene,
-                                     settings=settings, inputs=(source, output), progress=progress)
+        settings = {"input": str(source), "contacts": _given(contacts_file, "detected"), "blend (s)": blend}
+        page = _edit_report(report_dir, quiet, f"Footskate cleanup {source.name}",
+                            {"original": motion, "result": cleaned}, found, body=body, scene=scene,
+                            settings=settings, inputs=(source, output))
         say(quiet, f"wrote {page}")
 
 
