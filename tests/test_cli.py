@@ -186,3 +186,14 @@ def test_parse_frames():
     assert list(range(10))[parse_frames("-3:", 10)] == [7, 8, 9]
     with pytest.raises(ValueError, match="expected A:B or A:B:STEP"):
         parse_frames("1:2:3:4", 10)
+
+
+def test_transition_report_reads_support_none_as_the_transition_does(tmp_path):
+    """``--support NONE`` (any case) leaves the feet alone, so with ``--no-balance`` the report has no separate
+    blend to show: the result alone."""
+    idle, walk = str(bundled_path("games105__idle")), str(bundled_path("games105__walk60"))
+    folder = tmp_path / "r"
+    result = runner.invoke(app, ["transition", idle, walk, "--support", "NONE", "--no-balance", "-q",
+                                 "-o", str(tmp_path / "t.bvh"), "--report", str(folder)])
+    assert result.exit_code == 0, result.stderr
+    assert json.loads((folder / "report.json").read_text(encoding="utf-8"))["motions"] == ["result"]

@@ -639,7 +639,7 @@ def transition(
         say(quiet, balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M))
     if report is not None:
         motions = {"result": result.motion}
-        if support != "none" or balance:
+        if feet is not False or balance:
             plain = make_transition(a, b, cut.from_frame, cut.to_frame, cut.length, method, False, balance=False)
             motions = {"blend": plain.motion, "result": result.motion}
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
