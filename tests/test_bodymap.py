@@ -39,6 +39,11 @@ CMU = dict(
     head="Head", pelvis="Hips", chest="Spine1", mirror=mirror_words("Left", "Right"),
 )
 MIXAMO = dict(CMU, chest="Spine2")
+MIXAMO_BETA = dict(
+    leg=("Beta:LeftUpLeg", "Beta:LeftLeg", "Beta:LeftFoot", "Beta:LeftToeBase"),
+    arm=("Beta:LeftShoulder", "Beta:LeftArm", "Beta:LeftForeArm", "Beta:LeftHand", None),
+    head="Beta:Head", pelvis="Beta:Hips", chest="Beta:Spine2", mirror=mirror_words("Left", "Right"),
+)
 RIGS = {
     "cmu-cgspeed__": CMU,
     "odd/dme__rest": CMU,
@@ -64,16 +69,8 @@ RIGS = {
         arm=("LeftCollar", "LeftShoulder", "LeftElbow", "LeftWrist", "LeftWrist/End Site"),
         head="Head", pelvis="Hips", chest="Chest2", mirror=mirror_words("Left", "Right"),
     ),
-    "mixamo-beta__": dict(
-        leg=("Beta:LeftUpLeg", "Beta:LeftLeg", "Beta:LeftFoot", "Beta:LeftToeBase"),
-        arm=("Beta:LeftShoulder", "Beta:LeftArm", "Beta:LeftForeArm", "Beta:LeftHand", None),
-        head="Beta:Head", pelvis="Beta:Hips", chest="Beta:Spine2", mirror=mirror_words("Left", "Right"),
-    ),
-    "odd/bvh-python-alinen__t-pose": dict(
-        leg=("Beta:LeftUpLeg", "Beta:LeftLeg", "Beta:LeftFoot", "Beta:LeftToeBase"),
-        arm=("Beta:LeftShoulder", "Beta:LeftArm", "Beta:LeftForeArm", "Beta:LeftHand", None),
-        head="Beta:Head", pelvis="Beta:Hips", chest="Beta:Spine2", mirror=mirror_words("Left", "Right"),
-    ),
+    "mixamo-beta__": MIXAMO_BETA,
+    "odd/bvh-python-alinen__t-pose": MIXAMO_BETA,
     "mixamo-mia__": dict(CMU, chest="Spine4"),
     "odd/mixamo-warrok__": MIXAMO,
     "iclone-cmu__": dict(
