@@ -162,7 +162,7 @@ def infer_scene(
             # The body's extent along up in the frames where it is tallest (95th percentile).
             height = float(np.percentile(heights.max(axis=1) - lowest, 95))
         else:
-            height = _stature(motion, body, points, heights, up_axis, up_sign)
+            height = _stature(motion, body, points, heights)
     if not (np.isfinite(height) and height > 0):
         raise ValueError("cannot infer the body height (the skeleton has no extent along the up axis): give it")
     if unit is None:
@@ -173,13 +173,15 @@ def infer_scene(
     return Scene(up_axis, up_sign, floor, height, unit, forward)
 
 
-def _stature(motion: Motion, body: BodyMap, points: np.ndarray, heights: np.ndarray, up_axis: int, up_sign: float) -> float:
-    """Standing height (file units) from bone lengths, not from any one pose.
+def _stature(motion: Motion, body: BodyMap, points: np.ndarray, heights: np.ndarray) -> float:
+    """Standing height (file units) from bone lengths, not from any one pose (``points (F, P, 3)``: world
+    positions with End Sites; ``heights (F, P)``: their heights along up).
 
-    The chain from the top of the head (the End Site above the head; else the head joint, plus 8 %) down the
-    neck and spine to the pelvis, straightened (the sum of its bone lengths), plus the drop from the pelvis
-    to the hip joints along the spine, plus the mean straightened leg from hip to ankle, plus the ankle's
-    height above the sole (5th percentile over frames of its height above the lowest point of that foot).
+    The chain from the top of the head (the End Site above the head, else the head joint) down the neck and
+    spine to the pelvis, straightened (the sum of its bone lengths), plus the drop from the pelvis to the hip
+    joints along the spine, plus the mean straightened leg from hip to ankle, plus the ankle's height above
+    the sole (5th percentile over frames of its height above the lowest point of that foot); measured from
+    the head joint, the sum is scaled by 1.08 for the head above it.
     """
     skeleton = motion.skeleton
     parents = np.concatenate((skeleton.parents, skeleton.end_site_parents))
