@@ -175,7 +175,7 @@ from .kinematics import (
     reduce_tree,
     world_positions,
 )
-from .metrics import joint_differences
+from .metrics import joint_jerk
 from .motion import Motion
 from .rotation import quat_angle
 from .scene import Scene, infer_scene
@@ -1205,8 +1205,8 @@ def window_jerk(motion: Motion, window: slice, scene: Scene) -> float:
     measure of :func:`segue.metrics.jerk_section`)."""
     joints = motion.skeleton.num_joints
     positions = world_positions(motion[max(0, window.start - 3) : window.stop + 3])[:, :joints]
-    jerk = joint_differences(positions, 3).mean(axis=1)
-    return float(jerk.mean()) * motion.fps**3 / scene.height if jerk.size else 0.0
+    jerk = joint_jerk(positions, motion.fps)
+    return float(jerk.mean()) / scene.height if jerk.size else 0.0
 
 
 def _refusal(measured: dict, jerk: float, before: dict, before_jerk: float, last: dict, target: str) -> str:

@@ -220,10 +220,16 @@ def joint_differences(positions: np.ndarray, order: int) -> np.ndarray:
     return np.linalg.norm(np.diff(positions, n=order, axis=0), axis=-1)
 
 
+def joint_jerk(positions: np.ndarray, fps: float) -> np.ndarray:
+    """Joint-averaged jerk ``(F - 3,)`` of joint positions ``(F, J, 3)``: the norm of each joint's third
+    difference times ``fps³``, averaged over joints (file units per s³; stencil ``i`` spans frames ``i .. i + 3``)."""
+    return joint_differences(positions, 3).mean(axis=1) * fps**3
+
+
 def jerk_section(clip: Clip) -> dict:
     """Mean and max over frames of the joint-averaged jerk (body heights per s³, and cm/s³ at 1.7 m)."""
     joints = clip.motion.skeleton.num_joints
-    jerk = joint_differences(clip.positions[:, :joints], 3).mean(axis=1) * clip.motion.fps**3
+    jerk = joint_jerk(clip.positions[:, :joints], clip.motion.fps)
     result = {"frames": int(jerk.size)}
     result.update(clip.lengths(jerk.mean() if jerk.size else 0.0, "mean_per_s3"))
     result.update(clip.lengths(jerk.max(initial=0.0), "max_per_s3"))
