@@ -1312,6 +1312,7 @@ def balance_window(
     settings = _PassSettings(
         contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
         tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
+        fk(motion)[0], world_positions(motion, end_sites=True),
     )
     current, stats, accepted = motion, before, []
     for number in range(1, passes + 1):
@@ -1393,6 +1394,8 @@ class _PassSettings:
     min_gap: int
     max_gap: int
     plant: bool
+    source_rotations: np.ndarray  # world rotations (F, J, 4) of the input
+    source_points: np.ndarray  # world points with End Sites (F, J + E, 3) of the input
 
 
 def _key_poses(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, wanted) -> tuple:
@@ -1479,7 +1482,6 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
     scene, joints, tj = model.scene, model.free_joints, model.dofs.translation_joint
     offsets = offsets.copy()
     tolerances = np.concatenate((np.full(3 * len(joints), settings.tolerance), np.full(3, settings.tolerance * scene.height)))
-    source_points = world_positions(source, end_sites=True)
     dropped: list[int] = []
     for _ in range(FOOT_GUARD_TRIES):
         if not np.any(offsets):
@@ -1489,8 +1491,9 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
                                         min_spacing=0.5 * spacing)
         balanced = apply_displacement(motion, displacement, joints, tj)
         if settings.plant:
-            balanced = plant_support_feet(source, balanced, settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
-        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
+            balanced = _plant_support_feet(source, settings.source_rotations, settings.source_points, balanced,
+                                           settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
+        sliding = _sliding_frames(settings.source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
         slid = np.flatnonzero(sliding > MAX_FOOT_SLIDE * scene.height)
         if not len(slid):
             return balanced, displacement, dropped
@@ -1554,8 +1557,22 @@ def plant_support_feet(
     frames within two blend times of those are left to the displacement. Frames outside the window, and its
     ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
-    world_rot, _ = fk(source)
-    points = world_positions(source, end_sites=True)
+    return _plant_support_feet(source, fk(source)[0], world_positions(source, end_sites=True), motion, contacts, body, start, stop, held)
+
+
+def _plant_support_feet(
+    source: Motion,
+    world_rot: np.ndarray,
+    points: np.ndarray,
+    motion: Motion,
+    contacts: np.ndarray,
+    body: BodyMap,
+    start: int,
+    stop: int,
+    held: tuple[bool, bool],
+) -> Motion:
+    """:func:`plant_support_feet` with the source's world rotations ``(F, J, 4)`` and world points with End
+    Sites ``(F, J + E, 3)`` given (the balance passes compute them once)."""
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
     targets = {}
