@@ -467,8 +467,11 @@ def support_polygons(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     support_points: list[SupportPoint] = (),
+    *,
+    frames: slice = slice(None),
 ) -> SupportPolygons:
-    """The support polygon of every frame from foot contacts ``(F, 4)`` and user-given support points."""
+    """The support polygon of every frame from foot contacts ``(F, 4)`` and user-given support points; with
+    ``frames``, of those frames only (the hulls are the costly part)."""
     body = find_body_map(motion.skeleton) if body is None else body
     scene = infer_scene(motion, body) if scene is None else scene
     points, active = foot_support_points(motion, body, scene, contacts)
@@ -476,7 +479,7 @@ def support_polygons(
         extra, extra_active = user_support_points(motion, list(support_points))
         points = np.concatenate((points, extra), axis=1)
         active = np.concatenate((active, extra_active), axis=1)
-    return convex_polygons(scene.ground(points), active)
+    return convex_polygons(scene.ground(points[frames]), active[frames])
 
 
 # --- Zero moment point ------------------------------------------------------------------------------------
@@ -1179,10 +1182,10 @@ def window_balance(motion: Motion, contacts, model: BalanceModel, support_points
     """:func:`outside_stats` of the COM and of the ZMP over the frames ``window``, with the motion's own
     support polygons."""
     scene = model.scene
-    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
+    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points, frames=window)
     com, dynamic = balance_targets(motion, model, "zmp")
     return {
-        name: outside_stats(signed_distance(polygons, point)[0][window] / scene.height)
+        name: outside_stats(signed_distance(polygons, point[window])[0] / scene.height)
         for name, point in (("com", com), ("zmp", dynamic))
     }
 
