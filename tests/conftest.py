@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 
@@ -41,6 +42,16 @@ def shared(name: str) -> Path:
     if not path.exists():
         pytest.skip(f"shared mocap corpus not found at {SHARED} (set SEGUE_SHARED_MOCAP)")
     return path
+
+
+def jerk_reference(motion, window: slice, height: float = 1.0) -> float:
+    """Mean joint jerk of ``motion`` over the third-difference stencils touching the frames ``window``, in
+    ``height`` per s³: the reference, in plain numpy, for segue's jerk measures and the balance acceptance."""
+    from segue.kinematics import world_positions
+
+    positions = world_positions(motion)[:, : motion.skeleton.num_joints]
+    third = np.linalg.norm(np.diff(positions, 3, axis=0), axis=-1).mean(axis=1) * motion.fps**3 / height
+    return float(third[window.start - 3 : window.stop].mean())
 
 
 def corpus_params(include_odd: bool = True, humans_only: bool = False):

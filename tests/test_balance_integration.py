@@ -29,7 +29,7 @@ from segue.rotation import quat_identity
 from segue.skeleton import Skeleton
 from segue.transition import DEFAULT_BALANCE, inbetween_result
 
-from .conftest import shared
+from .conftest import jerk_reference, shared
 
 balance_module = importlib.import_module("segue.balance")  # the module, not segue.balance the function
 
@@ -212,13 +212,6 @@ def stand_to_sit():
     return plain, gap, seat, body, scene
 
 
-def _jerk(motion, window: slice, height: float) -> float:
-    """Mean joint jerk over the stencils touching ``window`` (body heights / s³), from third differences."""
-    positions = world_positions(motion)[:, : motion.skeleton.num_joints]
-    third = np.linalg.norm(np.diff(positions, 3, axis=0), axis=-1).mean(axis=1) * motion.fps**3 / height
-    return float(third[window.start - 3 : window.stop].mean())
-
-
 def test_stand_to_sit_with_a_seat_is_balanced_better_and_no_less_smooth(stand_to_sit):
     plain, gap, seat, body, scene = stand_to_sit
     window = slice(gap[0], gap[1] + 1)
@@ -231,8 +224,11 @@ def test_stand_to_sit_with_a_seat_is_balanced_better_and_no_less_smooth(stand_to
     # Better for the COM target; the ZMP no more than CROSS_TOLERANCE (or CROSS_FLOOR) farther outside.
     assert outside[1]["com"] < (1 - MIN_GAIN) * outside[0]["com"]
     assert outside[1]["zmp"] <= max((1 + CROSS_TOLERANCE) * outside[0]["zmp"], outside[0]["zmp"] + CROSS_FLOOR) + 1e-9
-    # No rougher than JERK_TOLERANCE allows (the fine displacement levels once raised the jerk six-fold).
-    assert _jerk(report.motion, window, scene.height) <= (1 + JERK_TOLERANCE) * _jerk(plain.motion, window, scene.height)
+    # No rougher than JERK_TOLERANCE allows (the fine displacement levels once raised the jerk six-fold), and
+    # the report's jerk is that measure.
+    jerks = [jerk_reference(motion, window, scene.height) for motion in (plain.motion, report.motion)]
+    assert jerks[1] <= (1 + JERK_TOLERANCE) * jerks[0]
+    assert (report.jerk_before, report.jerk_after) == pytest.approx(jerks, rel=1e-9)
     _assert_support_feet_exact(plain.motion, report, plain.contacts.array, body, scene.height)
 
 

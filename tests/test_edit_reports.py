@@ -20,6 +20,7 @@ from segue.cli import app
 from segue.data import bundled_path
 
 from .chromium import run_check
+from .conftest import jerk_reference
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 IDLE, WALK = str(bundled_path("games105__idle")), str(bundled_path("games105__walk60"))
@@ -255,11 +256,7 @@ def test_the_demo_shows_balance_acting(tmp_path):
     height = infer_scene(motion, body).height
     # No rougher than JERK_TOLERANCE allows, measured over the window from third differences.
     window = slice(report.start, report.stop + 1)
-    jerks = []
-    for clip in (plain.motion, motion):
-        positions = world_positions(clip)[:, : clip.skeleton.num_joints]
-        third = np.linalg.norm(np.diff(positions, 3, axis=0), axis=-1).mean(axis=1)
-        jerks.append(third[window.start - 3 : window.stop].mean())
+    jerks = [jerk_reference(clip, window) for clip in (plain.motion, motion)]
     assert jerks[1] <= (1 + JERK_TOLERANCE) * jerks[0]
     # Support feet exact (the leg reaches everywhere here: no loose frames).
     assert report.loose_feet == ()
