@@ -444,7 +444,7 @@ def key_metrics(report: dict) -> dict[str, float]:
 
     take("foot skate during contacts, cm/s", "foot_skate", "all", "mean_per_s_cm")
     take("largest foot slide in one frame, cm", "foot_skate", "all", "max_cm")
-    take("share of contact frames skating faster than 0.5 m/s", "foot_skate", "skate_ratio")
+    take(f"share of contact frames skating faster than {SKATE_SPEED_M_S:g} m/s", "foot_skate", "skate_ratio")
     take("share of frames with a foot below the floor", "ground", "penetration", "share")
     take("deepest foot below the floor, cm", "ground", "penetration", "max_cm")
     take("mean jerk, cm/s³", "jerk", "mean_per_s3_cm")
