@@ -175,7 +175,7 @@ from .kinematics import (
     reduce_tree,
     world_positions,
 )
-from .metrics import joint_differences
+from .metrics import joint_jerk
 from .motion import Motion
 from .rotation import quat_angle
 from .scene import Scene, infer_scene
@@ -467,8 +467,11 @@ def support_polygons(
     body: BodyMap | None = None,
     scene: Scene | None = None,
     support_points: list[SupportPoint] = (),
+    *,
+    frames: slice = slice(None),
 ) -> SupportPolygons:
-    """The support polygon of every frame from foot contacts ``(F, 4)`` and user-given support points."""
+    """The support polygon of every frame from foot contacts ``(F, 4)`` and user-given support points; with
+    ``frames``, of those frames only (the hulls are the costly part)."""
     body = find_body_map(motion.skeleton) if body is None else body
     scene = infer_scene(motion, body) if scene is None else scene
     points, active = foot_support_points(motion, body, scene, contacts)
@@ -476,7 +479,7 @@ def support_polygons(
         extra, extra_active = user_support_points(motion, list(support_points))
         points = np.concatenate((points, extra), axis=1)
         active = np.concatenate((active, extra_active), axis=1)
-    return convex_polygons(scene.ground(points), active)
+    return convex_polygons(scene.ground(points[frames]), active[frames])
 
 
 # --- Zero moment point ------------------------------------------------------------------------------------
@@ -1179,10 +1182,10 @@ def window_balance(motion: Motion, contacts, model: BalanceModel, support_points
     """:func:`outside_stats` of the COM and of the ZMP over the frames ``window``, with the motion's own
     support polygons."""
     scene = model.scene
-    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points)
+    polygons = support_polygons(motion, contacts, model.body_map, scene, support_points, frames=window)
     com, dynamic = balance_targets(motion, model, "zmp")
     return {
-        name: outside_stats(signed_distance(polygons, point)[0][window] / scene.height)
+        name: outside_stats(signed_distance(polygons, point[window])[0] / scene.height)
         for name, point in (("com", com), ("zmp", dynamic))
     }
 
@@ -1205,8 +1208,8 @@ def window_jerk(motion: Motion, window: slice, scene: Scene) -> float:
     measure of :func:`segue.metrics.jerk_section`)."""
     joints = motion.skeleton.num_joints
     positions = world_positions(motion[max(0, window.start - 3) : window.stop + 3])[:, :joints]
-    jerk = joint_differences(positions, 3).mean(axis=1)
-    return float(jerk.mean()) * motion.fps**3 / scene.height if jerk.size else 0.0
+    jerk = joint_jerk(positions, motion.fps)
+    return float(jerk.mean()) / scene.height if jerk.size else 0.0
 
 
 def _refusal(measured: dict, jerk: float, before: dict, before_jerk: float, last: dict, target: str) -> str:
@@ -1312,6 +1315,7 @@ def balance_window(
     settings = _PassSettings(
         contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
         tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
+        fk(motion)[0], world_positions(motion, end_sites=True),
     )
     current, stats, accepted = motion, before, []
     for number in range(1, passes + 1):
@@ -1393,6 +1397,8 @@ class _PassSettings:
     min_gap: int
     max_gap: int
     plant: bool
+    source_rotations: np.ndarray  # world rotations (F, J, 4) of the input
+    source_points: np.ndarray  # world points with End Sites (F, J + E, 3) of the input
 
 
 def _key_poses(source: Motion, motion: Motion, model: BalanceModel, settings: _PassSettings, wanted) -> tuple:
@@ -1479,7 +1485,6 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
     scene, joints, tj = model.scene, model.free_joints, model.dofs.translation_joint
     offsets = offsets.copy()
     tolerances = np.concatenate((np.full(3 * len(joints), settings.tolerance), np.full(3, settings.tolerance * scene.height)))
-    source_points = world_positions(source, end_sites=True)
     dropped: list[int] = []
     for _ in range(FOOT_GUARD_TRIES):
         if not np.any(offsets):
@@ -1489,8 +1494,9 @@ def _displaced(source: Motion, motion: Motion, model: BalanceModel, settings: _P
                                         min_spacing=0.5 * spacing)
         balanced = apply_displacement(motion, displacement, joints, tj)
         if settings.plant:
-            balanced = plant_support_feet(source, balanced, settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
-        sliding = _sliding_frames(source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
+            balanced = _plant_support_feet(source, settings.source_rotations, settings.source_points, balanced,
+                                           settings.contacts, model.body_map, settings.start, settings.stop, settings.held)
+        sliding = _sliding_frames(settings.source_points, world_positions(balanced, end_sites=True), settings.contacts, model.body_map)
         slid = np.flatnonzero(sliding > MAX_FOOT_SLIDE * scene.height)
         if not len(slid):
             return balanced, displacement, dropped
@@ -1554,8 +1560,22 @@ def plant_support_feet(
     frames within two blend times of those are left to the displacement. Frames outside the window, and its
     ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
-    world_rot, _ = fk(source)
-    points = world_positions(source, end_sites=True)
+    return _plant_support_feet(source, fk(source)[0], world_positions(source, end_sites=True), motion, contacts, body, start, stop, held)
+
+
+def _plant_support_feet(
+    source: Motion,
+    world_rot: np.ndarray,
+    points: np.ndarray,
+    motion: Motion,
+    contacts: np.ndarray,
+    body: BodyMap,
+    start: int,
+    stop: int,
+    held: tuple[bool, bool],
+) -> Motion:
+    """:func:`plant_support_feet` with the source's world rotations ``(F, J, 4)`` and world points with End
+    Sites ``(F, J + E, 3)`` given (the balance passes compute them once)."""
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
     targets = {}
