@@ -47,7 +47,7 @@ from segue.balance import SupportPoint
 from segue.bodymap import find_body_map
 from segue.contacts import intervals
 from segue.kinematics import world_positions
-from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, joint_differences, prepare, skate_steps
+from segue.metrics import CM_PER_BODY_HEIGHT, balance_signals, joint_jerk, prepare, skate_steps
 from segue.scene import REFERENCE_HEIGHT_M, infer_scene
 from segue.transition import DEFAULT_BALANCE, inbetween_result, transition
 
@@ -115,7 +115,7 @@ class Totals:
         v["skate_sum"] += float(steps[inside][in_contact[inside]].sum()) * motion.fps / scene.height
         v["skate_pairs"] += int(in_contact[inside].sum())
         joints = motion.skeleton.num_joints
-        jerk = joint_differences(clip.positions[:, :joints], 3).mean(axis=1) * motion.fps**3 / scene.height
+        jerk = joint_jerk(clip.positions[:, :joints], motion.fps) / scene.height
         window = jerk[max(0, frames.start - 3) : frames.stop]  # stencils k..k+3 that touch the frames
         v["jerk_sum"] += float(window.sum())
         v["jerk_frames"] += window.size
