@@ -90,8 +90,8 @@ inside), and the window's mean joint jerk (:func:`window_jerk`) — and a displa
   ``MIN_GAIN``;
 * the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's, or within ``JERK_FLOOR``
   (0.5 body heights/s³) of it on a window that stands nearly still: a tenth is small against
-  what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case has 2.6
-  times the jerk of its in-betweened version, 85 against 33 m/s³) yet leaves room for a correction of a few
+  what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case, frames 15–55,
+  has 2.7 times the mean jerk of its in-betweened version, 87 against 32 m/s³) yet leaves room for a correction of a few
   centimetres spread over a second; it refuses the maps that jerk the body back into place near a seam;
 * the other target (the ZMP when balancing the COM, the COM when balancing the ZMP) lies, on average over
   the supported frames, no farther outside than ``CROSS_TOLERANCE`` (10 %) more than in the input, or
@@ -107,9 +107,9 @@ is left as it was, with a warning naming what each scale would have made worse.
 ``z``, so the map's finest knot spacing is kept at no less than half the smallest distance between
 neighbouring key frames and held window ends (:func:`key_spacing`, ``min_spacing`` of
 :func:`segue.displacement.fit_displacement`): finer levels only fit what lies between keys — with keys 6–9
-frames apart in the stand → sit case, a level of 2.5-frame knots that shifted the body 17 cm back in the
-0.2 s before the seated frame and raised the mean jerk from 33 to 203 m/s³ (and the ZMP from 12 to 57 cm
-outside). The key offsets are then met only approximately; the acceptance measures what the map does.
+frames apart in the stand → sit case, a level of 2.5-frame knots shifted the body 17 cm back in the
+0.2 s before the seated frame and, before this rule, raised the mean jerk from 33 to 203 m/s³ (and the ZMP
+from 12 to 57 cm outside). The key offsets are then met only approximately; the acceptance measures what the map does.
 
 **Support feet.** After the leg IK every supporting ankle of the window is compared with its place in the
 input; the supported frames where it is more than ``FOOT_EXACT`` body heights away (the displaced hips
