@@ -1226,7 +1226,12 @@ def hold_support(
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
-    s = np.arange(count) / (count - 1)
+    # How far from the hip a detected plant's pose may lie ``(N,)``: PLANT_REACH of the leg, or the source's ankle.
+    reach = {}
+    for foot, leg in zip(FEET, body.legs):
+        hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
+        length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+        reach[foot] = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
 
     def goals(masks: dict[str, np.ndarray]) -> tuple[dict[str, FootTargets], dict[str, np.ndarray]]:
         """Per foot, the goals of the plants of ``masks`` (seams at their own poses) and the frames ``(N,)``
@@ -1241,15 +1246,16 @@ def hold_support(
             seam_poses = [(points[k, leg.end], None if orientations is None else world_rot[k, leg.end])
                           for k in (0, count - 1)]
             for first, stop in intervals(mask):
-                touching = [k for k, at in ((0, first == 0), (1, stop == count)) if at]
-                if glide.get(foot):
-                    positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                if first == 0 or stop == count:  # a plant reaching a seam is pinned at the seam's pose
+                    seam_pose = seam_poses[0 if first == 0 else 1]
+                    positions[first:stop] = seam_pose[0]
                     if orientations is not None:
-                        orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
-                elif touching:
-                    positions[first:stop] = seam_poses[touching[0]][0]
-                    if orientations is not None:
-                        orientations[first:stop] = seam_poses[touching[0]][1]
+                        orientations[first:stop] = seam_pose[1]
+            if glide.get(foot):  # the one plant over the whole gap glides uniformly from seam pose to seam pose
+                s = np.arange(count) / (count - 1)
+                positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                if orientations is not None:
+                    orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
             planted = mask.copy()
             for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
                 planted[seam] = True
@@ -1258,10 +1264,7 @@ def hold_support(
                     orientations[seam] = seam_poses[k][1]
             far = np.zeros(count, dtype=bool)
             if not given:
-                hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
-                length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
-                reach = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
-                far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
+                far = np.linalg.norm(positions - world_pos[:, leg.upper], axis=-1) > reach[foot] * (1.0 + 1e-9)
                 far[[0, -1]] = False
             targets[foot] = FootTargets(planted & ~far, positions, orientations)
             far_frames[foot] = far
@@ -1297,9 +1300,9 @@ def hold_support(
             break
     held = {foot: masks[foot] & ~far[foot] for foot in FEET}
     # Frames blending in or out of a given plant may be out of reach; the plant's own frames are what was asked.
-    missed = result.unreachable & np.stack([masks[foot] for foot in FEET], axis=1)
-    if given and missed[1:-1].any():
-        frames = np.flatnonzero(missed[1:-1].any(axis=1)) + start + 1
+    out_of_reach = result.unreachable & np.stack([masks[foot] for foot in FEET], axis=1)
+    if given and out_of_reach[1:-1].any():
+        frames = np.flatnonzero(out_of_reach[1:-1].any(axis=1)) + start + 1
         warnings.warn(f"a support foot is out of the leg's reach on {len(frames)} frame(s) from {frames[0]}: "
                       "held as closely as the leg allows", stacklevel=3)
     rotations = motion.rotations.copy()
