@@ -57,6 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import label as label_runs
 
 from .bodymap import BodyMap, body_root, find_body_map
 from .contacts import Contacts, detect_contacts, intervals
@@ -429,8 +430,8 @@ def plant_feet(
 def _plant_peaks(moves: np.ndarray, planted: np.ndarray) -> np.ndarray:
     """Per frame ``(F, 1)``: on planted frames the largest length of ``moves (F, 3)`` over the frame's plant (its
     run of planted frames), 0 elsewhere."""
-    label = np.where(planted, np.cumsum(planted & ~np.concatenate(([False], planted[:-1]))), 0)
-    peaks = np.zeros(int(label.max(initial=0)) + 1)
+    label, plants = label_runs(planted)
+    peaks = np.zeros(plants + 1)
     np.maximum.at(peaks, label, np.linalg.norm(moves, axis=-1))
     peaks[0] = 0.0
     return peaks[label][:, None]

@@ -97,6 +97,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 
 from .bodymap import Limb, point_name
 from .files import atomic_write
@@ -955,9 +956,8 @@ def _flexion_sides(source: np.ndarray, index: np.ndarray, flex: np.ndarray) -> n
     if not backward[index].any():
         return flex
     # Spans: maximal runs of backward frames, labelled 1, 2, … (0 off every span).
-    starts = backward & ~np.concatenate(([False], backward[:-1]))
-    label = np.where(backward, np.cumsum(starts), 0)
-    spans = int(label.max()) + 1
+    label, spans = ndimage.label(backward)
+    spans += 1
     forward = source.copy()
     forward[index] = flex
     kept = forward.copy()
