@@ -102,8 +102,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .bodymap import BodyMapError, find_body_map
-from .contacts import detect_contacts
+from .bodymap import BodyMap, BodyMapError, find_body_map
+from .contacts import detect_contacts, intervals
 from .footskate import smootherstep
 from .kinematics import end_site_positions, forward_kinematics
 from .motion import Motion, resample
@@ -183,7 +183,8 @@ def _seam_velocity(x0: np.ndarray, x1: np.ndarray, x2: np.ndarray | None, direct
 
 @dataclass(frozen=True)
 class _Conventions:
-    """How features are made: the skeleton, its facing, scene, frame rate, compared points and weights."""
+    """How features are made: the skeleton, its facing, scene, frame rate, compared points and weights, and
+    the skeleton's body map (None without legs)."""
 
     skeleton: Skeleton
     facing: Facing
@@ -191,6 +192,7 @@ class _Conventions:
     fps: float
     points: np.ndarray
     weights: np.ndarray
+    body: BodyMap | None
 
     @classmethod
     def of(cls, skeleton: Skeleton, facing: Facing, scene: Scene, fps: float) -> _Conventions:
@@ -203,7 +205,7 @@ class _Conventions:
         points = np.array(sorted(set(range(joints)) | set(feet)), dtype=np.intp)
         weights = np.ones(len(points))
         weights[np.isin(points, feet)] = FOOT_WEIGHT
-        return cls(skeleton, facing, scene, float(fps), points, weights / weights.sum())
+        return cls(skeleton, facing, scene, float(fps), points, weights / weights.sum(), body)
 
     def frames(self, rotations: np.ndarray, translations: np.ndarray):
         """Per frame of ``(F, J, ·)`` arrays: the compared points in world space ``(F, P, 3)``, the heading
@@ -308,10 +310,7 @@ class MotionLibrary:
         scene = scene or infer_scene(first)
         facing = facing or find_facing(first, scene)
         conventions = _Conventions.of(skeleton, facing, scene, fps)
-        try:
-            body = find_body_map(skeleton)
-        except BodyMapError:
-            body = None
+        body = conventions.body
         names = tuple(names) if names is not None else tuple(c.source or f"clip {k}" for k, c in enumerate(clips))
         parts, feet = [], []
         for clip in clips:
@@ -757,8 +756,7 @@ class GapMatcher:
         margin = round(guard * motion.fps)
         for start, end in gaps:
             allowed[max(0, start + 1 - margin) : end + margin] = False
-        changes = np.flatnonzero(np.diff(np.concatenate(([0], allowed.astype(np.int8), [0]))))
-        pieces = [(int(a), int(b)) for a, b in zip(changes[::2], changes[1::2]) if b - a >= 5]
+        pieces = [(a, b) for a, b in intervals(allowed) if b - a >= 5]
         known = np.ones(motion.num_frames, dtype=bool)
         for start, end in gaps:
             known[start + 1 : end] = False
