@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
 from segue.bodymap import LIMBS, Limb, find_body_map
+from segue.contacts import intervals
 from segue.ik import JointLimits, hinge_axis, limb_chain, solve_limb, swivel_angle, swivel_reference
 from segue.kinematics import forward_kinematics
 from segue.motion import Motion
@@ -284,18 +285,15 @@ def test_knees_bending_backwards_turn_forwards_when_the_target_needs_more_bend()
 
 
 def test_a_backward_knee_solved_on_some_frames_joins_its_neighbours():
-    """Frames solved inside a span where the source knee bends backwards, for targets a few millimetres off
-    the source's: the knee keeps its side, so it joins the unsolved frames around without a jump (turning it
+    """Frames solved inside a span where the source knee bends backwards, for targets 1e-4 leg lengths off the
+    source's: the knee keeps its side, so it joins the unsolved frames around without a jump (turning it
     forwards would jump by twice its backward bend at both ends)."""
     motion = load("games105__walk60.bvh")
     rot, points = world(motion)
     limb = find_body_map(motion.skeleton).left_leg
     chain = limb_chain(motion.skeleton, limb, motion)
     backwards = bends_backwards(motion, chain, rot, points)
-    run = max(
-        (np.flatnonzero(np.diff(np.concatenate(([0], backwards.view(np.int8), [0]))) != 0).reshape(-1, 2)),
-        key=lambda span: span[1] - span[0],
-    )
+    run = max(intervals(backwards), key=lambda span: span[1] - span[0])
     frames = np.arange(run[0] + 1, run[1] - 1)
     assert len(frames) >= 4
     scale = sum(segment_lengths(points, limb)).max()
