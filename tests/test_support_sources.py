@@ -1,4 +1,4 @@
-"""Support feet of new frames carried from the sources' own contacts, and the knee at a seam."""
+"""Support feet of new frames carried from the sources' own contacts, and contact detection on pieces of a clip."""
 
 from __future__ import annotations
 
