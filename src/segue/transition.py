@@ -994,7 +994,8 @@ def transition(
             raise ValueError(f"length {length!r}: expected a whole number of new frames, at least 1")
         length = int(length)
     skeleton = a.skeleton
-    facing = find_facing(a)
+    body = _body_map(a)  # b and the result are on a's skeleton
+    facing = find_facing(a, body=body)
     if from_frame is None or to_frame is None or length is None:
         on_rate = b if _same_rate(b.fps, a.fps) else resample(b, a.fps)
         to_on_rate = None if to_frame is None else round(to_frame * a.fps / b.fps)
@@ -1020,7 +1021,7 @@ def transition(
     rotations, translations = turn_on_ground(b.rotations, b.translations, skeleton.roots, turn, ground_b[seam],
                                              target, facing.scene)
     # b's floor onto a's: clips captured (or cleaned) apart may stand a few centimetres higher or lower.
-    lift = (facing.scene.floor - infer_scene(b, _body_map(b)).floor) * facing.scene.up
+    lift = (facing.scene.floor - infer_scene(b, body).floor) * facing.scene.up
     translations[:, skeleton.roots] += lift
     before = _Side.before(a.rotations[max(0, start - SEAM_FRAMES + 1) : start + 1],
                           a.translations[max(0, start - SEAM_FRAMES + 1) : start + 1])
@@ -1045,7 +1046,6 @@ def transition(
     )
     end = start + count + 1
     held = None
-    body = _body_map(motion)
     if support is None and body is not None and carried is None:
         # The sources' own contacts, detected on each clip where its feet are real: a's after the cut and b's
         # before its seam, carried through the blend.
