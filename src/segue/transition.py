@@ -68,10 +68,11 @@ each source's contacts are detected on the source itself, where its feet are rea
 and ``B`` before its seam in a transition, the known frames ``<= A`` and ``>= B`` in in-betweening (nothing
 inside a gap is read; a seam's state goes on for :data:`SEAM_CONTACT_S` where the side has no frames of its
 own), the blended segments' own for ``match`` — and weighed as the blend weighs the sources; detection on the
-new frames stands in where no source knows. They are then adjusted so that a plant never fights the sources
-(see :func:`plant_support`; a plant reaching a seam is cut where the foot drifts farther than
-:data:`PLANT_DRIFT` from its seam pose). The seams are held at their own poses, so the
-seams stay continuous and only the new frames change.
+new frames stands in where no source knows, and a foot the new frames rest on the ground is a support whatever
+the sources say. They are then adjusted so that a plant never fights the sources (see :func:`plant_support`;
+a plant reaching a seam is cut where the foot drifts farther than :data:`PLANT_DRIFT` from its seam pose, and
+one the body walks away from splits into steps). The seams are held at their own poses, so the seams stay
+continuous and only the new frames change.
 
 Transitions
 -----------
@@ -1169,8 +1170,8 @@ def hold_support(
     (:class:`CarriedContacts`), the share the sources do not know detected
     (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo, hi)`` of ``motion`` (default: the gap
     and one second around it), which hold the new frames; without ``carried``, all of it is detected there.
-    Each interval of a mask pins the foot (ankle position and world
-    orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
+    The contacts detected on the new frames join them in any case. Each interval of a mask pins the foot
+    (ankle position and world orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
     source without a jump, else the median of its positions and the mean of its orientations over the
     interval (:func:`segue.footskate.pin_targets`).
 
@@ -1179,10 +1180,13 @@ def hold_support(
     ``blend_frames`` before it, so the foot rejoins the source at the source's speed; one spanning the whole
     gap with the seams' feet apart glides uniformly from one seam pose to the other if that is slower than
     :data:`GLIDE_SPEED` or the gap is too short for a step (the least slide the fixed seams allow), else
-    splits in the middle (a step); and a plant lets go where its pose lies farther from the hip than
-    :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle (the foot steps rather than drag
-    the body). A given interval is held as given; one spanning the whole transition with the feet apart at
-    its seams is an error.
+    splits in the middle (a step); one reaching a seam is cut where the foot drifts farther than
+    :data:`PLANT_DRIFT` from the seam's pose; and a plant whose pose lies farther from the hip than
+    :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle, or which the solver can only
+    approach, splits in the middle (its parts again, at most :data:`MAX_PLANT_SPLITS` times, while a part
+    lasts at least three blends), then lets go where its pose is still out of reach (the foot steps rather
+    than drag the body). A given interval is held as given; one spanning the whole transition with the feet
+    apart at its seams is an error.
 
     The legs are solved by :func:`segue.footskate.plant_feet` (analytic limb IK with swivel continuity,
     corrections fading in and out over ``blend_frames``, default :data:`segue.footskate.BLEND_SECONDS`). The
