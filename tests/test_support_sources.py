@@ -9,7 +9,7 @@ import pytest
 
 from segue import read_bvh, transition
 from segue.bodymap import find_body_map
-from segue.contacts import detect_contacts, intervals
+from segue.contacts import clean_runs, detect_contacts, intervals
 from segue.data import bundled_path
 from segue.matching import GapMatcher, MatchFallback
 from segue.scene import infer_scene
@@ -84,3 +84,16 @@ def test_match_fills_carry_the_segments_contacts(walk):
     feet = matcher.fills[0].feet
     assert feet.shape == (gap[1] - gap[0] + 1, 2)
     assert feet.min() >= 0.0 and feet.max() <= 1.0 and feet.any()
+
+
+def test_clean_runs_closes_short_gaps_and_drops_short_runs_away_from_the_edges():
+    # At 30 fps a 0.05 s gap is 1 frame (closed) and a 0.08 s contact needs 3 frames (2.4 rounded up).
+    mask = np.zeros(20, dtype=bool)
+    mask[[0, 3, 4, 5, 7, 8, 9, 12, 13, 19]] = True
+    edges = np.zeros(20, dtype=bool)
+    edges[[0, -1]] = True
+    expected = np.zeros(20, dtype=bool)
+    expected[[0, 19]] = True  # single frames at the edges: they go on beyond them
+    expected[3:10] = True  # the one-frame gap at 6 closed; the two frames at 12-13 dropped
+    assert np.array_equal(clean_runs(mask, 30.0, edges), expected)
+    assert np.array_equal(clean_runs(mask, 30.0, np.zeros(20, dtype=bool)), expected & ~edges)

@@ -317,19 +317,25 @@ def detect_contacts(
     strict = (signals.clearance < height) & (signals.speed < speed) & signals.present
     loose = (signals.clearance < height_exit) & (signals.speed < speed_exit) & signals.present
     masks = np.empty_like(strict)
-    gap = int(np.floor(max_gap * motion.fps + 1e-9))
-    shortest = int(np.ceil(min_duration * motion.fps - 1e-9))
     pieces = _pieces(breaks, len(strict))
     for k in range(len(CONTACT_POINTS)):
         for first, stop in pieces:
             mask = hysteresis(strict[first:stop, k], loose[first:stop, k])
-            mask = close_gaps(mask, gap)
             # A contact reaching a break goes on beyond its piece: kept however short.
             edges = np.zeros(len(mask), dtype=bool)
             edges[0] |= first > 0
             edges[-1] |= stop < len(strict)
-            masks[first:stop, k] = drop_short(mask, shortest) | keep_touching(mask, edges)
+            masks[first:stop, k] = clean_runs(mask, motion.fps, edges, min_duration, max_gap)
     return Contacts.from_array(masks)
+
+
+def clean_runs(mask: np.ndarray, fps: float, edges: np.ndarray, min_duration: float = MIN_DURATION,
+               max_gap: float = MAX_GAP) -> np.ndarray:
+    """``mask (F,)`` of contact frames with its gaps shorter than ``max_gap`` seconds closed, then its runs
+    shorter than ``min_duration`` seconds dropped, except runs holding a frame of ``edges (F,)`` (a contact
+    going on beyond the frames seen)."""
+    mask = close_gaps(mask, int(np.floor(max_gap * fps + 1e-9)))
+    return drop_short(mask, int(np.ceil(min_duration * fps - 1e-9))) | keep_touching(mask, edges)
 
 
 def keep_touching(mask: np.ndarray, edges: np.ndarray) -> np.ndarray:

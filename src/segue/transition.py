@@ -112,7 +112,7 @@ import numpy as np
 
 from .balance import BalanceReport, BalanceWarning, SupportPoint, balance_model, balance_window
 from .bodymap import BodyMap, BodyMapError, body_root, find_body_map
-from .contacts import MAX_GAP, MIN_DURATION, Contacts, close_gaps, detect_contacts, drop_short, intervals, keep_touching
+from .contacts import Contacts, clean_runs, detect_contacts, intervals
 from .footskate import BLEND_SECONDS, FEET, FootTargets, pin_targets, plant_feet, smootherstep
 from .kinematics import end_site_positions, forward_kinematics, world_positions
 from .metrics import CM_PER_BODY_HEIGHT
@@ -1327,9 +1327,9 @@ class CarriedContacts:
         unknown: ``(N, 2)`` the summed weight of the sources that do not know the foot's state there (beyond
             their frames and :data:`SEAM_CONTACT_S`): detection on the new frames stands in for them.
 
-    A foot is in contact where ``known + unknown · detected`` reaches :data:`CONTACT_EVIDENCE`; contacts
-    shorter than the minimum duration of :func:`segue.contacts.detect_contacts` are dropped and gaps shorter
-    than its longest gap closed, except runs reaching a seam (the source's contact goes on beyond it).
+    A foot is in contact where ``known + unknown · detected`` reaches :data:`CONTACT_EVIDENCE`; short gaps are
+    closed and short contacts dropped as :func:`segue.contacts.detect_contacts` does
+    (:func:`segue.contacts.clean_runs`), except runs reaching a seam (the source's contact goes on beyond it).
     """
 
     known: np.ndarray
@@ -1357,15 +1357,10 @@ class CarriedContacts:
     def masks(self, detected: np.ndarray, fps: float) -> dict[str, np.ndarray]:
         """Contact masks per foot ``(N,)`` given ``detected (N, 2)`` on the new frames (class docstring)."""
         evidence = self.known + self.unknown * np.asarray(detected, dtype=float)
-        gap = int(np.floor(MAX_GAP * fps + 1e-9))
-        shortest = int(np.ceil(MIN_DURATION * fps - 1e-9))
         seams = np.zeros(len(evidence), dtype=bool)
         seams[[0, -1]] = True
-        result = {}
-        for side, foot in enumerate(FEET):
-            mask = close_gaps(evidence[:, side] >= CONTACT_EVIDENCE - 1e-9, gap)
-            result[foot] = drop_short(mask, shortest) | keep_touching(mask, seams)
-        return result
+        return {foot: clean_runs(evidence[:, side] >= CONTACT_EVIDENCE - 1e-9, fps, seams)
+                for side, foot in enumerate(FEET)}
 
 
 def source_track(feet: np.ndarray, frames: np.ndarray, horizon: int) -> np.ndarray:
