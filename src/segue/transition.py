@@ -1213,7 +1213,7 @@ def hold_support(
                                                         min(motion.num_frames - 1, end + int(motion.fps)))
         carried = carried if carried is not None else CarriedContacts.nothing_known(count)
         masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames, carried)
-    glide = {}
+    glide = dict.fromkeys(FEET, False)  # per foot: one detected plant gliding over the whole gap
     for foot, leg in zip(FEET, body.legs):
         if masks[foot].all():
             apart = np.linalg.norm(points[0, leg.end] - points[-1, leg.end]) / scene.height
@@ -1226,7 +1226,7 @@ def hold_support(
             if not given and room and apart * motion.fps / (count - 1) > GLIDE_SPEED:
                 masks[foot] = _split_at_middle(masks[foot], blend_frames)
             glide[foot] = not given and masks[foot].all()
-        if not given and not glide.get(foot):
+        if not given and not glide[foot]:
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
@@ -1255,7 +1255,7 @@ def hold_support(
                     positions[first:stop] = seam_pose[0]
                     if orientations is not None:
                         orientations[first:stop] = seam_pose[1]
-            if glide.get(foot):  # the one plant over the whole gap glides uniformly from seam pose to seam pose
+            if glide[foot]:  # the one plant over the whole gap glides uniformly from seam pose to seam pose
                 s = np.arange(count) / (count - 1)
                 positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
                 if orientations is not None:
@@ -1297,7 +1297,7 @@ def hold_support(
         for side, foot in enumerate(FEET):
             missed = far[foot] | result.unreachable[:, side]
             for first, stop in intervals(masks[foot]):
-                if not glide.get(foot) and missed[first:stop].any() and stop - first >= 3 * blend_frames:
+                if not glide[foot] and missed[first:stop].any() and stop - first >= 3 * blend_frames:
                     masks[foot][first:stop] = _split_at_middle(masks[foot][first:stop], blend_frames)
                     split = True
         if not split:
