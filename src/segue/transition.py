@@ -68,10 +68,11 @@ each source's contacts are detected on the source itself, where its feet are rea
 and ``B`` before its seam in a transition, the known frames ``<= A`` and ``>= B`` in in-betweening (nothing
 inside a gap is read; a seam's state goes on for :data:`SEAM_CONTACT_S` where the side has no frames of its
 own), the blended segments' own for ``match`` — and weighed as the blend weighs the sources; detection on the
-new frames stands in where no source knows. They are then adjusted so that a plant never fights the sources
-(see :func:`plant_support`; a plant reaching a seam is cut where the foot drifts farther than
-:data:`PLANT_DRIFT` from its seam pose). The seams are held at their own poses, so the
-seams stay continuous and only the new frames change.
+new frames stands in where no source knows, and a foot the new frames rest on the ground is a support whatever
+the sources say. They are then adjusted so that a plant never fights the sources (see :func:`plant_support`;
+a plant reaching a seam is cut where the foot drifts farther than :data:`PLANT_DRIFT` from its seam pose, and
+one the body walks away from splits into steps). The seams are held at their own poses, so the seams stay
+continuous and only the new frames change.
 
 Transitions
 -----------
@@ -111,7 +112,7 @@ import numpy as np
 
 from .balance import BalanceReport, BalanceWarning, SupportPoint, balance_model, balance_window
 from .bodymap import BodyMap, BodyMapError, body_root, find_body_map
-from .contacts import MAX_GAP, MIN_DURATION, Contacts, close_gaps, detect_contacts, drop_short, intervals, keep_touching
+from .contacts import Contacts, clean_runs, detect_contacts, intervals
 from .footskate import BLEND_SECONDS, FEET, FootTargets, pin_targets, plant_feet, smootherstep
 from .kinematics import end_site_positions, forward_kinematics, world_positions
 from .metrics import CM_PER_BODY_HEIGHT
@@ -994,7 +995,8 @@ def transition(
             raise ValueError(f"length {length!r}: expected a whole number of new frames, at least 1")
         length = int(length)
     skeleton = a.skeleton
-    facing = find_facing(a)
+    body = _body_map(a)  # b and the result are on a's skeleton
+    facing = find_facing(a, body=body)
     if from_frame is None or to_frame is None or length is None:
         on_rate = b if _same_rate(b.fps, a.fps) else resample(b, a.fps)
         to_on_rate = None if to_frame is None else round(to_frame * a.fps / b.fps)
@@ -1020,7 +1022,7 @@ def transition(
     rotations, translations = turn_on_ground(b.rotations, b.translations, skeleton.roots, turn, ground_b[seam],
                                              target, facing.scene)
     # b's floor onto a's: clips captured (or cleaned) apart may stand a few centimetres higher or lower.
-    lift = (facing.scene.floor - infer_scene(b, _body_map(b)).floor) * facing.scene.up
+    lift = (facing.scene.floor - infer_scene(b, body).floor) * facing.scene.up
     translations[:, skeleton.roots] += lift
     before = _Side.before(a.rotations[max(0, start - SEAM_FRAMES + 1) : start + 1],
                           a.translations[max(0, start - SEAM_FRAMES + 1) : start + 1])
@@ -1045,7 +1047,6 @@ def transition(
     )
     end = start + count + 1
     held = None
-    body = _body_map(motion)
     if support is None and body is not None and carried is None:
         # The sources' own contacts, detected on each clip where its feet are real: a's after the cut and b's
         # before its seam, carried through the blend.
@@ -1169,8 +1170,8 @@ def hold_support(
     (:class:`CarriedContacts`), the share the sources do not know detected
     (:func:`segue.contacts.detect_contacts`) on frames ``context = (lo, hi)`` of ``motion`` (default: the gap
     and one second around it), which hold the new frames; without ``carried``, all of it is detected there.
-    Each interval of a mask pins the foot (ankle position and world
-    orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
+    The contacts detected on the new frames join them in any case. Each interval of a mask pins the foot
+    (ankle position and world orientation) at one pose: the seam's own where it touches a seam, so that the foot leaves or joins the
     source without a jump, else the median of its positions and the mean of its orientations over the
     interval (:func:`segue.footskate.pin_targets`).
 
@@ -1179,10 +1180,13 @@ def hold_support(
     ``blend_frames`` before it, so the foot rejoins the source at the source's speed; one spanning the whole
     gap with the seams' feet apart glides uniformly from one seam pose to the other if that is slower than
     :data:`GLIDE_SPEED` or the gap is too short for a step (the least slide the fixed seams allow), else
-    splits in the middle (a step); and a plant lets go where its pose lies farther from the hip than
-    :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle (the foot steps rather than drag
-    the body). A given interval is held as given; one spanning the whole transition with the feet apart at
-    its seams is an error.
+    splits in the middle (a step); one reaching a seam is cut where the foot drifts farther than
+    :data:`PLANT_DRIFT` from the seam's pose; and a plant whose pose lies farther from the hip than
+    :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle, or which the solver can only
+    approach, splits in the middle (its parts again, at most :data:`MAX_PLANT_SPLITS` times, while a part
+    lasts at least three blends), then lets go where its pose is still out of reach (the foot steps rather
+    than drag the body). A given interval is held as given; one spanning the whole transition with the feet
+    apart at its seams is an error.
 
     The legs are solved by :func:`segue.footskate.plant_feet` (analytic limb IK with swivel continuity,
     corrections fading in and out over ``blend_frames``, default :data:`segue.footskate.BLEND_SECONDS`). The
@@ -1209,7 +1213,7 @@ def hold_support(
                                                         min(motion.num_frames - 1, end + int(motion.fps)))
         carried = carried if carried is not None else CarriedContacts.nothing_known(count)
         masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames, carried)
-    glide = {}
+    glide = dict.fromkeys(FEET, False)  # per foot: one detected plant gliding over the whole gap
     for foot, leg in zip(FEET, body.legs):
         if masks[foot].all():
             apart = np.linalg.norm(points[0, leg.end] - points[-1, leg.end]) / scene.height
@@ -1222,11 +1226,16 @@ def hold_support(
             if not given and room and apart * motion.fps / (count - 1) > GLIDE_SPEED:
                 masks[foot] = _split_at_middle(masks[foot], blend_frames)
             glide[foot] = not given and masks[foot].all()
-        if not given and not glide.get(foot):
+        if not given and not glide[foot]:
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
-    s = np.arange(count) / (count - 1)
+    # How far from the hip a detected plant's pose may lie ``(N,)``: PLANT_REACH of the leg, or the source's ankle.
+    reach = {}
+    for foot, leg in zip(FEET, body.legs):
+        hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
+        length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+        reach[foot] = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
 
     def goals(masks: dict[str, np.ndarray]) -> tuple[dict[str, FootTargets], dict[str, np.ndarray]]:
         """Per foot, the goals of the plants of ``masks`` (seams at their own poses) and the frames ``(N,)``
@@ -1241,15 +1250,16 @@ def hold_support(
             seam_poses = [(points[k, leg.end], None if orientations is None else world_rot[k, leg.end])
                           for k in (0, count - 1)]
             for first, stop in intervals(mask):
-                touching = [k for k, at in ((0, first == 0), (1, stop == count)) if at]
-                if glide.get(foot):
-                    positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                if first == 0 or stop == count:  # a plant reaching a seam is pinned at the seam's pose
+                    seam_pose = seam_poses[0 if first == 0 else 1]
+                    positions[first:stop] = seam_pose[0]
                     if orientations is not None:
-                        orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
-                elif touching:
-                    positions[first:stop] = seam_poses[touching[0]][0]
-                    if orientations is not None:
-                        orientations[first:stop] = seam_poses[touching[0]][1]
+                        orientations[first:stop] = seam_pose[1]
+            if glide[foot]:  # the one plant over the whole gap glides uniformly from seam pose to seam pose
+                s = np.arange(count) / (count - 1)
+                positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+                if orientations is not None:
+                    orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
             planted = mask.copy()
             for k, seam in enumerate((0, count - 1)):  # the seams hold their own poses
                 planted[seam] = True
@@ -1258,10 +1268,7 @@ def hold_support(
                     orientations[seam] = seam_poses[k][1]
             far = np.zeros(count, dtype=bool)
             if not given:
-                hip, knee, ankle = world_pos[:, leg.upper], world_pos[:, leg.middle], points[:, leg.end]
-                length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
-                reach = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
-                far = np.linalg.norm(positions - hip, axis=-1) > reach * (1.0 + 1e-9)
+                far = np.linalg.norm(positions - world_pos[:, leg.upper], axis=-1) > reach[foot] * (1.0 + 1e-9)
                 far[[0, -1]] = False
             targets[foot] = FootTargets(planted & ~far, positions, orientations)
             far_frames[foot] = far
@@ -1290,16 +1297,16 @@ def hold_support(
         for side, foot in enumerate(FEET):
             missed = far[foot] | result.unreachable[:, side]
             for first, stop in intervals(masks[foot]):
-                if not glide.get(foot) and missed[first:stop].any() and stop - first >= 3 * blend_frames:
+                if not glide[foot] and missed[first:stop].any() and stop - first >= 3 * blend_frames:
                     masks[foot][first:stop] = _split_at_middle(masks[foot][first:stop], blend_frames)
                     split = True
         if not split:
             break
     held = {foot: masks[foot] & ~far[foot] for foot in FEET}
     # Frames blending in or out of a given plant may be out of reach; the plant's own frames are what was asked.
-    missed = result.unreachable & np.stack([masks[foot] for foot in FEET], axis=1)
-    if given and missed[1:-1].any():
-        frames = np.flatnonzero(missed[1:-1].any(axis=1)) + start + 1
+    out_of_reach = result.unreachable & np.stack([masks[foot] for foot in FEET], axis=1)
+    if given and out_of_reach[1:-1].any():
+        frames = np.flatnonzero(out_of_reach[1:-1].any(axis=1)) + start + 1
         warnings.warn(f"a support foot is out of the leg's reach on {len(frames)} frame(s) from {frames[0]}: "
                       "held as closely as the leg allows", stacklevel=3)
     rotations = motion.rotations.copy()
@@ -1320,9 +1327,9 @@ class CarriedContacts:
         unknown: ``(N, 2)`` the summed weight of the sources that do not know the foot's state there (beyond
             their frames and :data:`SEAM_CONTACT_S`): detection on the new frames stands in for them.
 
-    A foot is in contact where ``known + unknown · detected`` reaches :data:`CONTACT_EVIDENCE`; contacts
-    shorter than the minimum duration of :func:`segue.contacts.detect_contacts` are dropped and gaps shorter
-    than its longest gap closed, except runs reaching a seam (the source's contact goes on beyond it).
+    A foot is in contact where ``known + unknown · detected`` reaches :data:`CONTACT_EVIDENCE`; short gaps are
+    closed and short contacts dropped as :func:`segue.contacts.detect_contacts` does
+    (:func:`segue.contacts.clean_runs`), except runs reaching a seam (the source's contact goes on beyond it).
     """
 
     known: np.ndarray
@@ -1350,15 +1357,10 @@ class CarriedContacts:
     def masks(self, detected: np.ndarray, fps: float) -> dict[str, np.ndarray]:
         """Contact masks per foot ``(N,)`` given ``detected (N, 2)`` on the new frames (class docstring)."""
         evidence = self.known + self.unknown * np.asarray(detected, dtype=float)
-        gap = int(np.floor(MAX_GAP * fps + 1e-9))
-        shortest = int(np.ceil(MIN_DURATION * fps - 1e-9))
         seams = np.zeros(len(evidence), dtype=bool)
         seams[[0, -1]] = True
-        result = {}
-        for side, foot in enumerate(FEET):
-            mask = close_gaps(evidence[:, side] >= CONTACT_EVIDENCE - 1e-9, gap)
-            result[foot] = drop_short(mask, shortest) | keep_touching(mask, seams)
-        return result
+        return {foot: clean_runs(evidence[:, side] >= CONTACT_EVIDENCE - 1e-9, fps, seams)
+                for side, foot in enumerate(FEET)}
 
 
 def source_track(feet: np.ndarray, frames: np.ndarray, horizon: int) -> np.ndarray:
