@@ -379,6 +379,10 @@ def test_given_support_feet_stay_still():
         # ... and the same feet move in the unconstrained transition (the test can fail).
         loose = ankle_poses(free.motion, leg)[0][frames]
         assert np.abs(loose - loose[0]).max() > 1e-3 * height
+    # The result carries its blend: the transition without support feet, exactly.
+    assert np.array_equal(held.blend.rotations, free.motion.rotations)
+    assert np.array_equal(held.blend.translations, free.motion.translations)
+    assert free.blend is free.motion and held.blend is not held.motion
     # The interval from frame 0 holds the foot where A left it; the seams are A's and B's frames as they were.
     assert np.allclose(ankle_poses(held.motion, body.left_leg)[0][start], ankle_poses(idle, body.left_leg)[0][100])
     assert np.array_equal(held.motion.rotations[: start + 1], free.motion.rotations[: start + 1])

@@ -639,9 +639,8 @@ def transition(
         say(quiet, balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M))
     if report is not None:
         motions = {"result": result.motion}
-        if feet is not False or balance:
-            plain = make_transition(a, b, cut.from_frame, cut.to_frame, cut.length, method, False, balance=False)
-            motions = {"blend": plain.motion, "result": result.motion}
+        if result.blend is not result.motion:
+            motions = {"blend": result.blend, "result": result.motion}
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
                     "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
                     "balance": balance, "balance target": balance_target,

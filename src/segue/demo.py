@@ -70,13 +70,12 @@ def run_demo(folder: str | os.PathLike, progress: Callable[[str, int, int], None
     length = round(LENGTH_SECONDS * walk.fps)
     result = transition(walk, idle, length=length, balance=True, balance_target=BALANCE_TARGET)
     cut = result.cut
-    blend = transition(walk, idle, cut.from_frame, cut.to_frame, cut.length, support=False, balance=False)
     demo = Demo(result)
     bvh = folder / f"{NAME}.bvh"
     write_bvh(result.motion, bvh)
     demo.files["BVH"] = bvh
     seams = (result.seams[0] + 1, result.seams[1])
-    motions = {"blend": blend.motion, "result": result.motion}
+    motions = {"blend": result.blend, "result": result.motion}
     clips = {name: prepare(motion, contacts=result.contacts, seams=seams) for name, motion in motions.items()}
     demo.metrics = {name: measure(clip) for name, clip in clips.items()}
 

@@ -902,6 +902,8 @@ class TransitionResult:
             support feet held on the new frames); None for a skeleton without legs.
         balance: what balancing the new frames did (:func:`segue.balance.balance_window`), None when not
             asked for.
+        blend: the same frames as the method made them, before the support feet and balance (what
+            ``support=False, balance=False`` returns); ``motion`` itself when neither was applied.
     """
 
     motion: Motion
@@ -913,6 +915,7 @@ class TransitionResult:
     shift: np.ndarray
     contacts: Contacts | None = None
     balance: BalanceReport | None = None
+    blend: Motion | None = None
 
 
 def _same_rate(a: float, b: float) -> bool:
@@ -1046,6 +1049,7 @@ def transition(
         a.fps,
     )
     end = start + count + 1
+    blend = motion
     held = None
     if support is None and body is not None and carried is None:
         # The sources' own contacts, detected on each clip where its feet are real: a's after the cut and b's
@@ -1067,7 +1071,7 @@ def transition(
         motion, (report,) = balance_gaps(motion, [(start, end)], contacts, target=balance_target,
                                          support_points=support_points, body=body, scene=facing.scene)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn,
-                            target - ground_b[seam] + lift, contacts, report)
+                            target - ground_b[seam] + lift, contacts, report, blend)
 
 
 # ---------------------------------------------------------------------------------------------- support feet
