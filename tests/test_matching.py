@@ -156,6 +156,18 @@ def test_a_repeated_walk_is_filled_with_its_own_steps(looped):
     assert np.linalg.norm(world_positions(glide) - world_positions(looped), axis=-1).max() / height > 4 * error
 
 
+def test_a_fill_carries_its_segments_own_contacts(looped):
+    """The best segment of the repeated walk is the same phase two cycles away, unstretched: the contacts the
+    fill carries into the gap are the clip's own there, detected on the clip (heel or toe, per foot)."""
+    gap = (170, 231)
+    fill = match_inbetween(looped, [gap], support=False, neighbours=1).fills[0]
+    assert fill.segments == 1 and fill.frames[1] - fill.frames[0] == gap[1] - gap[0]
+    contacts = detect_contacts(looped, find_body_map(looped.skeleton))
+    truth = np.stack((contacts.left, contacts.right), axis=1)[gap[0] : gap[1] + 1]
+    assert truth.any(axis=0).all() and not truth.all(axis=0).any()  # each foot steps in the gap
+    assert np.array_equal(fill.feet, truth.astype(float))
+
+
 def gap_skate(motion: Motion, start: int, end: int) -> float:
     """Mean horizontal speed (body heights / s) of the heels and toes in contact over the steps of the gap."""
     clip = prepare(motion)
