@@ -19,7 +19,7 @@ from segue.metrics import prepare, skate_steps
 from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
 from segue.scene import infer_scene
 from segue.skeleton import Skeleton
-from segue.transition import METHODS, find_facing, yaw
+from segue.transition import METHODS, STEP_LIFT, STEP_S, find_facing, yaw
 
 from .conftest import shared
 
@@ -450,3 +450,33 @@ def test_cli_support(tmp_path):
     assert result.exit_code == 2 and "out of range" in result.stderr
     result = run("inbetween", walk_path, "--gap", "10", "40", "--support", "none", "-o", str(out))
     assert result.exit_code == 0, result.stderr
+
+
+def test_a_foot_planted_apart_at_the_seams_of_a_short_gap_steps(walk):
+    # Left stance of walk60 over frames 40..77; the key pose B at frame 69 (and all after it) moved 0.03 body
+    # heights (5 cm at 1.7 m) forward: the left foot is in contact at both seams of a gap too short for a
+    # plant, a step and a plant (8 new frames at 60 fps), at places apart, 0.2 body heights/s for a glide. It
+    # holds A's pose, steps over 0.1 s lifting by STEP_LIFT of the distance, and holds B's pose.
+    body = find_body_map(walk.skeleton)
+    scene = infer_scene(walk, body)
+    start, end = 60, 69
+    translations = walk.translations.copy()
+    translations[end:, walk.skeleton.roots[0], scene.ground_axes[0]] += 0.03 * scene.height
+    keyed = walk.with_arrays(translations=translations)
+    filled = inbetween(keyed, [(start, end)], "inertialize")
+    assert np.array_equal(filled.rotations[end:], keyed.rotations[end:])
+    ankle = world_positions(filled)[start : end + 1, body.legs[0].end]
+    a, b = ankle[0], ankle[-1]
+    distance = np.linalg.norm(scene.horizontal(b - a))
+    assert distance / scene.height == pytest.approx(0.03, abs=0.005)
+    along = scene.horizontal(ankle - a) @ scene.horizontal(b - a) / distance**2  # progress, 0 at A and 1 at B
+    lift = scene.height_of(ankle) - ((1 - along) * scene.height_of(a) + along * scene.height_of(b))
+    assert np.abs(ankle[:3] - a).max() < 1e-6 * scene.height  # still at A's pose ...
+    assert np.abs(ankle[-2:] - b).max() < 1e-6 * scene.height  # ... and at B's after the step
+    moves = np.diff(along)
+    assert np.all(moves >= -1e-9) and moves.max() > 2.5 / (end - start)  # one step forward, faster than a glide
+    assert lift.max() == pytest.approx(STEP_LIFT * distance, rel=1e-3) and lift.min() > -1e-6 * scene.height
+    # No pop: the step starts and ends at rest (smootherstep), its first and last moves the smallest.
+    moving = moves[moves > 1e-9]
+    assert len(moving) == round(STEP_S * walk.fps)
+    assert moving[0] < 0.2 * moving.max() and moving[-1] < 0.2 * moving.max()

@@ -139,9 +139,13 @@ DEFAULT_INBETWEEN_METHOD = "match"
 #: speed of :func:`segue.contacts.detect_contacts`).
 SEAM_REST_SPEED = 0.3
 #: a detected plant spanning a whole gap, with the foot apart at the two seams, glides between them if that
-#: is slower than this (body heights / s; 5 cm/s at 1.7 m) or the gap too short for a step (three blends),
-#: else it splits in two with a step between.
+#: is slower than this (body heights / s; 5 cm/s at 1.7 m); else it splits in two with a step between, or,
+#: where the gap is too short for a step with blends (three blends), it makes a quick step (:data:`STEP_S`).
 GLIDE_SPEED = 0.03
+#: seconds a quick step takes to carry the foot from one seam's pose to the other's (clipped to the gap).
+STEP_S = 0.1
+#: how high a quick step lifts the foot at its middle, as a share of the distance it carries it.
+STEP_LIFT = 0.25
 #: a detected plant lets go of the foot where its pose lies farther from the hip than this share of the
 #: leg's length and than the unconstrained ankle: the foot steps rather than drag the body.
 PLANT_REACH = 0.99
@@ -1145,6 +1149,25 @@ def _split_at_middle(mask: np.ndarray, handover: int) -> np.ndarray:
     return cleared
 
 
+def seam_to_seam_path(count: int, fps: float, step: bool) -> tuple[np.ndarray, np.ndarray]:
+    """How a foot planted over a whole gap of ``count`` frames (seams included) goes from the first seam's
+    pose to the last's: per frame the progress ``s (N,)`` from 0 to 1 and the lift ``(N,)`` above the straight
+    path as a share of the horizontal distance carried.
+
+    A glide (``step=False``) progresses uniformly on the ground. A quick step holds the first seam's pose,
+    carries the foot over :data:`STEP_S` (at least two frames, at most the gap) in the middle of the gap with
+    a smootherstep (no jump in velocity or acceleration at either end) while lifting it by up to
+    :data:`STEP_LIFT` of the distance (``64 u³ (1 − u)³`` of its phase ``u``, as smooth), and holds the last
+    seam's pose: the foot leaves the ground and lands rather than slide, as a captured foot does between two
+    places (``docs/transitions.md``)."""
+    frame = np.arange(count, dtype=float)
+    if not step:
+        return frame / (count - 1), np.zeros(count)
+    steps = int(np.clip(round(STEP_S * fps), 2, count - 1))
+    phase = np.clip((frame - (count - steps) // 2) / steps, 0.0, 1.0)
+    return smootherstep(phase), STEP_LIFT * 64.0 * phase**3 * (1.0 - phase) ** 3
+
+
 def plant_support(motion: Motion, start: int, end: int, support=None, **options) -> Motion:
     """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``: the
     motion of :func:`hold_support`."""
@@ -1183,8 +1206,8 @@ def hold_support(
     source's foot moves (faster than :data:`SEAM_REST_SPEED`, a toe-off right at the seam) ends
     ``blend_frames`` before it, so the foot rejoins the source at the source's speed; one spanning the whole
     gap with the seams' feet apart glides uniformly from one seam pose to the other if that is slower than
-    :data:`GLIDE_SPEED` or the gap is too short for a step (the least slide the fixed seams allow), else
-    splits in the middle (a step); one reaching a seam is cut where the foot drifts farther than
+    :data:`GLIDE_SPEED`, else splits in the middle (a step), or, where the gap is too short for two plants
+    and a step with their blends, takes a quick step between the seam poses (:func:`seam_to_seam_path`); one reaching a seam is cut where the foot drifts farther than
     :data:`PLANT_DRIFT` from the seam's pose; and a plant whose pose lies farther from the hip than
     :data:`PLANT_REACH` of the leg's length and than the unconstrained ankle, or which the solver can only
     approach, splits in the middle (its parts again, at most :data:`MAX_PLANT_SPLITS` times, while a part
@@ -1217,7 +1240,8 @@ def hold_support(
                                                         min(motion.num_frames - 1, end + int(motion.fps)))
         carried = carried if carried is not None else CarriedContacts.nothing_known(count)
         masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames, carried)
-    glide = dict.fromkeys(FEET, False)  # per foot: one detected plant gliding over the whole gap
+    # Per foot, the path (progress and lift, see seam_to_seam_path) of one detected plant over the whole gap.
+    glide: dict[str, tuple[np.ndarray, np.ndarray] | None] = dict.fromkeys(FEET)
     for foot, leg in zip(FEET, body.legs):
         if masks[foot].all():
             apart = np.linalg.norm(points[0, leg.end] - points[-1, leg.end]) / scene.height
@@ -1227,10 +1251,12 @@ def hold_support(
                     f"{apart * CM_PER_BODY_HEIGHT:.1f} cm (for a 1.7 m person) apart at the two seams"
                 )
             room = count - 2 >= 3 * blend_frames  # a plant, a step and a plant
-            if not given and room and apart * motion.fps / (count - 1) > GLIDE_SPEED:
+            fast = apart * motion.fps / (count - 1) > GLIDE_SPEED
+            if not given and room and fast:
                 masks[foot] = _split_at_middle(masks[foot], blend_frames)
-            glide[foot] = not given and masks[foot].all()
-        if not given and not glide[foot]:
+            elif not given:
+                glide[foot] = seam_to_seam_path(count, motion.fps, step=fast)
+        if not given and glide[foot] is None:
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
@@ -1259,9 +1285,12 @@ def hold_support(
                     positions[first:stop] = seam_pose[0]
                     if orientations is not None:
                         orientations[first:stop] = seam_pose[1]
-            if glide[foot]:  # the one plant over the whole gap glides uniformly from seam pose to seam pose
-                s = np.arange(count) / (count - 1)
-                positions[:] = (1.0 - s[:, None]) * seam_poses[0][0] + s[:, None] * seam_poses[1][0]
+            if glide[foot] is not None:  # the one plant over the whole gap goes from seam pose to seam pose
+                s, lift = glide[foot]
+                start_pose, end_pose = seam_poses[0][0], seam_poses[1][0]
+                carried = np.linalg.norm(scene.horizontal(end_pose - start_pose))
+                positions[:] = ((1.0 - s[:, None]) * start_pose + s[:, None] * end_pose
+                                + (lift * carried)[:, None] * scene.up)
                 if orientations is not None:
                     orientations[:] = quat_slerp(seam_poses[0][1], seam_poses[1][1], s)
             planted = mask.copy()
@@ -1301,7 +1330,7 @@ def hold_support(
         for side, foot in enumerate(FEET):
             missed = far[foot] | result.unreachable[:, side]
             for first, stop in intervals(masks[foot]):
-                if not glide[foot] and missed[first:stop].any() and stop - first >= 3 * blend_frames:
+                if glide[foot] is None and missed[first:stop].any() and stop - first >= 3 * blend_frames:
                     masks[foot][first:stop] = _split_at_middle(masks[foot][first:stop], blend_frames)
                     split = True
         if not split:
