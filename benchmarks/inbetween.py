@@ -42,12 +42,11 @@ for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np
 
 from benchmarks import REPO, shared_folder
-
 from segue import read_bvh
 from segue.bodymap import find_body_map
 from segue.contacts import detect_contacts
 from segue.files import atomic_write
-from segue.metrics import CM_PER_BODY_HEIGHT, prepare, skate_steps
+from segue.metrics import CM_PER_BODY_HEIGHT, floor_slide_steps, prepare, skate_steps
 from segue.scene import infer_scene
 
 lafan = importlib.import_module("segue.lafan")
@@ -176,21 +175,22 @@ def scores(windows, truth, stats, predicted, length: int, body, scene, truth_con
         "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
     }
     if truth_contacts is not None:
-        result["skate"], result["steps"] = skate(windows, predicted, length, body, scene)
+        result["skate"], result["steps"], result["floor slide"] = skate(windows, predicted, length, body, scene)
         result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)[0]
     return result
 
 
-def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[float, float]:
+def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[float, float, float]:
     """Foot skate of the generated frames (cm/s for a 1.7 m person): over every window, the mean horizontal
     speed of the contact points over the steps into, inside and out of the gap where the point is in contact
     at both ends. Contacts are detected (:mod:`segue.contacts`) on the motion itself, or given per window.
-    Also the mean number per window of touchdowns in the gap: frames of the new ones where a foot's heel or
-    toe comes into contact."""
+    Also the mean number per window of touchdowns in the gap (frames of the new ones where a foot's heel or
+    toe comes into contact), and the mean distance per window (cm for a 1.7 m person) the feet slide flat on
+    the floor outside contacts over the same steps (:func:`segue.metrics.floor_slide_steps`)."""
     context = lafan.CONTEXT
     shown = slice(0, context + length + 1)
     steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
-    total, pairs, touchdowns = 0.0, 0, 0
+    total, pairs, touchdowns, slid = 0.0, 0, 0, 0.0
     for index in range(len(windows)):
         motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
         given = None if contacts is None else contacts[index]
@@ -201,8 +201,10 @@ def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[
         pairs += int(chosen.sum())
         feet = np.stack((clip.contacts.left, clip.contacts.right), axis=1)
         touchdowns += int((feet[context : context + length] & ~feet[context - 1 : context + length - 1]).sum())
+        moves, sliding = floor_slide_steps(clip)
+        slid += moves[steps_in_gap][sliding[steps_in_gap]].sum()
     return (total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
-            touchdowns / len(windows))
+            touchdowns / len(windows), slid / len(windows) / scene.height * CM_PER_BODY_HEIGHT)
 
 
 def evaluate(windows, scene, library) -> dict:
@@ -216,10 +218,10 @@ def evaluate(windows, scene, library) -> dict:
     for length in lafan.LENGTHS:
         shown = slice(0, lafan.CONTEXT + length + 1)
         contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
-        own, steps = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body,
-                           scene)
+        own, steps, slide = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length,
+                                  body, scene)
         results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own,
-                                                              "steps": steps}
+                                                              "steps": steps, "floor slide": slide}
         future_rows = ("interp", *SEGUE_METHODS, TRANSITION_ROW)
         for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
@@ -382,6 +384,20 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
     ]
     lines += row_table(all_results, stepping, "steps", lafan.LENGTHS[1:], "{:.2f}")
+    lines += [
+        "",
+        "## Feet sliding on the floor",
+        "",
+        "What the foot skate cannot see: a foot flat on the floor (heel and toe within 0.02 body heights of "
+        "their resting level) that moves too fast to be in contact, as a blend drags a foot to its next place "
+        "(`segue.metrics`, *floor slide*). The distance per window, cm for a 1.7 m person, over the same steps as "
+        "the skate, at 5 / 15 / 30 / 45 frames; the truth's is heel strikes and toe-offs before a contact starts "
+        "or after it ends. segue's support feet turn a swing the blend slides over the floor into a step "
+        "(`segue.transition`, `docs/transitions.md`).",
+        "",
+    ]
+    lines += row_table(all_results, ("truth", "interp", "inertialize", TRANSITION_ROW, "match", DEFAULT_ROW),
+                       "floor slide", lafan.LENGTHS, "{:.1f}")
     lines += [
         "",
         "## With the 10 frames after the target visible",

@@ -71,6 +71,29 @@ def test_vertical_motion_is_not_skate():
     assert report(stick_motion(path, fps))["foot_skate"]["all"]["max"] == pytest.approx(0.0, abs=1e-15)
 
 
+def test_floor_slide_is_a_flat_foot_moving_too_fast_for_a_contact():
+    fps, frames = 30.0, 40
+    time = np.arange(frames) / fps
+    fast = STAND + np.outer(time, [1.0 * HEIGHT, 0.0, 0.0])  # 1 body height/s: above a contact's exit speed
+    skate = measure(stick_motion(fast, fps), scene=stick_scene())["foot_skate"]
+    assert skate["all"]["pairs"] == 0  # never in contact, so no skate ...
+    slide = skate["floor_slide"]  # ... but both feet slide flat on the floor all along
+    for foot in ("left", "right"):
+        assert slide[foot]["pairs"] == frames - 1
+        assert slide[foot]["total"] == pytest.approx((frames - 1) / fps, rel=1e-9)
+        assert slide[foot]["max"] == pytest.approx(1.0 / fps, rel=1e-9)
+    assert slide["all"]["total_cm"] == pytest.approx(2 * (frames - 1) / fps * CM_PER_BODY_HEIGHT, rel=1e-9)
+    assert slide["all"]["per_s"] == pytest.approx(2.0, rel=1e-9)
+    # Lifted off the floor from frame 20 on: only the 19 steps between frames on the floor count.
+    lifted = fast.copy()
+    lifted[20:, 1] += 0.1 * HEIGHT
+    assert measure(stick_motion(lifted, fps), scene=stick_scene())["foot_skate"]["floor_slide"]["left"]["pairs"] == 19
+    # Slow enough for a contact: foot skate, no floor slide.
+    slow = STAND + np.outer(time, [0.1 * HEIGHT, 0.0, 0.0])
+    skate = measure(stick_motion(slow, fps), scene=stick_scene())["foot_skate"]
+    assert skate["all"]["pairs"] > 0 and skate["floor_slide"]["all"]["pairs"] == 0
+
+
 def test_straight_line_at_constant_velocity_has_zero_jerk():
     fps, frames = 60.0, 50
     path = STAND + np.outer(np.arange(frames) / fps, [0.7, 0.0, 0.3])
@@ -122,6 +145,8 @@ def test_key_metrics_pick_the_report_numbers():
     full = measure(motion, seams=[60, 100])
     keys = key_metrics(full)
     assert keys["foot skate during contacts, cm/s"] == full["foot_skate"]["all"]["mean_per_s_cm"]
+    assert keys["feet sliding flat on the floor outside contacts, cm"] == (
+        full["foot_skate"]["floor_slide"]["all"]["total_cm"])
     assert keys["velocity jump at the seam into frame 100 / typical"] == full["seams"]["100"]["velocity_jump"]["ratio"]
     assert keys["share of supported frames with the ZMP outside the support polygon"] == (
         full["balance"]["zmp"]["share_outside"])

@@ -10,16 +10,27 @@ import pytest
 from typer.testing import CliRunner
 
 from segue import Motion, fk, inbetween, read_bvh, transition, world_positions
-from segue.motion import resample
 from segue.bodymap import find_body_map
 from segue.cli import app
 from segue.data import bundled_path
 from segue.matching import MatchFallback
-from segue.metrics import prepare, skate_steps
+from segue.metrics import measure, prepare, skate_steps
+from segue.motion import resample
 from segue.rotation import quat_angle, quat_conj, quat_from_rotvec, quat_mul, quat_rotate, quat_to_rotvec
 from segue.scene import infer_scene
 from segue.skeleton import Skeleton
-from segue.transition import METHODS, STEP_LIFT, STEP_S, find_facing, yaw
+from segue.transition import (
+    METHODS,
+    STEP_HOLD,
+    STEP_LIFT,
+    STEP_RISE,
+    STEP_S,
+    _clear_near_seams,
+    find_facing,
+    on_skeleton,
+    step_path,
+    yaw,
+)
 
 from .conftest import shared
 
@@ -480,3 +491,61 @@ def test_a_foot_planted_apart_at_the_seams_of_a_short_gap_steps(walk):
     moving = moves[moves > 1e-9]
     assert len(moving) == round(STEP_S * walk.fps)
     assert moving[0] < 0.2 * moving.max() and moving[-1] < 0.2 * moving.max()
+
+
+def test_step_path_lifts_off_moves_and_lands_smoothly():
+    count, first, steps = 1001, 100, 800
+    progress, lift = step_path(count, first, steps)
+    phase = (np.arange(count) - first) / steps
+    assert np.all(progress[phase <= STEP_HOLD] == 0.0) and np.all(progress[phase >= 1 - STEP_HOLD] == 1.0)
+    assert np.all(np.diff(progress) >= 0.0)
+    assert lift[first] == 0.0 and lift[first + steps] == 0.0 and lift[: first + 1].max() == 0.0
+    assert np.allclose(lift[(phase >= STEP_RISE) & (phase <= 1 - STEP_RISE)], 1.0)
+    # The foot rises before it moves and has come down only once it stopped.
+    assert lift[np.argmax(progress > 0)] > 0.3 and lift[np.argmax(progress >= 1.0) - 1] > 0.3
+    # C2: velocity and acceleration (per unit phase) have no jumps: the first and second differences change
+    # by no more than a smooth curve sampled this finely allows.
+    for curve in (progress, lift):
+        velocity = np.diff(curve) * steps
+        assert np.abs(velocity[[first - 1, first, first + steps - 1, first + steps]]).max() < 1e-3
+    # C2: the largest change of acceleration from one sample to the next halves when the sampling doubles
+    # (a jump in acceleration would stay the same size).
+    changes = []
+    for scale in (1, 2):
+        progress, lift = step_path(scale * count, scale * first, scale * steps)
+        changes.append([np.abs(np.diff(np.diff(curve, 2) * (scale * steps) ** 2)).max() for curve in (progress, lift)])
+    assert np.allclose(np.divide(changes[0], changes[1]), 2.0, rtol=0.05)
+
+
+def test_clear_near_seams_leaves_a_blend_between_a_plant_and_a_seam_it_does_not_reach():
+    planted = np.array([1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 1], dtype=bool)  # seams at 0 and 13
+    cleared = _clear_near_seams(planted, blend_frames=4)
+    # The plant reaching seam A stays; the one ending 2 frames before seam B ends 4 frames before it.
+    assert cleared.tolist() == [1, 1, 1, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0, 1]
+    starting = np.array([1, 0, 1, 1, 1, 1, 1, 1, 1, 1], dtype=bool)
+    assert _clear_near_seams(starting, blend_frames=3).tolist() == [1, 0, 0, 0, 1, 1, 1, 1, 1, 1]
+    assert np.array_equal(_clear_near_seams(np.ones(10, dtype=bool), 4), np.ones(10, dtype=bool))
+
+
+def test_a_blend_dragging_the_feet_over_the_floor_steps_instead():
+    # walk60 -> idle over 1 s: the blend drags both feet about 30 cm over the floor into the idle stance, too
+    # fast for a contact (the foot skate does not see it); the support feet make those swings steps.
+    walk, idle = (read_bvh(bundled_path(name)) for name in ("games105__walk60.bvh", "games105__idle.bvh"))
+    free = transition(walk, idle, length=60, support=False)
+    held = transition(walk, idle, length=60)
+    low, high = held.seams
+
+    def new_frames(result):
+        return prepare(result.motion[low - 1 : high + 2])
+
+    before, after = (measure(new_frames(r), sections=["foot_skate"])["foot_skate"] for r in (free, held))
+    assert before["floor_slide"]["all"]["total"] > 0.3  # body heights: 50 cm at 1.7 m
+    assert after["floor_slide"]["all"]["total"] < 0.03 * before["floor_slide"]["all"]["total"]
+    assert after["all"]["mean_per_s"] < 0.1 * before["all"]["mean_per_s"]
+    # Steps are no pops: the seams join as smoothly as the sources and no joint turns faster than theirs.
+    seams = measure(held.motion, seams=held.seams, sections=["seams"])["seams"]
+    assert max(seam["velocity_jump"]["ratio"] for seam in seams.values()) < 1.5
+    steps = max_step_angle(held.motion.rotations[low - 1 : high + 2])
+    idle_on_walk = on_skeleton(walk.skeleton, idle)  # the bundled idle lists its joints in another order
+    source = np.maximum(max_step_angle(walk.rotations), max_step_angle(idle_on_walk.rotations))
+    assert np.all(steps <= 1.5 * source + np.radians(2.0))

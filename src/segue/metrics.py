@@ -11,6 +11,13 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
 * **Foot skate**: for each contact point and each pair of consecutive frames ``(k - 1, k)`` both in contact,
   the horizontal motion ``|g(k) - g(k - 1)|`` of the point (``g`` its ground-plane projection); mean and max
   over those pairs, per frame and as a speed (times fps).
+* **Floor slide**: what the foot skate cannot see, a foot moving flat on the floor too fast to be in contact
+  (a blend dragging a foot to its next place): for each foot and each pair of consecutive frames where its
+  heel and toe both lie within :data:`FLOOR_CLEARANCE` of their resting level (0.02 body heights, the
+  contact height of :func:`segue.contacts.detect_contacts`) and neither is in contact at both frames, the
+  horizontal motion of the foot (the mean of its heel's and toe's); the total, the largest step, and the
+  total per second of the clip. Captured takes slide 2–3 cm per second this way (the LaFAN1-format take,
+  CMU 01_01), in the frames around heel strikes and toe-offs where a contact has not started or has ended.
 * **Skate ratio**: among frames with a contact pair, the share in which some contacting point moves faster
   than 0.5 m/s for a 1.7 m person (``0.5 / 1.7`` body heights per second).
 * **Penetration**: per frame, how far the lowest foot point (heels, toes and the End Sites below the ankles)
@@ -48,7 +55,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .bodymap import BodyMap, find_body_map, point_name
-from .contacts import CONTACT_POINTS, Contacts, contact_point_indices, detect_contacts, intervals
+from .contacts import CONTACT_POINTS, FEET, Contacts, contact_point_indices, detect_contacts, foot_signals, intervals
 from .kinematics import world_positions
 from .motion import Motion
 from .scene import REFERENCE_HEIGHT_M, Scene, infer_scene
@@ -56,6 +63,8 @@ from .scene import REFERENCE_HEIGHT_M, Scene, infer_scene
 #: the skate-ratio speed limit for a person of :data:`~segue.scene.REFERENCE_HEIGHT_M`, m/s.
 SKATE_SPEED_M_S = 0.5
 CM_PER_BODY_HEIGHT = 100.0 * REFERENCE_HEIGHT_M
+#: clearance (body heights above a point's resting level) within which a foot lies on the floor (floor slide).
+FLOOR_CLEARANCE = 0.02
 #: depth (body heights) below which a foot does not count as below the floor in the penetration share.
 PENETRATION_TOLERANCE = 1e-3
 #: perceptual floors of the seam ratios' denominators, body heights per second and per second squared. A
@@ -148,8 +157,42 @@ def skate_steps(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     return steps, masks[1:] & masks[:-1]
 
 
+def floor_slide_steps(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal motion ``(F - 1, 2)`` (file units) of the left and right foot (the mean of its heel's and
+    toe's) between consecutive frames, and the mask ``(F - 1, 2)`` of the pairs where the foot lies flat on
+    the floor at both frames without being in contact (see the module docstring, *floor slide*)."""
+    steps, in_contact = skate_steps(clip)
+    signals = foot_signals(clip.motion, clip.body, clip.scene, positions=clip.positions)
+    on_floor = (signals.clearance < FLOOR_CLEARANCE) | ~signals.present
+    flat = on_floor[1:] & on_floor[:-1]
+    motion = np.empty((len(steps), 2))
+    sliding = np.empty((len(steps), 2), dtype=bool)
+    for side, foot in enumerate(FEET):
+        points = [CONTACT_POINTS.index(name) for name in FEET[foot] if signals.present[CONTACT_POINTS.index(name)]]
+        motion[:, side] = steps[:, points].mean(axis=1) if points else 0.0
+        sliding[:, side] = bool(points) & flat[:, points].all(axis=1) & ~in_contact[:, points].any(axis=1)
+    return motion, sliding
+
+
+def _floor_slide(clip: Clip) -> dict:
+    """The floor-slide entry of the foot-skate section: per foot and over both."""
+    steps, sliding = floor_slide_steps(clip)
+    duration = max(clip.motion.num_frames - 1, 1) / clip.motion.fps
+    result: dict = {}
+    for side, name in enumerate((*FEET, "all")):
+        values = steps[sliding[:, side], side] if name != "all" else steps[sliding]
+        total = values.sum()
+        entry = {"pairs": int(values.size)}
+        entry.update(clip.lengths(total, "total"))
+        entry.update(clip.lengths(values.max() if values.size else 0.0, "max"))
+        entry.update(clip.lengths(total / duration, "per_s"))
+        result[name] = entry
+    return result
+
+
 def foot_skate_section(clip: Clip) -> dict:
-    """Foot skate per contact point and overall, and the skate ratio (see the module docstring)."""
+    """Foot skate per contact point and overall, the skate ratio and the floor slide (see the module
+    docstring)."""
     steps, in_contact = skate_steps(clip)
     fps = clip.motion.fps
     result: dict = {}
@@ -167,6 +210,7 @@ def foot_skate_section(clip: Clip) -> dict:
     skating = (in_contact & (steps > limit)).any(axis=1)
     result["skate_ratio"] = float(skating.sum() / frames.sum()) if frames.any() else 0.0
     result["skate_speed_limit"] = clip.lengths(limit * fps, "per_s")
+    result["floor_slide"] = _floor_slide(clip)
     return result
 
 
@@ -445,6 +489,7 @@ def key_metrics(report: dict) -> dict[str, float]:
     take("foot skate during contacts, cm/s", "foot_skate", "all", "mean_per_s_cm")
     take("largest foot slide in one frame, cm", "foot_skate", "all", "max_cm")
     take(f"share of contact frames skating faster than {SKATE_SPEED_M_S:g} m/s", "foot_skate", "skate_ratio")
+    take("feet sliding flat on the floor outside contacts, cm", "foot_skate", "floor_slide", "all", "total_cm")
     take("share of frames with a foot below the floor", "ground", "penetration", "share")
     take("deepest foot below the floor, cm", "ground", "penetration", "max_cm")
     take("mean jerk, cm/s³", "jerk", "mean_per_s3_cm")
