@@ -13,6 +13,7 @@ from segue import Motion, fk, inbetween, read_bvh, transition, world_positions
 from segue.bodymap import find_body_map
 from segue.cli import app
 from segue.data import bundled_path
+from segue.footskate import FootTargets
 from segue.matching import MatchFallback
 from segue.metrics import measure, prepare, skate_steps
 from segue.motion import resample
@@ -26,6 +27,7 @@ from segue.transition import (
     STEP_RISE,
     STEP_S,
     _clear_near_seams,
+    _step_over_slides,
     find_facing,
     on_skeleton,
     step_path,
@@ -549,3 +551,31 @@ def test_a_blend_dragging_the_feet_over_the_floor_steps_instead():
     idle_on_walk = on_skeleton(walk.skeleton, idle)  # the bundled idle lists its joints in another order
     source = np.maximum(max_step_angle(walk.rotations), max_step_angle(idle_on_walk.rotations))
     assert np.all(steps <= 1.5 * source + np.radians(2.0))
+
+
+def test_steps_over_slides_leave_every_plant_a_frame_and_join_up(walk):
+    # Three plants of the left foot 0.2 body heights apart, the blend sliding the ankle over the floor between
+    # them, and every plant's pose out of the leg's reach (reach 0): each swing becomes a step that takes all
+    # it may from the plants, yet the middle plant keeps a frame at its own pose and the path has no jump.
+    body = find_body_map(walk.skeleton)
+    scene = infer_scene(walk, body)
+    count, leg = 40, body.legs[0]
+    mask = np.zeros(count, dtype=bool)
+    mask[:10] = mask[15:25] = mask[30:] = True
+    poses = np.zeros((count, 3))
+    for first, stop, place in ((0, 10, 0.0), (15, 25, 0.2), (30, 40, 0.4)):
+        poses[first:stop, scene.ground_axes[0]] = place * scene.height
+    points = np.zeros((count, walk.skeleton.num_joints + walk.skeleton.num_end_sites, 3))
+    points[:, leg.end, scene.ground_axes[0]] = np.linspace(0.0, 0.4, count) * scene.height  # on the floor
+    targets = {"left": FootTargets(mask.copy(), poses), "right": FootTargets(np.zeros(count, dtype=bool), poses)}
+    masks = {"left": mask, "right": np.zeros(count, dtype=bool)}
+    hips = np.zeros((count, 2, 3))
+    reach = {"left": np.zeros(count), "right": np.zeros(count)}
+    stepped, stepping = _step_over_slides(targets, masks, points, body, scene, walk.fps, hips, reach, 0.0, 4)
+    path = stepped["left"].positions
+    kept = mask & ~stepping[:, 0]
+    assert kept[15:25].any() and np.allclose(path[15:25][kept[15:25]], poses[15])
+    assert stepping[10:15, 0].all() and stepping[25:30, 0].all()  # both swings are steps
+    along = path[:, scene.ground_axes[0]] / scene.height
+    assert np.all(np.diff(along) >= -1e-12) and along[0] == 0.0 and along[-1] == pytest.approx(0.4)
+    assert np.abs(np.diff(along)).max() < 0.2 / 3  # no jump: each 0.2 is spread over several frames

@@ -1208,12 +1208,12 @@ def _step_over_slides(targets: dict[str, FootTargets], masks: dict[str, np.ndarr
     contact, which holding the contacts does not touch. Such a swing becomes a step from the first plant's
     pose to the second's (:func:`step_path`), followed exactly by the leg. A step lasts at least
     :data:`SWING_S`: a shorter swing takes the frames it lacks from the plants on either side (at most half
-    of each, never a seam). It also leaves before the frames at the end of the first plant, and lands after
-    those at the start of the second, where the plant's pose is out of the leg's reach (``reach (N,)`` per
-    foot from the hips ``hips (N, 2, 3)``, ``arriving`` more for a plant reaching the last seam, as
-    :func:`hold_support` holds it): a foot is set down where the body can stand on it, though not
-    within ``blend_frames`` of the last seam (a leg that reaches its seam's pose only there lets the foot
-    blend into it rather than land at the last moment)."""
+    of each, never a seam, always leaving a plant a frame). It also leaves before the frames at the end of the
+    first plant, and lands after those at the start of the second, where the plant's pose is out of the leg's
+    reach (``reach (N,)`` per foot from the hips ``hips (N, 2, 3)``, ``arriving`` more for a plant reaching
+    the last seam, as :func:`hold_support` holds it): a foot is set down where the body can stand on it,
+    though not within ``blend_frames`` of the last seam (a leg that reaches its seam's pose only there lets
+    the foot blend into it rather than land at the last moment)."""
     count = len(points)
     result = dict(targets)
     stepping = np.zeros((count, 2), dtype=bool)
@@ -1223,6 +1223,7 @@ def _step_over_slides(targets: dict[str, FootTargets], masks: dict[str, np.ndarr
         positions, planted, orientations = goal.positions.copy(), goal.planted.copy(), goal.orientations
         orientations = None if orientations is None else orientations.copy()
         plants = intervals(masks[foot])
+        landed = 0  # the frame the last step landed on: the next one leaves after it
         for first, stop in intervals(~masks[foot]):
             if first == 0 or stop == count:  # a swing into or out of a seam is the source's own
                 continue
@@ -1240,12 +1241,15 @@ def _step_over_slides(targets: dict[str, FootTargets], masks: dict[str, np.ndarr
             hi = stop + min(lacking - (first - lo), (after - 1) // 2, count - 2 - stop)
             # Out of reach at the end of the first plant, or at the start of the second: step there too.
             leaving = _out_of_reach(start_pose, hips[:, side], reach[foot])
-            while lo > 1 and lo > first - before and leaving[lo - 1]:
+            while lo > 1 and lo - 1 > first - before and leaving[lo - 1]:
                 lo -= 1
             last_plant = stop + after == count
             landing = _out_of_reach(end_pose, hips[:, side], reach[foot] + (arriving if last_plant else 0.0))
-            while hi < count - 1 - blend_frames and hi < stop + after and landing[hi]:
+            while hi < count - 1 - blend_frames and hi < stop + after - 1 and landing[hi]:
                 hi += 1
+            # A plant between two steps keeps a frame of its own: the last step's landing.
+            lo = max(lo, landed + 1)
+            landed = hi
             progress, lift = step_path(count, lo - 1, hi - lo + 1)
             span = slice(lo, hi)
             positions[span] = stepped_positions(start_pose, end_pose, progress[span], lift[span], scene)
