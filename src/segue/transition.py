@@ -1239,14 +1239,14 @@ def _step_over_slides(targets: dict[str, FootTargets], masks: dict[str, np.ndarr
             lacking = max(0, shortest - (stop - first))
             lo = first - min(lacking // 2, (before - 1) // 2, first - 1)
             hi = stop + min(lacking - (first - lo), (after - 1) // 2, count - 2 - stop)
-            # Out of reach at the end of the first plant, or at the start of the second: step there too.
+            # Out of reach at the end of the first plant, or at the start of the second: step there too, over the
+            # run of such frames next to the swing (never a plant's outermost frame, seam A, or the last blend).
+            earliest, latest = max(1, first - before + 1), max(hi, min(count - 1 - blend_frames, stop + after - 1))
             leaving = _out_of_reach(start_pose, hips[:, side], reach[foot])
-            while lo > 1 and lo - 1 > first - before and leaving[lo - 1]:
-                lo -= 1
+            lo -= int(np.logical_and.accumulate(leaving[earliest:lo][::-1]).sum())
             last_plant = stop + after == count
             landing = _out_of_reach(end_pose, hips[:, side], reach[foot] + (arriving if last_plant else 0.0))
-            while hi < count - 1 - blend_frames and hi < stop + after - 1 and landing[hi]:
-                hi += 1
+            hi += int(np.logical_and.accumulate(landing[hi:latest]).sum())
             # A plant between two steps keeps a frame of its own: the last step's landing.
             lo = max(lo, landed + 1)
             landed = hi
