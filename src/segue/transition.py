@@ -1292,8 +1292,9 @@ def seam_to_seam_path(count: int, fps: float, step: bool, first_away: np.ndarray
     steps over :data:`STEP_S` (at least two frames) in the middle of the gap (:func:`step_path`), and holds
     the last seam's pose: the foot leaves the ground and lands rather than slide, as a captured foot does
     between two places (``docs/transitions.md``). Where a seam's pose is out of the leg's reach
-    (``first_away``, ``last_away``: masks ``(N,)`` of the frames where the first and the last seam's pose is,
-    the seams themselves never), the step leaves before the first such frame or lands after the last one."""
+    (``first_away``, ``last_away``: masks ``(N,)`` of the frames where the first and the last seam's pose is
+    out of reach; their seam frames are ignored), the step leaves before the first such frame or lands after
+    the last one."""
     if not step:
         return np.arange(count) / (count - 1), np.zeros(count)
     steps = int(np.clip(round(STEP_S * fps), 2, count - 1))
