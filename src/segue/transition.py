@@ -1383,8 +1383,9 @@ def hold_support(
                                                         min(motion.num_frames - 1, end + int(motion.fps)))
         carried = carried if carried is not None else CarriedContacts.nothing_known(count)
         masks = _detected_support(motion, start, end, lo, hi, body, scene, blend_frames, carried)
-    # Per foot, how one detected plant over the whole gap goes from seam pose to seam pose: "glide" or "step".
-    glide: dict[str, str | None] = dict.fromkeys(FEET)
+    # Per foot, how one detected plant over the whole gap goes from seam pose to seam pose: "glide" or "step"
+    # (None: no such plant).
+    crossing: dict[str, str | None] = dict.fromkeys(FEET)
     for foot, leg in zip(FEET, body.legs):
         if masks[foot].all():
             apart = np.linalg.norm(points[0, leg.end] - points[-1, leg.end]) / scene.height
@@ -1398,8 +1399,8 @@ def hold_support(
             if not given and room and fast:
                 masks[foot] = _split_at_middle(masks[foot], blend_frames)
             elif not given:
-                glide[foot] = "step" if fast else "glide"
-        if not given and glide[foot] is None:
+                crossing[foot] = "step" if fast else "glide"
+        if not given and crossing[foot] is None:
             drift = [np.linalg.norm(scene.horizontal(points[:, leg.end] - points[k, leg.end]), axis=-1) / scene.height
                      for k in (0, count - 1)]
             masks[foot] = _split_drifting(masks[foot], drift, blend_frames)
@@ -1412,7 +1413,9 @@ def hold_support(
         reach[foot] = np.maximum(PLANT_REACH * length, np.linalg.norm(ankle - hip, axis=-1))
     arriving = PLANT_SHIFT * scene.height  # the more a pose the body arrives at may lie beyond the reach
 
-    def goals(masks: dict[str, np.ndarray]):
+    def goals(
+        masks: dict[str, np.ndarray],
+    ) -> tuple[dict[str, FootTargets], dict[str, np.ndarray], np.ndarray]:
         """Per foot, the goals of the plants of ``masks`` (seams at their own poses) and of the steps that
         replace swings sliding over the floor (:func:`_step_over_slides`); the frames ``(N,)`` where a
         detected plant's pose lies beyond :data:`PLANT_REACH` (all False for given support); and the frames
@@ -1432,9 +1435,9 @@ def hold_support(
                     positions[first:stop] = seam_pose[0]
                     if orientations is not None:
                         orientations[first:stop] = seam_pose[1]
-            if glide[foot] is not None:  # the one plant over the whole gap goes from seam pose to seam pose
+            if crossing[foot] is not None:  # the one plant over the whole gap goes from seam pose to seam pose
                 hip = world_pos[:, leg.upper]
-                s, lift = seam_to_seam_path(count, motion.fps, glide[foot] == "step",
+                s, lift = seam_to_seam_path(count, motion.fps, crossing[foot] == "step",
                                             _out_of_reach(seam_poses[0][0], hip, reach[foot]),
                                             _out_of_reach(seam_poses[1][0], hip, reach[foot] + arriving))
                 positions[:] = stepped_positions(seam_poses[0][0], seam_poses[1][0], s, lift, scene)
@@ -1489,7 +1492,7 @@ def hold_support(
         for side, foot in enumerate(FEET):
             missed = far[foot] | result.unreachable[:, side]
             for first, stop in intervals(masks[foot]):
-                if glide[foot] is None and missed[first:stop].any() and stop - first >= 3 * blend_frames:
+                if crossing[foot] is None and missed[first:stop].any() and stop - first >= 3 * blend_frames:
                     masks[foot][first:stop] = _split_at_middle(masks[foot][first:stop], blend_frames)
                     split = True
         if not split:
