@@ -530,8 +530,9 @@ def test_clear_near_seams_leaves_a_blend_between_a_plant_and_a_seam_it_does_not_
 
 
 def test_a_blend_dragging_the_feet_over_the_floor_steps_instead():
-    # walk60 -> idle over 1 s: the blend drags both feet about 30 cm over the floor into the idle stance, too
-    # fast for a contact (the foot skate does not see it); the support feet make those swings steps.
+    # walk60 -> idle over 1 s: the blend drags each foot over the floor into the idle stance (floor slide 0.33
+    # and 0.37 body heights, 57 and 63 cm at 1.7 m), too fast for a contact (the foot skate does not see it);
+    # the support feet make those swings steps.
     walk, idle = (read_bvh(bundled_path(name)) for name in ("games105__walk60.bvh", "games105__idle.bvh"))
     free = transition(walk, idle, length=60, support=False)
     held = transition(walk, idle, length=60)
@@ -541,7 +542,7 @@ def test_a_blend_dragging_the_feet_over_the_floor_steps_instead():
         return prepare(result.motion[low - 1 : high + 2])
 
     before, after = (measure(new_frames(r), sections=["foot_skate"])["foot_skate"] for r in (free, held))
-    assert before["floor_slide"]["all"]["total"] > 0.3  # body heights: 50 cm at 1.7 m
+    assert all(before["floor_slide"][foot]["total"] > 0.3 for foot in ("left", "right"))  # 50 cm at 1.7 m
     assert after["floor_slide"]["all"]["total"] < 0.03 * before["floor_slide"]["all"]["total"]
     assert after["all"]["mean_per_s"] < 0.1 * before["all"]["mean_per_s"]
     # Steps are no pops: the seams join as smoothly as the sources and no joint turns faster than theirs.
@@ -569,13 +570,15 @@ def test_steps_over_slides_leave_every_plant_a_frame_and_join_up(walk):
     points[:, leg.end, scene.ground_axes[0]] = np.linspace(0.0, 0.4, count) * scene.height  # on the floor
     targets = {"left": FootTargets(mask.copy(), poses), "right": FootTargets(np.zeros(count, dtype=bool), poses)}
     masks = {"left": mask, "right": np.zeros(count, dtype=bool)}
-    hips = np.zeros((count, 2, 3))
+    hips = np.broadcast_to(0.5 * scene.height * scene.up, (count, 2, 3))  # above every pose
     reach = {"left": np.zeros(count), "right": np.zeros(count)}
     stepped, stepping = _step_over_slides(targets, masks, points, body, scene, walk.fps, hips, reach, 0.0, 4)
     path = stepped["left"].positions
     kept = mask & ~stepping[:, 0]
     assert kept[15:25].any() and np.allclose(path[15:25][kept[15:25]], poses[15])
-    assert stepping[10:15, 0].all() and stepping[25:30, 0].all()  # both swings are steps
+    assert stepping[10:15, 0].all() and stepping[25:30, 0].all()  # both swings are steps ...
+    # ... taking all they may: every frame but seam A, the middle plant's one, and the last blend before seam B.
+    assert np.flatnonzero(~stepping[:, 0]).tolist() == [0, 24, *range(count - 1 - 4, count)]
     along = path[:, scene.ground_axes[0]] / scene.height
     assert np.all(np.diff(along) >= -1e-12) and along[0] == 0.0 and along[-1] == pytest.approx(0.4)
     assert np.abs(np.diff(along)).max() < 0.2 / 3  # no jump: each 0.2 is spread over several frames
