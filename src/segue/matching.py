@@ -207,17 +207,24 @@ class _Conventions:
         weights[np.isin(points, feet)] = FOOT_WEIGHT
         return cls(skeleton, facing, scene, float(fps), points, weights / weights.sum(), body)
 
-    def frames(self, rotations: np.ndarray, translations: np.ndarray):
+    def frames(self, rotations: np.ndarray, translations: np.ndarray, world: tuple | None = None):
         """Per frame of ``(F, J, ·)`` arrays: the compared points in world space ``(F, P, 3)``, the heading
         ``(F,)`` (unwrapped), the root's ground point ``(F, 3)`` (up component zero), file units, and the
         joints' world rotations in the heading frame as the first two columns of their matrices ``(F, J, 6)``
-        (a Euclidean form of the orientations: twists move no point)."""
-        world_rot, world_pos = forward_kinematics(self.skeleton, rotations, translations)
-        points = np.concatenate((world_pos, end_site_positions(self.skeleton, world_rot, world_pos)), axis=-2)
+        (a Euclidean form of the orientations: twists move no point). ``world``: :meth:`world` of the arrays,
+        if already computed."""
+        world_rot, world_pos, points = self.world(rotations, translations) if world is None else world
         heading = self.facing.headings(self.skeleton, rotations, translations)
         turned = quat_mul(yaw(-heading, self.scene)[:, None], world_rot)
         axes = quat_to_matrix(turned)[..., :2].reshape(len(heading), -1, 6)
         return points[:, self.points], heading, self.scene.horizontal(world_pos[:, self.facing.joint]), axes
+
+    def world(self, rotations: np.ndarray, translations: np.ndarray):
+        """World rotations ``(F, J, 4)``, positions ``(F, J, 3)`` and positions with End Sites ``(F, J + E, 3)``
+        of ``(F, J, ·)`` arrays."""
+        world_rot, world_pos = forward_kinematics(self.skeleton, rotations, translations)
+        points = np.concatenate((world_pos, end_site_positions(self.skeleton, world_rot, world_pos)), axis=-2)
+        return world_rot, world_pos, points
 
     def scaled(self, pose: np.ndarray, velocity: np.ndarray | None, axes: np.ndarray,
                turn_rate: np.ndarray | None = None):
@@ -317,9 +324,10 @@ class MotionLibrary:
             clip = on_skeleton(skeleton, clip)
             if abs(clip.fps - fps) > SAME_RATE * fps:
                 clip = resample(clip, fps)
-            parts.append(cls._features(conventions, clip.rotations, clip.translations))
+            world = conventions.world(clip.rotations, clip.translations)
+            parts.append(cls._features(conventions, clip.rotations, clip.translations, world))
             feet.append(np.zeros((clip.num_frames, 2), dtype=bool) if body is None
-                        else foot_contacts(detect_contacts(clip, body, scene)))
+                        else foot_contacts(detect_contacts(clip, body, scene, positions=world[2])))
         bounds = np.concatenate(([0], np.cumsum([len(p[0]) for p in parts]))).astype(np.intp)
         joints = skeleton.num_joints
         width = 3 * len(conventions.points)
@@ -332,8 +340,8 @@ class MotionLibrary:
                    np.ones(bounds[-1], dtype=bool), np.concatenate(feet) if feet else np.zeros((0, 2), dtype=bool))
 
     @staticmethod
-    def _features(conventions: _Conventions, rotations: np.ndarray, translations: np.ndarray):
-        points, heading, root, axes = conventions.frames(rotations, translations)
+    def _features(conventions: _Conventions, rotations: np.ndarray, translations: np.ndarray, world: tuple):
+        points, heading, root, axes = conventions.frames(rotations, translations, world)
         fps = conventions.fps
         behind, ahead = np.zeros(points.shape), np.zeros(points.shape)
         behind_rate, ahead_rate = np.zeros(len(points)), np.zeros(len(points))
