@@ -169,6 +169,7 @@ from .kinematics import (
     EulerDofs,
     euler_angles,
     euler_dofs,
+    end_site_positions,
     euler_rotations,
     fk,
     point_jacobian,
@@ -1315,7 +1316,7 @@ def balance_window(
     settings = _PassSettings(
         contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
         tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
-        fk(motion)[0], world_positions(motion, end_sites=True),
+        *_world_rotations_and_points(motion),
     )
     current, stats, accepted = motion, before, []
     for number in range(1, passes + 1):
@@ -1560,7 +1561,14 @@ def plant_support_feet(
     frames within two blend times of those are left to the displacement. Frames outside the window, and its
     ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
-    return _plant_support_feet(source, fk(source)[0], world_positions(source, end_sites=True), motion, contacts, body, start, stop, held)
+    return _plant_support_feet(source, *_world_rotations_and_points(source), motion, contacts, body, start, stop, held)
+
+
+def _world_rotations_and_points(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations ``(F, J, 4)`` and world points with End Sites ``(F, J + E, 3)`` of ``motion``, from one
+    forward kinematics pass."""
+    world_rot, world_pos = fk(motion)
+    return world_rot, np.concatenate((world_pos, end_site_positions(motion.skeleton, world_rot, world_pos)), axis=-2)
 
 
 def _plant_support_feet(
