@@ -91,7 +91,8 @@ inside), and the window's mean joint jerk (:func:`window_jerk`) — and a displa
 * the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's, or within ``JERK_FLOOR``
   (0.5 body heights/s³) of it on a window that stands nearly still: a tenth is small against
   what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case, frames 15–55,
-  has 3.2 times the mean jerk of its in-betweened version, 87 against 27 m/s³) yet leaves room for a correction of a few
+  has 2.9 times the mean jerk of its in-betweened version (``inertialize``, :func:`window_jerk`), 86 against
+  30 m/s³) yet leaves room for a correction of a few
   centimetres spread over a second; it refuses the maps that jerk the body back into place near a seam;
 * the other target (the ZMP when balancing the COM, the COM when balancing the ZMP) lies, on average over
   the supported frames, no farther outside than ``CROSS_TOLERANCE`` (10 %) more than in the input, or
