@@ -550,7 +550,7 @@ class _GapPairs(TyperCommand):
 
 
 def _support_option(text: str | None):
-    """``--support``: None (detect), False (``none``) or the intervals as written."""
+    """``--support``: None (the default: the sources' contacts), False (``none``) or the intervals as written."""
     if text is None:
         return None
     return False if text.strip().lower() == "none" else text
@@ -622,8 +622,7 @@ def transition(
     _check_report(report, (first, second, output))
     points = _support_points(support_points)
     a, b = read_bvh(first), read_bvh(second)
-    feet = _support_option(support)
-    result = make_transition(a, b, from_frame, to_frame, length, method, feet, balance=balance,
+    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
                              balance_target=balance_target, support_points=points,
                              library=[read_bvh(p) for p in library] or None)
     write_bvh(result.motion, output, inputs=(first, second))
