@@ -91,7 +91,8 @@ inside), and the window's mean joint jerk (:func:`window_jerk`) — and a displa
 * the window's mean jerk stays within ``JERK_TOLERANCE`` (10 %) of the input's, or within ``JERK_FLOOR``
   (0.5 body heights/s³) of it on a window that stands nearly still: a tenth is small against
   what separates smooth from rough motion (the captured sitting down of the paper's Fig. 9 case, frames 15–55,
-  has 3.2 times the mean jerk of its in-betweened version, 87 against 27 m/s³) yet leaves room for a correction of a few
+  has 2.9 times the mean jerk of its in-betweened version (``inertialize``, :func:`window_jerk`), 86 against
+  30 m/s³) yet leaves room for a correction of a few
   centimetres spread over a second; it refuses the maps that jerk the body back into place near a seam;
 * the other target (the ZMP when balancing the COM, the COM when balancing the ZMP) lies, on average over
   the supported frames, no farther outside than ``CROSS_TOLERANCE`` (10 %) more than in the input, or
@@ -169,6 +170,7 @@ from .kinematics import (
     EulerDofs,
     euler_angles,
     euler_dofs,
+    end_site_positions,
     euler_rotations,
     fk,
     point_jacobian,
@@ -1315,7 +1317,7 @@ def balance_window(
     settings = _PassSettings(
         contacts, polygons, support_points, start, stop, first, last, held, window, target, term, margin, weights,
         tolerance, max_keys, max(1, int(round(min_gap * motion.fps))), max(1, int(round(max_gap * motion.fps))), plant,
-        fk(motion)[0], world_positions(motion, end_sites=True),
+        *_world_rotations_and_points(motion),
     )
     current, stats, accepted = motion, before, []
     for number in range(1, passes + 1):
@@ -1560,7 +1562,14 @@ def plant_support_feet(
     frames within two blend times of those are left to the displacement. Frames outside the window, and its
     ``held`` ends, are ``source``'s."""
     contacts = _contact_array(contacts, motion.num_frames)
-    return _plant_support_feet(source, fk(source)[0], world_positions(source, end_sites=True), motion, contacts, body, start, stop, held)
+    return _plant_support_feet(source, *_world_rotations_and_points(source), motion, contacts, body, start, stop, held)
+
+
+def _world_rotations_and_points(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations ``(F, J, 4)`` and world points with End Sites ``(F, J + E, 3)`` of ``motion``, from one
+    forward kinematics pass."""
+    world_rot, world_pos = fk(motion)
+    return world_rot, np.concatenate((world_pos, end_site_positions(motion.skeleton, world_rot, world_pos)), axis=-2)
 
 
 def _plant_support_feet(
