@@ -55,7 +55,8 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .bodymap import BodyMap, find_body_map, point_name
-from .contacts import CONTACT_POINTS, FEET, Contacts, contact_point_indices, detect_contacts, foot_signals, intervals
+from .contacts import (CONTACT_POINTS, FEET, Contacts, FootSignals, contact_point_indices, detect_contacts, foot_signals,
+                       intervals)
 from .kinematics import world_positions
 from .motion import Motion
 from .scene import REFERENCE_HEIGHT_M, Scene, infer_scene
@@ -89,6 +90,8 @@ class Clip:
         contacts: the contacts measured against.
         contacts_given: True when the contacts came from the caller, False when detected.
         positions: world positions with End Sites ``(F, J + E, 3)``, file units.
+        signals: the foot points' clearance and speed (:func:`segue.contacts.foot_signals`), what contacts are
+            detected from and the floor slide reads.
         seams: seam frames (each the first frame after a cut).
         seam_window: half-width in seconds of the window of typical values around a seam.
         support_points: user-given support points (:class:`segue.balance.SupportPoint`: a seat, a hand on a
@@ -101,6 +104,7 @@ class Clip:
     contacts: Contacts
     contacts_given: bool
     positions: np.ndarray
+    signals: FootSignals
     seams: tuple[int, ...] = ()
     seam_window: float = 0.5
     support_points: tuple = ()
@@ -131,16 +135,17 @@ def prepare(
     body = body or find_body_map(motion.skeleton)
     scene = scene or infer_scene(motion, body)
     positions = world_positions(motion, end_sites=True)
+    signals = foot_signals(motion, body, scene, positions=positions)
     given = contacts is not None
     if contacts is None:
-        contacts = detect_contacts(motion, body, scene, positions=positions)
+        contacts = detect_contacts(motion, body, scene, positions=positions, signals=signals)
     elif contacts.num_frames != motion.num_frames:
         raise ValueError(f"contacts cover {contacts.num_frames} frames, the motion has {motion.num_frames}")
     seams = tuple(sorted({int(s) for s in seams}))
     for s in seams:
         if not 1 <= s < motion.num_frames:
             raise ValueError(f"seam frame {s}: expected 1 to {motion.num_frames - 1} (the first frame after a cut)")
-    return Clip(motion, body, scene, contacts, given, positions, seams, seam_window, tuple(support_points))
+    return Clip(motion, body, scene, contacts, given, positions, signals, seams, seam_window, tuple(support_points))
 
 
 def contact_point_positions(clip: Clip) -> np.ndarray:
@@ -162,13 +167,13 @@ def floor_slide_steps(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     toe's) between consecutive frames, and the mask ``(F - 1, 2)`` of the pairs where the foot lies flat on
     the floor at both frames without being in contact (see the module docstring, *floor slide*)."""
     steps, in_contact = skate_steps(clip)
-    signals = foot_signals(clip.motion, clip.body, clip.scene, positions=clip.positions)
-    on_floor = (signals.clearance < FLOOR_CLEARANCE) | ~signals.present
+    signals = clip.signals
+    on_floor = signals.clearance < FLOOR_CLEARANCE  # only present points are read below
     flat = on_floor[1:] & on_floor[:-1]
     motion = np.empty((len(steps), 2))
     sliding = np.empty((len(steps), 2), dtype=bool)
-    for side, foot in enumerate(FEET):
-        points = [CONTACT_POINTS.index(name) for name in FEET[foot] if signals.present[CONTACT_POINTS.index(name)]]
+    for side, names in enumerate(FEET.values()):
+        points = [k for k, name in enumerate(CONTACT_POINTS) if name in names and signals.present[k]]
         motion[:, side] = steps[:, points].mean(axis=1) if points else 0.0
         sliding[:, side] = bool(points) & flat[:, points].all(axis=1) & ~in_contact[:, points].any(axis=1)
     return motion, sliding
