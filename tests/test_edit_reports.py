@@ -232,8 +232,8 @@ def test_the_demo_shows_balance_acting(tmp_path):
     assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
     assert report.after["com"]["share_outside"] <= report.before["com"]["share_outside"]
     # Over the whole clip, measured as the user sees it: less foot skate and no feet dragged over the floor.
-    # (The blend's ZMP is outside on fewer of its supported frames: its feet slide, so it has fewer contacts,
-    # and the steps that replace the slides stand on one foot; docs/balance.md.)
+    # (Measured on the same contacts, the blend's ZMP is outside on fewer supported frames than the result's,
+    # 51 % against 72 % over the clip: the steps that replace its slides stand on one foot; docs/balance.md.)
     blend, result = made.metrics["blend"], made.metrics["result"]
     assert result["foot_skate"]["all"]["mean_per_s"] < 0.1 * blend["foot_skate"]["all"]["mean_per_s"]
     slides = [metrics["foot_skate"]["floor_slide"]["all"]["total"] for metrics in (blend, result)]
@@ -263,7 +263,7 @@ def test_the_demo_shows_balance_acting(tmp_path):
     assert jerks[1] <= (1 + JERK_TOLERANCE) * jerks[0]
     # Support feet exact, but on the frames listed as loose: where the transition holds a foot at the edge of
     # the leg's reach (landing in the idle's straight-legged stance) and the displaced hips cannot quite reach
-    # it, by a millimetre at most.
+    # it, by 1e-3 body heights (1.7 mm for a 1.7 m person) at most, as reported and as measured here.
     balanced, held = world_positions(motion, end_sites=True), world_positions(plain.motion, end_sites=True)
     contacts = made.result.contacts.array
     loose = {(frame, side) for frame, side, _ in report.loose_feet}
@@ -273,3 +273,4 @@ def test_the_demo_shows_balance_acting(tmp_path):
         moved = np.linalg.norm(balanced[:, leg.end] - held[:, leg.end], axis=-1)
         for frame in np.flatnonzero(supporting & (moved > FOOT_EXACT * height)):
             assert (frame, foot) in loose
+            assert moved[frame] < 1e-3 * height
