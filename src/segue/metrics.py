@@ -16,8 +16,8 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
   heel and toe both lie within :data:`FLOOR_CLEARANCE` of their resting level (0.02 body heights, the
   contact height of :func:`segue.contacts.detect_contacts`) and neither is in contact at both frames, the
   horizontal motion of the foot (the mean of its heel's and toe's); the total, the largest step, and the
-  total per second of the clip. Captured takes slide 2–3 cm per second this way (the LaFAN1-format take,
-  CMU 01_01), in the frames around heel strikes and toe-offs where a contact has not started or has ended.
+  total per second of the clip. Captured takes slide 2.6 and 3.1 cm per second this way (the LaFAN1-format
+  take, CMU 01_01), in the frames around heel strikes and toe-offs where a contact has not started or has ended.
 * **Skate ratio**: among frames with a contact pair, the share in which some contacting point moves faster
   than 0.5 m/s for a 1.7 m person (``0.5 / 1.7`` body heights per second).
 * **Penetration**: per frame, how far the lowest foot point (heels, toes and the End Sites below the ankles)
