@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from segue import read_bvh
-from segue.io.bvh import BVHError, parse_bvh
+from segue.io.bvh import BVHError, BVHWarning, parse_bvh
 
 from .conftest import MALFORMED, shared
 
@@ -91,6 +91,18 @@ CASES = [
     ("nan-frame-time", GOOD.replace("0.033333", "nan"), 18, "the frame time must be a positive number of seconds, found 'nan'"),
     ("text-frame-time", GOOD.replace("0.033333", "fast"), 18, "expected the frame time in seconds, found 'fast'"),
     ("tiny-frame-time", GOOD.replace("0.033333", "1e-320"), 18, "too small to give a frame rate"),
+    # found by fuzzing (issue 17): digits str.isdigit takes and int refuses, counts int refuses, float's extras
+    ("channel-count-superscript", GOOD.replace("CHANNELS 3", "CHANNELS ³"), 9, "expected the number of channels of 'Spine', found '³'"),
+    ("channel-count-arabic-digit", GOOD.replace("CHANNELS 3", "CHANNELS ٣"), 9, "expected the number of channels of 'Spine', found '٣'"),
+    ("channel-count-5000-digits", GOOD.replace("CHANNELS 3", "CHANNELS " + "9" * 5000), 9, "CHANNELS 9999999999999999999999999999999999999999… (5000 characters), but a joint has at most 6"),
+    ("frames-superscript", GOOD.replace("Frames: 2", "Frames: ²"), 17, "expected a whole number of frames, found '²'"),
+    ("offset-underscore", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 1_0 0"), 8, "expected an OFFSET value of joint 'Spine', found '1_0'"),
+    ("offset-arabic-digits", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 ١٠ 0"), 8, "expected an OFFSET value of joint 'Spine', found '١٠'"),
+    ("row-arabic-digit", GOOD.replace("1 91 0", "1 ٩1 0"), 20, "value 2 is '٩1': expected a number"),
+    ("row-underscore", GOOD.replace("1 91 0", "1 9_1 0"), 20, "value 2 is '9_1': expected a number"),
+    ("row-fullwidth-digit", GOOD.replace("0 90 0", "0 ９0 0"), 19, "value 2 is '９0': expected a number"),
+    ("long-word-cut-short", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 " + "x" * 100000 + " 0"), 8, "found 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx'… (100000 characters)"),
+    ("long-name-cut-short", GOOD.replace("JOINT Spine", "JOINT " + "S" * 100000).replace("OFFSET 0 10 0", "OFFSET 0 ten 0"), 8, "… (100000 characters), found 'ten'"),
 ]
 
 
@@ -107,6 +119,27 @@ def test_malformed_file_raises_bvh_error(tmp_path, text, line, phrase):
     assert phrase in error.reason
     message = str(error)
     assert message.startswith(f"{path}, line {line}: " if line else f"{path}: ")
+
+
+def test_error_messages_stay_short_whatever_the_file_holds(tmp_path):
+    path = tmp_path / "clip.bvh"
+    for text in (GOOD.replace("1 91 0", "1 " + "9" * 5000 + "e999 0"), GOOD.replace("JOINT Spine", "JOINT " + "é" * 10**5 + " {{")):
+        path.write_text(text, encoding="utf-8")
+        with pytest.raises(BVHError) as caught:
+            read_bvh(path)
+        assert len(caught.value.reason) < 200 and "\n" not in str(caught.value)
+
+
+def test_a_huge_frame_count_is_a_short_warning(tmp_path):
+    path = tmp_path / "clip.bvh"
+    path.write_text(GOOD.replace("Frames: 2", "Frames: " + "9" * 5000))
+    with pytest.warns(BVHWarning, match=r"line 17: the header says Frames: 9{40}… \(5000 characters\) but 2 rows follow"):
+        assert read_bvh(path).num_frames == 2
+
+
+def test_a_frame_time_with_thousands_of_digits_in_its_exponent_reads():
+    motion = parse_bvh(GOOD.replace("0.033333", "3.3333e-" + "0" * 5000 + "2"))
+    assert motion.fps == 30
 
 
 @pytest.mark.parametrize("variant", ["\n", "\r\n", "\r"])

@@ -32,6 +32,7 @@ import math
 import os
 import re
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
@@ -39,6 +40,7 @@ from ..model.motion import Motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
 from .files import atomic_write
+from .textfiles import InputFileError, decimal_number, quoted, shortened, whole_number
 
 __all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
 
@@ -64,7 +66,7 @@ _HEAD_BYTES = 1 << 16  # read at first: more than the header of most files
 _FRAME_TIME = re.compile(r"^\s*Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
 
-class BVHError(ValueError):
+class BVHError(InputFileError):
     """A malformed BVH file (a ``ValueError``); its message names the file, the line and what was expected.
 
     Attributes
@@ -77,14 +79,18 @@ class BVHError(ValueError):
         What is wrong.
     """
 
-    def __init__(self, path: str, line: int | None, reason: str):
-        self.path, self.line, self.reason = path, line, reason
-        where = f"{path}, line {line}" if line else str(path)
-        super().__init__(f"{where}: {reason}")
-
 
 class BVHWarning(UserWarning):
     """A BVH file that can be read but disagrees with itself (e.g. the frame count in its header)."""
+
+
+#: what should come next in a file, for an error message: the text, or a function giving it (so that the
+#: message is only built when it is needed, not for every token of a good file).
+_Expected = str | Callable[[], str]
+
+
+def _expected(expected: _Expected) -> str:
+    return expected() if callable(expected) else expected
 
 
 class _Tokens:
@@ -115,33 +121,32 @@ class _Tokens:
     def peek(self) -> tuple[str, str, int] | None:
         return self.items[self.position] if self.position < len(self.items) else None
 
-    def next(self, expected: str) -> tuple[str, str, int]:
+    def next(self, expected: _Expected) -> tuple[str, str, int]:
         item = self.peek()
         if item is None:
-            raise BVHError(self.path, self.last_line, f"the hierarchy ends early: expected {expected}")
+            raise BVHError(self.path, self.last_line, f"the hierarchy ends early: expected {_expected(expected)}")
         self.position += 1
         return item
 
-    def word(self, expected: str) -> tuple[str, int]:
+    def word(self, expected: _Expected) -> tuple[str, int]:
         kind, text, line = self.next(expected)
         if kind != "WORD":
-            raise BVHError(self.path, line, f"expected {expected}, found {kind} {text!r}")
+            raise BVHError(self.path, line, f"expected {_expected(expected)}, found {kind} {quoted(text)}")
         return text, line
 
     def expect(self, literal: str) -> int:
-        text, line = self.word(repr(literal))
+        text, line = self.word(lambda: repr(literal))
         if text.upper() != literal.upper():
-            raise BVHError(self.path, line, f"expected {literal!r}, found {text!r}")
+            raise BVHError(self.path, line, f"expected {literal!r}, found {quoted(text)}")
         return line
 
-    def number(self, what: str) -> float:
+    def number(self, what: _Expected) -> float:
         text, line = self.word(what)
-        try:
-            value = float(text)
-        except ValueError:
-            raise BVHError(self.path, line, f"expected {what}, found {text!r}") from None
+        value = decimal_number(text)
+        if value is None:
+            raise BVHError(self.path, line, f"expected {_expected(what)}, found {quoted(text)}")
         if not math.isfinite(value):
-            raise BVHError(self.path, line, f"{what} is {text!r}: expected a finite number")
+            raise BVHError(self.path, line, f"{_expected(what)} is {quoted(text)}: expected a finite number")
         return value
 
 
@@ -157,6 +162,7 @@ class _HierarchyParser:
         self.path = tokens.path
         self.names: list[str] = []
         self.lines: list[int] = []
+        self.line_of: dict[str, int] = {}  # each joint name's line: a duplicate found without a scan
         self.parents: list[int] = []
         self.offsets: list[list[float]] = []
         self.channels: list[tuple[str, ...]] = []
@@ -169,7 +175,7 @@ class _HierarchyParser:
         while self.t.peek() is not None:
             kind, text, line = self.t.peek()
             if kind not in ("ROOT", "JOINT"):
-                raise BVHError(self.path, line, f"expected ROOT or MOTION, found {text!r}")
+                raise BVHError(self.path, line, f"expected ROOT or MOTION, found {quoted(text)}")
             self.tree()
         if not self.names:
             raise BVHError(self.path, self.t.last_line, "the hierarchy has no joints: expected ROOT")
@@ -183,9 +189,12 @@ class _HierarchyParser:
             tuple(self.site_headers),
         )
 
-    def offset(self, owner: str) -> list[float]:
+    def offset(self, owner: _Expected) -> list[float]:
         self.t.expect("OFFSET")
-        return [self.t.number(f"an OFFSET value of {owner}") for _ in range(3)]
+        def what() -> str:
+            return f"an OFFSET value of {_expected(owner)}"
+
+        return [self.t.number(what) for _ in range(3)]
 
     def tree(self) -> None:
         """One top-level block (``ROOT``, or ``JOINT`` read as a root) and everything below it."""
@@ -195,7 +204,7 @@ class _HierarchyParser:
             top = stack[-1]
             index, keyword = top[0], top[1]
             name = self.names[index]
-            kind, text, line = self.t.next(f"JOINT, End Site or '}}' in joint {name!r}")
+            kind, text, line = self.t.next(lambda name=name: f"JOINT, End Site or '}}' in joint {quoted(name)}")
             if kind in ("JOINT", "ROOT"):
                 self.t.position -= 1
                 top[2] += 1
@@ -207,30 +216,31 @@ class _HierarchyParser:
                 stack.pop()
                 self.close_joint(index, keyword, top[2])
             elif text.upper() in ("OFFSET", "CHANNELS"):
-                raise BVHError(self.path, line, f"a second {text.upper()} line in joint {name!r} (expected one)")
+                raise BVHError(self.path, line, f"a second {text.upper()} line in joint {quoted(name)} (expected one)")
             elif text.lower() in _CHANNEL_BY_LOWER:
                 raise BVHError(
                     self.path,
                     line,
-                    f"joint {name!r}: more channel names than the {len(self.channels[index])} its CHANNELS "
-                    f"line declares (found {text!r})",
+                    f"joint {quoted(name)}: more channel names than the {len(self.channels[index])} its CHANNELS "
+                    f"line declares (found {quoted(text)})",
                 )
             else:
-                raise BVHError(self.path, line, f"expected JOINT, End Site or '}}' in joint {name!r}, found {text!r}")
+                raise BVHError(self.path, line, f"expected JOINT, End Site or '}}' in joint {quoted(name)}, found {quoted(text)}")
 
     def open_joint(self, parent: int) -> list:
         """Read ``JOINT name {``, its OFFSET and CHANNELS; returns the new stack entry."""
         keyword, name, line = self.t.next("a joint")
         if not name:
             raise BVHError(self.path, line, f"{keyword} without a name")
-        if name in self.names:
-            first = self.lines[self.names.index(name)]
-            raise BVHError(self.path, line, f"joint name {name!r} appears twice (first on line {first})")
+        if name in self.line_of:
+            first = self.line_of[name]
+            raise BVHError(self.path, line, f"joint name {quoted(name)} appears twice (first on line {first})")
         self.t.expect("{")
         self.names.append(name)
         self.lines.append(line)
+        self.line_of[name] = line
         self.parents.append(parent)
-        self.offsets.append(self.offset(f"joint {name!r}"))
+        self.offsets.append(self.offset(lambda: f"joint {quoted(name)}"))
         self.channels.append(self.channel_list(name))
         return [len(self.names) - 1, keyword, 0]
 
@@ -238,7 +248,7 @@ class _HierarchyParser:
         if not text:
             raise BVHError(self.path, line, "expected 'End Site', found 'End'")
         self.t.expect("{")
-        self.site_offsets.append(self.offset(f"the End Site of {self.names[joint]!r}"))
+        self.site_offsets.append(self.offset(lambda: f"the End Site of {quoted(self.names[joint])}"))
         self.site_parents.append(joint)
         self.site_headers.append(f"End {text}")
         self.t.expect("}")
@@ -250,6 +260,7 @@ class _HierarchyParser:
             self.site_parents.append(parent)
             self.site_offsets.append(self.offsets.pop())
             self.site_headers.append(f"JOINT {self.names.pop()}")
+            del self.line_of["Site"]
             self.lines.pop()
             self.parents.pop()
             self.channels.pop()
@@ -260,12 +271,16 @@ class _HierarchyParser:
             return ()
         _, _, channels_line = self.t.next("CHANNELS")
         count_text, line = self.t.word("the number of channels")
-        if not count_text.isdigit():
-            raise BVHError(self.path, line, f"expected the number of channels of {name!r}, found {count_text!r}")
-        count = int(count_text)
+        count = whole_number(count_text)
+        if count is None:
+            raise BVHError(
+                self.path, line, f"expected the number of channels of {quoted(name)}, found {quoted(count_text)}"
+            )
         if count > len(CHANNEL_NAMES):
             raise BVHError(
-                self.path, line, f"joint {name!r}: CHANNELS {count_text}, but a joint has at most {len(CHANNEL_NAMES)}"
+                self.path,
+                line,
+                f"joint {quoted(name)}: CHANNELS {shortened(count_text)}, but a joint has at most {len(CHANNEL_NAMES)}",
             )
         channels: list[str] = []
         while len(channels) < count:
@@ -274,7 +289,7 @@ class _HierarchyParser:
                 raise BVHError(
                     self.path,
                     channels_line,
-                    f"joint {name!r}: CHANNELS {count} but {len(channels)} channel names follow",
+                    f"joint {quoted(name)}: CHANNELS {count} but {len(channels)} channel names follow",
                 )
             self.t.position += 1
             channel = _CHANNEL_BY_LOWER.get(text.lower())
@@ -282,10 +297,10 @@ class _HierarchyParser:
                 raise BVHError(
                     self.path,
                     channel_line,
-                    f"joint {name!r}: {text!r} is not a channel (expected {count} of {', '.join(CHANNEL_NAMES)})",
+                    f"joint {quoted(name)}: {quoted(text)} is not a channel (expected {count} of {', '.join(CHANNEL_NAMES)})",
                 )
             if channel in channels:
-                raise BVHError(self.path, channel_line, f"joint {name!r}: channel {channel} listed twice")
+                raise BVHError(self.path, channel_line, f"joint {quoted(name)}: channel {channel} listed twice")
             channels.append(channel)
         return tuple(channels)
 
@@ -374,7 +389,7 @@ def _parse(stream: io.BufferedIOBase, path: str) -> Motion:
     if match is None:
         first = next((i for i, line in enumerate(header_lines, 1) if line.strip()), 1)
         if header_lines[first - 1].strip().upper() != "HIERARCHY":
-            raise BVHError(path, first, f"expected HIERARCHY, found {header_lines[first - 1].strip()[:40]!r}")
+            raise BVHError(path, first, f"expected HIERARCHY, found {quoted(header_lines[first - 1].strip())}")
         # A hierarchy cut short says so; a whole one is followed by nothing.
         tokens = _Tokens(header_lines, path)
         _HierarchyParser(tokens).parse()
@@ -433,24 +448,25 @@ def _parse_motion(
             raise BVHError(path, line_number, f"the file ends early: expected '{what}'")
         found = pattern.match(line)
         if found is None:
-            raise BVHError(path, line_number, f"expected '{what}', found {line.strip()[:40]!r}")
+            raise BVHError(path, line_number, f"expected '{what}', found {quoted(line.strip())}")
         header.append((found.group(1), line_number))
     (count_text, count_line), (time_text, time_line) = header
-    if not count_text.isdigit():
-        raise BVHError(path, count_line, f"expected a whole number of frames, found {count_text!r}")
-    try:
-        frame_time = float(time_text)
-    except ValueError:
-        raise BVHError(path, time_line, f"expected the frame time in seconds, found {time_text!r}") from None
+    declared = whole_number(count_text)
+    if declared is None:
+        raise BVHError(path, count_line, f"expected a whole number of frames, found {quoted(count_text)}")
+    frame_time = decimal_number(time_text)
+    if frame_time is None:
+        raise BVHError(path, time_line, f"expected the frame time in seconds, found {quoted(time_text)}")
     if not (np.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(path, time_line, f"the frame time must be a positive number of seconds, found {time_text!r}")
+        raise BVHError(
+            path, time_line, f"the frame time must be a positive number of seconds, found {quoted(time_text)}"
+        )
     if not np.isfinite(1.0 / frame_time):
-        raise BVHError(path, time_line, f"the frame time {time_text!r} is too small to give a frame rate")
+        raise BVHError(path, time_line, f"the frame time {quoted(time_text)} is too small to give a frame rate")
     if num_channels == 0:
         raise BVHError(path, motion_line, "the hierarchy has no channels, so there is no motion to read")
-    declared = int(count_text)
     if _NOT_SPACE.search(raw, position) is None:
-        raise BVHError(path, line_number, f"no motion rows after the header (it says Frames: {declared})")
+        raise BVHError(path, line_number, f"no motion rows after the header (it says Frames: {shortened(count_text)})")
     stream.seek(position)
     try:
         data = np.loadtxt(stream, dtype=float, ndmin=2, comments=None)
@@ -472,7 +488,7 @@ def _parse_motion(
     if len(data) != declared:
         warnings.warn(
             BVHWarning(
-                f"{path}, line {count_line}: the header says Frames: {declared} but "
+                f"{path}, line {count_line}: the header says Frames: {shortened(count_text)} but "
                 + (f"{len(data)} rows follow; using them" if len(data) > 1 else "1 row follows; using it")
             ),
             stacklevel=4,
@@ -490,12 +506,11 @@ def _diagnose_rows(rows_text: str, first_line: int, path: str, num_channels: int
             continue
         number = first_line + i
         for k, value in enumerate(values, start=1):
-            try:
-                number_value = float(value)
-            except ValueError:
-                raise BVHError(path, number, f"value {k} is {value[:40]!r}: expected a number") from None
+            number_value = decimal_number(value)
+            if number_value is None:
+                raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a number")
             if not np.isfinite(number_value):
-                raise BVHError(path, number, f"value {k} is {value!r}: expected a finite number")
+                raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a finite number")
         if len(values) != num_channels:
             hint = " (the file looks truncated)" if i == last and len(values) < num_channels else ""
             raise BVHError(
@@ -637,7 +652,9 @@ def fps_from_frame_time(text: str) -> float:
     mantissa = text.strip().lower().split("e")[0].lstrip("+-")
     digits = mantissa.replace(".", "").lstrip("0")
     decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    exponent = int(text.strip().lower().split("e")[1]) if "e" in text.lower() else 0
+    exponent_text = text.strip().lower().partition("e")[2]
+    # leading zeros dropped: int() refuses thousands of digits, float() reads them
+    exponent = int(exponent_text.lstrip("+-").lstrip("0") or "0") * (-1 if exponent_text.startswith("-") else 1)
     whole = round(1.0 / frame_time)
     if len(digits) >= 4 and whole >= 1 and abs(1.0 / whole - frame_time) <= 0.5 * 10.0 ** (exponent - decimals):
         return float(whole)
