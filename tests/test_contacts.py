@@ -291,7 +291,7 @@ def test_bad_json_contacts_name_the_problem(tmp_path, content, message):
     [
         ("left,right\n1,0\n", "'frame' column"),
         ("frame,left\n0,1\n1,2\n", "expected 0 or 1"),
-        ("frame,left\n0,1\n0,1\n", "out of range 0..1 or repeated"),
+        ("frame,left\n0,1\n0,1\n", "frame 0 is repeated"),
         ("frame,left\n0,1\n", "1 frame rows, the clip has 2"),
         ("frame,ankle\n0,1\n1,1\n", "unknown column 'ankle'"),
     ],

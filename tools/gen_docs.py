@@ -42,8 +42,9 @@ EXCLUDED_MODULES = ("segue.__main__",)
 #: reading order of the API reference (a module not listed follows the others of its package).
 MODULE_ORDER = (
     "segue.model", "segue.model.rotation", "segue.model.skeleton", "segue.model.motion", "segue.model.intervals",
-    "segue.model.contacts", "segue.io", "segue.io.files", "segue.io.bvh", "segue.io.contact_files", "segue.kinematics",
-    "segue.kinematics.forward", "segue.kinematics.dofs", "segue.kinematics.com", "segue.kinematics.derivatives",
+    "segue.model.contacts", "segue.io", "segue.io.files", "segue.io.textfiles", "segue.io.bvh", "segue.io.contact_files",
+    "segue.kinematics", "segue.kinematics.forward", "segue.kinematics.dofs", "segue.kinematics.com",
+    "segue.kinematics.derivatives",
     "segue.character", "segue.character.bodymap", "segue.character.scene", "segue.character.segments", "segue.feet",
     "segue.feet.detection", "segue.feet.ik", "segue.feet.planting", "segue.feet.cleanup", "segue.balance",
     "segue.balance.support", "segue.balance.zmp", "segue.balance.pose", "segue.balance.displacement",

@@ -2,7 +2,7 @@
 never an input) output. Readers check a file's form and return plain data or model types."""
 
 from .bvh import BVHError, BVHWarning, read_bvh, write_bvh
-from .contact_files import read_contacts, write_contacts
+from .contact_files import ContactFileError, read_contacts, write_contacts
 from .files import OverwriteError, atomic_write
 from .limits import read_limit_ranges, write_limit_ranges
 from .mapping import read_mapping

@@ -9,21 +9,49 @@ and is checked against it. Points left out have no contact. Example::
 
 **CSV**: a header row naming ``frame`` and any of the contact points (or ``left``/``right``), then one row per
 frame with ``0``/``1`` (or ``true``/``false``) per column; every frame of the clip appears exactly once.
-:func:`write_contacts` writes either form, chosen by the file's extension.
+Both are UTF-8 (a byte order mark is allowed). :func:`write_contacts` writes either form, chosen by the file's
+extension. A malformed file raises :class:`ContactFileError` naming the file, the line and what was expected.
 """
 
 from __future__ import annotations
 
+import bisect
 import csv
 import io
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
 
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from .files import atomic_write
+from .textfiles import InputFileError, quoted, shortened, whole_number
+
+
+class ContactFileError(InputFileError):
+    """A malformed contacts file (a ``ValueError``); its message names the file, the line and what was expected.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    line : int or None
+        1-based line number, or None where no line is to blame.
+    reason : str
+        What is wrong.
+    """
+
+
+#: how deep a contacts file nests (an object of lists of [start, stop]); deeper is refused.
+_DEEPEST = 3
+
+
+_JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')  # strings (skipped whole) and brackets
+
+
+_JSON_SPACE = re.compile(r"[ \t\n\r]*")
 
 
 def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
@@ -32,7 +60,7 @@ def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
     Parameters
     ----------
     path : path-like
-        The file; ``.csv`` is read as CSV, anything else as JSON.
+        The file; ``.csv`` is read as CSV, anything else as JSON (UTF-8, a byte order mark allowed).
     num_frames : int
         Frames ``F`` of the clip the contacts are for.
 
@@ -43,23 +71,30 @@ def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
 
     Raises
     ------
-    ValueError
-        Naming the file and what is wrong (unknown point, bad interval, wrong frame count).
+    ContactFileError
+        A ``ValueError`` naming the file, the line and what is wrong (not JSON or CSV, unknown point, bad
+        interval, wrong frame count, a frame missing or repeated).
+    FileNotFoundError
+        If there is no such file.
     """
     path = Path(path)
+    source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: no such contacts file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ValueError(f"{path}: cannot read the contacts file ({error})") from None
-    if path.suffix.lower() == ".csv":
-        return _contacts_from_csv(text, num_frames, str(path))
+    except OSError as error:
+        raise ContactFileError(source, None, f"cannot read the contacts file ({error.strerror or error})") from None
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{path}: not valid JSON ({error}); expected contacts as in docs/contacts.md") from None
-    return contacts_from_dict(data, num_frames, str(path))
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        line = raw.count(b"\n", 0, error.start) + 1
+        byte = raw[error.start : error.start + 1].hex()
+        raise ContactFileError(source, line, f"byte 0x{byte} is not UTF-8 text: expected a contacts file") from None
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    if path.suffix.lower() == ".csv":
+        return _contacts_from_csv(text, num_frames, source)
+    return _contacts_from_json(text, num_frames, source)
 
 
 def contacts_from_dict(data: dict, num_frames: int, source: str = "contacts") -> Contacts:
@@ -78,32 +113,150 @@ def contacts_from_dict(data: dict, num_frames: int, source: str = "contacts") ->
     -------
     Contacts
         ``F`` frames.
+
+    Raises
+    ------
+    ContactFileError
+        Naming ``source`` and what is wrong (without a line: a dict has none).
     """
     if not isinstance(data, dict):
-        raise ValueError(f"{source}: expected an object mapping contact points to [start, stop] intervals")
-    if "frames" in data and data["frames"] != num_frames:
-        raise ValueError(f"{source}: written for {data['frames']} frames, the clip has {num_frames}")
+        raise ContactFileError(source, None, "expected an object mapping contact points to [start, stop] intervals")
+    return _contacts_from_members([(key, value, None, None) for key, value in data.items()], num_frames, source)
+
+
+def _contacts_from_json(text: str, num_frames: int, source: str) -> Contacts:
+    """Contacts from a JSON file's text: decoded, then checked member by member with the lines they are on."""
+    lines = _LineIndex(text)
+    try:
+        data = json.loads(text, parse_int=_json_integer)
+    except json.JSONDecodeError as error:
+        raise ContactFileError(
+            source, error.lineno, f"not valid JSON ({error.msg}, column {error.colno}); expected contacts as in "
+            "docs/contacts.md"
+        ) from None
+    except RecursionError:  # json's way of refusing thousands of nested lists
+        data = None
+    deep = _too_deep(text)
+    if deep is not None:
+        raise ContactFileError(
+            source, lines.line(deep), f"nested deeper than a contacts file ({_DEEPEST} levels: an object of lists "
+            "of [start, stop])"
+        )
+    if not isinstance(data, dict):
+        start = _JSON_SPACE.match(text).end()
+        raise ContactFileError(
+            source, lines.line(start), "expected an object mapping contact points to [start, stop] intervals"
+        )
+    return _contacts_from_members(_members(text, lines), num_frames, source)
+
+
+def _json_integer(digits: str) -> int | float:
+    """A JSON integer; past 4000 digits, which ``int`` refuses, ``inf``."""
+    return int(digits) if len(digits) <= 4000 else float("-inf" if digits.startswith("-") else "inf")
+
+
+def _too_deep(text: str) -> int | None:
+    """Where ``text`` (JSON) first nests deeper than :data:`_DEEPEST`, else None (brackets in strings skipped;
+    in text that is not JSON, a guess)."""
+    depth = 0
+    for token in _JSON_TOKEN.finditer(text):
+        bracket = token.group()
+        if bracket in "[{":
+            depth += 1
+            if depth > _DEEPEST:
+                return token.start()
+        elif bracket in "]}":
+            depth -= 1
+    return None
+
+
+class _LineIndex:
+    """Line numbers (1-based) of character positions in a text."""
+
+    def __init__(self, text: str):
+        self.starts = [match.end() for match in re.finditer("\n", text)]
+
+    def line(self, position: int) -> int:
+        return bisect.bisect_right(self.starts, position) + 1
+
+
+def _members(text: str, lines: _LineIndex) -> list[tuple[str, object, int, list[int] | None]]:
+    """The members of the JSON object ``text`` (valid JSON, an object, already decoded once):
+    ``(key, value, line of the key, line of each item if the value is a list)``, in file order."""
+    decoder = json.JSONDecoder(parse_int=_json_integer)
+
+    def skip(position: int) -> int:
+        return _JSON_SPACE.match(text, position).end()
+
+    def after_comma(position: int) -> int:
+        position = skip(position)
+        return skip(position + 1) if text[position] == "," else position
+
+    members = []
+    position = skip(skip(0) + 1)  # past '{'
+    while text[position] != "}":
+        key_line = lines.line(position)
+        key, position = json.decoder.scanstring(text, position + 1)
+        position = skip(skip(position) + 1)  # past ':'
+        if text[position] != "[":
+            value, position = decoder.raw_decode(text, position)
+            members.append((key, value, key_line, None))
+        else:
+            items, item_lines = [], []
+            position = skip(position + 1)
+            while text[position] != "]":
+                item_lines.append(lines.line(position))
+                item, position = decoder.raw_decode(text, position)
+                items.append(item)
+                position = after_comma(position)
+            members.append((key, items, key_line, item_lines))
+            position += 1
+        position = after_comma(position)
+    return members
+
+
+def _shown(value: object) -> str:
+    """A JSON value as an error message shows it: one line, cut short; nested lists and objects by their kind."""
+    inner = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    if any(isinstance(item, (list, dict)) for item in inner):
+        return "a nested list" if isinstance(value, list) else "an object"
+    return shortened(repr(value))
+
+
+def _contacts_from_members(
+    members: list[tuple[str, object, int | None, list[int] | None]], num_frames: int, source: str
+) -> Contacts:
+    """Contacts from an object's members ``(key, value, line or None, item lines or None)``; the last of a
+    repeated key counts (as in a decoded dict)."""
+    last = {key: index for index, (key, *_) in enumerate(members)}
+    members = [member for index, member in enumerate(members) if last[member[0]] == index]
+    members.sort(key=lambda member: member[0] != "frames")  # a file written for another clip says so first
     masks = {name: np.zeros(num_frames, dtype=bool) for name in CONTACT_POINTS}
-    for key, spans in data.items():
+    for key, spans, line, item_lines in members:
         if key == "frames":
+            if spans != num_frames:
+                raise ContactFileError(source, line, f"written for {_shown(spans)} frames, the clip has {num_frames}")
             continue
         if key not in CONTACT_POINTS and key not in FEET:
-            raise ValueError(
-                f"{source}: unknown contact point {key!r} (expected {', '.join(CONTACT_POINTS + FEET)})"
+            raise ContactFileError(
+                source, line, f"unknown contact point {quoted(key)} (expected {', '.join(CONTACT_POINTS + FEET)})"
             )
         if not isinstance(spans, list):
-            raise ValueError(f"{source}: {key}: expected a list of [start, stop] intervals")
-        for span in spans:
+            raise ContactFileError(source, line, f"{key}: expected a list of [start, stop] intervals, found {_shown(spans)}")
+        for number, span in enumerate(spans):
+            where = item_lines[number] if item_lines else line
             valid = (
                 isinstance(span, list) and len(span) == 2
                 and all(isinstance(v, int) and not isinstance(v, bool) for v in span)
             )
             if not valid:
-                raise ValueError(f"{source}: {key}: interval {span!r} is not [start, stop] in whole frames")
+                raise ContactFileError(source, where, f"{key}: interval {_shown(span)} is not [start, stop] in whole frames")
             start, stop = span
             if not 0 <= start < stop <= num_frames:
-                raise ValueError(
-                    f"{source}: {key}: interval [{start}, {stop}] must satisfy 0 <= start < stop <= {num_frames}"
+                raise ContactFileError(
+                    source,
+                    where,
+                    f"{key}: interval [{_shown(start)}, {_shown(stop)}] must satisfy 0 <= start < stop <= {num_frames}",
                 )
             for name in FOOT_POINTS.get(key, (key,)):
                 masks[name][start:stop] = True
@@ -116,41 +269,60 @@ _TRUE = {"1", "true", "yes", "y", "t"}
 _FALSE = {"0", "false", "no", "n", "f", ""}
 
 
+def _csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
+    """The rows of a CSV text with the line each starts on (a quoted field may span lines); blank rows left out."""
+    reader = csv.reader(io.StringIO(text))
+    rows, line = [], 1
+    try:
+        for row in reader:
+            if any(cell.strip() for cell in row):
+                rows.append((line, row))
+            line = reader.line_num + 1
+    except csv.Error as error:
+        raise ContactFileError(source, reader.line_num, f"not valid CSV ({error})") from None
+    return rows
+
+
 def _contacts_from_csv(text: str, num_frames: int, source: str) -> Contacts:
-    rows = list(csv.reader(io.StringIO(text)))
+    rows = _csv_rows(text, source)
     if not rows:
-        raise ValueError(f"{source}: empty contacts file")
-    header = [h.strip() for h in rows[0]]
+        raise ContactFileError(source, None, "empty contacts file: expected a header row naming frame and contact points")
+    header_line, header = rows[0]
+    header = [h.strip() for h in header]
     if "frame" not in header:
-        raise ValueError(f"{source}: the header must name a 'frame' column and contact points")
+        raise ContactFileError(source, header_line, "the header must name a 'frame' column and contact points")
     columns = [h for h in header if h != "frame"]
     for name in columns:
         if name not in CONTACT_POINTS and name not in FEET:
-            raise ValueError(
-                f"{source}: unknown column {name!r} (expected frame, {', '.join(CONTACT_POINTS + FEET)})"
+            raise ContactFileError(
+                source, header_line, f"unknown column {quoted(name)} (expected frame, {', '.join(CONTACT_POINTS + FEET)})"
             )
-    body = [r for r in rows[1:] if any(cell.strip() for cell in r)]
-    if len(body) != num_frames:
-        raise ValueError(f"{source}: {len(body)} frame rows, the clip has {num_frames} frames")
     masks = {name: np.zeros(num_frames, dtype=bool) for name in CONTACT_POINTS}
-    seen = np.zeros(num_frames, dtype=bool)
-    for line, row in enumerate(body, start=2):
+    first_line = np.zeros(num_frames, dtype=np.intp)  # the line of each frame's row, 0 while it has none
+    for line, row in rows[1:]:
         if len(row) != len(header):
-            raise ValueError(f"{source}: line {line}: {len(row)} values, the header has {len(header)}")
+            raise ContactFileError(source, line, f"{len(row)} values, the header has {len(header)}")
         values = dict(zip(header, (cell.strip().lower() for cell in row)))
-        try:
-            frame = int(values["frame"])
-        except ValueError:
-            raise ValueError(f"{source}: line {line}: frame {values['frame']!r} is not a whole number") from None
-        if not 0 <= frame < num_frames or seen[frame]:
-            raise ValueError(f"{source}: line {line}: frame {frame} is out of range 0..{num_frames - 1} or repeated")
-        seen[frame] = True
+        frame = whole_number(values["frame"])
+        if frame is None:
+            raise ContactFileError(source, line, f"frame {quoted(values['frame'])} is not a whole number")
+        if not frame < num_frames:
+            raise ContactFileError(source, line, f"frame {frame} is out of range 0..{num_frames - 1}")
+        if first_line[frame]:
+            raise ContactFileError(source, line, f"frame {frame} is repeated (first on line {first_line[frame]})")
+        first_line[frame] = line
         for name in columns:
             if values[name] not in _TRUE | _FALSE:
-                raise ValueError(f"{source}: line {line}: {name} = {values[name]!r}, expected 0 or 1")
+                raise ContactFileError(source, line, f"{name} = {quoted(values[name])}, expected 0 or 1")
             if values[name] in _TRUE:
                 for point in FOOT_POINTS.get(name, (name,)):
                     masks[point][frame] = True
+    if len(rows) - 1 != num_frames:
+        missing = np.flatnonzero(first_line == 0)
+        raise ContactFileError(
+            source, rows[-1][0], f"the file ends after {len(rows) - 1} frame rows, the clip has {num_frames} frames "
+            f"(no row for frame {missing[0]}{' and others' if len(missing) > 1 else ''})"
+        )
     return Contacts(**masks)
 
 
