@@ -100,13 +100,12 @@ class _Tokens:
         self.path = path
         self.items: list[tuple[str, str, int]] = []  # (kind, text, line)
         for number, raw in enumerate(lines, start=1):
-            line = raw.strip()
-            if not line:
+            words = raw.split()
+            if not words:
                 continue
-            head = line.split(None, 1)
-            keyword = head[0].upper()
-            rest = head[1].strip() if len(head) > 1 else ""
+            keyword = words[0].upper()
             if keyword in ("ROOT", "JOINT", "END"):
+                rest = raw.strip()[len(words[0]) :].lstrip()
                 brace = rest.endswith("{")
                 if brace:
                     rest = rest[:-1].rstrip()
@@ -114,7 +113,7 @@ class _Tokens:
                 if brace:
                     self.items.append(("WORD", "{", number))
             else:
-                self.items.extend(("WORD", word, number) for word in line.split())
+                self.items.extend([("WORD", word, number) for word in words])
         self.position = 0
         self.last_line = self.items[-1][2] if self.items else 1  # where a hierarchy cut short ends
 
@@ -122,11 +121,10 @@ class _Tokens:
         return self.items[self.position] if self.position < len(self.items) else None
 
     def next(self, expected: _Expected) -> tuple[str, str, int]:
-        item = self.peek()
-        if item is None:
+        if self.position >= len(self.items):
             raise BVHError(self.path, self.last_line, f"the hierarchy ends early: expected {_expected(expected)}")
         self.position += 1
-        return item
+        return self.items[self.position - 1]
 
     def word(self, expected: _Expected) -> tuple[str, int]:
         kind, text, line = self.next(expected)
@@ -225,7 +223,9 @@ class _HierarchyParser:
                     f"line declares (found {quoted(text)})",
                 )
             else:
-                raise BVHError(self.path, line, f"expected JOINT, End Site or '}}' in joint {quoted(name)}, found {quoted(text)}")
+                raise BVHError(
+                    self.path, line, f"expected JOINT, End Site or '}}' in joint {quoted(name)}, found {quoted(text)}"
+                )
 
     def open_joint(self, parent: int) -> list:
         """Read ``JOINT name {``, its OFFSET and CHANNELS; returns the new stack entry."""
@@ -297,7 +297,8 @@ class _HierarchyParser:
                 raise BVHError(
                     self.path,
                     channel_line,
-                    f"joint {quoted(name)}: {quoted(text)} is not a channel (expected {count} of {', '.join(CHANNEL_NAMES)})",
+                    f"joint {quoted(name)}: {quoted(text)} is not a channel "
+                    f"(expected {count} of {', '.join(CHANNEL_NAMES)})",
                 )
             if channel in channels:
                 raise BVHError(self.path, channel_line, f"joint {quoted(name)}: channel {channel} listed twice")

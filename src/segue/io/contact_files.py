@@ -239,10 +239,12 @@ def _contacts_from_members(
             continue
         if key not in CONTACT_POINTS and key not in FEET:
             raise ContactFileError(
-                source, line, f"unknown contact point {quoted(key)} (expected {', '.join(CONTACT_POINTS + FEET)})"
+                source, line, f"unknown contact point {quoted(str(key))} (expected {', '.join(CONTACT_POINTS + FEET)})"
             )
         if not isinstance(spans, list):
-            raise ContactFileError(source, line, f"{key}: expected a list of [start, stop] intervals, found {_shown(spans)}")
+            raise ContactFileError(
+                source, line, f"{key}: expected a list of [start, stop] intervals, found {_shown(spans)}"
+            )
         for number, span in enumerate(spans):
             where = item_lines[number] if item_lines else line
             valid = (
@@ -250,7 +252,9 @@ def _contacts_from_members(
                 and all(isinstance(v, int) and not isinstance(v, bool) for v in span)
             )
             if not valid:
-                raise ContactFileError(source, where, f"{key}: interval {_shown(span)} is not [start, stop] in whole frames")
+                raise ContactFileError(
+                    source, where, f"{key}: interval {_shown(span)} is not [start, stop] in whole frames"
+                )
             start, stop = span
             if not 0 <= start < stop <= num_frames:
                 raise ContactFileError(
@@ -286,7 +290,9 @@ def _csv_rows(text: str, source: str) -> list[tuple[int, list[str]]]:
 def _contacts_from_csv(text: str, num_frames: int, source: str) -> Contacts:
     rows = _csv_rows(text, source)
     if not rows:
-        raise ContactFileError(source, None, "empty contacts file: expected a header row naming frame and contact points")
+        raise ContactFileError(
+            source, None, "empty contacts file: expected a header row naming frame and contact points"
+        )
     header_line, header = rows[0]
     header = [h.strip() for h in header]
     if "frame" not in header:
@@ -295,7 +301,9 @@ def _contacts_from_csv(text: str, num_frames: int, source: str) -> Contacts:
     for name in columns:
         if name not in CONTACT_POINTS and name not in FEET:
             raise ContactFileError(
-                source, header_line, f"unknown column {quoted(name)} (expected frame, {', '.join(CONTACT_POINTS + FEET)})"
+                source,
+                header_line,
+                f"unknown column {quoted(name)} (expected frame, {', '.join(CONTACT_POINTS + FEET)})",
             )
     masks = {name: np.zeros(num_frames, dtype=bool) for name in CONTACT_POINTS}
     first_line = np.zeros(num_frames, dtype=np.intp)  # the line of each frame's row, 0 while it has none
