@@ -100,6 +100,8 @@ CASES = [
     ("offset-arabic-digits", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 ١٠ 0"), 8, "expected an OFFSET value of joint 'Spine', found '١٠'"),
     ("row-arabic-digit", GOOD.replace("1 91 0", "1 ٩1 0"), 20, "value 2 is '٩1': expected a number"),
     ("row-underscore", GOOD.replace("1 91 0", "1 9_1 0"), 20, "value 2 is '9_1': expected a number"),
+    ("row-no-break-space", GOOD.replace("1 91 0", "1 91\u00a00"), 20, "the row is not 9 numbers separated by spaces or tabs"),
+    ("row-no-break-space-before-a-bad-value", GOOD.replace("0 90 0", "0 90\u00a00").replace("1 91 0", "1 abc 0"), 19, "the row is not 9 numbers"),
     ("row-fullwidth-digit", GOOD.replace("0 90 0", "0 ９0 0"), 19, "value 2 is '９0': expected a number"),
     ("long-word-cut-short", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 " + "x" * 100000 + " 0"), 8, "found 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx'… (100000 characters)"),
     ("long-name-cut-short", GOOD.replace("JOINT Spine", "JOINT " + "S" * 100000).replace("OFFSET 0 10 0", "OFFSET 0 ten 0"), 8, "… (100000 characters), found 'ten'"),

@@ -484,7 +484,7 @@ def _parse_motion(
         rows = stream.read()
         if b"\0" in rows:
             raise BVHError(path, None, "binary data (NUL bytes): not a BVH text file")
-        _diagnose_rows(_decode(rows), line_number + 1, path, num_channels)
+        _diagnose_rows(rows, line_number + 1, path, num_channels)
         raise BVHError(path, line_number + 1, "the motion rows could not be read as numbers")
     if len(data) != declared:
         warnings.warn(
@@ -497,28 +497,54 @@ def _parse_motion(
     return fps_from_frame_time(time_text), data
 
 
-def _diagnose_rows(rows_text: str, first_line: int, path: str, num_channels: int) -> None:
-    """Find the first bad motion row and raise a BVHError naming its line (slow path, only on failure)."""
-    lines = rows_text.split("\n")
+def _diagnose_rows(rows: bytes, first_line: int, path: str, num_channels: int) -> None:
+    """Find the first bad motion row and raise a BVHError naming its line (slow path, only on failure).
+
+    The rows are judged as the fast path judges them (``np.loadtxt``: each row ``num_channels`` finite
+    values), :data:`_DIAGNOSIS_ROWS` lines at a time, then the bad block line by line, so that finding a bad
+    value near the end of a long clip costs about one more read of it.
+    """
+    lines = rows.split(b"\n")
     last = max((i for i, line in enumerate(lines) if line.strip()), default=-1)
-    for i, line in enumerate(lines):
-        values = line.split()
-        if not values:
+    for start in range(0, len(lines), _DIAGNOSIS_ROWS):
+        if _rows_accepted(lines[start : start + _DIAGNOSIS_ROWS], num_channels):
             continue
-        number = first_line + i
-        for k, value in enumerate(values, start=1):
-            number_value = decimal_number(value)
-            if number_value is None:
-                raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a number")
-            if not np.isfinite(number_value):
-                raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a finite number")
-        if len(values) != num_channels:
-            hint = " (the file looks truncated)" if i == last and len(values) < num_channels else ""
-            raise BVHError(
-                path,
-                number,
-                f"expected {num_channels} values (one per channel of the hierarchy), found {len(values)}{hint}",
-            )
+        for i in range(start, min(start + _DIAGNOSIS_ROWS, len(lines))):
+            if not _rows_accepted(lines[i : i + 1], num_channels):
+                _raise_for_row(_decode(lines[i]), first_line + i, i == last, path, num_channels)
+
+
+_DIAGNOSIS_ROWS = 256
+
+
+def _rows_accepted(lines: list[bytes], num_channels: int) -> bool:
+    """True when the fast path would take these motion rows: ``np.loadtxt`` reads each (blank lines apart)
+    as ``num_channels`` finite values."""
+    try:
+        data = np.loadtxt(io.BytesIO(b"\n".join(lines)), dtype=float, ndmin=2, comments=None)
+    except ValueError:
+        return False
+    return data.size == 0 or (data.shape[1] == num_channels and bool(np.isfinite(data).all()))
+
+
+def _raise_for_row(line: str, number: int, last: bool, path: str, num_channels: int) -> None:
+    """Raise the BVHError saying what is wrong with motion row ``line`` (file line ``number``, the file's last
+    row if ``last``), which ``np.loadtxt`` refused."""
+    values = line.split()
+    for k, value in enumerate(values, start=1):
+        number_value = decimal_number(value)
+        if number_value is None:
+            raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a number")
+        if not np.isfinite(number_value):
+            raise BVHError(path, number, f"value {k} is {quoted(value)}: expected a finite number")
+    if len(values) != num_channels:
+        hint = " (the file looks truncated)" if last and len(values) < num_channels else ""
+        raise BVHError(
+            path,
+            number,
+            f"expected {num_channels} values (one per channel of the hierarchy), found {len(values)}{hint}",
+        )
+    raise BVHError(path, number, f"the row is not {num_channels} numbers separated by spaces or tabs")
 
 
 def _motion_from_channels(skeleton: Skeleton, data: np.ndarray, fps: float) -> Motion:
