@@ -8,8 +8,22 @@ QUOTED_CHARACTERS = 40
 
 
 class InputFileError(ValueError):
-    """A malformed input file. ``path``, ``line`` (1-based, or None) and ``reason`` are kept as attributes; the
-    message is ``"path, line N: reason"`` (``"path: reason"`` without a line)."""
+    """A malformed input file: the message is ``"path, line N: reason"`` (``"path: reason"`` without a line).
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    line : int or None
+        1-based line number, or None where no line is to blame (an empty or binary file).
+    reason : str
+        What is wrong, and what was expected.
+
+    Attributes
+    ----------
+    path, line, reason
+        As given.
+    """
 
     def __init__(self, path: str, line: int | None, reason: str):
         self.path, self.line, self.reason = path, line, reason
@@ -18,25 +32,58 @@ class InputFileError(ValueError):
 
 
 def quoted(text: str) -> str:
-    """``text`` as an error message quotes it: its repr (one line, whatever it holds), cut after
-    :data:`QUOTED_CHARACTERS` characters (a file's word can be megabytes long)."""
+    """A file's text as an error message quotes it.
+
+    Parameters
+    ----------
+    text : str
+        A word, a name or a line of the file (a word of a broken file can be megabytes long).
+
+    Returns
+    -------
+    str
+        Its repr (one line, whatever it holds), cut after :data:`QUOTED_CHARACTERS` characters with the length
+        said: ``'xxxx'… (140000 characters)``.
+    """
     if len(text) <= QUOTED_CHARACTERS:
         return repr(text)
     return f"{text[:QUOTED_CHARACTERS]!r}… ({len(text)} characters)"
 
 
 def shortened(text: str) -> str:
-    """``text`` of one line (a count, a checked word) cut after :data:`QUOTED_CHARACTERS` characters, unquoted."""
+    """Checked text of one line (a count in digits) as an error message shows it, unquoted.
+
+    Parameters
+    ----------
+    text : str
+        Text known to hold no line break or control character.
+
+    Returns
+    -------
+    str
+        ``text``, cut after :data:`QUOTED_CHARACTERS` characters with the length said.
+    """
     if len(text) <= QUOTED_CHARACTERS:
         return text
     return f"{text[:QUOTED_CHARACTERS]}… ({len(text)} characters)"
 
 
 def decimal_number(text: str) -> float | None:
-    """The value of a number written in ASCII (as ``np.loadtxt`` reads BVH motion rows), else None.
+    """The value of a number written in ASCII, as ``np.loadtxt`` reads BVH motion rows.
 
     ``float`` also reads ``1_000`` and other scripts' digits (``٣``, ``１``), which ``np.loadtxt`` refuses: a
     BVH header's numbers are held to the rows' rule.
+
+    Parameters
+    ----------
+    text : str
+        One word of the file.
+
+    Returns
+    -------
+    float or None
+        Its value (``nan`` and ``inf`` included: the caller says whether they may stand), None if it is not a
+        number.
     """
     if not text.isascii() or "_" in text:
         return None
@@ -47,10 +94,20 @@ def decimal_number(text: str) -> float | None:
 
 
 def whole_number(text: str) -> int | None:
-    """The value of a count written in ASCII digits (``CHANNELS 6``, ``Frames: 120``), else None.
+    """The value of a count written in ASCII digits (``CHANNELS 6``, ``Frames: 120``).
 
-    ``str.isdigit`` is also true of ``³`` and ``٣``, which ``int`` refuses or reads. A count past 18 digits
-    reads as 10**18 (more than any file holds; ``int`` refuses thousands of digits).
+    ``str.isdigit`` is also true of ``³`` and ``٣``, which ``int`` refuses or reads.
+
+    Parameters
+    ----------
+    text : str
+        One word of the file.
+
+    Returns
+    -------
+    int or None
+        Its value, 10**18 for a count past 18 digits (more than any file holds; ``int`` refuses thousands of
+        digits), None if it is not ASCII digits.
     """
     if not (text.isascii() and text.isdigit()):
         return None
