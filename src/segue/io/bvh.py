@@ -67,17 +67,8 @@ _FRAME_TIME = re.compile(r"^\s*Frame\s*Time\s*:\s*(\S*)\s*$", re.IGNORECASE)
 
 
 class BVHError(InputFileError):
-    """A malformed BVH file (a ``ValueError``); its message names the file, the line and what was expected.
-
-    Attributes
-    ----------
-    path : str
-        The file.
-    line : int or None
-        1-based line number, or None where no line is to blame.
-    reason : str
-        What is wrong.
-    """
+    """A malformed BVH file: a ``ValueError`` whose ``path``, ``line`` (None for an empty or binary file) and
+    ``reason`` say where and what was expected (:class:`~segue.io.textfiles.InputFileError`)."""
 
 
 class BVHWarning(UserWarning):

@@ -31,17 +31,8 @@ from .textfiles import InputFileError, quoted, shortened, whole_number
 
 
 class ContactFileError(InputFileError):
-    """A malformed contacts file (a ``ValueError``); its message names the file, the line and what was expected.
-
-    Attributes
-    ----------
-    path : str
-        The file.
-    line : int or None
-        1-based line number, or None where no line is to blame.
-    reason : str
-        What is wrong.
-    """
+    """A malformed contacts file: a ``ValueError`` whose ``path``, ``line`` (None for an empty file) and
+    ``reason`` say where and what was expected (:class:`~segue.io.textfiles.InputFileError`)."""
 
 
 #: how deep a contacts file nests (an object of lists of [start, stop]); deeper is refused.

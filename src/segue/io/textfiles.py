@@ -101,7 +101,7 @@ def whole_number(text: str) -> int | None:
     Parameters
     ----------
     text : str
-        One word of the file.
+        The count as the file writes it.
 
     Returns
     -------
