@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import pytest
 
 from segue import read_bvh
@@ -100,6 +102,7 @@ CASES = [
     ("offset-arabic-digits", GOOD.replace("OFFSET 0 10 0", "OFFSET 0 ١٠ 0"), 8, "expected an OFFSET value of joint 'Spine', found '١٠'"),
     ("row-arabic-digit", GOOD.replace("1 91 0", "1 ٩1 0"), 20, "value 2 is '٩1': expected a number"),
     ("row-underscore", GOOD.replace("1 91 0", "1 9_1 0"), 20, "value 2 is '9_1': expected a number"),
+    ("row-cut-in-two-among-blank-lines", GOOD.replace("0 90 0 1 2 3", "\n\n0 90 0\n 1 2 3"), 21, "expected 9 values (one per channel of the hierarchy), found 3"),
     ("row-no-break-space", GOOD.replace("1 91 0", "1 91\u00a00"), 20, "the row is not 9 numbers separated by spaces or tabs"),
     ("row-no-break-space-before-a-bad-value", GOOD.replace("0 90 0", "0 90\u00a00").replace("1 91 0", "1 abc 0"), 19, "the row is not 9 numbers"),
     ("row-fullwidth-digit", GOOD.replace("0 90 0", "0 ９0 0"), 19, "value 2 is '９0': expected a number"),
@@ -112,7 +115,8 @@ CASES = [
 def test_malformed_file_raises_bvh_error(tmp_path, text, line, phrase):
     path = tmp_path / "clip.bvh"
     path.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8"))
-    with pytest.raises(BVHError) as caught:
+    with pytest.raises(BVHError) as caught, warnings.catch_warnings():
+        warnings.simplefilter("error")  # the error alone: no warning of numpy's on the way
         read_bvh(path)
     error = caught.value
     assert isinstance(error, ValueError)

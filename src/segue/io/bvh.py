@@ -511,6 +511,8 @@ _DIAGNOSIS_ROWS = 256
 def _rows_accepted(lines: list[bytes], num_channels: int) -> bool:
     """True when the fast path would take these motion rows: ``np.loadtxt`` reads each (blank lines apart)
     as ``num_channels`` finite values."""
+    if not any(line.strip() for line in lines):
+        return True  # nothing to read (np.loadtxt would warn so)
     try:
         data = np.loadtxt(io.BytesIO(b"\n".join(lines)), dtype=float, ndmin=2, comments=None)
     except ValueError:
