@@ -16,7 +16,8 @@ Steps, in order (each in a fresh interpreter, as when run alone):
 ``python -m benchmarks``) runs the other benchmark sections and keeps that one. A section whose peers (the
 ``bench`` extra) are not installed would lose their columns, so the run refuses to start (exit code 2, naming
 the missing distributions and the sections) unless those sections are skipped. Stops at the first step that
-fails; each step prints how long it took (``benchmarks/README.md`` says how long a whole run takes).
+fails; each step prints how long it took (``benchmarks/README.md`` says how long a whole run takes, the fuzz
+section about 35 minutes of it).
 """
 
 from __future__ import annotations
