@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from segue import read_bvh
 from segue.data import bundled_path
@@ -85,3 +86,26 @@ def test_global_transforms_ignore_quaternion_signs():
     a = global_transforms(motion.skeleton, motion.rotations[None], motion.translations[None])
     b = global_transforms(motion.skeleton, flipped[None], motion.translations[None])
     assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
+
+
+def test_joined_windows_of_clips_listing_joints_in_another_order_keep_their_poses():
+    # GAMES-105's walk60 lists the arms before the right leg; joined after turn_left, its windows are
+    # reordered to turn_left's joints, and their world positions are walk60's own.
+    first = at_protocol_rate(read_bvh(bundled_path("games105__walk_and_turn_left.bvh")))
+    other = at_protocol_rate(read_bvh(bundled_path("games105__walk60.bvh")))
+    assert first.skeleton.names != other.skeleton.names
+    mine = make_windows(first, find_facing(first), "turn")
+    theirs = make_windows(other, find_facing(other), "walk60")
+    both = join_windows([mine, theirs])
+    _, joined = global_transforms(both.skeleton, both.rotations[len(mine):], both.translations[len(mine):])
+    _, own = global_transforms(other.skeleton, theirs.rotations, theirs.translations)
+    order = [other.skeleton.names.index(n) for n in first.skeleton.names]
+    assert np.allclose(joined, own[:, :, order], atol=1e-9)
+
+
+def test_joining_windows_of_another_skeleton_names_the_clip():
+    first = at_protocol_rate(read_bvh(bundled_path("games105__walk_and_turn_left.bvh")))
+    cmu = at_protocol_rate(read_bvh(bundled_path("cmu-cgspeed__walk.bvh")))
+    windows = [make_windows(first, find_facing(first), "turn"), make_windows(cmu, find_facing(cmu), "cmu walk")]
+    with pytest.raises(ValueError, match="cmu walk: its joints are not the first clip's"):
+        join_windows(windows)
