@@ -183,11 +183,19 @@ def test_the_step_settings_reach_the_planner():
                        quiet(inbetween, walk, [WALK_GAP], steps=False))
 
 
-def test_a_transition_into_a_stand_steps_and_support_false_leaves_the_feet():
+def test_a_plan_that_would_sink_the_body_is_declined():
+    # walk60 -> idle over 1 s: the walk's stance leg is straight at seam A, the blend's hips rise towards the idle's;
+    # planted where the steps go, the legs would pull the body 0.1 body heights down within 0.3 s.
     walk, idle = clip("games105__walk60"), clip("games105__idle")
-    stepped, held, free = (transition(walk, idle, length=60, **options)
-                           for options in ({}, {"steps": False}, {"support": False}))
-    assert not same_motion(stepped.motion, held.motion)
+    held = transition(walk, idle, length=60, steps=False)
+    assert same_motion(transition(walk, idle, length=60).motion, held.motion)
+    sinking = transition(walk, idle, length=60, settings=replace(Settings(), steps=replace(STEPS, body_shift=1.0)))
+    low, high = held.seams
+    pelvis = Character.of(walk).body_map.pelvis
+    drop = [WorldPose.of(r.motion[low : high + 1]).positions[:, pelvis] for r in (sinking, held)]
+    assert np.linalg.norm(drop[0] - drop[1], axis=-1).max() > STEPS.body_shift * Character.of(walk).height
+    # Without support feet there are no footsteps either.
+    free = transition(walk, idle, length=60, support=False)
     assert same_motion(transition(walk, idle, length=60, support=False, steps=True).motion, free.motion)
 
 

@@ -147,6 +147,9 @@ class StepSettings:
     seam_free : float
         Seconds next to a seam that a foot not resting flat there is left to the method's frames (it leaves
         or arrives at the seam's velocity, the planned path fading in after).
+    body_shift : float
+        The farthest (H) the legs may move the body to reach the planned feet; a plan needing more is left to the
+        support feet of the sources (the body would sink or lurch to follow it).
     shortest : float
         Gaps shorter than this (seconds, seam to seam) are left to the support feet of the sources: too short
         for a step of their own.
@@ -171,6 +174,7 @@ class StepSettings:
     fastest_swing: float = 3.0
     reach: float = 0.35
     seam_free: float = 0.15
+    body_shift: float = 0.05
     shortest: float = 0.3
 
 

@@ -2,8 +2,9 @@
 holding them by the limb IK (``docs/transitions.md``, *Support feet*).
 
 A gap's frames ``A..B`` (seams included) are a :class:`segue.synthesis.window.GapWindow`. Support the user gives
-(:func:`parse_support`, :func:`support_masks`) is held as given (:func:`hold_given_support`). Support detected
-from the sources goes through pure steps (:func:`hold_detected_support`):
+(:func:`parse_support`, :func:`support_masks`) is held as given (:func:`hold_given_support`). Where the body
+travels over a blend, footsteps are planned and held (:func:`hold_planned_steps`, :mod:`segue.synthesis.steps`).
+Elsewhere, support detected from the sources goes through pure steps (:func:`hold_detected_support`):
 
 1. :func:`plan_detected_support`: the plants (the sources' contacts carried through the blend and those the
    new frames rest on), none within a blend of a seam where the source's foot moves; a plant over the whole gap
@@ -39,7 +40,7 @@ from ..model.motion import Motion
 from ..model.rotation import quat_slerp
 from .carried import CarriedContacts
 from .settings import Settings, SupportSettings
-from .steps import GapSteps, plan_gap_steps
+from .steps import plan_gap_steps
 from .window import GapWindow
 
 
@@ -173,10 +174,11 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         alike.
     """
     gap = GapWindow.of(motion, start, end, character, settings)
+    stepped = hold_planned_steps(motion, gap, context, settings) if support is None and steps else None
     if support is not None:
         result, held = hold_given_support(gap, support.feet)
-    elif steps and (planned := plan_gap_steps(motion, gap, context, settings.steps, settings.contacts)) is not None:
-        result, held = hold_planned_steps(gap, planned)
+    elif stepped is not None:
+        result, held = stepped
     else:
         carried = carried if carried is not None else CarriedContacts.nothing_known(gap.count)
         plan = plan_detected_support(motion, gap, context, carried, settings.support, settings.contacts)
@@ -184,16 +186,23 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
     return gap.spliced(motion, result.motion), Contacts.from_feet(held)
 
 
-def hold_planned_steps(gap: GapWindow, steps: GapSteps) -> tuple[PlantResult, np.ndarray]:
-    """Hold planned footsteps: the body moved by their pelvis's bob, the legs solved for their goals
-    (:func:`solve_support`).
+def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],
+                       settings: Settings) -> tuple[PlantResult, np.ndarray] | None:
+    """Plan the footsteps of a gap (:func:`segue.synthesis.steps.plan_gap_steps`) and hold them: the body moved by
+    their pelvis's bob, the legs solved for their goals (:func:`solve_support`); None where the planner declines
+    or the legs would move the body farther than :attr:`~segue.synthesis.settings.StepSettings.body_shift` to
+    reach the planned feet (the body would sink or lurch).
 
     Parameters
     ----------
+    motion : Motion
+        The motion with the gap filled (its method's frames).
     gap : GapWindow
         The gap.
-    steps : GapSteps
-        Its footsteps (:func:`segue.synthesis.steps.plan_gap_steps`).
+    context : tuple of int
+        The known frames ``(lo, hi)`` around the gap (inclusive) the planner reads the seams' gait on.
+    settings : Settings
+        ``steps``, ``contacts`` (detection on the known frames) and ``planting`` (the legs).
 
     Returns
     -------
@@ -202,7 +211,14 @@ def hold_planned_steps(gap: GapWindow, steps: GapSteps) -> tuple[PlantResult, np
     held : ndarray of bool, shape (N, 2)
         The frames each foot rests on.
     """
-    return solve_support(gap.shifted(steps.body_offset), steps.targets), steps.contacts
+    steps = plan_gap_steps(motion, gap, context, settings.steps, settings.contacts)
+    if steps is None:
+        return None
+    moved = gap.shifted(steps.body_offset)
+    result = solve_support(moved, steps.targets)
+    pelvis = gap.body.pelvis
+    shift = np.linalg.norm(WorldPose.of(result.motion).positions[:, pelvis] - moved.pose.positions[:, pelvis], axis=-1)
+    return None if shift.max() > settings.steps.body_shift * gap.scene.height else (result, steps.contacts)
 
 
 def hold_given_support(gap: GapWindow, plants: np.ndarray) -> tuple[PlantResult, np.ndarray]:
