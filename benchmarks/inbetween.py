@@ -89,10 +89,18 @@ SEGUE_METHODS = ("hermite", "crossfade", "inertialize")
 #: rows of the matching method: options of :class:`segue.synthesis.matching.GapMatcher` (the feet as it makes them).
 MATCH_ROWS = {"nearest segment": {"neighbours": 1, "displace": False}, "one segment": {"neighbours": 1},
               "match": {}}
-#: the default of in-betweening: its default method with the support feet held (segue's default behaviour).
+#: the default of in-betweening: its default method with the support feet held (segue's default behaviour: with
+#: footsteps where the body travels over a blend).
 DEFAULT_ROW = f"{inbetween_module.DEFAULT_INBETWEEN_METHOD} + support"
 #: the default of transitions, with the support feet held: the method that needs no library.
 TRANSITION_ROW = f"{transition_module.DEFAULT_METHOD} + support"
+#: the same two with the sources' contacts only (``steps=False``): the support feet before footsteps were planned.
+NO_STEPS = ", no steps"
+DEFAULT_BEFORE, TRANSITION_BEFORE = DEFAULT_ROW + NO_STEPS, TRANSITION_ROW + NO_STEPS
+#: the foot measures of the new frames beside the truth's (:func:`foot_measures`), with their formats. GMD's
+#: skating ratio (issue 14) joins them, as a key of :func:`foot_measures` and a line here, once
+#: ``segue.metrics`` has it.
+FOOT_COLUMNS = {"contact": "{:.2f}", "steps/s": "{:.2f}"}
 FUTURE = 10
 #: a section another module writes into the document: kept when this module rewrites the rest.
 KEPT_SECTION = re.compile(r"<!-- (\w+) -->\n.*?<!-- end \1 -->\n", re.DOTALL)
@@ -123,7 +131,8 @@ def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
 def predict(windows, scene, length: int, method: str, future: int = 0, **options):
     """Predicted windows ``(W, context + length + 1, J, ·)`` of one row (``future`` frames after the target
     are visible to it, then dropped). Rows are a method with its feet as it makes them (``support=False``),
-    or :data:`TRANSITION_ROW`, the transitions' default with the support feet held."""
+    or :data:`TRANSITION_ROW`, the transitions' default with the support feet held (and
+    :data:`TRANSITION_BEFORE`, the same without footsteps)."""
     context = lafan.CONTEXT
     visible = context + length + 1 + future
     rotations, translations = [], []
@@ -134,24 +143,24 @@ def predict(windows, scene, length: int, method: str, future: int = 0, **options
             rot[context : context + length] = rot[context - 1]
             trans[context : context + length] = trans[context - 1]
         else:
-            support = None if method == TRANSITION_ROW else False
+            support = None if method in (TRANSITION_ROW, TRANSITION_BEFORE) else False
             filled = engine.inbetween(motion, [(context - 1, context + length)], method.split(" ")[0], support,
-                                      scene=scene, **options)
+                                      steps=method != TRANSITION_BEFORE, scene=scene, **options)
             rot, trans = filled.rotations, filled.translations
         rotations.append(rot[: context + length + 1])
         translations.append(trans[: context + length + 1])
     return np.array(rotations), np.array(translations)
 
 
-def predict_match(windows, scene, library, length: int, future: int = 0, support: bool = False, **options):
-    """Predicted windows of a matching row (see :func:`predict`), with ``support`` the same with their support
-    feet held (else None), the share of windows filled by matching (the rest fell back) and the mean time of
-    a fill (ms, without the support feet). A window's library leaves out its own frames and :data:`GUARD`
-    frames on either side."""
+def predict_match(windows, scene, library, length: int, future: int = 0, steps: Sequence[bool] = (), **options):
+    """Predicted windows of a matching row (see :func:`predict`); the same with their support feet held, with
+    footsteps or not (``steps=True`` / ``False``), one per value of ``steps``; the share of windows filled by
+    matching (the rest fell back) and the mean time of a fill (ms, without the support feet). A window's library
+    leaves out its own frames and :data:`GUARD` frames on either side."""
     context = lafan.CONTEXT
     visible = context + length + 1 + future
     gap = (context - 1, context + length)
-    filled, held, matched, seconds = [], [], 0, 0.0
+    filled, held, matched, seconds = [], [[] for _ in steps], 0, 0.0
     for index in range(len(windows)):
         name, start = windows.origins[index]
         own = library.excluding(library.names.index(name), start - GUARD, start + lafan.WINDOW + GUARD)
@@ -161,20 +170,21 @@ def predict_match(windows, scene, library, length: int, future: int = 0, support
         seconds += time.perf_counter() - began
         matched += result.fills[0].method == "match"
         filled.append(result.motion)
-        if support:  # the same search again, the support feet held from the segments' own contacts
-            held.append(engine.match_inbetween(windows.motion(index, slice(0, visible)), [gap], own, scene=scene,
-                                                 **options).motion)
+        for planned, motions in zip(steps, held):
+            # the same search again, the support feet held from the segments' own contacts (steps on a fallback)
+            motions.append(engine.match_inbetween(windows.motion(index, slice(0, visible)), [gap], own, scene=scene,
+                                                  steps=planned, **options).motion)
 
     def stacked(motions):
         return (np.array([m.rotations[: context + length + 1] for m in motions]),
                 np.array([m.translations[: context + length + 1] for m in motions]))
 
-    return stacked(filled), stacked(held) if support else None, matched / len(windows), 1e3 * seconds / len(windows)
+    return stacked(filled), [stacked(m) for m in held], matched / len(windows), 1e3 * seconds / len(windows)
 
 
 def scores(windows, truth, stats, predicted, length: int, body, scene, truth_contacts=None) -> dict:
     """L2Q, L2P and NPSS of the generated frames, and with ``truth_contacts`` (the truth's contacts per
-    window) their foot skate (see :func:`skate`)."""
+    window) their foot measures (:func:`foot_measures`) and the skate where the truth's feet rest."""
     context = lafan.CONTEXT
     gap = slice(context, context + length)
     quaternions, positions = lafan.global_transforms(windows.skeleton, *predicted)
@@ -185,22 +195,29 @@ def scores(windows, truth, stats, predicted, length: int, body, scene, truth_con
         "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
     }
     if truth_contacts is not None:
-        result["skate"], result["steps"], result["floor slide"] = skate(windows, predicted, length, body, scene)
-        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)[0]
+        result.update(foot_measures(windows, predicted, length, body, scene))
+        result["skate where the truth rests"] = foot_measures(windows, predicted, length, body, scene,
+                                                              truth_contacts)["skate"]
     return result
 
 
-def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[float, float, float]:
-    """Foot skate of the generated frames (cm/s for a 1.7 m person): over every window, the mean horizontal
-    speed of the contact points over the steps into, inside and out of the gap where the point is in contact
-    at both ends. Contacts are detected (:mod:`segue.feet.detection`) on the motion itself, or given per window.
-    Also the mean number per window of touchdowns in the gap (frames of the new ones where a foot's heel or
-    toe comes into contact), and the mean distance per window (cm for a 1.7 m person) the feet slide flat on
-    the floor outside contacts over the same steps (:func:`segue.metrics.measure.floor_slide_steps`)."""
+def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -> dict[str, float]:
+    """The feet of the generated frames, over every window.
+
+    * ``skate``: foot skate (cm/s for a 1.7 m person), the mean horizontal speed of the contact points over the
+      steps into, inside and out of the gap where the point is in contact at both ends;
+    * ``steps``: the mean number per window of touchdowns in the gap (frames of the new ones where a foot's heel
+      or toe comes into contact), and ``steps/s`` the same per second of new frames;
+    * ``contact``: the share of new frames where a foot (heel or toe) is in contact;
+    * ``floor slide``: the mean distance per window (cm for a 1.7 m person) the feet slide flat on the floor
+      outside contacts over the same steps as the skate (:func:`segue.metrics.measure.floor_slide_steps`).
+
+    Contacts are detected (:mod:`segue.feet.detection`) on the motion itself, or given per window.
+    """
     context = lafan.CONTEXT
     shown = slice(0, context + length + 1)
     steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
-    total, pairs, touchdowns, slid = 0.0, 0, 0, 0.0
+    total, pairs, touchdowns, slid, supported = 0.0, 0, 0, 0.0, 0
     for index in range(len(windows)):
         motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
         given = None if contacts is None else contacts[index]
@@ -209,12 +226,16 @@ def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[
         chosen = in_contact[steps_in_gap]
         total += steps[steps_in_gap][chosen].sum()
         pairs += int(chosen.sum())
-        feet = np.stack((clip.contacts.left, clip.contacts.right), axis=1)
+        feet = clip.contacts.feet
         touchdowns += int((feet[context : context + length] & ~feet[context - 1 : context + length - 1]).sum())
+        supported += int(feet[context : context + length].any(axis=1).sum())
         moves, sliding = floor_slide_steps(clip)
         slid += moves[steps_in_gap][sliding[steps_in_gap]].sum()
-    return (total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
-            touchdowns / len(windows), slid / len(windows) / scene.height * CM_PER_BODY_HEIGHT)
+    count = len(windows)
+    return {"skate": total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
+            "steps": touchdowns / count, "steps/s": touchdowns / count * windows.fps / length,
+            "contact": supported / (count * length),
+            "floor slide": slid / count / scene.height * CM_PER_BODY_HEIGHT}
 
 
 def evaluate(windows, scene, library) -> dict:
@@ -223,15 +244,14 @@ def evaluate(windows, scene, library) -> dict:
     body = find_body_map(windows.skeleton)
     truth = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)
     stats = lafan.position_stats(truth[1])
-    rows = ("zero-velocity", "interp") + SEGUE_METHODS + (TRANSITION_ROW,)
+    rows = ("zero-velocity", "interp") + SEGUE_METHODS + (TRANSITION_BEFORE, TRANSITION_ROW)
     results: dict = {}
     for length in lafan.LENGTHS:
         shown = slice(0, lafan.CONTEXT + length + 1)
         contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
-        own, steps, slide = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length,
-                                  body, scene)
-        results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own,
-                                                              "steps": steps, "floor slide": slide}
+        own = foot_measures(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body,
+                            scene)
+        results.setdefault(("task", "truth"), {})[length] = {**own, "skate where the truth rests": own["skate"]}
         future_rows = ("interp", *SEGUE_METHODS, TRANSITION_ROW)
         for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
@@ -240,13 +260,12 @@ def evaluate(windows, scene, library) -> dict:
                                                                           body, scene, contacts)
         for row, options in MATCH_ROWS.items():
             for table, future in (("task", 0), ("future", FUTURE)) if row == "match" else (("task", 0),):
-                free, held, share, ms = predict_match(windows, scene, library, length, future,
-                                                      support=row == "match", **options)
-                for name, predicted in ((row, free), (DEFAULT_ROW, held)):
-                    if predicted is not None:
-                        results.setdefault((table, name), {})[length] = {
-                            **scores(windows, truth, stats, predicted, length, body, scene, contacts),
-                            "matched": share, "ms": ms}
+                steps = ((True, False) if table == "task" else (True,)) if row == "match" else ()
+                free, held, share, ms = predict_match(windows, scene, library, length, future, steps, **options)
+                for name, predicted in zip((row, DEFAULT_ROW, DEFAULT_BEFORE), (free, *held)):
+                    results.setdefault((table, name), {})[length] = {
+                        **scores(windows, truth, stats, predicted, length, body, scene, contacts),
+                        "matched": share, "ms": ms}
         for blend in BLEND_TIMES:
             predicted = predict(windows, scene, length, "inertialize", blend_time=blend)
             results.setdefault(("blend", blend), {})[length] = scores(windows, truth, stats, predicted, length,
@@ -285,6 +304,33 @@ def goal_line(name: str, results: dict, table: str, row: str = DEFAULT_ROW) -> s
     return f"* {name}: `{row}` {verdict}; {skate_verdict}."
 
 
+#: the goals of footsteps in new frames (issue 14) for both defaults: per measure, the relative band around the
+#: truth's it must lie in (or, for L2P, the most it may exceed the same default without footsteps by).
+FOOT_GOALS = {"contact": 0.2, "steps/s": 0.25}
+
+
+def footstep_goals(all_results: dict) -> list[str]:
+    """The goal table of footsteps: per data set and default, at 5 / 15 / 30 / 45 frames, each foot measure
+    beside the truth's and whether it lies within :data:`FOOT_GOALS` of it, and L2P beside the same default's
+    without footsteps (no higher)."""
+    lines = ["| data set | default | " + " | ".join(f"{m} (truth)" for m in FOOT_COLUMNS) + " | L2P (no steps) |",
+             "|---|---|" + "---|" * (len(FOOT_COLUMNS) + 1)]
+    for name, results in all_results.items():
+        truth = results[("task", "truth")]
+        for row, before in ((DEFAULT_ROW, DEFAULT_BEFORE), (TRANSITION_ROW, TRANSITION_BEFORE)):
+            values, old = results[("task", row)], results[("task", before)]
+            cells = []
+            for measure, form in FOOT_COLUMNS.items():
+                cells.append(" / ".join(
+                    f"{form.format(values[n][measure])} ({form.format(truth[n][measure])}) "
+                    + ("✓" if abs(values[n][measure] - truth[n][measure]) <= FOOT_GOALS[measure] * truth[n][measure]
+                       else "✗") for n in lafan.LENGTHS))
+            cells.append(" / ".join(f"{values[n]['L2P']:.3f} ({old[n]['L2P']:.3f}) "
+                                    + ("✓" if values[n]["L2P"] <= old[n]["L2P"] else "✗") for n in lafan.LENGTHS))
+            lines.append(f"| {name} | `{row}` | " + " | ".join(cells) + " |")
+    return lines
+
+
 def row_table(all_results: dict, rows, metric: str, lengths, form: str) -> list[str]:
     """A table of one metric of the task table: a line per row, a column per data set, lengths joined by /."""
     lines = ["| row | " + " | ".join(all_results) + " |", "|---|" + "---|" * len(all_results)]
@@ -296,7 +342,8 @@ def row_table(all_results: dict, rows, metric: str, lengths, form: str) -> list[
 
 
 def document(all_results: dict, counts: dict, seconds: float) -> str:
-    rows = ("truth", "zero-velocity", "interp", *SEGUE_METHODS, TRANSITION_ROW, *MATCH_ROWS, DEFAULT_ROW)
+    rows = ("truth", "zero-velocity", "interp", *SEGUE_METHODS, TRANSITION_BEFORE, TRANSITION_ROW, *MATCH_ROWS,
+            DEFAULT_BEFORE, DEFAULT_ROW)
     future_rows = ("interp",) + SEGUE_METHODS + (TRANSITION_ROW, "match", DEFAULT_ROW)
     lines = [
         "# Evaluation: LaFAN1's transition benchmark on the shared clips",
@@ -317,8 +364,10 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "frame; **interp** is LaFAN1's baseline (root lerp, local slerp); **hermite**, **crossfade** and "
         "**inertialize** are segue's methods with the feet as they make them; "
         f"**{TRANSITION_ROW}** is segue's default for transitions: `{transition_module.DEFAULT_METHOD}` with its support "
-        "feet held still by the limb IK (`segue.synthesis.support.hold_gap_support`; the new frames' contacts carried "
-        "from the context's and the target's own through the blend). No training, no data beyond the window.",
+        "feet held still by the limb IK (`segue.synthesis.support.hold_gap_support`): footsteps planned where the "
+        "body travels (`segue.synthesis.steps`), else the new frames' contacts carried from the context's and the "
+        f"target's own through the blend; **{TRANSITION_BEFORE}** holds only the latter (`steps=False`, the support "
+        "feet before footsteps). No training, no data beyond the window.",
         "",
         "**match** (`segue.synthesis.matching`) fills the gap with real motion: the 8 segments of a motion library that "
         "best match the context and the target (poses, orientations, velocities, root trajectory), each "
@@ -327,7 +376,8 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         f"{MATCH.limit:g} body heights from the seams, or the gap is shorter than "
         f"{MATCH.shortest:g} s, it falls back to `{matching.FALLBACK}` (the share of windows matched is "
         f"tabled below). **{DEFAULT_ROW}**, segue's default for in-betweening, holds its support feet the same "
-        "way, with the contacts of the matched segments. **It reads more "
+        "way, with the contacts of the matched segments (where it falls back, the footsteps of a blend; "
+        f"**{DEFAULT_BEFORE}** without them). **It reads more "
         "data than the other rows**: the library of a window is the other clips of its data set and its own "
         f"clip except the window and {GUARD} frames (1 s) on either side of it — the LaFAN1-format take is one "
         "long clip (so its windows match other parts of the same take, same actor and session), Bandai's "
@@ -350,6 +400,18 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     lines += ["", "With the 10 frames after the target visible (second part below):", ""]
     lines += [goal_line(name, results, "future") for name, results in all_results.items()]
     lines += [goal_line(name, results, "future", TRANSITION_ROW) for name, results in all_results.items()]
+    lines += [
+        "",
+        "## Goal: footsteps where the body travels",
+        "",
+        "Issue 14's goals for both defaults: the share of new frames with a foot (heel or toe) in contact within "
+        f"±{FOOT_GOALS['contact']:.0%} of the truth's, touchdowns per second of new frames within "
+        f"±{FOOT_GOALS['steps/s']:.0%} of the truth's, and L2P no higher than the same default's without footsteps "
+        "(in brackets), at 5 / 15 / 30 / 45 frames; contacts detected on each motion itself. The skating ratio "
+        "(no higher than the truth's) joins this table once `segue.metrics` measures it.",
+        "",
+    ]
+    lines += footstep_goals(all_results)
     for name, results in all_results.items():
         lines += ["", f"## {name} ({counts[name][0]} clips, {counts[name][1]} windows)", ""]
         lines += metric_table(results, "task", rows)
@@ -383,17 +445,19 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
     ]
     lines += row_table(all_results, rows, "skate where the truth rests", lafan.LENGTHS, "{:.1f}")
-    stepping = ("truth", "interp", TRANSITION_ROW, "one segment", "match", DEFAULT_ROW)
+    stepping = ("truth", "interp", "inertialize", TRANSITION_BEFORE, TRANSITION_ROW, "one segment", "match",
+                DEFAULT_BEFORE, DEFAULT_ROW)
     lines += [
         "",
-        "## Steps in the gap",
+        "## Footsteps in the gap",
         "",
-        "Touchdowns per window inside the gap: new frames where a foot's heel or toe comes into contact "
-        "(detected on each motion itself), at 15 / 30 / 45 frames. A gap the truth fills with steps and a method "
-        "with a glide shows as fewer touchdowns than the truth's.",
-        "",
+        "The share of new frames where a foot's heel or toe is in contact, and the touchdowns per second of new "
+        "frames (frames where a foot comes into contact), contacts detected on each motion itself, at 5 / 15 / 30 "
+        "/ 45 frames. A gap the truth fills with steps and a method with a glide shows as fewer contacts and "
+        "touchdowns than the truth's; a shuffle as more touchdowns.",
     ]
-    lines += row_table(all_results, stepping, "steps", lafan.LENGTHS[1:], "{:.2f}")
+    for measure, form in FOOT_COLUMNS.items():
+        lines += ["", f"**{measure}**", ""] + row_table(all_results, stepping, measure, lafan.LENGTHS, form)
     lines += [
         "",
         "## Feet sliding on the floor",
@@ -406,8 +470,8 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "(`segue.synthesis.transition`, `docs/transitions.md`).",
         "",
     ]
-    lines += row_table(all_results, ("truth", "interp", "inertialize", TRANSITION_ROW, "match", DEFAULT_ROW),
-                       "floor slide", lafan.LENGTHS, "{:.1f}")
+    lines += row_table(all_results, ("truth", "interp", "inertialize", TRANSITION_BEFORE, TRANSITION_ROW, "match",
+                                     DEFAULT_BEFORE, DEFAULT_ROW), "floor slide", lafan.LENGTHS, "{:.1f}")
     lines += [
         "",
         "## With the 10 frames after the target visible",
