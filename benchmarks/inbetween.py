@@ -42,6 +42,7 @@ for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np
 
 from benchmarks import REPO, shared_folder
+from benchmarks.skating_ratio_standin import toe_skating_steps
 from segue import read_bvh
 from segue.character.bodymap import find_body_map
 from segue.character.character import Character
@@ -97,10 +98,8 @@ TRANSITION_ROW = f"{transition_module.DEFAULT_METHOD} + support"
 #: the same two with the sources' contacts only (``steps=False``): the support feet before footsteps were planned.
 NO_STEPS = ", no steps"
 DEFAULT_BEFORE, TRANSITION_BEFORE = DEFAULT_ROW + NO_STEPS, TRANSITION_ROW + NO_STEPS
-#: the foot measures of the new frames beside the truth's (:func:`foot_measures`), with their formats. GMD's
-#: skating ratio (issue 14) joins them, as a key of :func:`foot_measures` and a line here, once
-#: ``segue.metrics`` has it.
-FOOT_COLUMNS = {"contact": "{:.2f}", "steps/s": "{:.2f}"}
+#: the foot measures of the new frames beside the truth's (:func:`foot_measures`), with their formats.
+FOOT_COLUMNS = {"skating": "{:.2f}", "contact": "{:.2f}", "steps/s": "{:.2f}"}
 FUTURE = 10
 #: a section another module writes into the document: kept when this module rewrites the rest.
 KEPT_SECTION = re.compile(r"<!-- (\w+) -->\n.*?<!-- end \1 -->\n", re.DOTALL)
@@ -209,6 +208,8 @@ def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -
     * ``steps``: the mean number per window of touchdowns in the gap (frames of the new ones where a foot's heel
       or toe comes into contact), and ``steps/s`` the same per second of new frames;
     * ``contact``: the share of new frames where a foot (heel or toe) is in contact;
+    * ``skating``: GMD's skating ratio of the toes over the 0.05 s steps from the last context frame that end by
+      the target (:mod:`benchmarks.skating_ratio_standin`);
     * ``floor slide``: the mean distance per window (cm for a 1.7 m person) the feet slide flat on the floor
       outside contacts over the same steps as the skate (:func:`segue.metrics.measure.floor_slide_steps`).
 
@@ -217,7 +218,7 @@ def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -
     context = lafan.CONTEXT
     shown = slice(0, context + length + 1)
     steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
-    total, pairs, touchdowns, slid, supported = 0.0, 0, 0, 0.0, 0
+    total, pairs, touchdowns, slid, supported, skating, skating_steps = 0.0, 0, 0, 0.0, 0, 0, 0
     for index in range(len(windows)):
         motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
         given = None if contacts is None else contacts[index]
@@ -231,10 +232,13 @@ def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -
         supported += int(feet[context : context + length].any(axis=1).sum())
         moves, sliding = floor_slide_steps(clip)
         slid += moves[steps_in_gap][sliding[steps_in_gap]].sum()
+        skates = toe_skating_steps(clip)[context - 1 :]  # the window ends at the target: every step ends by it
+        skating += int(skates.sum())
+        skating_steps += len(skates)
     count = len(windows)
     return {"skate": total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
             "steps": touchdowns / count, "steps/s": touchdowns / count * windows.fps / length,
-            "contact": supported / (count * length),
+            "contact": supported / (count * length), "skating": skating / max(skating_steps, 1),
             "floor slide": slid / count / scene.height * CM_PER_BODY_HEIGHT}
 
 
@@ -305,8 +309,15 @@ def goal_line(name: str, results: dict, table: str, row: str = DEFAULT_ROW) -> s
 
 
 #: the goals of footsteps in new frames (issue 14) for both defaults: per measure, the relative band around the
-#: truth's it must lie in (or, for L2P, the most it may exceed the same default without footsteps by).
-FOOT_GOALS = {"contact": 0.2, "steps/s": 0.25}
+#: truth's it must lie in, or None where it must be at most the truth's (L2P: at most the same default's without
+#: footsteps).
+FOOT_GOALS = {"skating": None, "contact": 0.2, "steps/s": 0.25}
+
+
+def meets_foot_goal(measure: str, value: float, truth: float) -> bool:
+    """Whether a foot measure of new frames meets its goal (:data:`FOOT_GOALS`) against the truth's."""
+    band = FOOT_GOALS[measure]
+    return value <= truth if band is None else abs(value - truth) <= band * truth
 
 
 def footstep_goals(all_results: dict) -> list[str]:
@@ -323,8 +334,8 @@ def footstep_goals(all_results: dict) -> list[str]:
             for measure, form in FOOT_COLUMNS.items():
                 cells.append(" / ".join(
                     f"{form.format(values[n][measure])} ({form.format(truth[n][measure])}) "
-                    + ("✓" if abs(values[n][measure] - truth[n][measure]) <= FOOT_GOALS[measure] * truth[n][measure]
-                       else "✗") for n in lafan.LENGTHS))
+                    + ("✓" if meets_foot_goal(measure, values[n][measure], truth[n][measure]) else "✗")
+                    for n in lafan.LENGTHS))
             cells.append(" / ".join(f"{values[n]['L2P']:.3f} ({old[n]['L2P']:.3f}) "
                                     + ("✓" if values[n]["L2P"] <= old[n]["L2P"] else "✗") for n in lafan.LENGTHS))
             lines.append(f"| {name} | `{row}` | " + " | ".join(cells) + " |")
@@ -404,11 +415,14 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
         "## Goal: footsteps where the body travels",
         "",
-        "Issue 14's goals for both defaults: the share of new frames with a foot (heel or toe) in contact within "
-        f"±{FOOT_GOALS['contact']:.0%} of the truth's, touchdowns per second of new frames within "
-        f"±{FOOT_GOALS['steps/s']:.0%} of the truth's, and L2P no higher than the same default's without footsteps "
-        "(in brackets), at 5 / 15 / 30 / 45 frames; contacts detected on each motion itself. The skating ratio "
-        "(no higher than the truth's) joins this table once `segue.metrics` measures it.",
+        "Issue 14's goals for both defaults, each value with the truth's in brackets, at 5 / 15 / 30 / 45 frames: "
+        "**skating**, GMD's skating ratio of the toes over the new frames (the 0.05 s steps from the last context "
+        "frame to the target in which a toe less than 5 cm above its resting level moves faster than 0.5 m/s, its "
+        "0.25 s average too; 1.7 m person), no higher than the truth's; **contact**, the share of new frames with a "
+        f"foot (heel or toe) in contact, within ±{FOOT_GOALS['contact']:.0%} of the truth's; **steps/s**, "
+        f"touchdowns per second of new frames, within ±{FOOT_GOALS['steps/s']:.0%} of the truth's; contacts and "
+        "resting levels detected on each motion itself. **L2P** beside the same default's without footsteps "
+        "(`steps=False`, the support feet before issue 14, in brackets): no higher.",
         "",
     ]
     lines += footstep_goals(all_results)
@@ -451,10 +465,11 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
         "## Footsteps in the gap",
         "",
-        "The share of new frames where a foot's heel or toe is in contact, and the touchdowns per second of new "
-        "frames (frames where a foot comes into contact), contacts detected on each motion itself, at 5 / 15 / 30 "
-        "/ 45 frames. A gap the truth fills with steps and a method with a glide shows as fewer contacts and "
-        "touchdowns than the truth's; a shuffle as more touchdowns.",
+        "The skating ratio of the new frames (as in the goal above), the share of new frames where a foot's heel or "
+        "toe is in contact, and the touchdowns per second of new frames (frames where a foot comes into contact), "
+        "contacts detected on each motion itself, at 5 / 15 / 30 / 45 frames. A gap the truth fills with steps and "
+        "a method with a glide shows as fewer contacts and touchdowns than the truth's; a shuffle as more "
+        "touchdowns; a foot dragged low over the floor as a higher skating ratio.",
     ]
     for measure, form in FOOT_COLUMNS.items():
         lines += ["", f"**{measure}**", ""] + row_table(all_results, stepping, measure, lafan.LENGTHS, form)
