@@ -46,5 +46,5 @@ def toe_skating_steps(clip) -> np.ndarray:
     low = (_ahead(clearance, step) < height) & (clearance[: len(speed)] < height)
     fast = speed > limit
     if len(speed):
-        fast &= uniform_filter1d(speed, 2 * int(round(0.5 * WINDOW_S * fps)) + 1, axis=0, mode="constant") > limit
+        fast &= uniform_filter1d(speed, 2 * round(0.5 * WINDOW_S * fps) + 1, axis=0, mode="constant") > limit
     return (low & fast).any(axis=1)

@@ -183,6 +183,19 @@ def test_the_step_settings_reach_the_planner():
                        quiet(inbetween, walk, [WALK_GAP], steps=False))
 
 
+def test_a_transition_between_walks_steps_by_default():
+    # walk60 -> walk_and_turn_left over 1 s (the searched cut): without footsteps the left foot never touches down
+    # in the new frames (the blend drags it); by default both feet take turns on the ground.
+    walk, turn = clip("games105__walk60"), clip("games105__walk_and_turn_left")
+    stepped, held = (transition(walk, turn, length=60, **options) for options in ({}, {"steps": False}))
+    low, high = stepped.seams
+    character = Character.of(walk)
+    feet, before = (detect_contacts(r.motion, character=character).feet[low + 1 : high] for r in (stepped, held))
+    assert before[:, 0].mean() < 0.05
+    assert np.all(feet.mean(axis=0) > 0.3) and feet.any(axis=1).all()
+    assert (feet[1:] & ~feet[:-1]).sum() >= 2  # touchdowns in the new frames
+
+
 def test_a_plan_that_would_sink_the_body_is_declined():
     # walk60 -> idle over 1 s: the walk's stance leg is straight at seam A, the blend's hips rise towards the idle's;
     # planted where the steps go, the legs would pull the body 0.1 body heights down within 0.3 s.
