@@ -155,6 +155,12 @@ def test_a_gap_the_planner_declines_is_today_s(name, gap, method):
     assert same_motion(quiet(inbetween, motion, [gap], method), quiet(inbetween, motion, [gap], method, steps=False))
 
 
+def test_sitting_down_takes_no_steps():
+    # Both feet rest on the same spots at both seams while the pelvis travels 0.25 body heights back and down.
+    sitting = read_bvh(shared("mixamo-mia__standToSit.bvh"))
+    assert same_motion(quiet(inbetween, sitting, [(15, 55)]), quiet(inbetween, sitting, [(15, 55)], steps=False))
+
+
 def test_a_jump_next_to_a_seam_is_declined():
     jumps = clip("cmu-cgspeed__01_01")
     character = Character.of(jumps)

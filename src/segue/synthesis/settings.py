@@ -128,8 +128,8 @@ class StepSettings:
         A gap where the cadence predicts fewer steps than this and the plan needs no touchdown is left to the
         support feet of the sources (it stands).
     same_plant : float
-        Two seams' plants of one foot are one plant if they lie within this distance (H); a body whose pelvis
-        travels less with both feet on such plants stands.
+        Two seams' plants of one foot are one plant if they lie within this distance (H); a body with both feet
+        on such plants at both seams takes no steps (it stands, sits down, bows: the pelvis moves over the feet).
     shortest_swing : float
         Seconds a swing lasts at least (a step count asking for less is not taken).
     seam_clearance : float

@@ -24,7 +24,8 @@ blended (no matched segment's real motion), :func:`plan_gap_steps` plans the ste
 
 The planner declines (None: the support feet of the sources hold the gap as before) where the gap is too short,
 a known frame next to a seam has no foot on the ground (a run's or a jump's flight), a seam runs, a seam has no foot
-on the ground, the body stands, the legs' ankles are not joints with a toe point, or no step count is feasible.
+on the ground, the feet stay (both resting on the same plants at both seams: standing, sitting down, bowing),
+the legs' ankles are not joints with a toe point, or no step count is feasible.
 
 Ground coordinates ``(…, 2)`` are along :attr:`segue.character.scene.Scene.ground_axes`, in body heights ``H``;
 headings are radians about the up axis (:func:`segue.synthesis.placement.yaw`).
@@ -890,7 +891,7 @@ def plan_gap_steps(motion: Motion, gap: GapWindow, context: tuple[int, int], set
     gaits = (seam_gait(known.feet[before], known.pelvis[before], known.contacts[before], fps, after=False),
              seam_gait(known.feet[after], known.pelvis[after], known.contacts[after], fps, after=True, direction=tail,
                        speed=np.linalg.norm(tail) * fps / max(min(4, len(path)) - 1, 1)))
-    if _declined(gaits, path, settings):
+    if _declined(gaits, settings):
         return None
     lateral = _lateral(known, gap, gaits, headings[0], settings)
     plan = plan_steps(path, headings, fps, gaits[0], gaits[1], lateral, settings)
@@ -905,17 +906,17 @@ def plan_gap_steps(motion: Motion, gap: GapWindow, context: tuple[int, int], set
     return GapSteps(plan, targets, resting, lift[:, None] * character.scene.up)
 
 
-def _declined(gaits: tuple[SeamGait, SeamGait], path: np.ndarray, settings: StepSettings) -> bool:
-    """Whether the seams ask for no steps: a seam runs, or has no foot on the ground, or the body stands (both
-    feet rest at each seam, each on one place at both, and the pelvis travels less than ``same_plant``)."""
+def _declined(gaits: tuple[SeamGait, SeamGait], settings: StepSettings) -> bool:
+    """Whether the seams ask for no steps: a seam runs, or has no foot on the ground, or the feet stay (both rest
+    at each seam, each on one place at both: the pelvis may move over them, as it does sitting down, bowing or
+    swaying, but the body goes nowhere on foot)."""
     start, end = gaits
     if np.nanmax([start.speed, end.speed]) > settings.run_speed:
         return True
     if not (start.planted.any() and end.planted.any()):
         return True
     in_place = np.linalg.norm(start.feet - end.feet, axis=-1) <= settings.same_plant
-    travelled = np.linalg.norm(np.diff(path, axis=0), axis=-1).sum()
-    return bool(start.planted.all() and end.planted.all() and in_place.all() and travelled < settings.same_plant)
+    return bool(start.planted.all() and end.planted.all() and in_place.all())
 
 
 def _lateral(known: KnownFrames, gap: GapWindow, gaits: tuple[SeamGait, SeamGait], heading: float,
