@@ -144,11 +144,11 @@ def test_a_repeated_walk_is_filled_with_its_own_steps(looped):
     held = match_inbetween(looped, [gap]).motion
     assert touchdowns(held, *gap) == truth
     assert gap_skate(held, *gap) < 0.9 * gap_skate(free.motion, *gap)
-    # The default of in-betweening is match; inertialize glides through the same gap: fewer steps, the feet
-    # far from the truth's.
+    # The default of in-betweening is match; inertialize without footsteps glides through the same gap: fewer
+    # steps, the feet far from the truth's (with them, the default, it steps as the truth: test_steps.py).
     default = inbetween(looped, [gap])
     assert np.array_equal(default.rotations, held.rotations) and np.array_equal(default.translations, held.translations)
-    glide = inbetween(looped, [gap], "inertialize")
+    glide = inbetween(looped, [gap], "inertialize", steps=False)
     assert touchdowns(glide, *gap) < truth
     assert np.linalg.norm(world_positions(glide) - world_positions(looped), axis=-1).max() / height > 4 * error
 
