@@ -744,6 +744,10 @@ def print_report(report: dict, title: str) -> None:
         console().print(table)
 
 
+STEPS_HELP = ("Plan footsteps where the body travels over the new frames and the method blended (a matched "
+              "segment keeps its own); --no-steps holds only the sources' contacts.")
+
+
 @app.command()
 @user_errors
 def transition(
@@ -759,6 +763,7 @@ def transition(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
         "(first of B), inclusive: left:0-12,right:8-30. Default: the sources' contacts carried through the "
         "blend; 'none' to leave the feet as the method makes them."),
+    steps: bool = typer.Option(True, "--steps/--no-steps", help=STEPS_HELP),
     balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
                                  help="Balance the new frames (key frames, balance poses, displacement maps)."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
@@ -777,8 +782,9 @@ def transition(
     _check_report(report, (first, second, output))
     points = _support_points(support_points)
     a, b = read_bvh(first), read_bvh(second)
-    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
-                             balance_target=balance_target, support_points=points, blend_time=blend_time,
+    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), steps=steps,
+                             balance=balance, balance_target=balance_target, support_points=points,
+                             blend_time=blend_time,
                              library=[read_bvh(p) for p in library] or None)
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
@@ -796,7 +802,8 @@ def transition(
 
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
                     "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
-                    "balance": balance, "balance target": balance_target, "blend time (s)": _blend_time(blend_time),
+                    "steps": steps, "balance": balance, "balance target": balance_target,
+                    "blend time (s)": _blend_time(blend_time),
                     "support points": _given(support_points, "none")}
         page = _edit_report(write_transition_report, report, quiet, f"Transition {first.name} → {second.name}",
                             result, support_points=points, settings=settings, inputs=(first, second, output))
@@ -815,6 +822,7 @@ def inbetween(
         None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
         "right:60-70. Default: the sources' contacts carried through the blend; 'none' to leave the feet as "
         "the method makes them."),
+    steps: bool = typer.Option(True, "--steps/--no-steps", help=STEPS_HELP),
     balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
     balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
@@ -839,7 +847,7 @@ def inbetween(
         clips = GapMatcher.for_inbetween(motion, gaps, clips, blend_time=blend_time)  # records what filled each gap
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MatchFallback)  # said below, with the matches
-        result = inbetween_result(motion, gaps, method, _support_option(support), balance=balance,
+        result = inbetween_result(motion, gaps, method, _support_option(support), steps=steps, balance=balance,
                                   balance_target=balance_target, support_points=points, blend_time=blend_time,
                                   library=clips)
     for fill in getattr(clips, "fills", ()):
@@ -854,8 +862,9 @@ def inbetween(
         from ..render.edit_report import write_inbetween_report
 
         settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
-                    "support": support or "from the sources", "balance": balance, "balance target": balance_target,
-                    "blend time (s)": _blend_time(blend_time), "support points": _given(support_points, "none")}
+                    "support": support or "from the sources", "steps": steps, "balance": balance,
+                    "balance target": balance_target, "blend time (s)": _blend_time(blend_time),
+                    "support points": _given(support_points, "none")}
         page = _edit_report(write_inbetween_report, report, quiet, f"In-betweening {source.name}", motion, result,
                             support_points=points, settings=settings, inputs=(source, output))
         say(quiet, f"wrote {page}")

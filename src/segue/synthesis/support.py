@@ -1,9 +1,10 @@
 """Support feet (the paper's spacetime constraints): planning the plants and steps of a gap's new frames and
 holding them by the limb IK (``docs/transitions.md``, *Support feet*).
 
-A gap's frames ``A..B`` (seams included) are a :class:`GapWindow`. Support the user gives
-(:func:`parse_support`, :func:`support_masks`) is held as given (:func:`hold_given_support`). Support detected
-from the sources goes through pure steps (:func:`hold_detected_support`):
+A gap's frames ``A..B`` (seams included) are a :class:`segue.synthesis.window.GapWindow`. Support the user gives
+(:func:`parse_support`, :func:`support_masks`) is held as given (:func:`hold_given_support`). Where the body
+travels over a blend, footsteps are planned and held (:func:`hold_planned_steps`, :mod:`segue.synthesis.steps`).
+Elsewhere, support detected from the sources goes through pure steps (:func:`hold_detected_support`):
 
 1. :func:`plan_detected_support`: the plants (the sources' contacts carried through the blend and those the
    new frames rest on), none within a blend of a seam where the source's foot moves; a plant over the whole gap
@@ -26,12 +27,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..character.bodymap import BodyMap, Limb
+from ..character.bodymap import Limb
 from ..character.character import Character
 from ..character.scene import CM_PER_BODY_HEIGHT, Scene
 from ..feet.detection import detect_contacts
 from ..feet.planting import FootTargets, PlantResult, pin_targets, plant_feet, shift_body, smootherstep
-from ..feet.settings import ContactSettings, PlantSettings
+from ..feet.settings import ContactSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
 from ..model.intervals import intervals
@@ -39,6 +40,8 @@ from ..model.motion import Motion
 from ..model.rotation import quat_slerp
 from .carried import CarriedContacts
 from .settings import Settings, SupportSettings
+from .steps import plan_gap_steps
+from .window import GapWindow
 
 
 def parse_support(support: str | Mapping[str, Sequence[tuple[int, int]]]) -> dict[str, list[tuple[int, int]]]:
@@ -116,111 +119,6 @@ def support_masks(support: Mapping[str, Sequence[tuple[int, int]]], first: int, 
 
 
 @dataclass(frozen=True, eq=False)
-class GapWindow:
-    """The frames ``A..B`` of a gap (seams included) and what every step of the support feet reads of them.
-
-    Attributes
-    ----------
-    motion : Motion
-        The window, ``N`` frames from seam ``A`` to seam ``B``.
-    start : int
-        The frame of the whole motion that seam ``A`` is.
-    character : Character
-        Its character (with a body map).
-    pose : WorldPose
-        The window's forward kinematics ``(N, ·)``.
-    reach : ndarray, shape (N, 2)
-        How far from the hip a detected plant's pose may lie (file units), per foot (left, right):
-        :attr:`SupportSettings.plant_reach` of the leg's length, or the source's own ankle distance if larger.
-    arriving : float
-        How much farther the pose of a plant reaching the last seam may lie (:attr:`SupportSettings.plant_shift`,
-        file units): the body arrives at it.
-    blend_frames : int
-        Frames over which the legs' corrections fade in and out.
-    planting : PlantSettings
-        How the legs are solved (:func:`segue.feet.planting.plant_feet`).
-    """
-
-    motion: Motion
-    start: int
-    character: Character
-    pose: WorldPose
-    reach: np.ndarray
-    arriving: float
-    blend_frames: int
-    planting: PlantSettings = PlantSettings()
-
-    @classmethod
-    def of(cls, motion: Motion, start: int, end: int, character: Character, settings: Settings) -> GapWindow:
-        """The window of seams ``start`` and ``end`` of ``motion``.
-
-        Parameters
-        ----------
-        motion : Motion
-            The motion with the gap filled.
-        start, end : int
-            The seams ``A`` and ``B``.
-        character : Character
-            The motion's character (with a body map).
-        settings : Settings
-            ``support.plant_reach``, ``support.plant_shift`` and ``planting`` (its ``blend_seconds``: how fast the
-            corrections fade).
-
-        Returns
-        -------
-        GapWindow
-        """
-        window = motion[start : end + 1]
-        pose = WorldPose.of(window)
-        legs = character.body("support feet").legs
-        reach = np.stack([_leg_reach(pose, leg, settings.support) for leg in legs], axis=1)
-        return cls(window, start, character, pose, reach, settings.support.plant_shift * character.scene.height,
-                   max(1, round(settings.planting.blend_seconds * motion.fps)), settings.planting)
-
-    @property
-    def count(self) -> int:
-        """Frames ``N`` of the window."""
-        return self.motion.num_frames
-
-    @property
-    def scene(self) -> Scene:
-        """The character's scene (up axis, floor, body height)."""
-        return self.character.scene
-
-    @property
-    def body(self) -> BodyMap:
-        """The character's body map."""
-        return self.character.body("support feet")
-
-    @property
-    def legs(self) -> tuple[Limb, Limb]:
-        """The left and the right leg (point indices)."""
-        return self.body.legs
-
-    @property
-    def hips(self) -> np.ndarray:
-        """World positions of the two hips ``(N, 2, 3)``."""
-        return self.pose.positions[:, [leg.upper for leg in self.legs]]
-
-    def spliced(self, motion: Motion, solved: Motion) -> Motion:
-        """``motion`` with the frames strictly inside this gap taken from ``solved`` (the window's frames)."""
-        rotations = motion.rotations.copy()
-        translations = motion.translations.copy()
-        end = self.start + self.count - 1
-        rotations[self.start + 1 : end] = solved.rotations[1:-1]
-        translations[self.start + 1 : end] = solved.translations[1:-1]
-        return motion.with_arrays(rotations, translations)
-
-
-def _leg_reach(pose: WorldPose, leg: Limb, settings: SupportSettings) -> np.ndarray:
-    """How far from the hip a detected plant's pose may lie ``(N,)``: ``plant_reach`` of the leg's length, or the
-    source's ankle distance."""
-    hip, knee, ankle = pose.positions[:, leg.upper], pose.positions[:, leg.middle], pose.points[:, leg.end]
-    length = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
-    return np.maximum(settings.plant_reach * length, np.linalg.norm(ankle - hip, axis=-1))
-
-
-@dataclass(frozen=True, eq=False)
 class SupportPlan:
     """The detected support of a gap.
 
@@ -238,8 +136,8 @@ class SupportPlan:
 
 
 def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | None, character: Character, *,
-                     context: tuple[int, int], carried: CarriedContacts | None,
-                     settings: Settings) -> tuple[Motion, Contacts]:
+                     context: tuple[int, int], carried: CarriedContacts | None, settings: Settings,
+                     steps: bool) -> tuple[Motion, Contacts]:
     """Hold the support feet still on the new frames strictly between seams ``start`` and ``end``.
 
     Parameters
@@ -250,7 +148,8 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         The seams ``A`` and ``B``.
     support : Contacts or None
         Given support over frames ``start..end`` (:func:`support_masks`), held as given
-        (:func:`hold_given_support`); None plans it from the sources (:func:`hold_detected_support`).
+        (:func:`hold_given_support`); None plans it: footsteps where ``steps`` asks for them and the body travels
+        (:func:`hold_planned_steps`), else from the sources (:func:`hold_detected_support`).
     character : Character
         The motion's character (with a body map: legs).
     context : tuple of int
@@ -260,7 +159,11 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         The sources' contacts carried through the blend (:mod:`segue.synthesis.carried`); None: nothing known,
         detection decides.
     settings : Settings
-        ``support`` (how the support is planned), ``contacts`` (detection) and ``planting`` (the legs).
+        ``support`` (how the support is planned), ``steps`` (the footsteps), ``contacts`` (detection) and
+        ``planting`` (the legs).
+    steps : bool
+        Plan footsteps where the body travels (:func:`segue.synthesis.steps.plan_gap_steps`); False where the
+        new frames are real motion (a matched segment's, whose own contacts are held) or where asked.
 
     Returns
     -------
@@ -271,13 +174,51 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         alike.
     """
     gap = GapWindow.of(motion, start, end, character, settings)
+    stepped = hold_planned_steps(motion, gap, context, settings) if support is None and steps else None
     if support is not None:
         result, held = hold_given_support(gap, support.feet)
+    elif stepped is not None:
+        result, held = stepped
     else:
         carried = carried if carried is not None else CarriedContacts.nothing_known(gap.count)
         plan = plan_detected_support(motion, gap, context, carried, settings.support, settings.contacts)
         result, held = hold_detected_support(gap, plan, settings.support)
     return gap.spliced(motion, result.motion), Contacts.from_feet(held)
+
+
+def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],
+                       settings: Settings) -> tuple[PlantResult, np.ndarray] | None:
+    """Plan the footsteps of a gap (:func:`segue.synthesis.steps.plan_gap_steps`) and hold them: the body moved by
+    their pelvis's bob, the legs solved for their goals (:func:`solve_support`); None where the planner declines
+    or the legs would move the body farther than :attr:`~segue.synthesis.settings.StepSettings.body_shift` to
+    reach the planned feet (the body would sink or lurch).
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion with the gap filled (its method's frames).
+    gap : GapWindow
+        The gap.
+    context : tuple of int
+        The known frames ``(lo, hi)`` around the gap (inclusive) the planner reads the seams' gait on.
+    settings : Settings
+        ``steps``, ``contacts`` (detection on the known frames) and ``planting`` (the legs).
+
+    Returns
+    -------
+    result : PlantResult
+        The legs solved (frames of the window).
+    held : ndarray of bool, shape (N, 2)
+        The frames each foot rests on.
+    """
+    steps = plan_gap_steps(motion, gap, context, settings.steps, settings.contacts)
+    if steps is None:
+        return None
+    moved = gap.shifted(steps.body_offset)
+    result = solve_support(moved, steps.targets)
+    pelvis = gap.body.pelvis
+    shift = np.linalg.norm(WorldPose.of(result.motion).positions[:, pelvis] - moved.pose.positions[:, pelvis], axis=-1)
+    return None if shift.max() > settings.steps.body_shift * gap.scene.height else (result, steps.contacts)
 
 
 def hold_given_support(gap: GapWindow, plants: np.ndarray) -> tuple[PlantResult, np.ndarray]:
