@@ -30,9 +30,13 @@ from segue.character.bodymap import BodyMapError, find_body_map
 from segue.character.scene import infer_scene
 from segue.data import bundled
 from segue.feet.settings import PlantSettings
-from segue.metrics.measure import measure_before_after
+from segue.metrics.measure import bone_joints, measure_before_after
 
 CM = 170.0  # cm per body height for a 1.7 m person
+SKATING_MARGIN = 0.01  # the goals of issue 14
+SKATE_SHARE = 0.25
+JERK_RATIO = 1.15
+BONE_TOLERANCE_CM = 1e-7  # rounding of forward kinematics, for a 1.7 m person
 
 
 def corpus() -> tuple[list[Path], str]:
@@ -43,6 +47,24 @@ def corpus() -> tuple[list[Path], str]:
     if clips:
         return clips, f"the shared corpus ({len(clips)} clips)"
     return bundled(), "the bundled clips (shared corpus not found)"
+
+
+def bone_drift(before: segue.Motion, after: segue.Motion) -> float:
+    """The largest change of any bone's length (:func:`segue.metrics.measure.bone_joints`) on any frame from
+    ``before`` to ``after``, file units (rounding only for an edit that turns joints and moves the root)."""
+    points = [segue.world_positions(motion) for motion in (before, after)]
+    joints = bone_joints(before.skeleton)
+    parents = before.skeleton.parents[joints]
+    lengths = [np.linalg.norm(p[:, joints] - p[:, parents], axis=-1) for p in points]
+    return float(np.abs(lengths[1] - lengths[0]).max()) if joints.size else 0.0
+
+
+def same_skeleton(first: segue.Skeleton, second: segue.Skeleton) -> bool:
+    """Whether two skeletons are identical: names, parents, offsets, channels and End Sites, bit for bit."""
+    arrays = ("parents", "offsets", "end_site_parents", "end_site_offsets")
+    return (first.names == second.names and first.channels == second.channels
+            and first.end_site_headers == second.end_site_headers
+            and all(np.array_equal(getattr(first, name), getattr(second, name)) for name in arrays))
 
 
 def measure_clip(path: Path) -> dict | str:
@@ -62,17 +84,36 @@ def measure_clip(path: Path) -> dict | str:
     report = measure_before_after(motion, cleaned, contacts, body, scene)
     before, after = report["before"], report["after"]
     body_moved = np.abs(segue.world_positions(cleaned)[:, body.pelvis] - segue.world_positions(motion)[:, body.pelvis])
-    return {
+    row = {
         "frames": motion.num_frames,
         "fps": motion.fps,
         "contact": float((contacts.left | contacts.right).mean()),
+        "skating": (before["skating"]["ratio"], after["skating"]["ratio"]),
         "skate_mean": (before["foot_skate"]["all"]["mean_cm"], after["foot_skate"]["all"]["mean_cm"]),
+        "resting": (before["foot_skate"]["resting"]["mean_cm"], after["foot_skate"]["resting"]["mean_cm"]),
         "skate_max": (before["foot_skate"]["all"]["max_cm"], after["foot_skate"]["all"]["max_cm"]),
-        "ratio": (before["foot_skate"]["skate_ratio"], after["foot_skate"]["skate_ratio"]),
-        "jerk": after["jerk"]["mean_per_s3"] / before["jerk"]["mean_per_s3"] - 1.0,
+        "jerk": after["jerk"]["mean_per_s3"] / before["jerk"]["mean_per_s3"] if before["jerk"]["mean_per_s3"] else 1.0,
+        "bones": bone_drift(motion, cleaned) / scene.height * CM,
+        "skeleton": same_skeleton(motion.skeleton, cleaned.skeleton),
         "moved": float(np.linalg.norm(body_moved, axis=-1).max() / scene.height * CM),
         "seconds": seconds,
     }
+    row["goals"] = goals_met(row)
+    return row
+
+
+def goals_met(row: dict) -> str:
+    """The cleanup goals of issue 14 a row meets, one letter each or ``·``: **S** skating ratio at most the
+    input's + 0.01, **F** foot skate during contacts at most a quarter of the input's, **J** mean jerk at most
+    1.15× the input's, **B** the skeleton identical and every bone's length on every frame within rounding
+    (``BONE_TOLERANCE_CM``) of the input's."""
+    met = (
+        row["skating"][1] <= row["skating"][0] + SKATING_MARGIN,
+        row["skate_mean"][1] <= SKATE_SHARE * row["skate_mean"][0],
+        row["jerk"] <= JERK_RATIO,
+        row["bones"] < BONE_TOLERANCE_CM and row["skeleton"],
+    )
+    return "".join(letter if ok else "·" for letter, ok in zip("SFJB", met))
 
 
 def _pair(values: tuple[float, float], digits: str = ".2g") -> str:
@@ -90,34 +131,41 @@ def run() -> str:
             continue
         rows.append((path.stem, result))
     header = (
-        "| clip | frames | contact | skate mean (cm/frame) | skate max (cm/frame) | skate ratio | jerk | "
-        "body moved (cm) | time (ms) |"
+        "| clip | frames | contact | skating ratio | skate mean (cm/frame) | skate of resting points (cm/frame) | "
+        "skate max (cm/frame) | jerk ÷ input's | bones (cm) | body moved (cm) | time (ms) | goals |"
     )
     lines = [
-        "## Footskate cleanup: foot skate before → after `segue cleanup`",
+        "## Footskate cleanup: input (the truth) → after `segue cleanup`",
         "",
-        f"On {origin}; defaults of `detect_contacts` and `cleanup` (blend {PlantSettings().blend_seconds} s). "
-        "Lengths in cm for a 1.7 m person; *jerk* is the change of the mean joint jerk.",
+        f"On {origin}; defaults of `detect_contacts` and `cleanup` (blend {PlantSettings().blend_seconds} s, "
+        f"releases over swings of up to {PlantSettings().swing_seconds} s). Each pair is the input's value → the "
+        "cleaned clip's, measured with the input's contacts, floor and resting levels. Lengths in cm for a 1.7 m "
+        "person. *Skating ratio*: the share of 0.05 s steps where a toe is below 5 cm and faster than 0.5 m/s "
+        "(GMD's `calculate_skating_ratio`, `docs/contacts.md`); *skate*: horizontal motion per frame of contact "
+        "points during their contacts (all contact frames; *of resting points*: only where the point also lies "
+        "within 8.5 mm of its resting level); *bones*: the largest change of a bone's length on any frame. "
+        f"*Goals* (issue 14): **S** skating ratio ≤ input's + {SKATING_MARGIN}, **F** skate mean ≤ "
+        f"{SKATE_SHARE:g} × input's, **J** jerk ≤ {JERK_RATIO}× input's, **B** bone lengths and skeleton exact.",
         "",
         header,
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for name, r in rows:
         lines.append(
-            f"| {name} | {r['frames']} @ {r['fps']:.0f} | {r['contact']:.0%} | {_pair(r['skate_mean'])} | "
-            f"{_pair(r['skate_max'])} | {_pair(r['ratio'], '.1%')} | {r['jerk']:+.1%} | {r['moved']:.2g} | "
-            f"{r['seconds'] * 1000:.0f} |"
+            f"| {name} | {r['frames']} @ {r['fps']:.0f} | {r['contact']:.0%} | {_pair(r['skating'], '.3f')} | "
+            f"{_pair(r['skate_mean'])} | {_pair(r['resting'])} | {_pair(r['skate_max'])} | {r['jerk']:.3f} | "
+            f"{r['bones']:.1g} | {r['moved']:.2g} | {r['seconds'] * 1000:.0f} | {r['goals']} |"
         )
     if rows:
-        after = max(r["skate_max"][1] for _, r in rows)
         jerks = np.array([r["jerk"] for _, r in rows])
-        worst = sorted(rows, key=lambda row: row[1]["jerk"], reverse=True)[:3]
+        missed = {letter: [name for name, r in rows if letter not in r["goals"]] for letter in "SFJB"}
         lines += [
             "",
-            f"Largest remaining skate on any clip: {after:.1g} cm per frame. Jerk change: median "
-            f"{np.median(jerks):+.1%}, range {jerks.min():+.1%} to {jerks.max():+.1%}; largest rises: "
-            + ", ".join(f"{name} ({r['jerk']:+.1%})" for name, r in worst)
-            + ".",
+            "Goals met: " + ", ".join(
+                f"{letter} {len(rows) - len(names)}/{len(rows)}" + (f" (not: {', '.join(names)})" if names else "")
+                for letter, names in missed.items()
+            )
+            + f". Jerk ÷ input's: median {np.median(jerks):.3f}, range {jerks.min():.3f} to {jerks.max():.3f}.",
         ]
     if skipped:
         lines += ["", "Skipped: " + ", ".join(skipped) + "."]

@@ -21,13 +21,28 @@ from segue.character.bodymap import body_root, find_body_map
 from segue.character.scene import infer_scene
 from segue.cli import app
 from segue.data import bundled_path
-from segue.feet.detection import detect_contacts
-from segue.feet.planting import FootTargets, offset_decay, pin_targets, plant_feet, quintic_decay, spread_corrections
+from segue.feet.detection import detect_contacts, foot_signals
+from segue.feet.planting import (
+    FootTargets,
+    anchor_fractions,
+    flat_weights,
+    ground_projection,
+    offset_decay,
+    on_toe,
+    path_point,
+    pin_targets,
+    plant_feet,
+    quintic_decay,
+    smootherstep,
+    spread_corrections,
+    spread_over_swing,
+)
 from segue.feet.settings import LimbSettings, PlantSettings
 from segue.io.contact_files import write_contacts
 from segue.kinematics.forward import fk
-from segue.metrics.measure import measure, measure_before_after
+from segue.metrics.measure import measure, measure_before_after, prepare
 from segue.model.contacts import Contacts
+from segue.model.intervals import intervals
 from segue.model.rotation import quat_conj, quat_mul
 
 from .conftest import shared
@@ -108,6 +123,88 @@ def test_short_gap_hands_one_correction_over_to_the_next():
     assert np.allclose(weights[10:14], 1.0)
 
 
+def two_plants(count=60):
+    planted = np.zeros(count, dtype=bool)
+    planted[5:15] = planted[35:45] = True
+    values = np.zeros((count, 1))
+    values[5:15], values[35:45] = 1.0, -2.0
+    return planted, values
+
+
+def test_a_release_across_a_swing_is_one_move():
+    planted, values = two_plants()
+    spread = spread_over_swing(values, planted, np.arange(60.0), blend_frames=4, swing_frames=30)[:, 0]
+    assert np.array_equal(spread[planted], values[planted, 0])
+    sigma = (np.arange(15, 35) - 14) / (35 - 14)
+    assert np.allclose(spread[15:35], 1.0 * (1 - smootherstep(sigma)) - 2.0 * smootherstep(sigma))
+
+
+def test_a_release_follows_the_swing_clock():
+    """A clock that runs only in the second half of the swing puts the whole move there."""
+    planted, values = two_plants()
+    clock = np.concatenate((np.arange(25.0) * 1e-6, 1.0 + np.arange(35.0)))
+    spread = spread_over_swing(values, planted, clock, blend_frames=4, swing_frames=30)[:, 0]
+    assert np.allclose(spread[15:25], 1.0, atol=1e-4)
+    assert spread[30] < 0.5
+
+
+def test_a_release_fades_within_the_swing_and_holds_towards_a_near_edge():
+    planted = np.zeros(200, dtype=bool)
+    planted[100:110] = True
+    values = np.where(planted, 1.0, 0.0)[:, None]
+    spread = spread_over_swing(values, planted, np.arange(200.0), blend_frames=4, swing_frames=20)[:, 0]
+    assert np.all(spread[:80] == 0) and np.all(spread[130:] == 0)
+    near = np.zeros(40, dtype=bool)
+    near[5:15] = True
+    spread = spread_over_swing(np.where(near, 1.0, 0.0)[:, None], near, np.arange(40.0), 4, 20)[:, 0]
+    assert np.allclose(spread[:5], 1.0)  # nothing to meet before the clip's start: the correction holds
+
+
+def test_a_release_keeps_the_ground_velocity_and_drops_the_vertical():
+    """Inside the plant the correction grows by 0.1 per frame; on the first frame out it goes on at nearly that
+    rate along the projected (ground) component — closer than the blend's own quintic does — and stops along the
+    other."""
+    planted = np.zeros(60, dtype=bool)
+    planted[10:30] = True
+    values = np.zeros((60, 2))
+    values[10:30] = 0.1 * np.arange(20)[:, None]
+    spread = spread_over_swing(values, planted, np.arange(60.0), 6, 20, np.diag([1.0, 0.0]))
+    blend, _ = spread_corrections(values, planted, 6)
+    step_in, step_out = spread[29] - spread[28], spread[30] - spread[29]
+    assert step_out[0] > 0.8 * step_in[0]
+    assert abs(step_out[0] - step_in[0]) < abs(blend[30, 0] - blend[29, 0] - step_in[0])
+    assert abs(step_out[1]) < 0.05 * step_in[1]
+
+
+def test_ground_projection_keeps_the_ground_and_the_heading():
+    scene = infer_scene(read_bvh(bundled_path("games105__walk60")))
+    projection = ground_projection(scene, 6)
+    correction = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    assert np.allclose(projection @ correction, [1.0, 0.0, 3.0, 0.0, 0.2, 0.0])  # +Y up
+    assert np.allclose(ground_projection(scene, 3), projection[:3, :3])
+
+
+def test_a_slide_is_made_up_where_the_foot_is_in_the_air():
+    planted = np.zeros(100, dtype=bool)
+    planted[0:20] = planted[40:60] = planted[80:100] = True
+    lifted = np.ones(99)
+    assert anchor_fractions(planted, lifted, 30) == [1.0, 0.5, 0.0]
+    lifted[59:80] = 0.0  # the swing after the middle plant (steps 59→60 … 79→80) never lifts: its slide goes before
+    assert anchor_fractions(planted, lifted, 30)[1] == 1.0
+
+
+def test_a_heel_above_a_resting_toe_stands_on_the_toe():
+    clearance = np.zeros((10, 2))
+    clearance[7:, 0] = [0.01, 0.02, 0.03]
+    clearance[2:4] = [[0.02, 0.01], [0.0, 0.01]]  # mid-plant: heel 0.01 H above the toe, then below it
+    assert np.flatnonzero(on_toe(clearance, PlantSettings().roll_clearance)).tolist() == [2, 7, 8, 9]
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 3.0]])
+    assert path_point(points, 0.5) == pytest.approx(1 + 1 / 3)  # half of the length 4: a third into the 2nd step
+    assert path_point(np.zeros((5, 2)), 0.5) == pytest.approx(2.0)
+    flat = flat_weights(np.array([[0.0, 0.001], [0.0175, 0.0], [0.04, 0.0]]), (0.005, 0.03))
+    assert np.allclose(flat, [1.0, 0.5, 0.0])
+
+
 # --- goals and the core ------------------------------------------------------------------------------------------
 
 
@@ -176,7 +273,7 @@ def test_the_body_moves_on_its_body_root():
 )
 def test_goals_where_the_feet_already_are_change_nothing(name):
     """Nothing to correct, nothing changed: straight stance legs, knees bending backwards against the hinge
-    and all, with or without moving the root; and a second cleanup leaves the first one's result as it is."""
+    and all, with or without moving the root."""
     motion, body, scene = load(name)
     contacts = detect_contacts(motion, body, scene)
     world_rot, _ = fk(motion)
@@ -191,26 +288,51 @@ def test_goals_where_the_feet_already_are_change_nothing(name):
         assert not result.root_offset.any()
         assert np.abs(world_positions(result.motion, end_sites=True) - points).max() <= 1e-9 * scene.height
         assert np.array_equal(result.motion.translations, motion.translations)
-    once = segue.cleanup(motion, contacts, body=body, scene=scene)
-    twice = segue.cleanup(once, contacts, body=body, scene=scene)
-    assert np.abs(world_positions(twice, end_sites=True) - world_positions(once, end_sites=True)).max() <= 1e-9 * scene.height
 
 
-def test_pins_hold_one_pose_over_the_flat_frames():
-    motion, body, _ = load("bandai__dataset-1_walk_normal_001.bvh")
-    contacts = detect_contacts(motion, body)
-    goals = pin_targets(motion, contacts, body)
-    for foot in ("left", "right"):
-        flat = contacts.point(f"{foot}_heel") & contacts.point(f"{foot}_toe")
+def test_plants_hold_the_ground_position_and_the_foot_only_where_it_lies_flat():
+    """Where the heel touches (before it rolls off) a plant holds the ankle's ground position; its height and
+    tilt are held where the foot lies flat and the plant is not released, and are the source's at the plant's
+    released ends — so a release lowers nothing."""
+    motion, body, scene = load("bandai__dataset-1_walk_normal_001.bvh")
+    contacts = detect_contacts(motion, body, scene)
+    signals = foot_signals(motion, body, scene)
+    goals = pin_targets(motion, contacts, body, signals=signals)
+    world_rot, world_pos = fk(motion)
+    clearance = signals.clearance
+    taper = round(PlantSettings().tilt_taper * motion.fps)
+    for foot, leg in zip(("left", "right"), body.legs):
         goal = goals[foot]
+        assert goal.clock is not None and np.all(np.diff(goal.clock) > 0)
         for start, stop in contacts.intervals()[f"{foot}_heel"]:
-            span = slice(start, stop)
-            inside = flat[span]
-            if inside.sum() < 2:
-                continue
-            held = goal.positions[span][inside]
-            assert np.ptp(held, axis=0).max() == 0.0
-            assert rotation_angle(goal.orientations[span][inside], goal.orientations[span][inside][0]).max() < 1e-12
+            held = scene.ground(goal.positions[start : start + max(1, (stop - start) // 2)])
+            assert np.ptp(held, axis=0).max() < 1e-9 * scene.height
+        for start, stop in intervals(goal.planted):
+            for end in ([start] if start > 0 else []) + ([stop - 1] if stop < motion.num_frames else []):
+                height = scene.height_of(goal.positions[end]) - scene.height_of(world_pos[end, leg.end])
+                assert abs(height) < 1e-9 * scene.height
+                tilt = quat_mul(goal.orientations[end], quat_conj(world_rot[end, leg.end]))
+                assert np.abs(tilt[[1, 3]]).max() < 1e-9  # a turn about +Y at most
+            if stop - start > 2 * taper + 4:  # the middle of a long plant: flat, held at one height
+                middle = slice(start + taper + 1, stop - taper - 1)
+                side = 2 * (foot == "right")
+                flat = flat_weights(clearance[middle, side : side + 2], PlantSettings().flat_clearance) == 1.0
+                if flat.sum() > 1:
+                    assert np.ptp(scene.height_of(goal.positions[middle][flat])) < 1e-9 * scene.height
+
+
+def test_plants_without_foot_signals_hold_the_whole_foot():
+    """Without the clearances of a captured foot (the support feet of new frames) a plant holds the ankle's
+    position and the foot's orientation constant over all its frames, and its targets carry no swing clock."""
+    motion, body, scene = load("bandai__dataset-1_walk_normal_001.bvh")
+    contacts = detect_contacts(motion, body, scene)
+    goals = pin_targets(motion, Contacts.from_feet(np.stack((contacts.left, contacts.right), axis=1)), body)
+    for foot in ("left", "right"):
+        goal = goals[foot]
+        assert goal.clock is None
+        for start, stop in intervals(goal.planted):
+            assert np.ptp(goal.positions[start:stop], axis=0).max() == 0.0
+            assert rotation_angle(goal.orientations[start:stop], goal.orientations[start]).max() < 1e-12
 
 
 def test_bad_targets_are_refused():
@@ -235,39 +357,79 @@ def test_bad_targets_are_refused():
 # --- cleanup on real clips -----------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", CLIPS)
-def test_cleanup_removes_skate_and_keeps_the_clip(name):
-    motion, body, scene = load(name)
-    contacts = detect_contacts(motion, body, scene)
-    cleaned = segue.cleanup(motion, contacts, body=body, scene=scene)
-    report = measure_before_after(motion, cleaned, contacts, body, scene)
+def check_cleanup_goals(motion: segue.Motion) -> None:
+    """Issue 14's goals of a cleanup, against the input (the truth) on the same contacts and character: skating
+    ratio at most the input's + 0.01; foot skate of resting contact points — and here during all contact frames
+    too — at most a quarter of the input's; mean jerk at most 1.15× the input's; bone lengths and the skeleton
+    exact; and a released foot, near the floor off its contacts, never lowered below its captured height by
+    more than 1 % of the body height (the old cleanup lowered it by 2–5 %)."""
+    character = Character.of(motion)
+    contacts = detect_contacts(motion, character=character)
+    cleaned = segue.cleanup(motion, contacts, character=character)
+    report = measure_before_after(motion, cleaned, contacts, character=character,
+                                  sections=["foot_skate", "skating", "jerk", "bones"])
     before, after = report["before"], report["after"]
-    assert before["foot_skate"]["all"]["max"] > 1e-3  # there was skate to remove
-    assert after["foot_skate"]["all"]["max"] < 1e-4
+    assert after["skating"]["ratio"] <= before["skating"]["ratio"] + 0.01
+    assert before["foot_skate"]["resting"]["mean"] > 1e-4  # there was skate to remove
+    for reading in ("resting", "all"):
+        assert after["foot_skate"][reading]["mean"] <= 0.25 * before["foot_skate"][reading]["mean"]
     assert after["jerk"]["mean_per_s3"] <= (1 + JERK_TOLERANCE) * before["jerk"]["mean_per_s3"]
-    assert after["bones"]["max_relative_drift"] < 1e-9
+    assert after["bones"]["max_drift"] < 1e-12  # body heights (iClone's toe bones are 1e-6 H long)
     assert cleaned.skeleton is motion.skeleton
-    # Independent check of the pinning: each contact point's world position is constant over each of its
-    # contact intervals, to 1e-4 body heights.
-    points = world_positions(cleaned, end_sites=True)
-    for leg, foot in zip(body.legs, ("left", "right")):
-        for point, part in ((leg.end, "heel"), (leg.tip, "toe")):
-            for start, stop in contacts.intervals()[f"{foot}_{part}"]:
-                track = points[start:stop, point]
-                assert np.abs(track - track[0]).max() < 1e-4 * scene.height * max(1, stop - start - 1)
+    source = prepare(motion, contacts=contacts, character=character).signals.clearance
+    edited = prepare(cleaned, contacts=contacts, character=character, reference=motion).signals.clearance
+    released = ~contacts.array & (source < 0.1 / 1.7)
+    assert released.any() and (edited - source)[released].min() > -0.01
+
+
+@pytest.mark.parametrize("name", ["cmu-cgspeed__walk", "games105__walk60", "games105__run_forward"])
+def test_cleanup_meets_its_goals_on_the_bundled_clips(name):
+    check_cleanup_goals(read_bvh(bundled_path(name)))
+
+
+@pytest.mark.parametrize("name", [
+    "bandai__dataset-1_walk_normal_001.bvh", "bandai__dataset-2_walk_normal_001.bvh",
+    "bandai__dataset-1_walk-back_normal_001.bvh", "bandai__dataset-2_walk-turn-left_normal_001.bvh",
+    "bandai__dataset-2_walk-turn-right_normal_001.bvh", "bandai__dataset-2_walk_elderly_001.bvh",
+    "iclone-cmu__002_01.bvh", "games105__walk_and_turn_left.bvh",
+])
+def test_cleanup_meets_its_goals_on_the_shared_walks(name):
+    check_cleanup_goals(read_bvh(shared(name)))
+
+
+def test_a_foot_off_its_plant_follows_the_body_on_the_ground_only():
+    """The left foot held half a body height down pulls the body down; the right foot, planted nowhere, keeps
+    its captured height and moves with the body in the ground plane only."""
+    motion, body, scene = load("bandai__dataset-1_walk_normal_001.bvh")
+    positions, _ = ankle_pose(motion, body.left_leg)
+    planted = np.zeros(motion.num_frames, dtype=bool)
+    planted[40:60] = True
+    goal = np.where(planted[:, None], positions - 0.5 * scene.height * scene.up, 0.0)
+    nothing = FootTargets(np.zeros(motion.num_frames, dtype=bool), np.zeros((motion.num_frames, 3)))
+    result = plant_feet(motion, body=body, targets={"left": FootTargets(planted, goal), "right": nothing})
+    moved = np.linalg.norm(result.root_offset, axis=-1) > 1e-6 * scene.height
+    assert moved.sum() > 20 and np.abs(scene.height_of(result.root_offset[moved] + scene.floor)).max() > 0.1 * scene.height
+    before, _ = ankle_pose(motion, body.right_leg)
+    after, _ = ankle_pose(result.motion, body.right_leg)
+    reachable = moved & ~result.unreachable[:, 1]
+    assert np.abs(scene.height_of(after[reachable]) - scene.height_of(before[reachable])).max() < 1e-9 * scene.height
+    follow = scene.horizontal(result.root_offset[reachable])
+    assert np.abs(after[reachable] - before[reachable] - follow).max() < 1e-9 * scene.height
 
 
 def test_frames_far_from_every_plant_are_unchanged():
+    """Farther than the swing a release is spread over, and than 2.5 blends (the body's move), from every
+    planted frame, the clip is kept bit for bit."""
     motion, body, scene = load("cmu-cgspeed__01_01.bvh")
     contacts = detect_contacts(motion, body, scene)
-    blend = 0.05
-    cleaned = segue.cleanup(motion, contacts, body=body, scene=scene, blend=blend)
-    frames = int(round(blend * motion.fps))
+    settings = replace(PlantSettings(), blend_seconds=0.05, swing_seconds=0.1)
+    cleaned = segue.cleanup(motion, contacts, body=body, scene=scene, settings=settings)
+    frames = int(round(settings.blend_seconds * motion.fps))
     planted = contacts.left | contacts.right
     index = np.arange(motion.num_frames)
     planted_index = np.flatnonzero(planted)
     distance = np.abs(index[:, None] - planted_index[None, :]).min(axis=1)
-    far = distance > 2.5 * frames + 1
+    far = distance > max(2.5 * frames, settings.swing_seconds * motion.fps) + 1
     assert far.sum() > 100  # the middle of every flight phase
     assert np.array_equal(cleaned.rotations[far], motion.rotations[far])
     assert np.array_equal(cleaned.translations[far], motion.translations[far])
@@ -283,7 +445,7 @@ def test_cleanup_of_a_standing_clip_moves_feet_only_by_the_slip():
     before, after = world_positions(motion, end_sites=True), world_positions(result.motion, end_sites=True)
     for leg in body.legs:
         ankle = before[:, leg.end]
-        slip = np.linalg.norm(ankle - np.median(ankle, axis=0), axis=-1).max()  # the source's own drift
+        slip = np.linalg.norm(np.ptp(ankle, axis=0))  # the source's own drift: no farther than across it
         assert np.linalg.norm(after[:, leg.end] - ankle, axis=-1).max() <= slip + 1e-9 * scene.height
     # The body sinks a little at most: the slip plus the straight margin of a straight leg (a few millimetres).
     assert np.abs(result.root_offset).max() < 0.004 * scene.height
@@ -334,12 +496,15 @@ def test_cli_cleanup_writes_the_same_layout_and_a_report(tmp_path):
     assert cleaned.skeleton.channels == source.skeleton.channels
     assert np.array_equal(cleaned.skeleton.offsets, source.skeleton.offsets)
     data = json.loads(report.read_text())
-    assert data["after"]["foot_skate"]["all"]["max"] < 1e-4 < data["before"]["foot_skate"]["all"]["max"]
-    # The written file, measured against the source's contacts, keeps the feet still.
+    skate = [data[when]["foot_skate"]["resting"]["mean"] for when in ("before", "after")]
+    assert skate[1] < 0.25 * skate[0]
+    assert data["after"]["skating"]["ratio"] <= data["before"]["skating"]["ratio"] + 0.01
+    assert "skating ratio" in done.stdout and "resting" in done.stdout
+    # The written file, measured against the source's contacts and levels, as the report says.
     body = find_body_map(source.skeleton)
     scene = infer_scene(source, body)
-    again = measure(cleaned, contacts=detect_contacts(source, body, scene), body=body, scene=scene)
-    assert again["foot_skate"]["all"]["max"] < 1e-4
+    again = measure(cleaned, contacts=detect_contacts(source, body, scene), body=body, scene=scene, reference=source)
+    assert again["foot_skate"]["resting"]["mean"] == pytest.approx(skate[1], rel=0.02)  # BVH text: 6 digits
 
 
 def test_cli_cleanup_takes_a_contacts_file(tmp_path):
@@ -357,7 +522,8 @@ def test_cli_cleanup_takes_a_contacts_file(tmp_path):
     data = json.loads(report.read_text())
     assert data["before"]["contacts"]["source"] == "given"
     assert data["before"]["contacts"]["right_heel"]["frames"] == 0
-    assert data["after"]["foot_skate"]["left_heel"]["max"] < 1e-4
+    assert data["after"]["foot_skate"]["left_heel"]["mean"] < 0.25 * data["before"]["foot_skate"]["left_heel"]["mean"]
+    assert data["after"]["foot_skate"]["right_heel"]["pairs"] == 0
 
 
 def test_cli_cleanup_bad_input_is_one_line_and_exit_code_2(tmp_path):

@@ -19,7 +19,7 @@ from segue.character import Character
 from segue.character.scene import CM_PER_BODY_HEIGHT
 from segue.cli import app
 from segue.metrics import MeasureSettings, key_metric_rows, key_metrics, measure_before_after
-from segue.metrics.measure import SECTIONS, measure
+from segue.metrics.measure import SECTIONS, measure, prepare, skate_steps
 from segue.model.contacts import Contacts
 from segue.model.motion import concatenate
 
@@ -200,6 +200,30 @@ def test_a_character_built_once_measures_as_the_motion_alone():
     assert measure(walk, character=character) == measure(walk)
 
 
+@pytest.mark.parametrize("name", ["bandai__dataset-2_walk_normal_001.bvh", "bandai__dataset-1_walk_normal_001.bvh",
+                                  "bandai__dataset-2_walk-turn-left_normal_001.bvh", "lafan1-skeleton__bvhTools_test2.bvh",
+                                  "mixamo-beta__jump.bvh"])
+def test_a_captured_heel_rolling_off_is_no_skate(name):
+    """Where the captured heel rises off the floor while its contact lasts (the detector lets it last to
+    0.035 H) and the toe rests, the heel moves 2.5 to 6 times as far as the toe: the foot rolls about the ball,
+    it does not slide. Skate over all contact frames counts that roll (a sixth to a quarter of the truth's
+    skate on these clips); the skate of resting points counts the toe's slide, not the heel's arc."""
+    motion = read_bvh(shared(name))
+    clip = prepare(motion)
+    steps, in_contact = skate_steps(clip)
+    clearance, resting = clip.signals.clearance, clip.settings.resting_clearance
+    rests = (clearance[1:] < resting) & (clearance[:-1] < resting)
+    heels, toes = [0, 2], [1, 3]
+    rolling = in_contact[:, heels] & in_contact[:, toes] & ~rests[:, heels] & rests[:, toes]
+    assert rolling.sum() >= 4
+    heel_steps, toe_steps = steps[:, heels][rolling], steps[:, toes][rolling]
+    assert 2.5 < heel_steps.mean() / toe_steps.mean() < 8
+    assert heel_steps.sum() > 0.15 * steps[in_contact].sum()
+    skate = measure(clip, sections=["foot_skate"])["foot_skate"]
+    assert skate["resting"]["pairs"] == int((in_contact & rests).sum())
+    assert skate["resting"]["mean"] == pytest.approx(steps[in_contact & rests].mean() / clip.scene.height)
+
+
 def test_before_and_after_are_measured_alike():
     from segue import cleanup, detect_contacts
     from segue.data import bundled_path
@@ -332,7 +356,7 @@ def test_cli_metrics_shows_the_key_metrics_by_default_and_every_value_on_request
     assert short.exit_code == 0, short.stderr
     rows = [line for line in short.stdout.splitlines() if line.startswith("│")]
     key = key_metric_rows(full)
-    assert len(rows) == len(key) == 15  # one seam bounds no gap: no new-frame rows
+    assert len(rows) == len(key) == 16  # one seam bounds no gap: no new-frame rows
     cells = [[cell.strip() for cell in row.strip("│").split("│")] for row in rows]
     assert [label for label, _, _ in cells] == [row.label for row in key]
     by_label = {label: (value, unit) for label, value, unit in cells}

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..kinematics.forward import WorldPose
 from ..model.motion import Motion
+from ..model.rotation import quat_from_axis_angle
 from ..model.skeleton import Skeleton
 from .bodymap import BodyMap, BodyMapError, find_body_map
 
@@ -123,6 +124,57 @@ class Scene:
         vectors = np.array(vectors, dtype=float)
         vectors[..., self.up_axis] = 0.0
         return vectors
+
+    def vertical(self, vectors: np.ndarray) -> np.ndarray:
+        """The up components of vectors (what :meth:`horizontal` removes).
+
+        Parameters
+        ----------
+        vectors : array_like, shape (..., 3)
+            World vectors.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 3)
+            Zero but along the up axis.
+        """
+        vectors = np.asarray(vectors, dtype=float)
+        return vectors - self.horizontal(vectors)
+
+    def headings(self, vectors: np.ndarray) -> np.ndarray:
+        """The directions of vectors on the ground, as angles about the positive up *axis* (not its sign) from the
+        first ground axis towards the second (:attr:`ground_axes`), the angles :meth:`yaw` turns by.
+
+        Parameters
+        ----------
+        vectors : array_like, shape (..., 3)
+            World vectors.
+
+        Returns
+        -------
+        numpy.ndarray, shape (...)
+            Radians in ``[-π, π]``.
+        """
+        vectors = np.asarray(vectors, dtype=float)
+        g0, g1 = self.ground_axes
+        return np.arctan2(vectors[..., g1], vectors[..., g0])
+
+    def yaw(self, angle: np.ndarray) -> np.ndarray:
+        """Rotations about the positive up axis: heading ``θ`` (:meth:`headings`) turned by ``δ`` is ``θ + δ``.
+
+        Parameters
+        ----------
+        angle : array_like, shape (...)
+            Radians.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 4)
+            Unit quaternions ``(w, x, y, z)``.
+        """
+        axis = np.zeros(3)
+        axis[self.up_axis] = 1.0
+        return quat_from_axis_angle(axis, angle)
 
     def to_metres(self, value):
         """A length in file units, in metres (by the guessed unit).

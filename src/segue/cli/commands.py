@@ -948,7 +948,8 @@ def cleanup(
     report_dir: Optional[Path] = REPORT_OPTION,
     quiet: bool = QUIET_OPTION,
 ) -> None:
-    """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
+    """Remove foot skate: each contact holds its foot still on the ground and lets it go in the air; the legs
+    are solved with the limb IK."""
     from ..feet.cleanup import cleanup as cleanup_motion
     from ..io.files import atomic_write
     from ..metrics.measure import measure_before_after
@@ -967,9 +968,12 @@ def cleanup(
         with atomic_write(report_json, inputs=(source, output)) as handle:
             handle.write(json.dumps(report, indent=2) + "\n")
     skate = [report[when]["foot_skate"]["all"] for when in ("before", "after")]
+    resting = [report[when]["foot_skate"]["resting"] for when in ("before", "after")]
+    skating = [report[when]["skating"]["ratio"] for when in ("before", "after")]
     say(quiet,
-        f"wrote {output}: foot skate during contacts {skate[0]['mean_cm']:.3g} → {skate[1]['mean_cm']:.3g} cm "
-        f"per frame (mean, 1.7 m person), max {skate[0]['max_cm']:.3g} → {skate[1]['max_cm']:.3g} cm")
+        f"wrote {output}: foot skate of resting contact points {resting[0]['mean_cm']:.3g} → "
+        f"{resting[1]['mean_cm']:.3g} cm per frame (mean, 1.7 m person), during contacts {skate[0]['mean_cm']:.3g} "
+        f"→ {skate[1]['mean_cm']:.3g}; skating ratio {skating[0]:.3f} → {skating[1]:.3f}")
     if report_dir is not None:
         settings = {"input": str(source), "contacts": _given(contacts_file, "detected"), "blend (s)": blend}
         from ..render.edit_report import write_edit_report

@@ -1,4 +1,5 @@
-"""Footskate cleanup of any clip: every plant holds its foot still (Kovar, Schreiner, Gleicher 2002)."""
+"""Footskate cleanup of any clip: every plant holds its foot still on the ground and lets it go in the air (Kovar,
+Schreiner, Gleicher 2002; ``docs/contacts.md``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
 from ..model.contacts import Contacts
 from ..model.motion import Motion
-from .detection import detect_contacts
+from .detection import detect_contacts, foot_signals
 from .ik import JointLimits
 from .planting import plant_feet
 from .settings import PlantSettings, with_overrides
@@ -25,7 +26,9 @@ def cleanup(
     character: Character | None = None,
     settings: PlantSettings | None = None,
 ) -> Motion:
-    """Remove foot skate: every plant of ``contacts`` (detected when left out) holds its foot still.
+    """Remove foot skate: every plant of ``contacts`` (detected when left out) holds its foot still where it
+    slides, and releases it in the air (:func:`segue.feet.planting.pin_targets`, *Releases* of
+    :mod:`segue.feet.planting`).
 
     Parameters
     ----------
@@ -55,8 +58,9 @@ def cleanup(
     character = character_of(motion, character, body, scene)
     settings = with_overrides(PlantSettings, settings, blend_seconds=blend)
     pose = WorldPose.of(motion)
+    signals = foot_signals(motion, character=character, pose=pose)
     if contacts is None:
-        contacts = detect_contacts(motion, character=character, pose=pose)
+        contacts = detect_contacts(motion, character=character, signals=signals)
     frames = int(round(settings.blend_seconds * motion.fps))
-    return plant_feet(motion, contacts, character=character, pose=pose, blend_frames=frames, limits=limits,
-                      settings=settings).motion
+    return plant_feet(motion, contacts, character=character, pose=pose, signals=signals, blend_frames=frames,
+                      limits=limits, settings=settings).motion

@@ -2,21 +2,35 @@
 
 :func:`plant_feet` is the reusable core — "hold these feet at these world goals on these frames, blend in and
 out" — which :func:`cleanup` runs with goals taken from the clip's own contacts, and which transitions and
-balance call with goals of their own (:class:`FootTargets`).
+balance call with goals of their own (:class:`FootTargets`). ``docs/contacts.md`` gives the why and the
+measured effect.
 
 Goals of a plant (:func:`pin_targets`)
 --------------------------------------
-A *plant* of a foot is a run of frames where its heel or its toe touches the ground (:mod:`segue.feet.detection`);
-its *flat* span runs from the first to the last frame where both do. The plant holds the foot at one world
-pose over the flat span: the ankle at the **median** of its source positions on the flat frames, the foot at
-the mean of its source orientations there. The median is the point nearest all of those positions (in the
-L1 sense) and shrugs off the slide at either end, so the corrections at the two ends of the plant stay
-balanced and the leg changes least; the position at the plant's start would instead put the whole slide into
-the end of the plant, where the foot must then catch up. Before and after the flat span (heel strike,
-toe-off) the held orientation hands over to the source's own roll with the same fades as below, and the
-contacting point stays put: the ankle while the heel is down, the toe — held at ``ankle + orientation · toe
-offset`` of the flat pose — while only the toe is. A plant without flat frames keeps the source's orientation
-and holds its heel at the median of its heel frames or its toe at the median of its toe frames.
+A *plant* of a foot is a run of frames where its heel or its toe touches the ground (:mod:`segue.feet.detection`).
+The contact detector lets a contact last until its point is 0.035 H up, so a plant runs on while the captured
+heel rolls off and the toe comes down: holding the whole foot there flattens a rolling foot and lowers it,
+and its release skids low over the floor. So, with the clip's foot signals (its points' clearances above
+their resting levels), a plant holds what slides and lets the rest be as captured:
+
+* **Ground position and heading.** Where the heel touches, the ankle's ground position is held; where only the
+  toe does, or where the foot stands on its toe (:func:`on_toe`: the heel ``roll_clearance`` above the toe, as
+  it rolls off at the plant's end or turns on the toe) however long the heel's contact lasts, the toe's — where the held foot put it
+  at the heel frames around: the resting toe is the pivot and the heel rises. The foot's heading (ankle to toe
+  on the ground) is held too, the turn eased to at most ``max_turn`` (``tanh``) so that a foot pivoting on the
+  floor goes on pivoting. The held pose is the source's a share ``α`` along the foot's path over the plant
+  (:func:`anchor_fractions`): the plant's slide has to be made up in the swings around it, ``α`` of it before
+  and ``1 − α`` after, as they travel in the air (a shuffling swing gets less, one reaching the clip's edge,
+  where nothing is released, all).
+* **Height, pitch and roll** are held only as far as the foot lies flat: a hold ``w`` (:func:`flat_weights`,
+  1 below ``flat_clearance[0]``, 0 above ``flat_clearance[1]``, faded in and out over ``tilt_taper`` at the
+  plant's released ends) slerps the orientation towards the plant's steady pose and moves the ankle's height
+  as far towards its median. At a plant's released ends the foot is as captured but for its ground position
+  and heading, so a release lowers nothing.
+
+Without foot signals — the support feet of new frames, whose blend has no captured foot under it — a plant
+holds the whole foot pose over its frames: the ankle at the **median** of its positions (the point nearest
+all of them, which splits a slide between the plant's ends) and the mean of its orientations.
 
 Blending (:func:`spread_corrections`)
 -------------------------------------
@@ -27,7 +41,17 @@ differences inside the plant) and ends at zero with zero slope and curvature —
 reaches its plant without a jump in position or velocity. Between two plants closer than that the decay
 from one and the rise to the next add up; frames farther than ``blend_frames`` from every plant keep their
 goals (the source's). The weight of a goal (1 on planted frames) fades with the smootherstep
-``S(u) = 6u⁵ − 15u⁴ + 10u³`` over the same frames.
+``S(u) = 6u⁵ − 15u⁴ + 10u³`` over the same frames; it decides how far the body moves for the goal.
+
+Releases (:func:`spread_over_swing`)
+------------------------------------
+The goals of a foot whose targets carry a swing clock (:func:`swing_clock`: the pins of a clip's contacts)
+are spread differently: a released correction is made up across the swing to the foot's next plant (at most
+``swing_seconds``), as the clock runs — by the source ankle's ground step times how far its lowest point is
+lifted (full from ``lifted``, ``floor_rate`` on the floor) — so the catch-up happens in the air, never as a
+low fast slide. Only the ground part of the correction's slope is carried out of the plant (the quintic with
+zero value over the blend), so the foot's ground velocity stays continuous and a landing foot is not pulled
+down.
 
 Root and legs (:func:`plant_feet`)
 ----------------------------------
@@ -45,8 +69,10 @@ grows with the plant's largest correction (in full from ``straight_margin`` of t
 value per plant so the knee does not wiggle where the correction passes through zero). So a goal no farther
 from the hip than the source's ankle, in particular a foot already at its goal, is never eased and never
 moves the body, and the leg solver gives such a leg back as it was (:mod:`segue.feet.ik`, *which side*): a plant
-that asks nothing changes nothing. A blending foot follows the body in proportion to ``1 − weight``, and its
-goal is eased into reach (it is not planted, so it may give). Each leg is then solved on its solved frames
+that asks nothing changes nothing. A foot that does not wholly hold its goal (blending, or swinging) follows
+the body's move in proportion to ``1 − weight`` in the ground plane only — not its dip, which would bring a
+landing foot in lower than captured — and its goal is eased into reach (it is not planted, so it may give).
+Each leg is then solved on its solved frames (a weight, a goal that differs from the source, or a body move)
 in closed form with :func:`segue.feet.ik.solve_limb` (swivel as in the source; the solver's own soft limit off,
 since the goals arrive eased).
 """
@@ -54,11 +80,13 @@ since the goals arrive eased).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
+from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
 from ..model.intervals import intervals
@@ -70,8 +98,10 @@ from ..model.rotation import (
     quat_mul,
     quat_normalize,
     quat_rotate,
+    quat_slerp,
     quat_to_rotvec,
 )
+from .detection import FootSignals, foot_signals
 from .ik import JointLimits, limb_chain, solve_limb
 from .settings import LimbSettings, PlantSettings, with_overrides
 
@@ -92,11 +122,17 @@ class FootTargets:
     orientations : numpy.ndarray, shape (F, 4), or None
         World rotations of the ankle joint (unit quaternions), read on planted frames only; None to keep the
         ankle's local rotation (the foot then turns with the shin).
+    clock : numpy.ndarray, shape (F,), or None
+        The foot's swing clock (:func:`swing_clock`, non-decreasing): a released correction is made up across
+        the swing as the clock runs, where the source foot is lifted and moving (:func:`spread_over_swing`).
+        None: corrections fade over the blend in plain time (:func:`spread_corrections`), as for goals of
+        one's own.
     """
 
     planted: np.ndarray
     positions: np.ndarray
     orientations: np.ndarray | None = None
+    clock: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         planted = np.asarray(self.planted, dtype=bool).reshape(-1)
@@ -110,6 +146,11 @@ class FootTargets:
                     f"foot targets: orientations must be shaped ({len(planted)}, 4), got {orientations.shape}"
                 )
             object.__setattr__(self, "orientations", orientations)
+        if self.clock is not None:
+            clock = np.asarray(self.clock, dtype=float)
+            if clock.shape != planted.shape:
+                raise ValueError(f"foot targets: the clock must be shaped ({len(planted)},), got {clock.shape}")
+            object.__setattr__(self, "clock", clock)
         object.__setattr__(self, "planted", planted)
         object.__setattr__(self, "positions", positions)
 
@@ -192,6 +233,51 @@ def offset_decay(u: np.ndarray) -> np.ndarray:
     return u - u * u * u * (6.0 - 8.0 * u + 3.0 * (u * u))
 
 
+class _Runs(NamedTuple):
+    """Per frame ``(F,)``, the planted runs around it: the last planted frame before or at it (``previous``,
+    -1 if none), the first at or after it (``following``, ``F`` if none), whether there are such, the frames
+    between them (``gap``, the largest integer where one is missing) and both clipped into the clip (``after``,
+    ``before``: the frames whose values a spread reads)."""
+
+    frame: np.ndarray
+    previous: np.ndarray
+    following: np.ndarray
+    has_previous: np.ndarray
+    has_following: np.ndarray
+    gap: np.ndarray
+    after: np.ndarray
+    before: np.ndarray
+
+
+def _runs(planted: np.ndarray) -> _Runs:
+    """The :class:`_Runs` of ``planted (F,)``."""
+    count = len(planted)
+    frame = np.arange(count)
+    previous = np.maximum.accumulate(np.where(planted, frame, -1))
+    following = np.minimum.accumulate(np.where(planted, frame, count)[::-1])[::-1]
+    has_previous, has_following = previous >= 0, following < count
+    gap = np.where(has_previous & has_following, following - previous, np.iinfo(np.intp).max)
+    return _Runs(frame, previous, following, has_previous, has_following, gap, np.clip(previous, 0, count - 1),
+                 np.clip(following, 0, count - 1))
+
+
+def _quintic_fades(values: np.ndarray, slopes_of: np.ndarray, planted: np.ndarray, runs: _Runs, length: np.ndarray,
+                   continued: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The quintics (:func:`quintic_decay`) out of each plant's end and into each plant's start, ``(F, D)`` each,
+    over ``length (F,)`` frames: from ``values (F, D)`` at the plant's frame, with the slope of ``slopes_of (F, D)``
+    inside the plant (one-sided differences; zero for a one-frame run) projected by ``continued (D, D)``. Zero
+    where there is no plant on that side."""
+    slope_end = _inner_difference(slopes_of, planted)
+    slope_start = -_inner_difference(slopes_of[::-1], planted[::-1])[::-1]
+    if continued is not None:
+        slope_end, slope_start = slope_end @ continued.T, slope_start @ continued.T
+    scale = length[:, None]
+    fade_out = quintic_decay((runs.frame - runs.previous) / length, values[runs.after], slope_end[runs.after] * scale)
+    fade_in = quintic_decay((runs.following - runs.frame) / length, values[runs.before],
+                            -slope_start[runs.before] * scale)
+    return np.where(runs.has_previous[:, None], fade_out, 0.0), np.where(runs.has_following[:, None], fade_in, 0.0)
+
+
 def spread_corrections(values: np.ndarray, planted: np.ndarray, blend_frames: int) -> tuple[np.ndarray, np.ndarray]:
     """Corrections on every frame from those on planted frames (module docstring, *Blending*).
 
@@ -213,28 +299,97 @@ def spread_corrections(values: np.ndarray, planted: np.ndarray, blend_frames: in
     """
     values = np.asarray(values, dtype=float)
     planted = np.asarray(planted, dtype=bool)
-    count = len(planted)
-    frame = np.arange(count)
-    previous = np.maximum.accumulate(np.where(planted, frame, -1))
-    following = np.minimum.accumulate(np.where(planted, frame, count)[::-1])[::-1]
-    has_previous, has_following = previous >= 0, following < count
-    gap = np.where(has_previous & has_following, following - previous, np.iinfo(np.intp).max)
-    length = np.maximum(np.minimum(blend_frames + 1, gap), 1).astype(float)
-    after = np.clip(previous, 0, count - 1)
-    before = np.clip(following, 0, count - 1)
-    # The slope at each run's ends: one-sided differences inside the run (zero for a one-frame run).
-    slope_end = _inner_difference(values, planted)
-    slope_start = -_inner_difference(values[::-1], planted[::-1])[::-1]
-    u_out = (frame - previous) / length
-    u_in = (following - frame) / length
-    scale = length[:, None]
-    fade_out = quintic_decay(u_out, values[after], slope_end[after] * scale)
-    fade_in = quintic_decay(u_in, values[before], -slope_start[before] * scale)
-    spread = np.where(has_previous[:, None], fade_out, 0.0) + np.where(has_following[:, None], fade_in, 0.0)
+    runs = _runs(planted)
+    length = np.maximum(np.minimum(blend_frames + 1, runs.gap), 1).astype(float)
+    fade_out, fade_in = _quintic_fades(values, values, planted, runs, length)
+    spread = fade_out + fade_in
     spread[planted] = values[planted]
-    weight_out = np.where(has_previous, smootherstep(1.0 - u_out), 0.0)
-    weight_in = np.where(has_following, smootherstep(1.0 - u_in), 0.0)
+    weight_out = np.where(runs.has_previous, smootherstep(1.0 - (runs.frame - runs.previous) / length), 0.0)
+    weight_in = np.where(runs.has_following, smootherstep(1.0 - (runs.following - runs.frame) / length), 0.0)
     return spread, np.where(planted, 1.0, weight_out + weight_in)
+
+
+def spread_over_swing(values: np.ndarray, planted: np.ndarray, clock: np.ndarray, blend_frames: int,
+                      swing_frames: int, continued: np.ndarray | None = None) -> np.ndarray:
+    """Corrections on every frame from those on planted frames, made up across the swings on a clock (module
+    docstring, *Releases*).
+
+    Off the plants a correction is the sum of two parts, from the plant before and from the one after:
+
+    * its **value** at the plant's end (start) fades out (in) as ``1 − S(σ)``, ``S`` the smootherstep and ``σ``
+      the progress of ``clock`` over the ``L = min(swing_frames, gap)`` frames after the plant's last frame
+      (before its first), ``gap`` the distance to the other plant: between two plants closer than
+      ``swing_frames`` that is ``v_end (1 − S(σ)) + v_start S(σ)``, one move across the swing. Before the first
+      plant and after the last, where the clip's edge lies within ``swing_frames``, the value holds to the edge
+      (there is nothing to meet there);
+    * its **slope** inside the plant, projected by ``continued``, decays along :func:`quintic_decay` with zero
+      value over ``min(blend_frames + 1, gap)`` frames: the foot's velocity along what the projection keeps
+      (its ground components) stays continuous at the plant's ends. A vertical slope is not carried on: the
+      source still settles on a plant's first frames, and carrying that out would lower a landing foot.
+
+    Parameters
+    ----------
+    values : array_like, shape (F, D)
+        Corrections, read on planted frames.
+    planted : array_like, shape (F,)
+        Bool.
+    clock : array_like, shape (F,)
+        Non-decreasing (:func:`swing_clock`; ``np.arange(F)`` spreads in plain time).
+    blend_frames : int
+        Frames over which the slope decays (>= 0).
+    swing_frames : int
+        Longest spread of a value, frames (>= 1).
+    continued : array_like, shape (D, D), optional
+        The projection of the slopes (:func:`ground_projection`); None keeps them whole.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F, D)
+        The given values on planted frames; zero farther than ``swing_frames`` from every plant but towards a
+        near edge of the clip.
+    """
+    values = np.asarray(values, dtype=float)
+    planted = np.asarray(planted, dtype=bool)
+    clock = np.asarray(clock, dtype=float)
+    runs, count = _runs(planted), len(planted)
+    span = np.maximum(np.minimum(swing_frames, runs.gap), 1)
+    out_end, in_start = np.clip(runs.after + span, 0, count - 1), np.clip(runs.before - span, 0, count - 1)
+    progress_out = (clock - clock[runs.after]) / np.maximum(clock[out_end] - clock[runs.after], 1e-300)
+    progress_in = (clock[runs.before] - clock) / np.maximum(clock[runs.before] - clock[in_start], 1e-300)
+    progress_out = np.where(runs.frame - runs.previous >= span, 1.0, progress_out)
+    progress_in = np.where(runs.following - runs.frame >= span, 1.0, progress_in)
+    progress_in = np.where(~runs.has_previous & (runs.following < swing_frames), 0.0, progress_in)
+    progress_out = np.where(~runs.has_following & (runs.previous >= count - swing_frames), 0.0, progress_out)
+    held_out = np.where(runs.has_previous[:, None], values[runs.after] * (1.0 - smootherstep(progress_out))[:, None], 0.0)
+    held_in = np.where(runs.has_following[:, None], values[runs.before] * (1.0 - smootherstep(progress_in))[:, None], 0.0)
+    length = np.maximum(np.minimum(blend_frames + 1, runs.gap), 1).astype(float)
+    slope_out, slope_in = _quintic_fades(np.zeros_like(values), values, planted, runs, length, continued)
+    spread = held_out + held_in + slope_out + slope_in
+    spread[planted] = values[planted]
+    return spread
+
+
+def ground_projection(scene: Scene, size: int) -> np.ndarray:
+    """The projection of a correction onto its ground part: the horizontal components of its position and the
+    up component of its rotation vector (its change of heading).
+
+    Parameters
+    ----------
+    scene : Scene
+        The up axis.
+    size : int
+        3 (a position) or 6 (a position, then a rotation vector).
+
+    Returns
+    -------
+    numpy.ndarray, shape (size, size)
+    """
+    vertical = np.diag(scene.vertical(np.ones(3)) ** 2)
+    blocks = [np.eye(3) - vertical] + ([vertical] if size == 6 else [])
+    projection = np.zeros((size, size))
+    for k, block in enumerate(blocks):
+        projection[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = block
+    return projection
 
 
 def _inner_difference(values: np.ndarray, planted: np.ndarray) -> np.ndarray:
@@ -253,9 +408,10 @@ def pin_targets(
     *,
     character: Character | None = None,
     pose: WorldPose | None = None,
+    signals: FootSignals | None = None,
     settings: PlantSettings | None = None,
 ) -> dict[str, FootTargets]:
-    """The goals of every plant of both feet, from the motion's own foot poses (module docstring).
+    """The goals of every plant of both feet, from the motion's own foot poses (module docstring, *Goals*).
 
     Parameters
     ----------
@@ -266,98 +422,341 @@ def pin_targets(
     body : BodyMap, optional
         Its body map, found from the joint names when left out (or taken from ``character``).
     blend_frames : int, optional
-        How fast, in frames, the foot's held orientation hands over to the source's roll around the flat
-        frames; default ``settings.blend_seconds``.
+        Frames over which a plant's hold of the foot's height and tilt fades in after its first frame and out
+        before its last; default ``settings.tilt_taper`` seconds.
     character : Character, optional
-        The character of ``motion``'s skeleton (its legs), instead of ``body``.
+        The character of ``motion``'s skeleton (its legs and scene), instead of ``body``.
     pose : WorldPose, optional
         World rotations and points of ``motion``'s frames, if the caller has them.
+    signals : FootSignals, optional
+        The clearances of the contact points (:func:`segue.feet.detection.foot_signals` of ``motion``): with
+        them a plant holds what slides and lets the foot roll and lift as captured, and its targets carry the
+        foot's swing clock (the cleanup's plants); without, it holds the whole foot pose over its frames and
+        fades over the blend (the support feet of new frames, whose blend has no captured foot to follow).
     settings : PlantSettings, optional
-        Its ``blend_seconds`` gives the default ``blend_frames`` (default
-        :class:`segue.feet.settings.PlantSettings`).
+        What a plant holds and how it is released (default :class:`segue.feet.settings.PlantSettings`).
 
     Returns
     -------
     dict
         ``{"left": FootTargets, "right": FootTargets}``: world goals of each ankle ``(F, 3)`` (file units) and
-        its orientation ``(F, 4)`` (None for an End Site ankle), planted on the contact frames.
+        its orientation ``(F, 4)`` (None for an End Site ankle), planted on the contact frames, and the foot's
+        swing clock where ``signals`` are given.
     """
     character = character_of(motion, character, body)
-    blend_frames = _blend_frames(motion.fps, blend_frames, with_overrides(PlantSettings, settings))
-    return _pin(WorldPose.of(motion) if pose is None else pose, character, contacts, blend_frames)
+    settings = with_overrides(PlantSettings, settings)
+    pose = WorldPose.of(motion) if pose is None else pose
+    taper = _frames(motion.fps, blend_frames, settings.tilt_taper)
+    return _pin(pose, character, contacts, signals, motion.fps, taper, settings)
 
 
-def _pin(pose: WorldPose, character: Character, contacts: Contacts, blend_frames: int) -> dict[str, FootTargets]:
-    """:func:`pin_targets` of a pose: the loop runs over feet and plants (a few per second), each step vectorised."""
-    if contacts.num_frames != len(pose.points):
-        raise ValueError(f"contacts cover {contacts.num_frames} frames, the motion has {len(pose.points)}")
+def _pin(pose: WorldPose, character: Character, contacts: Contacts, signals: FootSignals | None, fps: float,
+         taper: int, settings: PlantSettings) -> dict[str, FootTargets]:
+    """:func:`pin_targets` of a pose at ``fps``, the hold tapered over ``taper`` frames (whole poses without
+    ``signals``): the loop runs over feet and plants (a few per second), each step vectorised."""
+    count = len(pose.points)
+    if contacts.num_frames != count or (signals is not None and len(signals.clearance) != count):
+        given = "" if signals is None else f" and foot signals {len(signals.clearance)}"
+        raise ValueError(f"contacts cover {contacts.num_frames} frames{given}, the motion has {count}")
+    scene = character.scene
+    swing = _frames(fps, None, settings.swing_seconds)
     targets = {}
     for side, (foot, leg) in enumerate(zip(FEET, character.body("planting feet").legs)):
         heel, toe = contacts.foot_points(side).T
-        if leg.end >= character.skeleton.num_joints:
-            targets[foot] = _held_position(pose.points[:, leg.end], heel | toe)
+        ankle = pose.points[:, leg.end]
+        turns = None if leg.end >= pose.num_joints else pose.rotations[:, leg.end]
+        if signals is None:
+            targets[foot] = _held_whole(ankle, turns, heel | toe)
+            continue
+        clearance = signals.clearance[:, 2 * side : 2 * side + 2]  # heel, toe
+        lifted = lifted_steps(ankle, clearance.min(axis=1), scene, settings, 0.0)
+        fractions = anchor_fractions(heel | toe, lifted, swing)
+        clock = swing_clock(ankle, clearance.min(axis=1), scene, settings)
+        if turns is None or leg.tip is None:
+            targets[foot] = _held_point(ankle, heel | toe, fractions, scene, turns, clock)
         else:
-            targets[foot] = _held_foot(pose, leg, heel, toe, blend_frames)
+            targets[foot] = _held_foot(pose, leg, (heel, toe), clearance, fractions, taper, scene, settings, clock)
     return targets
 
 
-def _held_position(ankle: np.ndarray, planted: np.ndarray) -> FootTargets:
-    """The goals of an End Site ankle ``(F, 3)``: no rotation of its own to prescribe, its position only (the
-    median of each plant)."""
+def _held_whole(ankle: np.ndarray, orientations: np.ndarray | None, planted: np.ndarray) -> FootTargets:
+    """The goals of plants without foot signals: each holds the whole foot pose over its frames, the ankle at
+    the median of its positions ``(F, 3)`` (the point nearest all of them, which splits a slide between the
+    plant's ends) and the mean of its world ``orientations (F, 4)`` (None for an End Site ankle)."""
     positions = ankle.copy()
+    orientations = None if orientations is None else orientations.copy()
     for start, stop in intervals(planted):
         positions[start:stop] = np.median(ankle[start:stop], axis=0)
-    return FootTargets(planted, positions)
-
-
-def _held_foot(pose: WorldPose, leg: Limb, heel: np.ndarray, toe: np.ndarray, blend_frames: int) -> FootTargets:
-    """The goals of a foot whose ankle is a joint: held flat at its plant's median pose, rolling on the heel or
-    the toe before and after (module docstring). ``heel``, ``toe``: the point's contact frames ``(F,)``."""
-    planted = heel | toe
-    ankle = pose.points[:, leg.end]
-    rotation = pose.rotations[:, leg.end]
-    tip = pose.points[:, leg.tip] if leg.tip is not None else ankle
-    toe_offset = quat_rotate(quat_conj(rotation), tip - ankle)  # the toe in the ankle's frame
-    flat = heel & toe
-    held_ankle = np.zeros((len(planted), 3))
-    held_toe = np.zeros((len(planted), 3))
-    held_turn = np.zeros((len(planted), 3))
-    on_ankle = heel.copy()
-    for start, stop in intervals(planted):
-        span = slice(start, stop)
-        inside = flat[span]
-        if inside.any():
-            first, last = np.flatnonzero(inside)[[0, -1]]
-            centre = np.median(ankle[span][inside], axis=0)
-            held = quat_mean(rotation[span][inside])
-            held_ankle[span] = centre
-            held_toe[span] = centre + quat_rotate(held, toe_offset[span][inside].mean(axis=0))
-            # The foot is held flat from the first to the last flat frame, the ankle on its spot.
-            flat[start + first : start + last + 1] = True
-            on_ankle[start + first : start + last + 1] = True
-            held_turn[span] = quat_to_rotvec(quat_mul(held, quat_conj(rotation[span])))
-        else:
-            if heel[span].any():
-                held_ankle[span] = np.median(ankle[span][heel[span]], axis=0)
-            if (~heel[span]).any():
-                held_toe[span] = np.median(tip[span][~heel[span]], axis=0)
-    # Around the flat frames the foot's held orientation hands over smoothly to the source's roll.
-    turn, _ = spread_corrections(held_turn, flat, blend_frames)
-    orientations = quat_mul(quat_from_rotvec(turn), rotation)
-    positions = ankle.copy()
-    positions[planted & on_ankle] = held_ankle[planted & on_ankle]
-    on_toe = planted & ~on_ankle
-    positions[on_toe] = held_toe[on_toe] - quat_rotate(orientations[on_toe], toe_offset[on_toe])
+        if orientations is not None:
+            orientations[start:stop] = quat_mean(orientations[start:stop])
     return FootTargets(planted, positions, orientations)
 
 
-def _blend_frames(fps: float, blend_frames: int | None, settings: PlantSettings) -> int:
-    """``blend_frames``, or ``settings.blend_seconds`` at ``fps`` (at least one frame); checked to be >= 0."""
-    if blend_frames is None:
-        return max(1, int(round(settings.blend_seconds * fps)))
-    if blend_frames < 0:
-        raise ValueError(f"blend_frames must be >= 0, got {blend_frames}")
-    return int(blend_frames)
+def lifted_steps(ankle: np.ndarray, lowest: np.ndarray, scene: Scene, settings: PlantSettings,
+                 floor_rate: float) -> np.ndarray:
+    """How far a foot travels in the air from each frame to the next.
+
+    Parameters
+    ----------
+    ankle : numpy.ndarray, shape (F, 3)
+        The source ankle's world positions, file units.
+    lowest : numpy.ndarray, shape (F,)
+        The clearance of the foot's lowest contact point, body heights.
+    scene : Scene
+        The up axis and body height.
+    settings : PlantSettings
+        ``lifted``: the clearance from which the foot counts as wholly in the air.
+    floor_rate : float
+        How much of a step on the floor counts (0: none).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F − 1,)
+        The ankle's horizontal step, body heights, times ``r + (1 − r) S(c / lifted)`` averaged over the step's
+        two frames (``S`` the smootherstep, ``c`` the clearance, ``r`` the floor rate).
+    """
+    step = np.linalg.norm(np.diff(scene.horizontal(ankle), axis=0), axis=-1) / scene.height
+    lifted = floor_rate + (1.0 - floor_rate) * smootherstep(lowest / settings.lifted)
+    return step * 0.5 * (lifted[1:] + lifted[:-1])
+
+
+def swing_clock(ankle: np.ndarray, lowest: np.ndarray, scene: Scene, settings: PlantSettings) -> np.ndarray:
+    """A foot's swing clock: it runs where the source foot is lifted and moving, so that a correction spread on
+    it (:func:`spread_over_swing`) is made up in the air.
+
+    Parameters
+    ----------
+    ankle : numpy.ndarray, shape (F, 3)
+        The source ankle's world positions, file units.
+    lowest : numpy.ndarray, shape (F,)
+        The clearance of the foot's lowest contact point, body heights.
+    scene : Scene
+        The up axis and body height.
+    settings : PlantSettings
+        ``lifted`` and ``floor_rate`` (:func:`lifted_steps`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        0 at the first frame, then the cumulative :func:`lifted_steps` at the floor rate, plus ``1e-6`` per
+        frame so that it always advances (a foot standing still spreads in plain time).
+    """
+    steps = lifted_steps(ankle, lowest, scene, settings, settings.floor_rate)
+    return np.concatenate(([0.0], np.cumsum(steps + 1e-6)))
+
+
+def anchor_fractions(planted: np.ndarray, lifted: np.ndarray, swing_frames: int) -> list[float]:
+    """Per plant, the share ``α`` of the source's slide during it that the swing before makes up.
+
+    ``α = b / (b + a)``, ``b`` and ``a`` the travel in the air (``lifted``) over the swings before and after,
+    each within ``swing_frames`` of the plant; a side reaching the clip's edge within ``swing_frames`` takes it
+    all, since a correction holds to the edge there (``α = 1`` for a first plant near the clip's start, 0 for a
+    last one near its end); ½ for a plant with both, or two swings that never lift.
+
+    Parameters
+    ----------
+    planted : numpy.ndarray, shape (F,)
+        Bool: the runs are the plants.
+    lifted : numpy.ndarray, shape (F − 1,)
+        How far the foot travels in the air from each frame to the next (:func:`lifted_steps`).
+    swing_frames : int
+        How far a correction is spread (:attr:`PlantSettings.swing_seconds`), frames.
+
+    Returns
+    -------
+    list of float
+        One ``α`` in ``[0, 1]`` per plant, in order.
+    """
+    runs = intervals(planted)
+    count = len(planted)
+    fractions = []
+    for k, (start, stop) in enumerate(runs):
+        first = runs[k - 1][1] if k > 0 else 0
+        last = runs[k + 1][0] if k + 1 < len(runs) else count
+        # lifted[j] runs from frame j to j + 1: a swing's steps from its plant's last frame to the next's first.
+        before = np.inf if k == 0 and start < swing_frames else lifted[max(first - 1, start - swing_frames, 0):start].sum()
+        after = (np.inf if k + 1 == len(runs) and stop > count - swing_frames
+                 else lifted[stop - 1 : min(last, stop - 1 + swing_frames)].sum())
+        if (np.isinf(before) and np.isinf(after)) or before + after < 1e-9:
+            fractions.append(0.5)
+        else:
+            fractions.append(1.0 if np.isinf(before) else 0.0 if np.isinf(after) else float(before / (before + after)))
+    return fractions
+
+
+def path_point(points: np.ndarray, fraction: float) -> float:
+    """The fractional index at which a path has covered a share of its length.
+
+    Parameters
+    ----------
+    points : numpy.ndarray, shape (N, D)
+        The path's points.
+    fraction : float
+        In ``[0, 1]``.
+
+    Returns
+    -------
+    float
+        In ``[0, N − 1]``, linear between points; ``fraction · (N − 1)`` where the path has no length.
+    """
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=-1)
+    total = steps.sum()
+    if len(points) < 2 or total < 1e-12:
+        return fraction * max(len(points) - 1, 0)
+    return float(np.interp(fraction * total, np.concatenate(([0.0], np.cumsum(steps))), np.arange(len(points))))
+
+
+def _at(values: np.ndarray, index: float) -> np.ndarray:
+    """``values (N, ...)`` at a fractional index, linear between frames."""
+    low = int(np.floor(index))
+    high = min(low + 1, len(values) - 1)
+    return values[low] + (index - low) * (values[high] - values[low])
+
+
+def flat_weights(clearance: np.ndarray, flat_clearance: tuple[float, float]) -> np.ndarray:
+    """How flat a foot lies, from the clearances of its heel and toe.
+
+    Parameters
+    ----------
+    clearance : numpy.ndarray, shape (F, 2)
+        Body heights.
+    flat_clearance : tuple of float
+        ``(c0, c1)``, :attr:`PlantSettings.flat_clearance`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        ``1 − S((c − c0) / (c1 − c0))``, ``c`` the higher of the two clearances: 1 flat, 0 rolling.
+    """
+    low, high = flat_clearance
+    return 1.0 - smootherstep((clearance.max(axis=1) - low) / (high - low))
+
+
+def on_toe(clearance: np.ndarray, roll_clearance: float) -> np.ndarray:
+    """Where a foot stands on its toe: its heel more than ``roll_clearance`` higher than its toe (both relative to
+    their resting levels).
+
+    Parameters
+    ----------
+    clearance : numpy.ndarray, shape (N, 2)
+        Heel and toe clearances, body heights.
+    roll_clearance : float
+        :attr:`PlantSettings.roll_clearance`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+        Bool. There a plant holds the toe, which rests, however long the heel's contact lasts (the detector lets
+        it last until the heel is 6 cm up): a heel rolling off at a plant's end, or a foot turning on its toe
+        with the heel up in the middle of one.
+    """
+    return clearance[:, 0] - clearance[:, 1] > roll_clearance
+
+
+def _held_point(ankle: np.ndarray, planted: np.ndarray, fractions: list[float], scene: Scene,
+                orientations: np.ndarray | None, clock: np.ndarray) -> FootTargets:
+    """The goals of an ankle ``(F, 3)`` without a toe to turn the foot by (an End Site ankle, or a leg without a
+    toe point): each plant holds its ground position ``α`` along its path, its height and the world
+    ``orientations (F, 4)`` as captured (None for an End Site)."""
+    positions = ankle.copy()
+    for (start, stop), alpha in zip(intervals(planted), fractions):
+        ground = scene.horizontal(ankle[start:stop])
+        positions[start:stop] = _at(ground, path_point(ground, alpha)) + scene.vertical(ankle[start:stop])
+    return FootTargets(planted, positions, orientations, clock)
+
+
+def _held_foot(pose: WorldPose, leg: Limb, points: tuple[np.ndarray, np.ndarray], clearance: np.ndarray,
+               fractions: list[float], taper: int, scene: Scene, settings: PlantSettings,
+               clock: np.ndarray) -> FootTargets:
+    """The goals of a foot whose ankle is a joint (module docstring, *Goals*): per plant, the hold ``w`` is the
+    flat weight faded in and out over ``taper`` frames at the ends the plant is released at (not the clip's);
+    ``points``: the heel and toe contact frames ``(F,)``, ``clearance (F, 2)`` their clearances."""
+    heel, toe = points
+    planted = heel | toe
+    ankle, rotation, tip = pose.points[:, leg.end], pose.rotations[:, leg.end], pose.points[:, leg.tip]
+    flat = flat_weights(clearance, settings.flat_clearance)
+    positions, orientations = ankle.copy(), rotation.copy()
+    count = len(planted)
+    for (start, stop), alpha in zip(intervals(planted), fractions):
+        span, inside = slice(start, stop), np.arange(stop - start)
+        since = inside if start > 0 else np.full(stop - start, taper)
+        until = inside[::-1] if stop < count else np.full(stop - start, taper)
+        hold = flat[span] * smootherstep(np.minimum(since, until) / max(taper, 1))
+        on_heel = heel[span] & ~on_toe(clearance[span], settings.roll_clearance)
+        positions[span], orientations[span] = _hold_plant(ankle[span], rotation[span], tip[span], (on_heel, toe[span]),
+                                                          hold, alpha, scene, settings.max_turn)
+    return FootTargets(planted, positions, orientations, clock)
+
+
+def _hold_plant(ankle: np.ndarray, rotation: np.ndarray, tip: np.ndarray, points: tuple[np.ndarray, np.ndarray],
+                hold: np.ndarray, alpha: float, scene: Scene, max_turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ankle goals ``(N, 3)`` and world orientations ``(N, 4)`` of one plant.
+
+    ``ankle``, ``tip`` ``(N, 3)`` and ``rotation`` ``(N, 4)``: the source's ankle, toe and ankle rotation over
+    the plant; ``points``: where the ankle (the heel) is held — not where the foot rolls onto its toe — and where
+    the toe touches, ``(N,)`` each; ``hold (N,)`` how much of the height and tilt is held; ``alpha`` where along
+    the pivot's ground path the plant is anchored (:func:`anchor_fractions`). The pivot is the ankle where the
+    heel is held, else the toe, at the position the held foot puts it at the heel frames around (:func:`_pivot_toe`).
+    """
+    heel, toe = points
+    local_toe = quat_rotate(quat_conj(rotation), tip - ankle)  # the toe in the ankle's frame
+    chosen = heel & toe if (heel & toe).any() else heel if heel.any() else np.ones(len(heel), dtype=bool)
+    ground = scene.horizontal((ankle if heel.any() else tip)[chosen])
+    anchor = path_point(ground, alpha)
+    spot = _at(ground, anchor)
+    orientations, height = _held_tilt(rotation, np.unwrap(scene.headings(tip - ankle)), (chosen, anchor), hold,
+                                      scene.vertical(ankle), scene, max_turn)
+    foot = quat_rotate(orientations, local_toe)  # ankle to toe
+    if not heel.any():
+        return spot - scene.horizontal(foot) + scene.vertical(tip - foot), orientations
+    goals = np.empty_like(ankle)
+    goals[heel] = spot + height[heel]
+    toe_only = np.flatnonzero(~heel)
+    goals[toe_only] = (spot + scene.horizontal(_pivot_toe(foot, heel)[toe_only] - foot[toe_only])
+                       + scene.vertical(tip[toe_only] - foot[toe_only]))
+    return goals, orientations
+
+
+def _pivot_toe(foot: np.ndarray, heel: np.ndarray) -> np.ndarray:
+    """Where the held toe lies from the held heel on each frame, ``(N, 3)``: ``foot (N, 3)`` (ankle to toe) at
+    the heel frames (``heel (N,)``, some true); between two heel frames the smootherstep from the one before to
+    the one after (a foot re-planting its heel about the toe turns it once, not in a jump where the nearest heel
+    frame changes); before the first and after the last, theirs."""
+    frames = np.arange(len(heel))
+    heel_frames = np.flatnonzero(heel)
+    before = heel_frames[np.clip(np.searchsorted(heel_frames, frames, side="right") - 1, 0, None)]
+    after = heel_frames[np.clip(np.searchsorted(heel_frames, frames), None, len(heel_frames) - 1)]
+    share = smootherstep(np.where(after > before, (frames - before) / np.maximum(after - before, 1), 0.0))
+    return foot[before] + share[:, None] * (foot[after] - foot[before])
+
+
+def _held_tilt(rotation: np.ndarray, heading: np.ndarray, anchor: tuple[np.ndarray, float], hold: np.ndarray,
+               height: np.ndarray, scene: Scene, max_turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """The orientations ``(N, 4)`` and the ankle's up components ``(N, 3)`` a plant holds.
+
+    The source's ``rotation (N, 4)`` turned about up to the heading (``heading (N,)``, radians, unwrapped) at the
+    plant's anchor (``anchor``: the frames its path runs over, the fractional index along them), the turn eased
+    to at most ``max_turn`` (``tanh``); then slerped by ``hold (N,)`` towards the mean of those turned
+    orientations where the hold is at least half its peak, and the source's ``height (N, 3)`` moved as far
+    towards their median.
+    """
+    chosen, index = anchor
+    turned = quat_mul(scene.yaw(max_turn * np.tanh((_at(heading[chosen], index) - heading) / max_turn)), rotation)
+    if hold.max() <= 1e-6:
+        return turned, height
+    steady = hold >= 0.5 * hold.max()
+    held = np.broadcast_to(quat_mean(turned[steady]), turned.shape)
+    level = np.median(height[steady], axis=0)
+    return quat_slerp(turned, held, hold), hold[:, None] * level + (1.0 - hold)[:, None] * height
+
+
+def _frames(fps: float, frames: int | None, seconds: float) -> int:
+    """``frames``, checked to be >= 0, or ``seconds`` at ``fps`` (at least one frame)."""
+    if frames is None:
+        return max(1, int(round(seconds * fps)))
+    if frames < 0:
+        raise ValueError(f"blend_frames must be >= 0, got {frames}")
+    return int(frames)
 
 
 def soft_reach(distance: np.ndarray, start: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -444,6 +843,7 @@ def plant_feet(
     limits: JointLimits | None = None,
     character: Character | None = None,
     pose: WorldPose | None = None,
+    signals: FootSignals | None = None,
     settings: PlantSettings | None = None,
 ) -> PlantResult:
     """Hold the feet at world goals on their planted frames, blending in and out (module docstring).
@@ -472,25 +872,31 @@ def plant_feet(
     pose : WorldPose, optional
         The forward kinematics of ``motion``, on which the goals and the legs' reach are measured, if already
         computed.
+    signals : FootSignals, optional
+        The clearances of ``motion``'s contact points (:func:`segue.feet.detection.foot_signals`, computed
+        when left out), on which the plants of ``contacts`` hold what slides and release in the air
+        (:func:`pin_targets`).
     settings : PlantSettings, optional
-        Blend time, reach margin and softness, straight margin and the leg solver's settings (default
-        :class:`segue.feet.settings.PlantSettings`).
+        Blend time, reach margin and softness, straight margin, the leg solver's settings, what a plant holds
+        and how it is released (default :class:`segue.feet.settings.PlantSettings`).
 
     Returns
     -------
     PlantResult
         Only the legs' hip, knee and ankle rotations change, and the body's position where needed; frames
-        farther than ``2.5 · blend_frames`` from every planted frame keep their values.
+        farther than ``2.5 · blend_frames`` from every planted frame — and, for a foot with a swing clock,
+        than ``settings.swing_seconds`` but towards an edge of the clip that near — keep their values.
     """
     character = character_of(motion, character, body)
     settings = with_overrides(PlantSettings, settings, reach_margin=reach_margin, reach_softness=reach_softness)
-    blend_frames = _blend_frames(motion.fps, blend_frames, settings)
+    blend_frames = _frames(motion.fps, blend_frames, settings.blend_seconds)
     pose = WorldPose.of(motion) if pose is None else pose
-    targets = _every_target(motion, contacts, targets, character, pose, blend_frames)
+    targets = _every_target(motion, contacts, targets, character, pose, signals, settings)
     legs = character.body("planting feet").legs
     ankles = pose.points[:, [leg.end for leg in legs]]
-    goals, weights, plant_moves, orientations = _leg_goals(pose, legs, ankles, targets, blend_frames)
-    solved = weights > 0
+    swing = _frames(motion.fps, None, settings.swing_seconds)
+    goals, weights, plant_moves, orientations, solved = _leg_goals(pose, legs, ankles, targets,
+                                                                   (blend_frames, swing), character.scene)
     mover = character.mover if move_root else None
     offset = np.zeros((motion.num_frames, 3))
     if mover is not None and solved.any():
@@ -500,7 +906,8 @@ def plant_feet(
         sources = np.linalg.norm(ankles - hips, axis=-1)
         start, limit = _reach_band(lengths, sources, weights, plant_moves, settings)
         offset = _root_offset(goals, hips, weights, start, limit, blend_frames / 2.0)
-        goals = _follow_body(goals, hips, offset, weights, start, limit)
+        solved = solved | np.any(offset != 0.0, axis=1)[:, None]
+        goals = _follow_body(goals, hips, offset, weights, (start, limit), solved, character.scene)
     chains = [limb_chain(motion.skeleton, leg, motion) for leg in legs]
     body_moved = shift_body(motion, mover, offset, pose.rotations) if np.any(offset) else motion
     moved, unreachable = _solve_legs(body_moved, chains, goals, orientations, solved, limits, settings.limb)
@@ -508,9 +915,11 @@ def plant_feet(
 
 
 def _every_target(motion: Motion, contacts: Contacts | None, targets: dict[str, FootTargets] | None,
-                  character: Character, pose: WorldPose, blend_frames: int) -> dict[str, FootTargets]:
-    """The goals of both feet: the given ``targets``, and those the plants of ``contacts`` pin for the others;
-    checked to name the feet and to cover the motion's frames."""
+                  character: Character, pose: WorldPose, signals: FootSignals | None,
+                  settings: PlantSettings) -> dict[str, FootTargets]:
+    """The goals of both feet: the given ``targets``, and those the plants of ``contacts`` pin for the others
+    (:func:`pin_targets`, on ``signals`` or the motion's own); checked to name the feet and to cover the
+    motion's frames."""
     targets = dict(targets or {})
     missing = [foot for foot in FEET if foot not in targets]
     unknown = [foot for foot in targets if foot not in FEET]
@@ -519,7 +928,10 @@ def _every_target(motion: Motion, contacts: Contacts | None, targets: dict[str, 
     if missing:
         if contacts is None:
             raise ValueError(f"no contacts or targets for the {' and '.join(missing)} foot")
-        pinned = _pin(pose, character, contacts, blend_frames)
+        if signals is None:
+            signals = foot_signals(motion, character=character, pose=pose)
+        pinned = _pin(pose, character, contacts, signals, motion.fps,
+                      _frames(motion.fps, None, settings.tilt_taper), settings)
         targets.update({foot: pinned[foot] for foot in missing})
     for foot, goal in targets.items():
         if len(goal.planted) != motion.num_frames:
@@ -529,18 +941,31 @@ def _every_target(motion: Motion, contacts: Contacts | None, targets: dict[str, 
     return targets
 
 
-def _leg_goals(pose: WorldPose, legs: tuple[Limb, Limb], ankles: np.ndarray, targets: dict[str, FootTargets],
-               blend_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray | None]]:
-    """The goals of both legs on every frame, the planted corrections spread over the blends (*Blending*).
+class _LegGoals(NamedTuple):
+    """The goals of both legs on every frame (:func:`_leg_goals`): ankle goals ``(F, 2, 3)``, their weights
+    ``(F, 2)`` (1 planted, fading to 0 over the blends), each frame's largest foot move of its plant spread like
+    the weights ``(F, 2)``, per leg the wished world orientations of the ankle ``(F, 4)`` (None: an End Site
+    ankle, or targets without orientations), and the frames to solve ``(F, 2)`` (a weight, or a goal that
+    differs from the source)."""
 
-    Returns the ankle goals ``(F, 2, 3)``, the weights ``(F, 2)`` of the goals (1 planted, fading to 0), each
-    frame's largest foot move of its plant spread like the corrections ``(F, 2)``, and per leg the wished world
-    orientations of the ankle ``(F, 4)`` (None: an End Site ankle, or targets without orientations).
-    """
+    goals: np.ndarray
+    weights: np.ndarray
+    plant_moves: np.ndarray
+    orientations: list[np.ndarray | None]
+    solved: np.ndarray
+
+
+def _leg_goals(pose: WorldPose, legs: tuple[Limb, Limb], ankles: np.ndarray, targets: dict[str, FootTargets],
+               frames: tuple[int, int], scene: Scene) -> _LegGoals:
+    """The goals of both legs on every frame, the planted corrections spread (module docstring, *Blending*,
+    *Releases*): over the swings on a foot's clock where its targets have one, over the blend otherwise;
+    ``frames``: the blend's and the longest swing's."""
+    blend_frames, swing_frames = frames
     count = len(ankles)
     goals = np.zeros((count, 2, 3))
     weights = np.zeros((count, 2))
     plant_moves = np.zeros((count, 2))
+    solved = np.zeros((count, 2), dtype=bool)
     orientations: list[np.ndarray | None] = []
     for k, (foot, leg) in enumerate(zip(FEET, legs)):
         goal = targets[foot]
@@ -556,24 +981,30 @@ def _leg_goals(pose: WorldPose, legs: tuple[Limb, Limb], ankles: np.ndarray, tar
             frame = int(np.flatnonzero(~np.isfinite(corrections).all(axis=1))[0])
             raise ValueError(f"{foot} foot targets: frame {frame} is not finite")
         spread, weights[:, k] = spread_corrections(corrections, planted, blend_frames)
+        if goal.clock is not None:
+            spread = spread_over_swing(corrections, planted, goal.clock, blend_frames, swing_frames,
+                                       ground_projection(scene, corrections.shape[1]))
+        solved[:, k] = (weights[:, k] > 0) | np.any(spread != 0.0, axis=1)
         peaks = _plant_peaks(corrections[:, :3], planted)
         plant_moves[:, k] = spread_corrections(peaks, planted, blend_frames)[0][:, 0]
         goals[:, k] = ankles[:, k] + spread[:, :3]
         orientations.append(quat_mul(quat_from_rotvec(spread[:, 3:]), source) if oriented else None)
-    return goals, weights, plant_moves, orientations
+    return _LegGoals(goals, weights, plant_moves, orientations, solved)
 
 
-def _follow_body(goals: np.ndarray, hips: np.ndarray, offset: np.ndarray, weights: np.ndarray, start: np.ndarray,
-                 limit: np.ndarray) -> np.ndarray:
+def _follow_body(goals: np.ndarray, hips: np.ndarray, offset: np.ndarray, weights: np.ndarray,
+                 band: tuple[np.ndarray, np.ndarray], solved: np.ndarray, scene: Scene) -> np.ndarray:
     """The ankle goals ``(F, 2, 3)`` once the body moves by ``offset (F, 3)`` (module docstring, *Root*).
 
-    Where a leg only partly holds its goal (blending), its foot partly moves with the body, so the solved
-    frames join the unsolved ones without a jump; and, not being planted, its goal is eased into reach
-    (:func:`soft_reach` over the band ``start``, ``limit`` ``(F, 2)``) rather than left to the solver's
+    Where a leg only partly holds its goal (blending, or off its plants), its foot follows the body's move in
+    the ground plane in proportion to ``1 − weight``, on the ``solved (F, 2)`` frames — not its dip, which would
+    lower a swinging foot below its captured height; and, not being planted, its goal is eased into reach
+    (:func:`soft_reach` over the ``band`` ``(start, limit)``, ``(F, 2)`` each) rather than left to the solver's
     last-resort pull.
     """
-    solved = weights > 0
-    goals = goals + ((1.0 - weights)[..., None] * offset[:, None]) * solved[..., None]
+    start, limit = band
+    follow = scene.horizontal(offset)
+    goals = goals + ((1.0 - weights)[..., None] * follow[:, None]) * solved[..., None]
     vectors = goals - hips - offset[:, None]
     distance = np.linalg.norm(vectors, axis=-1)
     eased = soft_reach(distance, start, limit - start)

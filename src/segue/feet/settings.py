@@ -12,6 +12,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from ..character.scene import REFERENCE_HEIGHT_M
+
 
 @dataclass(frozen=True)
 class ContactSettings:
@@ -95,10 +97,16 @@ class LimbSettings:
 class PlantSettings:
     """The tunable values of planting feet (:func:`segue.feet.planting.plant_feet`, :func:`segue.feet.cleanup`).
 
+    The plants of a clip's own contacts (:func:`segue.feet.planting.pin_targets`) hold what slides and release
+    in the air (``docs/contacts.md``, *Footskate cleanup*): the fields from ``flat_clearance`` on. The values were
+    tuned on the 26 clips of ``../shared/mocap`` (``docs/benchmarks.md``).
+
     Attributes
     ----------
     blend_seconds : float
-        Time over which corrections fade in and out at the ends of each plant, seconds.
+        Time over which corrections fade in and out at the ends of each plant, seconds (the goal weights that
+        move the body, and the goals of feet without a swing clock); a clocked release carries the slope of a
+        correction out over this time.
     reach_margin : float
         The body keeps goals within ``(1 − reach_margin)`` of the leg's length (or within the source's own
         distance, if larger).
@@ -112,6 +120,28 @@ class PlantSettings:
         at its goal keeps its leg.
     limb : LimbSettings
         The solver's settings for the legs (its own soft limit is switched off: goals arrive eased).
+    flat_clearance : tuple of float
+        Clearances ``(c0, c1)`` of a foot's higher contact point, body heights, between which a plant lets go of
+        the foot's height, pitch and roll: below ``c0`` (8.5 mm at 1.7 m) it holds them, above ``c1`` (the contact
+        detector's entry height, 3.4 cm) the foot rolls as captured.
+    tilt_taper : float
+        Time over which that hold fades in after a plant's first frame and out before its last, seconds (not at
+        the clip's ends): at a plant's ends the foot is as captured but for its ground position and heading.
+    max_turn : float
+        Largest turn about the up axis a plant gives a foot to hold its heading, radians (30°), eased
+        (``tanh``): a twist of a few degrees on the floor is removed, a pivot goes on about the held point.
+    roll_clearance : float
+        How much higher than the toe (relative to their resting levels) the heel must be, body heights (1 cm at
+        1.7 m), for the foot to stand on its toe (rolling off at a plant's end, or turning on the toe): the toe is
+        held then, the heel rises.
+    swing_seconds : float
+        Longest time over which a released correction is made up (across the swing to the foot's next plant,
+        where that is nearer), seconds.
+    lifted : float
+        Clearance of a foot's lowest point from which its swing clock runs at full rate, body heights (twice
+        the skating ratio's 5 cm band at 1.7 m): the catch-up happens above it.
+    floor_rate : float
+        Rate of the swing clock, relative to full, while the foot is on the floor (the catch-up never stops).
     """
 
     blend_seconds: float = 0.15
@@ -119,10 +149,23 @@ class PlantSettings:
     reach_softness: float = 0.05
     straight_margin: float = 2e-3
     limb: LimbSettings = field(default_factory=LimbSettings)
+    flat_clearance: tuple[float, float] = (0.005, 0.03)
+    tilt_taper: float = 0.2
+    max_turn: float = float(np.radians(30.0))
+    roll_clearance: float = 0.006
+    swing_seconds: float = 0.5
+    lifted: float = 0.1 / REFERENCE_HEIGHT_M
+    floor_rate: float = 0.05
 
     def __post_init__(self) -> None:
         if not self.blend_seconds >= 0:
             raise ValueError(f"blend must be >= 0 seconds, got {self.blend_seconds}")
+        low, high = self.flat_clearance
+        if not (0 <= low < high and self.tilt_taper >= 0 and self.max_turn > 0 and self.roll_clearance >= 0):
+            raise ValueError("plant holds: need 0 <= flat_clearance[0] < flat_clearance[1], tilt_taper >= 0, "
+                             "max_turn > 0 and roll_clearance >= 0")
+        if not (self.swing_seconds > 0 and self.lifted > 0 and 0 < self.floor_rate <= 1):
+            raise ValueError("releases: need swing_seconds > 0, lifted > 0 and 0 < floor_rate <= 1")
 
 
 Settings = TypeVar("Settings", ContactSettings, LimbSettings, PlantSettings)

@@ -12,7 +12,11 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
 
 * **Foot skate**: for each contact point and each pair of consecutive frames ``(k - 1, k)`` both in contact,
   the horizontal motion ``|g(k) - g(k - 1)|`` of the point (``g`` its ground-plane projection); mean and max
-  over those pairs, per frame and as a speed (times fps).
+  over those pairs, per frame and as a speed (times fps). The same over the pairs where the point also
+  *rests* — lies within ``resting_clearance`` of its resting level at both frames: a slide. The contact
+  detector lets a contact last while its point rises to 0.035 H, so the pairs of all contact frames also hold
+  a heel rolling off about the resting toe and a foot lifting off or coming down, which are not skate
+  (``docs/contacts.md``).
 * **Floor slide**: what the foot skate cannot see, a foot moving flat on the floor too fast to be in contact
   (a blend dragging a foot to its next place): for each foot and each pair of consecutive frames where its
   heel and toe both lie within ``floor_clearance`` of their resting level (0.02 body heights, the contact
@@ -72,6 +76,7 @@ from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from ..model.intervals import intervals
 from ..model.motion import Motion
+from ..model.skeleton import Skeleton
 from .settings import MeasureSettings
 from .skating import SKATE_SPEED_M_S, SKATING_STEP_S, skating_ratio, skating_steps
 
@@ -262,20 +267,15 @@ def _floor_slide(clip: Clip) -> dict:
 
 
 def foot_skate_section(clip: Clip) -> dict:
-    """Foot skate per contact point and overall, the skate ratio and the floor slide (see the module
-    docstring)."""
+    """Foot skate per contact point and overall, of resting points, the skate ratio and the floor slide (see the
+    module docstring)."""
     steps, in_contact = skate_steps(clip)
     fps = clip.motion.fps
     result: dict = {}
     for k, name in enumerate(CONTACT_POINTS + ("all",)):
-        values = steps[in_contact[:, k], k] if name != "all" else steps[in_contact]
-        entry = {"pairs": int(values.size)}
-        mean = values.mean() if values.size else 0.0
-        peak = values.max() if values.size else 0.0
-        entry.update(clip.lengths(mean, "mean"))
-        entry.update(clip.lengths(peak, "max"))
-        entry.update(clip.lengths(mean * fps, "mean_per_s"))
-        result[name] = entry
+        result[name] = _skate_entry(clip, steps[in_contact[:, k], k] if name != "all" else steps[in_contact])
+    clearance, resting = clip.signals.clearance, clip.settings.resting_clearance
+    result["resting"] = _skate_entry(clip, steps[in_contact & (clearance[1:] < resting) & (clearance[:-1] < resting)])
     limit = SKATE_SPEED_M_S / REFERENCE_HEIGHT_M * clip.scene.height / fps
     frames = in_contact.any(axis=1)
     skating = (in_contact & (steps > limit)).any(axis=1)
@@ -283,6 +283,16 @@ def foot_skate_section(clip: Clip) -> dict:
     result["skate_speed_limit"] = clip.lengths(limit * fps, "per_s")
     result["floor_slide"] = _floor_slide(clip)
     return result
+
+
+def _skate_entry(clip: Clip, values: np.ndarray) -> dict:
+    """Pairs, mean and max per frame and mean per second of the horizontal steps ``values (N,)`` (file units)."""
+    mean = values.mean() if values.size else 0.0
+    entry = {"pairs": int(values.size)}
+    entry.update(clip.lengths(mean, "mean"))
+    entry.update(clip.lengths(values.max() if values.size else 0.0, "max"))
+    entry.update(clip.lengths(mean * clip.motion.fps, "mean_per_s"))
+    return entry
 
 
 def skating_section(clip: Clip) -> dict:
@@ -444,17 +454,31 @@ def seams_section(clip: Clip) -> dict:
     return result
 
 
-def bones_section(clip: Clip) -> dict:
-    """The largest bone-length drift over the clip, absolute and relative to the bone's length."""
-    skeleton = clip.motion.skeleton
-    # A joint with position channels right below a root (Bandai's Hips under a still joint_Root) carries the
-    # body's motion: the link to its parent is no bone.
+def bone_joints(skeleton: Skeleton) -> np.ndarray:
+    """The joints whose link to their parent is a bone: every joint with a parent, but one with position
+    channels right below a root (Bandai's Hips under a still joint_Root), which carries the body's motion.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        Joint indices, ascending.
+    """
     roots = set(int(r) for r in skeleton.roots)
-    children = np.array(
+    return np.array(
         [j for j in range(skeleton.num_joints)
          if skeleton.parents[j] >= 0 and not (skeleton.parents[j] in roots and skeleton.position_axes(j))],
         dtype=np.intp,
     )
+
+
+def bones_section(clip: Clip) -> dict:
+    """The largest bone-length drift over the clip, absolute and relative to the bone's length."""
+    skeleton = clip.motion.skeleton
+    children = bone_joints(skeleton)
     if not len(children):
         return {"bone": None, **clip.lengths(0.0, "max_drift"), "max_relative_drift": 0.0}
     joints = clip.pose.positions

@@ -17,6 +17,10 @@ class MeasureSettings:
 
     Attributes
     ----------
+    resting_clearance : float
+        Body heights above a contact point's resting level within which the point rests on the floor (8.5 mm
+        at 1.7 m; the clearance below which the cleanup's plants hold a foot wholly): the foot skate of resting
+        points counts slides, not a heel rolling off or a toe coming down while their contact lasts.
     floor_clearance : float
         Body heights above a foot point's resting level within which the foot lies on the floor (the floor
         slide); 0.02, the contact height of :func:`segue.feet.detection.detect_contacts`.
@@ -36,6 +40,7 @@ class MeasureSettings:
         walking, so they change only ratios measured against a body nearly at rest.
     """
 
+    resting_clearance: float = 0.005
     floor_clearance: float = 0.02
     penetration_tolerance: float = 1e-3
     seam_window: float = 0.5

@@ -48,6 +48,7 @@ def _headlines(report: dict) -> list[tuple[str, str, tuple[str, ...]]]:
     """``(label, unit, path)`` of every headline a report of these sections can hold, in reading order."""
     rows = [
         ("foot skate during contacts", "cm/s", ("foot_skate", "all", "mean_per_s_cm")),
+        ("foot skate of contact points resting on the floor", "cm/s", ("foot_skate", "resting", "mean_per_s_cm")),
         ("largest foot slide in one frame", "cm", ("foot_skate", "all", "max_cm")),
         (f"share of contact frames skating faster than {SKATE_SPEED_M_S:g} m/s", SHARE,
          ("foot_skate", "skate_ratio")),
@@ -97,7 +98,8 @@ def key_metric_rows(report: dict) -> list[KeyMetric]:
     Returns
     -------
     list of KeyMetric
-        One row per headline the report holds, in reading order: foot skate, floor slide, skating ratio (and
+        One row per headline the report holds, in reading order: foot skate (all contact frames, resting points),
+        floor slide, skating ratio (and
         over the new frames, with their share in contact, where the seams bound gaps), ground, jerk, one
         velocity jump and its ratio per seam, COM and ZMP against the support polygon, bone lengths.
         Sections missing from ``report`` give no rows.
