@@ -84,8 +84,11 @@ def measure_clip(path: Path) -> dict | str:
     report = measure_before_after(motion, cleaned, contacts, body, scene)
     before, after = report["before"], report["after"]
     body_moved = np.abs(segue.world_positions(cleaned)[:, body.pelvis] - segue.world_positions(motion)[:, body.pelvis])
+    totals = [{reading: skate[reading]["mean_cm"] * skate[reading]["pairs"] for reading in ("all", "resting")}
+              for skate in (before["foot_skate"], after["foot_skate"])]
     row = {
         "frames": motion.num_frames,
+        "totals": totals,
         "fps": motion.fps,
         "contact": float((contacts.left | contacts.right).mean()),
         "skating": (before["skating"]["ratio"], after["skating"]["ratio"]),
@@ -116,6 +119,17 @@ def goals_met(row: dict) -> str:
     return "".join(letter if ok else "·" for letter, ok in zip("SFJB", met))
 
 
+def _lifting(row: dict) -> str:
+    """Where the skate a cleanup leaves lies: on contact pairs whose point rests, or lifts (lifting off, landing,
+    turning on the other point while the detector's contact lasts)."""
+    (before, after) = row["totals"]
+    lifting = [total["all"] - total["resting"] for total in (before, after)]
+    return (f"summed over its contact pairs, skate {before['all']:.3g} → {after['all']:.3g} cm; on resting points "
+            f"{before['resting']:.3g} → {after['resting']:.3g} cm ({after['resting'] / before['resting']:.0%}); on "
+            f"lifting points {lifting[0]:.3g} → {lifting[1]:.3g} cm ({lifting[1] / max(lifting[0], 1e-300):.0%}), "
+            f"{lifting[1] / after['all']:.0%} of what is left.")
+
+
 def _pair(values: tuple[float, float], digits: str = ".2g") -> str:
     return f"{values[0]:{digits}} → {values[1]:{digits}}"
 
@@ -135,9 +149,9 @@ def run() -> str:
         "skate max (cm/frame) | jerk ÷ input's | bones (cm) | body moved (cm) | time (ms) | goals |"
     )
     lines = [
-        "## Footskate cleanup: input (the truth) → after `segue cleanup`",
+        "## Footskate cleanup: foot skate before → after `segue cleanup`",
         "",
-        f"On {origin}; defaults of `detect_contacts` and `cleanup` (blend {PlantSettings().blend_seconds} s, "
+        (f"On {origin}; defaults of `detect_contacts` and `cleanup` (blend {PlantSettings().blend_seconds} s, "
         f"releases over swings of up to {PlantSettings().swing_seconds} s). Each pair is the input's value → the "
         "cleaned clip's, measured with the input's contacts, floor and resting levels. Lengths in cm for a 1.7 m "
         "person. *Skating ratio*: the share of 0.05 s steps where a toe is below 5 cm and faster than 0.5 m/s "
@@ -145,7 +159,7 @@ def run() -> str:
         "points during their contacts (all contact frames; *of resting points*: only where the point also lies "
         "within 8.5 mm of its resting level); *bones*: the largest change of a bone's length on any frame. "
         f"*Goals* (issue 14): **S** skating ratio ≤ input's + {SKATING_MARGIN}, **F** skate mean ≤ "
-        f"{SKATE_SHARE:g} × input's, **J** jerk ≤ {JERK_RATIO}× input's, **B** bone lengths and skeleton exact.",
+        f"{SKATE_SHARE:g} × input's, **J** jerk ≤ {JERK_RATIO}× input's, **B** bone lengths and skeleton exact. The input is the truth."),
         "",
         header,
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
@@ -167,6 +181,7 @@ def run() -> str:
             )
             + f". Jerk ÷ input's: median {np.median(jerks):.3f}, range {jerks.min():.3f} to {jerks.max():.3f}.",
         ]
+        lines += [f"- {name}: {_lifting(r)}" for name, r in rows if "F" not in r["goals"]]
     if skipped:
         lines += ["", "Skipped: " + ", ".join(skipped) + "."]
     return "\n".join(lines) + "\n"
