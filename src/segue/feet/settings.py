@@ -122,8 +122,8 @@ class PlantSettings:
         The solver's settings for the legs (its own soft limit is switched off: goals arrive eased).
     flat_clearance : tuple of float
         Clearances ``(c0, c1)`` of a foot's higher contact point, body heights, between which a plant lets go of
-        the foot's height, pitch and roll: below ``c0`` (8.5 mm at 1.7 m) it holds them, above ``c1`` (the contact
-        detector's entry height, 3.4 cm) the foot rolls as captured.
+        the foot's height, pitch and roll: below ``c0`` (8.5 mm at 1.7 m) it holds them, above ``c1`` (5.1 cm) the
+        foot rolls as captured.
     tilt_taper : float
         Time over which that hold fades in after a plant's first frame and out before its last, seconds (not at
         the clip's ends): at a plant's ends the foot is as captured but for its ground position and heading.
