@@ -48,7 +48,7 @@ from segue.character.character import Character
 from segue.character.scene import CM_PER_BODY_HEIGHT, infer_scene
 from segue.feet.detection import detect_contacts
 from segue.io.files import atomic_write
-from segue.metrics.measure import floor_slide_steps, prepare, skate_steps
+from segue.metrics.measure import floor_slide_steps, prepare, skate_steps, skating_section
 
 lafan = importlib.import_module("segue.metrics.lafan")
 engine = importlib.import_module("segue.synthesis")
@@ -185,26 +185,30 @@ def scores(windows, truth, stats, predicted, length: int, body, scene, truth_con
         "NPSS": lafan.npss(true_q[:, gap], quaternions[:, gap]),
     }
     if truth_contacts is not None:
-        result["skate"], result["steps"], result["floor slide"] = skate(windows, predicted, length, body, scene)
-        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)[0]
+        result.update(skate(windows, predicted, length, body, scene))
+        result["skate where the truth rests"] = skate(windows, predicted, length, body, scene, truth_contacts)["skate"]
     return result
 
 
-def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[float, float, float]:
-    """Foot skate of the generated frames (cm/s for a 1.7 m person): over every window, the mean horizontal
-    speed of the contact points over the steps into, inside and out of the gap where the point is in contact
-    at both ends. Contacts are detected (:mod:`segue.feet.detection`) on the motion itself, or given per window.
-    Also the mean number per window of touchdowns in the gap (frames of the new ones where a foot's heel or
-    toe comes into contact), and the mean distance per window (cm for a 1.7 m person) the feet slide flat on
-    the floor outside contacts over the same steps (:func:`segue.metrics.measure.floor_slide_steps`)."""
+def skate(windows, predicted, length: int, body, scene, contacts=None) -> dict:
+    """Foot measures of the generated frames over every window: ``skate`` (cm/s for a 1.7 m person), the mean
+    horizontal speed of the contact points over the steps into, inside and out of the gap where the point is in
+    contact at both ends. Contacts are detected (:mod:`segue.feet.detection`) on the motion itself, or given per
+    window. Also ``steps``, the mean number per window of touchdowns in the gap (frames of the new ones where a
+    foot's heel or toe comes into contact); ``floor slide``, the mean distance per window (cm for a 1.7 m person)
+    the feet slide flat on the floor outside contacts over the same steps
+    (:func:`segue.metrics.measure.floor_slide_steps`); ``skating``, the skating ratio of the new frames (the
+    ``new_frames`` of :func:`segue.metrics.measure.skating_section`, the seams bounding the gap) over all
+    windows' steps; and ``contact share``, the share of all windows' new frames with a foot in contact."""
     context = lafan.CONTEXT
     shown = slice(0, context + length + 1)
     steps_in_gap = slice(context - 1, context + length)  # step k joins frames k and k + 1
     total, pairs, touchdowns, slid = 0.0, 0, 0, 0.0
+    skating, skating_steps, touching, new_frames = 0.0, 0, 0.0, 0
     for index in range(len(windows)):
         motion = windows.motion(index, shown).with_arrays(predicted[0][index], predicted[1][index])
         given = None if contacts is None else contacts[index]
-        clip = prepare(motion, contacts=given, body=body, scene=scene)
+        clip = prepare(motion, contacts=given, body=body, scene=scene, seams=(context, context + length))
         steps, in_contact = skate_steps(clip)
         chosen = in_contact[steps_in_gap]
         total += steps[steps_in_gap][chosen].sum()
@@ -213,8 +217,16 @@ def skate(windows, predicted, length: int, body, scene, contacts=None) -> tuple[
         touchdowns += int((feet[context : context + length] & ~feet[context - 1 : context + length - 1]).sum())
         moves, sliding = floor_slide_steps(clip)
         slid += moves[steps_in_gap][sliding[steps_in_gap]].sum()
-    return (total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
-            touchdowns / len(windows), slid / len(windows) / scene.height * CM_PER_BODY_HEIGHT)
+        gap = skating_section(clip)["new_frames"]
+        skating, skating_steps = skating + gap["ratio"] * gap["steps"], skating_steps + gap["steps"]
+        touching, new_frames = touching + gap["contact_share"] * gap["frames"], new_frames + gap["frames"]
+    return {
+        "skate": total / max(pairs, 1) * windows.fps / scene.height * CM_PER_BODY_HEIGHT,
+        "steps": touchdowns / len(windows),
+        "floor slide": slid / len(windows) / scene.height * CM_PER_BODY_HEIGHT,
+        "skating": skating / max(skating_steps, 1),
+        "contact share": touching / max(new_frames, 1),
+    }
 
 
 def evaluate(windows, scene, library) -> dict:
@@ -228,10 +240,8 @@ def evaluate(windows, scene, library) -> dict:
     for length in lafan.LENGTHS:
         shown = slice(0, lafan.CONTEXT + length + 1)
         contacts = [detect_contacts(windows.motion(i, shown), body, scene) for i in range(len(windows))]
-        own, steps, slide = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length,
-                                  body, scene)
-        results.setdefault(("task", "truth"), {})[length] = {"skate": own, "skate where the truth rests": own,
-                                                              "steps": steps, "floor slide": slide}
+        own = skate(windows, (windows.rotations[:, shown], windows.translations[:, shown]), length, body, scene)
+        results.setdefault(("task", "truth"), {})[length] = {**own, "skate where the truth rests": own["skate"]}
         future_rows = ("interp", *SEGUE_METHODS, TRANSITION_ROW)
         for table, future, names in (("task", 0, rows), ("future", FUTURE, future_rows)):
             for method in names:
@@ -408,6 +418,28 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
     ]
     lines += row_table(all_results, ("truth", "interp", "inertialize", TRANSITION_ROW, "match", DEFAULT_ROW),
                        "floor slide", lafan.LENGTHS, "{:.1f}")
+    lines += [
+        "",
+        "## Skating ratio of the new frames",
+        "",
+        ("Guided Motion Diffusion's skating ratio (`segue.metrics.skating`, `docs/contacts.md`): the share of "
+        "0.05 s steps of the gap, seams included, where a toe is below 5 cm and faster than 0.5 m/s (its 0.25 s "
+        "average too; at 1.7 m), over all windows, at 5 / 15 / 30 / 45 frames. It counts the foot skate and the "
+        "floor slide alike, and normal gait too (the truth's row): a method is right where it reads as the "
+        "truth's, not at zero."),
+        "",
+    ]
+    lines += row_table(all_results, rows, "skating", lafan.LENGTHS, "{:.2f}")
+    lines += [
+        "",
+        "## Share of the new frames with a foot in contact",
+        "",
+        ("Frames of the gap where a heel or toe of either foot is in contact (detected on each motion itself), "
+        "over all windows, at 5 / 15 / 30 / 45 frames. A glide lifts the feet off their contacts and reads lower "
+        "than the truth's."),
+        "",
+    ]
+    lines += row_table(all_results, rows, "contact share", lafan.LENGTHS, "{:.2f}")
     lines += [
         "",
         "## With the 10 frames after the target visible",
