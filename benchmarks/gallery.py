@@ -46,9 +46,8 @@ from segue.character.scene import CM_PER_BODY_HEIGHT, infer_scene
 from segue.data import bundled_path
 from segue.io.files import atomic_write
 from segue.kinematics.com import motion_com
-from benchmarks.skating_ratio_standin import toe_skating_steps
 from segue.feet.detection import detect_contacts
-from segue.metrics.measure import balance_signals, prepare
+from segue.metrics.measure import balance_signals, prepare, toe_skating_steps
 from segue.model.motion import concatenate
 from segue.render import Overlays, render_strip
 from segue.synthesis.inbetween import inbetween_result
@@ -217,7 +216,7 @@ def walk_gap_figure(folder: Path) -> tuple[str, dict]:
     for name, motion in {**motions, "the same --no-steps (not drawn)": glide}.items():
         feet = detect_contacts(motion, body, scene).feet
         overlays[name] = Overlays(contacts=feet, contact_points=(body.left_leg.end, body.right_leg.end))
-        skates = toe_skating_steps(prepare(motion, body=body, scene=scene))[start : end - 1]
+        skates = toe_skating_steps(prepare(motion, body=body, scene=scene)).any(axis=1)[start : end - 1]
         rows[name] = {"contact": feet[new].mean(axis=0).tolist(),
                       "touchdowns": int((feet[new] & ~feet[start : end - 1]).sum()),
                       "skating": float(skates.mean())}

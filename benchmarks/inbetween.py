@@ -42,14 +42,13 @@ for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np
 
 from benchmarks import REPO, shared_folder
-from benchmarks.skating_ratio_standin import toe_skating_steps
 from segue import read_bvh
 from segue.character.bodymap import find_body_map
 from segue.character.character import Character
 from segue.character.scene import CM_PER_BODY_HEIGHT, infer_scene
 from segue.feet.detection import detect_contacts
 from segue.io.files import atomic_write
-from segue.metrics.measure import floor_slide_steps, prepare, skate_steps
+from segue.metrics.measure import floor_slide_steps, prepare, skate_steps, toe_skating_steps
 
 lafan = importlib.import_module("segue.metrics.lafan")
 engine = importlib.import_module("segue.synthesis")
@@ -209,7 +208,7 @@ def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -
       or toe comes into contact), and ``steps/s`` the same per second of new frames;
     * ``contact``: the share of new frames where a foot (heel or toe) is in contact;
     * ``skating``: GMD's skating ratio of the toes over the 0.05 s steps from the last context frame that end by
-      the target (:mod:`benchmarks.skating_ratio_standin`);
+      the target (:func:`segue.metrics.measure.toe_skating_steps`);
     * ``floor slide``: the mean distance per window (cm for a 1.7 m person) the feet slide flat on the floor
       outside contacts over the same steps as the skate (:func:`segue.metrics.measure.floor_slide_steps`).
 
@@ -232,7 +231,7 @@ def foot_measures(windows, predicted, length: int, body, scene, contacts=None) -
         supported += int(feet[context : context + length].any(axis=1).sum())
         moves, sliding = floor_slide_steps(clip)
         slid += moves[steps_in_gap][sliding[steps_in_gap]].sum()
-        skates = toe_skating_steps(clip)[context - 1 :]  # the window ends at the target: every step ends by it
+        skates = toe_skating_steps(clip).any(axis=1)[context - 1 :]  # the window ends at the target: every step ends by it
         skating += int(skates.sum())
         skating_steps += len(skates)
     count = len(windows)

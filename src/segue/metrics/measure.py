@@ -12,7 +12,11 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
 
 * **Foot skate**: for each contact point and each pair of consecutive frames ``(k - 1, k)`` both in contact,
   the horizontal motion ``|g(k) - g(k - 1)|`` of the point (``g`` its ground-plane projection); mean and max
-  over those pairs, per frame and as a speed (times fps).
+  over those pairs, per frame and as a speed (times fps). The same over the pairs where the point also
+  *rests* — lies within ``resting_clearance`` of its resting level at both frames: a slide. The contact
+  detector lets a contact last while its point rises to 0.035 H, so the pairs of all contact frames also hold
+  a heel rolling off about the resting toe and a foot lifting off or coming down, which are not skate
+  (``docs/contacts.md``).
 * **Floor slide**: what the foot skate cannot see, a foot moving flat on the floor too fast to be in contact
   (a blend dragging a foot to its next place): for each foot and each pair of consecutive frames where its
   heel and toe both lie within ``floor_clearance`` of their resting level (0.02 body heights, the contact
@@ -22,6 +26,13 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
   toe-offs where a contact has not started or has ended (``docs/contacts.md``).
 * **Skate ratio**: among frames with a contact pair, the share in which some contacting point moves faster
   than :data:`SKATE_SPEED_M_S` (0.5 m/s) for a 1.7 m person (``0.5 / 1.7`` body heights per second).
+* **Skating ratio** (Guided Motion Diffusion's, :mod:`segue.metrics.skating`): the share of 0.05 s steps in
+  which a toe below 5 cm above its resting level (at both ends) moves faster than 0.5 m/s, on its 0.25 s
+  average too, for a 1.7 m person; and its instantaneous reading (no average). Where the seams come in pairs
+  (the first new frame of a gap and the first frame after it, as transitions and in-betweening report them),
+  the same over the steps within the gaps' frames (seams included), and the share of the new frames with a
+  foot in contact. An edit measured from its source (``reference``) reads heights from the source's floor and
+  resting levels: a cleanup that lowers a toe by 1 cm reads 1 cm lower, not "at its new resting level".
 * **Penetration**: per frame, how far the lowest foot point (heels, toes and the End Sites below the ankles)
   lies below the floor (zero when above); mean over frames, max, and the share of frames more than
   ``penetration_tolerance`` (0.001 H, 1.7 mm at 1.7 m) below.
@@ -65,11 +76,9 @@ from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from ..model.intervals import intervals
 from ..model.motion import Motion
+from ..model.skeleton import Skeleton
 from .settings import MeasureSettings
-
-#: the skate-ratio speed limit for a person of :data:`~segue.character.scene.REFERENCE_HEIGHT_M`, m/s (GMD's
-#: definition of skating).
-SKATE_SPEED_M_S = 0.5
+from .skating import SKATE_SPEED_M_S, SKATING_STEP_S, skating_ratio, skating_steps
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,6 +149,7 @@ def prepare(
     support_points: Sequence = (),
     character: Character | None = None,
     settings: MeasureSettings | None = None,
+    reference: Motion | None = None,
 ) -> Clip:
     """A :class:`Clip` of ``motion``: forward kinematics, foot signals and contacts computed once.
 
@@ -161,11 +171,15 @@ def prepare(
         The skeleton's character (body map and scene), built once by the caller.
     settings : MeasureSettings, optional
         The tunable values (the defaults when None).
+    reference : Motion, optional
+        The source of an edit (same skeleton, ``F`` frames): the foot points' clearances are measured from its
+        floor and resting levels (:meth:`segue.feet.detection.FootSignals.measured_from`).
 
     Raises
     ------
     ValueError
-        When the contacts do not cover ``F`` frames or a seam frame lies outside ``1 .. F - 1``.
+        When the contacts or the reference do not cover ``F`` frames or a seam frame lies outside
+        ``1 .. F - 1``.
     """
     character = character_of(motion, character, body, scene)
     settings = settings or MeasureSettings()
@@ -173,6 +187,10 @@ def prepare(
         settings = replace(settings, seam_window=seam_window)
     pose = WorldPose.of(motion)
     signals = foot_signals(motion, character.body_map, character.scene, positions=pose.points)
+    if reference is not None:
+        if reference.num_frames != motion.num_frames:
+            raise ValueError(f"the reference has {reference.num_frames} frames, the motion {motion.num_frames}")
+        signals = signals.measured_from(foot_signals(reference, character=character))
     given = contacts is not None
     if contacts is None:
         contacts = detect_contacts(motion, character.body_map, character.scene, positions=pose.points, signals=signals)
@@ -249,20 +267,15 @@ def _floor_slide(clip: Clip) -> dict:
 
 
 def foot_skate_section(clip: Clip) -> dict:
-    """Foot skate per contact point and overall, the skate ratio and the floor slide (see the module
-    docstring)."""
+    """Foot skate per contact point and overall, of resting points, the skate ratio and the floor slide (see the
+    module docstring)."""
     steps, in_contact = skate_steps(clip)
     fps = clip.motion.fps
     result: dict = {}
     for k, name in enumerate(CONTACT_POINTS + ("all",)):
-        values = steps[in_contact[:, k], k] if name != "all" else steps[in_contact]
-        entry = {"pairs": int(values.size)}
-        mean = values.mean() if values.size else 0.0
-        peak = values.max() if values.size else 0.0
-        entry.update(clip.lengths(mean, "mean"))
-        entry.update(clip.lengths(peak, "max"))
-        entry.update(clip.lengths(mean * fps, "mean_per_s"))
-        result[name] = entry
+        result[name] = _skate_entry(clip, steps[in_contact[:, k], k] if name != "all" else steps[in_contact])
+    clearance, resting = clip.signals.clearance, clip.settings.resting_clearance
+    result["resting"] = _skate_entry(clip, steps[in_contact & (clearance[1:] < resting) & (clearance[:-1] < resting)])
     limit = SKATE_SPEED_M_S / REFERENCE_HEIGHT_M * clip.scene.height / fps
     frames = in_contact.any(axis=1)
     skating = (in_contact & (steps > limit)).any(axis=1)
@@ -270,6 +283,74 @@ def foot_skate_section(clip: Clip) -> dict:
     result["skate_speed_limit"] = clip.lengths(limit * fps, "per_s")
     result["floor_slide"] = _floor_slide(clip)
     return result
+
+
+def _skate_entry(clip: Clip, values: np.ndarray) -> dict:
+    """Pairs, mean and max per frame and mean per second of the horizontal steps ``values (N,)`` (file units)."""
+    mean = values.mean() if values.size else 0.0
+    entry = {"pairs": int(values.size)}
+    entry.update(clip.lengths(mean, "mean"))
+    entry.update(clip.lengths(values.max() if values.size else 0.0, "max"))
+    entry.update(clip.lengths(mean * clip.motion.fps, "mean_per_s"))
+    return entry
+
+
+def toe_skating_steps(clip: Clip, *, average: bool = True) -> np.ndarray:
+    """Per 0.05 s step and toe of ``clip``, whether the toe skates (:func:`segue.metrics.skating.skating_steps`
+    on the toes' clearance above their resting level and their ground track, body heights).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F − ⌈0.05 · fps⌉, T)
+        Bool, T the toes the rig has (at most two); step ``k`` starts at frame ``k``.
+    """
+    toes = [CONTACT_POINTS.index(f"{foot}_toe") for foot in FEET]
+    toes = [k for k in toes if clip.signals.present[k]]
+    clearance = clip.signals.clearance[:, toes]
+    ground = clip.scene.ground(contact_point_positions(clip)[:, toes]) / clip.scene.height
+    return skating_steps(clearance, ground, clip.motion.fps, average=average)
+
+
+def skating_section(clip: Clip) -> dict:
+    """The skating ratio of the toes, its instantaneous reading and, where the seams bound gaps, the same over
+    the gaps with the share of their new frames in contact (see the module docstring)."""
+    fps = clip.motion.fps
+    steps = toe_skating_steps(clip)
+    result = {
+        "ratio": skating_ratio(steps),
+        "ratio_instant": skating_ratio(toe_skating_steps(clip, average=False)),
+        "steps": len(steps),
+        "step_frames": SKATING_STEP_S * fps,
+    }
+    spans = gap_spans(clip.seams)
+    if spans:
+        new = np.zeros(clip.motion.num_frames, dtype=bool)
+        within = np.zeros(len(steps), dtype=bool)
+        lag = clip.motion.num_frames - len(steps)
+        for first, stop in spans:
+            new[first:stop] = True
+            within[first - 1 : max(stop - lag + 1, first - 1)] = True  # steps from frame first - 1 to stop
+        touching = clip.contacts.left | clip.contacts.right
+        result["new_frames"] = {"frames": int(new.sum()), "contact_share": float(touching[new].mean()),
+                                "steps": int(within.sum()), "ratio": skating_ratio(steps[within])}
+    return result
+
+
+def gap_spans(seams: Sequence[int]) -> list[tuple[int, int]]:
+    """The new frames of the gaps that seams bound, taken in pairs: ``(first new frame, first frame after)``, as
+    :func:`segue.render.edit_report.gap_seams` gives them (an odd last seam bounds none).
+
+    Parameters
+    ----------
+    seams : sequence of int
+        Sorted seam frames, each the first frame after a cut.
+
+    Returns
+    -------
+    list of (int, int)
+        Intervals ``(start, stop)``, ``stop`` excluded.
+    """
+    return [(int(seams[k]), int(seams[k + 1])) for k in range(0, len(seams) - 1, 2)]
 
 
 def foot_region_points(skeleton, ankle: int) -> list[int]:
@@ -385,17 +466,31 @@ def seams_section(clip: Clip) -> dict:
     return result
 
 
-def bones_section(clip: Clip) -> dict:
-    """The largest bone-length drift over the clip, absolute and relative to the bone's length."""
-    skeleton = clip.motion.skeleton
-    # A joint with position channels right below a root (Bandai's Hips under a still joint_Root) carries the
-    # body's motion: the link to its parent is no bone.
+def bone_joints(skeleton: Skeleton) -> np.ndarray:
+    """The joints whose link to their parent is a bone: every joint with a parent, but one with position
+    channels right below a root (Bandai's Hips under a still joint_Root), which carries the body's motion.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        Joint indices, ascending.
+    """
     roots = set(int(r) for r in skeleton.roots)
-    children = np.array(
+    return np.array(
         [j for j in range(skeleton.num_joints)
          if skeleton.parents[j] >= 0 and not (skeleton.parents[j] in roots and skeleton.position_axes(j))],
         dtype=np.intp,
     )
+
+
+def bones_section(clip: Clip) -> dict:
+    """The largest bone-length drift over the clip, absolute and relative to the bone's length."""
+    skeleton = clip.motion.skeleton
+    children = bone_joints(skeleton)
     if not len(children):
         return {"bone": None, **clip.lengths(0.0, "max_drift"), "max_relative_drift": 0.0}
     joints = clip.pose.positions
@@ -513,6 +608,7 @@ SECTIONS: dict[str, Callable[[Clip], dict]] = {
     "clip": clip_section,
     "contacts": contacts_section,
     "foot_skate": foot_skate_section,
+    "skating": skating_section,
     "ground": ground_section,
     "jerk": jerk_section,
     "seams": seams_section,
@@ -532,6 +628,7 @@ def measure(
     support_points: Sequence = (),
     character: Character | None = None,
     settings: MeasureSettings | None = None,
+    reference: Motion | None = None,
 ) -> dict:
     """The metrics report of a motion: ``{section name: {...}}`` (see the module docstring).
 
@@ -556,6 +653,9 @@ def measure(
         The skeleton's character (body map and scene), built once by the caller.
     settings : MeasureSettings, optional
         The tunable values of the measures (the defaults when None).
+    reference : Motion, optional
+        The source of an edit, ``F`` frames: clearances are measured from its floor and resting levels
+        (:func:`prepare`).
 
     Returns
     -------
@@ -571,7 +671,7 @@ def measure(
         clip = motion
     else:
         clip = prepare(motion, contacts=contacts, seams=seams, body=body, scene=scene, support_points=support_points,
-                       character=character, settings=settings)
+                       character=character, settings=settings, reference=reference)
     names = list(SECTIONS) if sections is None else list(sections)
     unknown = [n for n in names if n not in SECTIONS]
     if unknown:
@@ -592,7 +692,8 @@ def measure_before_after(
     """The metrics of a motion before and after an edit, measured alike so that the numbers compare.
 
     Both are measured with the same contacts and the same character — body map and scene — those of
-    ``before`` (the source) unless given.
+    ``before`` (the source) unless given, and the heights of both from the source's floor and resting levels
+    (``reference``).
 
     Parameters
     ----------
@@ -617,5 +718,5 @@ def measure_before_after(
         contacts = detect_contacts(before, character.body_map, character.scene)
     return {
         "before": measure(before, contacts=contacts, character=character, **options),
-        "after": measure(after, contacts=contacts, character=character, **options),
+        "after": measure(after, contacts=contacts, character=character, reference=before, **options),
     }

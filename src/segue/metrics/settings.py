@@ -1,7 +1,7 @@
 """The tunable values of the metrics report, in one frozen dataclass passed to :func:`segue.metrics.measure`.
 
-Definitions stay constants of :mod:`segue.metrics.measure` (``SKATE_SPEED_M_S``, the skate-ratio speed of
-GMD's definition); what a user may choose differently — how near the floor a foot must be to slide on it,
+Definitions stay constants (:mod:`segue.metrics.skating`: ``SKATE_SPEED_M_S`` and the other thresholds of
+GMD's skating ratio); what a user may choose differently — how near the floor a foot must be to slide on it,
 how deep below it counts, the perceptual floors of the seam ratios — lives here. Lengths are in body heights
 ``H`` (:attr:`segue.character.scene.Scene.height`), times in seconds.
 """
@@ -17,6 +17,10 @@ class MeasureSettings:
 
     Attributes
     ----------
+    resting_clearance : float
+        Body heights above a contact point's resting level within which the point rests on the floor (8.5 mm
+        at 1.7 m; the clearance below which the cleanup's plants hold a foot wholly): the foot skate of resting
+        points counts slides, not a heel rolling off or a toe coming down while their contact lasts.
     floor_clearance : float
         Body heights above a foot point's resting level within which the foot lies on the floor (the floor
         slide); 0.02, the contact height of :func:`segue.feet.detection.detect_contacts`.
@@ -36,6 +40,7 @@ class MeasureSettings:
         walking, so they change only ratios measured against a body nearly at rest.
     """
 
+    resting_clearance: float = 0.005
     floor_clearance: float = 0.02
     penetration_tolerance: float = 1e-3
     seam_window: float = 0.5
