@@ -8,8 +8,11 @@ from it. Nothing below the public API infers a body map or a scene from a motion
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field, replace
 from functools import cached_property, lru_cache
+from typing import TypeVar
+from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -21,6 +24,8 @@ from .bodymap import BodyMap, BodyMapError, body_root, contact_point_indices, fi
 from .limbs import LimbChain, chain_of
 from .scene import Scene, infer_scene
 from .segments import body_model
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,12 +44,18 @@ class Character:
     reference : numpy.ndarray, shape (J, 3)
         Local joint translations of the reference pose, file units: the median over the frames of the motion
         the character was found in. The segment masses are placed on it.
+
+    What is found about one clip of the skeleton (its facing, its heading track, its contacts: whole-clip
+    analyses that transitions read a few frames of) is kept with the character while the clip lives
+    (:meth:`clip_analysis`), so that transitions between the same clips do not compute it again. A clip is a
+    value: its arrays are not written to in place once it has been analysed.
     """
 
     skeleton: Skeleton
     body_map: BodyMap | None
     scene: Scene
     reference: np.ndarray
+    _analyses: WeakKeyDictionary = field(default_factory=WeakKeyDictionary, init=False, repr=False)
 
     @classmethod
     def of(
@@ -82,6 +93,27 @@ class Character:
                 body_map = None
         scene = infer_scene(motion, body_map) if scene is None else scene
         return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0))
+
+    def clip_analysis(self, motion: Motion, key: Hashable, compute: Callable[[], T]) -> T:
+        """What ``compute()`` finds about one clip, computed once per clip and ``key`` while ``motion`` lives.
+
+        Parameters
+        ----------
+        motion : Motion
+            A clip of :attr:`skeleton` (kept by identity, not by value: its arrays must not change in place).
+        key : hashable
+            What is computed, with every value it depends on besides the clip and this character (settings).
+        compute : callable
+            Computes it (called at most once per clip and key).
+
+        Returns
+        -------
+        The value, the same object at every call.
+        """
+        found = self._analyses.setdefault(motion, {})
+        if key not in found:
+            found[key] = compute()
+        return found[key]
 
     def scene_of(self, motion: Motion, **facts) -> Scene:
         """The scene of another clip of this skeleton (its own floor and facing), found with this body map.

@@ -93,9 +93,30 @@ class Facing:
         ndarray, shape (..., F)
             Radians about the positive up axis (:func:`yaw`), unwrapped over frames.
         """
-        forward = quat_rotate(self.world(skeleton, rotations, translations)[0], self.axis)
+        return self._headings(self.world(skeleton, rotations, translations)[0])
+
+    def _headings(self, world_rot: np.ndarray) -> np.ndarray:
+        """Headings ``(..., F)`` (radians, unwrapped over frames) of the joint's world rotations ``(..., F, 4)``."""
+        forward = quat_rotate(world_rot, self.axis)
         g0, g1 = self.scene.ground_axes
         return np.unwrap(np.arctan2(forward[..., g1], forward[..., g0]))
+
+    def track(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        """The body's headings and ground positions over a clip: :meth:`headings` and the facing joint's
+        world position on the ground, from one forward kinematics.
+
+        Parameters
+        ----------
+        motion : Motion
+            The clip, ``F`` frames.
+
+        Returns
+        -------
+        tuple of ndarray
+            Headings ``(F,)`` (radians, unwrapped) and ground positions ``(F, 3)`` (file units).
+        """
+        world_rot, world_pos = self.world(motion.skeleton, motion.rotations, motion.translations)
+        return self._headings(world_rot), self.scene.horizontal(world_pos)
 
     def momentum(self, skeleton: Skeleton) -> Momentum:
         """The joints carrying the body through the world (:meth:`Momentum.of`) of ``skeleton``."""
@@ -205,7 +226,7 @@ def find_facing(motion: Motion, character: Character | None = None, sample: int 
 
 def turn_on_ground(
     rotations: np.ndarray, translations: np.ndarray, roots: np.ndarray, angle: float, pivot: np.ndarray,
-    target: np.ndarray, scene: Scene,
+    target: np.ndarray, scene: Scene, *, copy: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motion arrays turned about the vertical line through ``pivot`` and moved so that line goes through
     ``target``; heights are kept.
@@ -224,15 +245,18 @@ def turn_on_ground(
         Ground points (world, file units).
     scene : Scene
         The up axis.
+    copy : bool
+        Return new arrays; False: turn the roots of the arrays given, in place (views of a larger motion).
 
     Returns
     -------
     tuple of ndarray
-        The new rotations ``(F, J, 4)`` and translations ``(F, J, 3)``.
+        The new rotations ``(F, J, 4)`` and translations ``(F, J, 3)`` (the arrays given where not ``copy``).
     """
     turn = yaw(angle, scene)
-    rotations = rotations.copy()
-    translations = translations.copy()
+    if copy:
+        rotations = rotations.copy()
+        translations = translations.copy()
     shift = scene.horizontal(target - pivot)
     rotations[:, roots] = quat_mul(turn, rotations[:, roots])
     relative = scene.horizontal(translations[:, roots] - pivot)

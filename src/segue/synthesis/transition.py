@@ -102,8 +102,9 @@ gap. Frames outside gaps keep their values exactly; both ends stay where they ar
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -111,7 +112,7 @@ from ..balance.settings import check_target
 from ..balance.support import SupportPoint
 from ..balance.window import BalanceReport
 from ..character.character import Character
-from ..character.scene import infer_scene
+from ..character.scene import Scene
 from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
 from ..model.motion import Motion, resample
@@ -158,13 +159,17 @@ class TransitionResult:
         along the up axis (``b`` stands on ``a``'s floor).
     contacts : Contacts or None
         The foot contacts of ``motion`` (:func:`segue.synthesis.support.support_contacts`: detected on the
-        sources, the support feet held on the new frames); None for a skeleton without legs.
+        sources, the support feet held on the new frames); None for a skeleton without legs. Detected over the
+        whole of ``motion`` when first read (unless balance needed them), so a transition costs what its new
+        frames cost, not what the clips do.
     balance : BalanceReport or None
         What balancing the new frames did (:func:`segue.balance.window.balance_window`), None when not asked
         for.
     blend : Motion or None
         The same frames as the method made them, before the support feet and balance (what
         ``support=False, balance=False`` returns); ``motion`` itself when neither was applied.
+    find_contacts : callable
+        Returns :attr:`contacts` (called once, when they are first read).
     """
 
     motion: Motion
@@ -174,9 +179,14 @@ class TransitionResult:
     generated: range
     turn: float
     shift: np.ndarray
-    contacts: Contacts | None = None
     balance: BalanceReport | None = None
     blend: Motion | None = None
+    find_contacts: Callable[[], Contacts | None] = field(default=lambda: None, repr=False, compare=False)
+
+    @cached_property
+    def contacts(self) -> Contacts | None:
+        """The foot contacts of :attr:`motion` (see the class docstring)."""
+        return self.find_contacts()
 
 
 def transition(
@@ -237,28 +247,35 @@ def transition(
     check_method(method)
     check_target(balance_target)
     check_library(method, library)
-    b = on_skeleton(a.skeleton, b)
-    from_frame, to_frame, length = _checked_frames(a, b, from_frame, to_frame, length)
     character = character or Character.of(a)  # b and the result are on a's skeleton
-    facing = find_facing(a, character)
+    b = character.clip_analysis(b, ("on skeleton", a.skeleton), lambda: on_skeleton(a.skeleton, b))
+    from_frame, to_frame, length = _checked_frames(a, b, from_frame, to_frame, length)
+    facing = character.clip_analysis(a, "facing", lambda: find_facing(a, character))
     cut = _choose_cut(a, b, from_frame, to_frame, length, facing, settings.cut)
     b, seam = at_rate(b, a.fps, cut.to_frame)
     start, count, end = cut.from_frame, cut.length, cut.from_frame + cut.length + 1
-    placed, turn, shift = _place(a, b, start, seam, count, facing, character)
-    blend, carried = _fill(a, b, placed, start, seam, count, method, library, facing, character, settings)
+    placement = _place(a, b, start, seam, count, facing, character)
+    blend, carried = _fill(a, b, placement, seam, start, count, method, library, facing, character, settings)
     motion, held = blend, None
     if support is not False:
         if support is None and carried is None and character.body_map is not None:
             carried = _clips_contacts(a, b, start, seam, count, character, settings)
         motion, held = _hold_support(motion, start, count, support, carried, character, settings)
-    legs = character.body_map is not None
-    contacts = support_contacts(motion, [(start, end)], [held], character, settings.contacts) if legs else None
+    held_motion = motion
+
+    @cache
+    def find_contacts() -> Contacts | None:
+        """The contacts of the motion with its support feet held (before balance), found once."""
+        if character.body_map is None:
+            return None
+        return support_contacts(held_motion, [(start, end)], [held], character, settings.contacts)
+
     report = None
     if balance:
-        motion, (report,) = balance_gaps(motion, [(start, end)], contacts, character, target=balance_target,
+        motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
-    return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn, shift, contacts, report,
-                            blend)
+    return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
+                            placement.shift, report, blend, find_contacts)
 
 
 def _checked_frames(a: Motion, b: Motion, from_frame, to_frame, length) -> tuple[int | None, int | None, int | None]:
@@ -287,34 +304,63 @@ def _choose_cut(a: Motion, b: Motion, from_frame: int | None, to_frame: int | No
     return Cut(cut.from_frame, to_frame, cut.length, cut.cost, cut.reason)
 
 
+@dataclass(frozen=True)
+class _Placement:
+    """How ``b`` is moved to continue from ``a``: turned by ``turn`` (radians) about the vertical through
+    ``pivot`` and carried to ``target`` (ground points, file units), then lifted by ``lift (3,)`` onto ``a``'s
+    floor."""
+
+    turn: float
+    pivot: np.ndarray
+    target: np.ndarray
+    lift: np.ndarray
+    scene: Scene
+
+    @property
+    def shift(self) -> np.ndarray:
+        """The translation of ``b``'s roots ``(3,)`` (file units)."""
+        return self.target - self.pivot + self.lift
+
+    def apply(self, frames: Frames, roots: np.ndarray, copy: bool = True) -> Frames:
+        """``frames`` of ``b`` moved (new arrays, or those given turned in place where not ``copy``)."""
+        rotations, translations = turn_on_ground(frames.rotations, frames.translations, roots, self.turn, self.pivot,
+                                                 self.target, self.scene, copy=copy)
+        translations[:, roots] += self.lift
+        return Frames(rotations, translations)
+
+
 def _place(a: Motion, b: Motion, start: int, seam: int, count: int, facing: Facing,
-           character: Character) -> tuple[Frames, float, np.ndarray]:
-    """``b`` (at ``a``'s rate) moved to continue from ``a`` (module docstring, *Transitions*): its seam arrives
-    after the mean progress of both clips over ``count + 1`` frames, and it stands on ``a``'s floor. Returns
-    its frames, the turn (radians) and the shift of its roots ``(3,)`` (file units)."""
-    skeleton, scene = a.skeleton, facing.scene
-    heading_a = facing.headings(skeleton, a.rotations, a.translations)
-    heading_b = facing.headings(skeleton, b.rotations, b.translations)
-    ground_a = scene.horizontal(facing.world(skeleton, a.rotations, a.translations)[1])
-    ground_b = scene.horizontal(facing.world(skeleton, b.rotations, b.translations)[1])
+           character: Character) -> _Placement:
+    """How ``b`` (at ``a``'s rate) is moved to continue from ``a`` (module docstring, *Transitions*): its seam
+    arrives after the mean progress of both clips over ``count + 1`` frames, and it stands on ``a``'s floor."""
+    scene = facing.scene
+    heading_a, ground_a = _track(a, facing, character)
+    heading_b, ground_b = _track(b, facing, character)
     turn_a, move_a = clip_progress(heading_a, ground_a, start, start + count + 1)
     turn_b, move_b = clip_progress(heading_b, ground_b, seam - count - 1, seam)
     turn = float(heading_a[start] + 0.5 * (turn_a + turn_b) - heading_b[seam])
     target = ground_a[start] + 0.5 * (move_a + quat_rotate(yaw(turn, scene), move_b))
-    rotations, translations = turn_on_ground(b.rotations, b.translations, skeleton.roots, turn, ground_b[seam],
-                                             target, scene)
     # b's floor onto a's: clips captured (or cleaned) apart may stand a few centimetres higher or lower.
-    lift = (scene.floor - infer_scene(b, character.body_map).floor) * scene.up
-    translations[:, skeleton.roots] += lift
-    return Frames(rotations, translations), turn, target - ground_b[seam] + lift
+    lift = (scene.floor - character.clip_analysis(b, "scene", lambda: character.scene_of(b)).floor) * scene.up
+    return _Placement(turn, ground_b[seam], target, lift, scene)
 
 
-def _fill(a: Motion, b: Motion, placed: Frames, start: int, seam: int, count: int, method: str, library,
+def _track(motion: Motion, facing: Facing, character: Character) -> tuple[np.ndarray, np.ndarray]:
+    """The headings ``(F,)`` and ground positions ``(F, 3)`` of a clip (:meth:`Facing.track`), found once per clip."""
+    return character.clip_analysis(motion, ("track", facing.joint, *facing.axis), lambda: facing.track(motion))
+
+
+def _fill(a: Motion, b: Motion, placement: _Placement, seam: int, start: int, count: int, method: str, library,
           facing: Facing, character: Character, settings: Settings) -> tuple[Motion, CarriedContacts | None]:
-    """The transition as the method makes it: ``a`` up to the cut, ``count`` new frames, ``placed`` (``b``
-    moved) from its seam on; and, for ``match``, the matched segments' contacts (None otherwise)."""
+    """The transition as the method makes it: ``a`` up to the cut, ``count`` new frames, then ``b`` from its
+    ``seam`` on, moved by ``placement``; and, for ``match``, the matched segments' contacts (None otherwise).
+    Only the frames of ``b`` that the method reads are moved apart; the rest are moved in the result."""
+    roots = a.skeleton.roots
+    first = max(0, seam - count)
+    placed = placement.apply(Frames(b.rotations, b.translations).take(slice(first, seam + settings.blend.seam_frames)),
+                             roots)
     before = Side.ending_at(a, start, settings.blend.seam_frames)
-    after = Side.starting_at(placed, seam, settings.blend.seam_frames)
+    after = Side.starting_at(placed, seam - first, settings.blend.seam_frames)
     carried = None
     if method == "match":
         matcher = GapMatcher.for_transition(a, b, library, character=character, settings=settings)
@@ -322,24 +368,22 @@ def _fill(a: Motion, b: Motion, placed: Frames, start: int, seam: int, count: in
         frames, carried = matched.frames, matched.carried
     else:
         lead_out = Frames(a.rotations, a.translations).take(slice(start + 1, start + 1 + count))
-        lead_in = placed.take(slice(max(0, seam - count), seam))
+        lead_in = placed.take(slice(0, seam - first))
         frames = fill_gap(before, after, count, a.fps, method, facing.momentum(a.skeleton), settings=settings.blend,
                           lead_out=lead_out, lead_in=lead_in)
-    motion = Motion(
-        a.skeleton,
-        np.concatenate((a.rotations[: start + 1], frames.rotations, placed.rotations[seam:])),
-        np.concatenate((a.translations[: start + 1], frames.translations, placed.translations[seam:])),
-        a.fps,
-    )
-    return motion, carried
+    rotations = np.concatenate((a.rotations[: start + 1], frames.rotations, b.rotations[seam:]))
+    translations = np.concatenate((a.translations[: start + 1], frames.translations, b.translations[seam:]))
+    placement.apply(Frames(rotations, translations).take(slice(start + count + 1, None)), roots, copy=False)
+    return Motion(a.skeleton, rotations, translations, a.fps), carried
 
 
 def _clips_contacts(a: Motion, b: Motion, start: int, seam: int, count: int, character: Character,
                     settings: Settings) -> CarriedContacts:
     """The sources' own contacts, detected on each clip where its feet are real (``a``'s after the cut and
     ``b``'s before its seam), carried through the blend (:func:`segue.synthesis.carried.carried_from_seams`)."""
-    feet_a = detect_contacts(a, character=character, settings=settings.contacts).feet
-    feet_b = detect_contacts(b, character=character, settings=settings.contacts).feet
+    feet_a, feet_b = (character.clip_analysis(
+        clip, ("contacts", settings.contacts),
+        lambda clip=clip: detect_contacts(clip, character=character, settings=settings.contacts)).feet for clip in (a, b))
     return carried_from_seams(feet_a[start], feet_b[seam], count, a.fps, feet_a[start + 1 : start + 1 + count],
                               feet_b[max(0, seam - count) : seam], settings=settings.support)
 
