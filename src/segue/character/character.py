@@ -25,12 +25,17 @@ from .limbs import LimbChain, chain_of
 from .scene import Scene, infer_scene
 from .segments import body_model
 
-T = TypeVar("T")
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True, eq=False)
 class Character:
     """A skeleton with what segue knows about the body it carries.
+
+    What is found about one clip of the skeleton (its facing, its heading track, its contacts: whole-clip
+    analyses that transitions read a few frames of) is kept with the character while the clip lives
+    (:meth:`clip_analysis`), so that transitions between the same clips do not compute it again. A clip is a
+    value: its arrays are not written to in place once it has been analysed.
 
     Attributes
     ----------
@@ -44,11 +49,6 @@ class Character:
     reference : numpy.ndarray, shape (J, 3)
         Local joint translations of the reference pose, file units: the median over the frames of the motion
         the character was found in. The segment masses are placed on it.
-
-    What is found about one clip of the skeleton (its facing, its heading track, its contacts: whole-clip
-    analyses that transitions read a few frames of) is kept with the character while the clip lives
-    (:meth:`clip_analysis`), so that transitions between the same clips do not compute it again. A clip is a
-    value: its arrays are not written to in place once it has been analysed.
     """
 
     skeleton: Skeleton
@@ -94,7 +94,7 @@ class Character:
         scene = infer_scene(motion, body_map) if scene is None else scene
         return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0))
 
-    def clip_analysis(self, motion: Motion, key: Hashable, compute: Callable[[], T]) -> T:
+    def clip_analysis(self, motion: Motion, key: Hashable, compute: Callable[[], _T]) -> _T:
         """What ``compute()`` finds about one clip, computed once per clip and ``key`` while ``motion`` lives.
 
         Parameters

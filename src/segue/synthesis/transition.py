@@ -168,8 +168,8 @@ class TransitionResult:
     blend : Motion or None
         The same frames as the method made them, before the support feet and balance (what
         ``support=False, balance=False`` returns); ``motion`` itself when neither was applied.
-    find_contacts : callable
-        Returns :attr:`contacts` (called once, when they are first read).
+    find_contacts : callable or None
+        Returns :attr:`contacts` (called once, when they are first read); None: no contacts.
     """
 
     motion: Motion
@@ -181,12 +181,12 @@ class TransitionResult:
     shift: np.ndarray
     balance: BalanceReport | None = None
     blend: Motion | None = None
-    find_contacts: Callable[[], Contacts | None] = field(default=lambda: None, repr=False, compare=False)
+    find_contacts: Callable[[], Contacts | None] | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def contacts(self) -> Contacts | None:
         """The foot contacts of :attr:`motion` (see the class docstring)."""
-        return self.find_contacts()
+        return None if self.find_contacts is None else self.find_contacts()
 
 
 def transition(
