@@ -77,7 +77,7 @@ def _cases(clip: Motion, frames: int, balance: bool):
         "inertialize, support feet": lambda: transition(a, b, *cut, character=character),
         "inertialize, support feet, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character),
         "contacts of the result (read after)": lambda: transition(a, b, *cut, character=character).contacts,
-        "cut search (from and to)": lambda: find_cut(a, b, length=NEW_FRAMES, facing=facing),
+        "cut search (from and to)": lambda: find_cut(a, b, length=NEW_FRAMES, facing=facing, character=character),
         "blend (inertialize, 30 frames)": lambda: fill_gap(before, after, NEW_FRAMES, a.fps, "inertialize"),
         "result assembly (np.concatenate of its frames)": lambda: (np.concatenate(kept),
                                                                    np.concatenate(kept_translations)),
@@ -129,7 +129,8 @@ def run() -> str:
         "per-clip analyses (facing, heading tracks, `b`'s floor, the clips' contacts) from it, and the *first "
         "call* between new clips finds them. The result's contacts (detection over the whole result) are found "
         "when first read, so they are a row of their own. Stages: *cut search* is `find_cut` with `from` and `to` "
-        "searched; *blend* the `inertialize` kernel alone; *result assembly* the copy of the kept frames into the "
+        "searched between analysed clips (their window clouds and root speeds kept with the character, so the "
+        "grid of pose distances is what is left); *blend* the `inertialize` kernel alone; *result assembly* the copy of the kept frames into the "
         "result (`np.concatenate`), which grows with the clips as any result holding them does; *support feet* is "
         "the difference of the rows with and without them, *balance* that of the balance row and the support row. "
         f"Best of the interleaved runs; ÷ ref is the ratio to `{REFERENCE}` timed in the same rounds.\n\n"

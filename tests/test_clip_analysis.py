@@ -13,6 +13,8 @@ from segue import Motion, detect_contacts, read_bvh, transition
 from segue.character.character import Character
 from segue.data import bundled_path
 from segue.synthesis.checks import on_skeleton
+from segue.synthesis.cut import find_cut
+from segue.synthesis.placement import find_facing
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +96,13 @@ def test_the_kept_frames_of_the_second_clip_are_moved_rigidly(clips):
     moved = kept.translations[:, roots] - source.translations[:, roots]
     vertical = moved @ up
     assert np.allclose(vertical, result.shift @ up, atol=1e-9 * Character.of(walk).height)
+
+
+def test_a_cut_searched_with_the_character_is_the_cut_searched_without(clips):
+    walk, idle = clips
+    idle = on_skeleton(walk.skeleton, idle)
+    character = Character.of(walk)
+    facing = find_facing(walk, character)
+    alone = find_cut(walk, idle, length=20, facing=facing)
+    for _ in range(2):  # the clips' features found, then read back
+        assert find_cut(walk, idle, length=20, facing=facing, character=character) == alone

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..character.character import Character
 from ..character.scene import Scene
 from ..kinematics.forward import world_positions
 from ..model.motion import Motion
@@ -156,6 +157,7 @@ def find_cut(
     *,
     facing: Facing | None = None,
     settings: CutSettings = CutSettings(),
+    character: Character | None = None,
 ) -> Cut:
     """Choose what is not given of ``from_frame``, ``to_frame`` and ``length`` by the smallest pose distance
     (module docstring of :mod:`segue.synthesis.transition`).
@@ -176,6 +178,9 @@ def find_cut(
         The body's facing and scene (default :func:`segue.synthesis.placement.find_facing` of ``a``).
     settings : CutSettings
         Window, grid and length rule.
+    character : Character, optional
+        ``a``'s character (the one ``facing`` was found with): each clip's window clouds and root speeds are then
+        found once and kept with it (:meth:`segue.character.Character.clip_analysis`).
 
     Returns
     -------
@@ -184,9 +189,17 @@ def find_cut(
     """
     facing = find_facing(a) if facing is None else facing
     offsets = _window_offsets(a.fps, settings)
-    search = _Candidates(_clouds(world_positions(a), offsets, facing.scene),
-                         _clouds(world_positions(b), offsets, facing.scene), _ground_speeds(facing, a),
-                         _ground_speeds(facing, b), a.fps, to_frame, length, settings)
+
+    def features(clip: Motion) -> tuple[tuple, np.ndarray]:
+        return _clouds(world_positions(clip), offsets, facing.scene), _ground_speeds(facing, clip)
+
+    if character is None:
+        (clouds_a, speed_a), (clouds_b, speed_b) = features(a), features(b)
+    else:
+        key = ("cut features", facing.joint, *facing.axis, *offsets)
+        (clouds_a, speed_a), (clouds_b, speed_b) = (character.clip_analysis(clip, key, lambda clip=clip: features(clip))
+                                                    for clip in (a, b))
+    search = _Candidates(clouds_a, clouds_b, speed_a, speed_b, a.fps, to_frame, length, settings)
     step = max(1, round(settings.grid_s * a.fps))
     rows = np.array([from_frame]) if from_frame is not None else np.arange(0, a.num_frames, step)
     i, k, _, cost = search.evaluate(rows, np.arange(0, b.num_frames, step))

@@ -251,7 +251,7 @@ def transition(
     b = character.clip_analysis(b, ("on skeleton", a.skeleton), lambda: on_skeleton(a.skeleton, b))
     from_frame, to_frame, length = _checked_frames(a, b, from_frame, to_frame, length)
     facing = character.clip_analysis(a, "facing", lambda: find_facing(a, character))
-    cut = _choose_cut(a, b, from_frame, to_frame, length, facing, settings.cut)
+    cut = _choose_cut(a, b, from_frame, to_frame, length, facing, character, settings.cut)
     b, seam = at_rate(b, a.fps, cut.to_frame)
     start, count, end = cut.from_frame, cut.length, cut.from_frame + cut.length + 1
     placement = _place(a, b, start, seam, count, facing, character)
@@ -292,14 +292,14 @@ def _checked_frames(a: Motion, b: Motion, from_frame, to_frame, length) -> tuple
 
 
 def _choose_cut(a: Motion, b: Motion, from_frame: int | None, to_frame: int | None, length: int | None,
-                facing: Facing, settings: CutSettings) -> Cut:
+                facing: Facing, character: Character, settings: CutSettings) -> Cut:
     """The cut as given, or searched where anything is missing (:func:`segue.synthesis.cut.find_cut`, on ``b``
     at ``a``'s rate; ``to_frame`` stays a frame of ``b`` as given)."""
     if from_frame is not None and to_frame is not None and length is not None:
         return Cut(from_frame, to_frame, length, None, "given")
     on_rate = b if same_rate(b.fps, a.fps) else resample(b, a.fps)
     to_on_rate = None if to_frame is None else min(round(to_frame * a.fps / b.fps), on_rate.num_frames - 1)
-    cut = find_cut(a, on_rate, from_frame, to_on_rate, length, facing=facing, settings=settings)
+    cut = find_cut(a, on_rate, from_frame, to_on_rate, length, facing=facing, settings=settings, character=character)
     to_frame = to_frame if to_frame is not None else min(b.num_frames - 1, round(cut.to_frame * b.fps / a.fps))
     return Cut(cut.from_frame, to_frame, cut.length, cut.cost, cut.reason)
 
@@ -381,9 +381,11 @@ def _clips_contacts(a: Motion, b: Motion, start: int, seam: int, count: int, cha
                     settings: Settings) -> CarriedContacts:
     """The sources' own contacts, detected on each clip where its feet are real (``a``'s after the cut and
     ``b``'s before its seam), carried through the blend (:func:`segue.synthesis.carried.carried_from_seams`)."""
-    feet_a, feet_b = (character.clip_analysis(
-        clip, ("contacts", settings.contacts),
-        lambda clip=clip: detect_contacts(clip, character=character, settings=settings.contacts)).feet for clip in (a, b))
+    def contacts_of(clip: Motion) -> np.ndarray:
+        return detect_contacts(clip, character=character, settings=settings.contacts).feet
+
+    feet_a, feet_b = (character.clip_analysis(clip, ("contacts", settings.contacts), lambda clip=clip: contacts_of(clip))
+                      for clip in (a, b))
     return carried_from_seams(feet_a[start], feet_b[seam], count, a.fps, feet_a[start + 1 : start + 1 + count],
                               feet_b[max(0, seam - count) : seam], settings=settings.support)
 
