@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
-from segue.kinematics.forward import end_site_positions, fk, forward_kinematics, world_positions
+from segue.kinematics.forward import end_site_positions, fk, forward_kinematics, joint_world, world_positions
 
 from .conftest import shared
 from .reference import local_transforms, parse_raw, reference_fk
@@ -112,3 +112,20 @@ def test_fk_matches_pinocchio(name):
             assert np.abs(placement.translation - world_pos[f, j]).max() <= 1e-9 * scale
             ours = Rotation.from_quat(world_rot[f, j], scalar_first=True)
             assert (ours.inv() * Rotation.from_matrix(placement.rotation)).magnitude() < 1e-9
+
+
+@pytest.mark.parametrize("name", ["cmu-cgspeed__01_01", "games105__walk_and_turn_left"])
+def test_one_joints_world_transform_is_the_same_as_from_the_whole_skeleton(name):
+    from segue.data import bundled_path
+
+    motion = read_bvh(bundled_path(name))[:300]
+    world_rot, world_pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations)
+    for joint in range(motion.skeleton.num_joints):
+        rotation, position = joint_world(motion.skeleton, motion.rotations, motion.translations, joint)
+        assert np.array_equal(rotation, world_rot[:, joint]) and np.array_equal(position, world_pos[:, joint])
+    # One pose, and poses sharing one set of translations (broadcast as forward_kinematics does).
+    rotation, position = joint_world(motion.skeleton, motion.rotations[7], motion.translations[7], 9)
+    assert np.array_equal(rotation, world_rot[7, 9]) and np.array_equal(position, world_pos[7, 9])
+    shared_rot, shared_pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations[0])
+    rotation, position = joint_world(motion.skeleton, motion.rotations, motion.translations[0], 9)
+    assert np.array_equal(rotation, shared_rot[:, 9]) and np.array_equal(position, shared_pos[:, 9])

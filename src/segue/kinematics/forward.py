@@ -63,6 +63,46 @@ def forward_kinematics(
     return world_rot, world_pos
 
 
+def joint_world(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
+                joint: int) -> tuple[np.ndarray, np.ndarray]:
+    """World rotation and position of one joint: :func:`forward_kinematics` of the chain from its root down to
+    it only (the same arithmetic, so the same values, without the other joints' work).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        The hierarchy (only ``parents`` is used).
+    rotations : array_like, shape (..., J, 4)
+        Local rotations, unit quaternions ``(w, x, y, z)``.
+    translations : array_like, shape (..., J, 3)
+        Local translations, file units.
+    joint : int
+        The joint.
+
+    Returns
+    -------
+    world_rot : numpy.ndarray, shape (..., 4)
+        Its world rotations, unit quaternions.
+    world_pos : numpy.ndarray, shape (..., 3)
+        Its world positions, file units.
+    """
+    rotations = np.asarray(rotations, dtype=float)
+    translations = np.asarray(translations, dtype=float)
+    chain = [joint]
+    while skeleton.parents[chain[-1]] >= 0:
+        chain.append(int(skeleton.parents[chain[-1]]))
+    root, *below = chain[::-1]
+    world_rot = tuple(rotations[..., root, c] for c in range(4))
+    world_pos = tuple(translations[..., root, c] for c in range(3))
+    for j in below:
+        offset = rotate_components(world_rot, tuple(translations[..., j, c] for c in range(3)))
+        world_rot = mul_components(world_rot, tuple(rotations[..., j, c] for c in range(4)))
+        world_pos = tuple(np.add(p, o) for p, o in zip(world_pos, offset))
+    lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
+    return (np.stack(np.broadcast_arrays(*world_rot), axis=-1).reshape(lead + (4,)),
+            np.stack(np.broadcast_arrays(*world_pos), axis=-1).reshape(lead + (3,)))
+
+
 def end_site_positions(skeleton: Skeleton, world_rot: np.ndarray, world_pos: np.ndarray) -> np.ndarray:
     """World positions of the End Sites, from the joints' world transforms.
 

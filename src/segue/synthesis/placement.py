@@ -8,7 +8,7 @@ import numpy as np
 
 from ..character.character import Character
 from ..character.scene import Scene
-from ..kinematics.forward import forward_kinematics
+from ..kinematics.forward import forward_kinematics, joint_world
 from ..model.motion import Motion, resample
 from ..model.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from ..model.skeleton import Skeleton
@@ -75,8 +75,7 @@ class Facing:
         tuple of ndarray
             World rotations ``(..., 4)`` and positions ``(..., 3)`` (file units) of :attr:`joint`.
         """
-        world_rot, world_pos = forward_kinematics(skeleton, rotations, translations)
-        return world_rot[..., self.joint, :], world_pos[..., self.joint, :]
+        return joint_world(skeleton, rotations, translations, self.joint)
 
     def headings(self, skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
         """Heading angles of the body (the joint's forward axis on the ground).
