@@ -39,6 +39,8 @@ B_LATER, JOIN_AFTER = 700, 40
 REFERENCE = "np.loadtxt (MOTION rows of CMU 01_01)"
 #: the issue's goals, as ratios to the reference (about 2 ms, 10 ms and 33 ms on its machine).
 GOALS = {"inertialize, no support": 0.15, "inertialize, support feet": 10 / 13, "inertialize, support feet, balance (COM)": 2.5}
+NO_SUPPORT, ASSEMBLY, BLEND = ("inertialize, no support", "result assembly (np.concatenate of its frames)",
+                              "blend (inertialize, 30 frames)")
 #: stages timed as the difference of two rows: (with the stage, without it).
 DIFFERENCES = {
     "support feet (difference)": ("inertialize, support feet", "inertialize, no support"),
@@ -71,16 +73,15 @@ def _cases(clip: Motion, frames: int, balance: bool):
     kept_translations = (a.translations[: cut[0] + 1], result.motion.translations[cut[0] + 1 : cut[0] + NEW_FRAMES + 1],
                          b.translations[cut[1]:])
     cases = {
-        "inertialize, no support": lambda: transition(a, b, *cut, character=character, support=False),
+        NO_SUPPORT: lambda: transition(a, b, *cut, character=character, support=False),
         "inertialize, no support, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character,
                                                                   support=False),
         "inertialize, support feet": lambda: transition(a, b, *cut, character=character),
         "inertialize, support feet, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character),
         "contacts of the result (read after)": lambda: transition(a, b, *cut, character=character).contacts,
         "cut search (from and to)": lambda: find_cut(a, b, length=NEW_FRAMES, facing=facing, character=character),
-        "blend (inertialize, 30 frames)": lambda: fill_gap(before, after, NEW_FRAMES, a.fps, "inertialize"),
-        "result assembly (np.concatenate of its frames)": lambda: (np.concatenate(kept),
-                                                                   np.concatenate(kept_translations)),
+        BLEND: lambda: fill_gap(before, after, NEW_FRAMES, a.fps, "inertialize"),
+        ASSEMBLY: lambda: (np.concatenate(kept), np.concatenate(kept_translations)),
     }
     if balance:
         cases["inertialize, support feet, balance (COM)"] = lambda: transition(a, b, *cut, character=character,
@@ -119,6 +120,7 @@ def run() -> str:
         ratios = [measured[f][name] for f in lengths]
         goal_rows.append([name, f"≤ {goal:.2f}", *(f"{r:.3f}" for r in ratios),
                           "met" if max(ratios) <= goal else f"not met at {', '.join(f'{f:,}' for f, r in zip(lengths, ratios) if r > goal)} frames"])
+    longest = lengths[-1]
     plot = _plot(lengths, best_ms, [name for name in names if name not in DIFFERENCES])
     text = (
         "## Transitions\n\n"
@@ -138,6 +140,10 @@ def run() -> str:
         + "\n\n"
         + markdown_table(["goal (issue 15)", "÷ ref", *(f"{f:,} frames" for f in lengths), ""], goal_rows)
         + "\n\n"
+        + f"At {longest:,} frames a transition without support takes {best_ms[longest][NO_SUPPORT]:.3g} ms, of which "
+        f"{best_ms[longest][ASSEMBLY]:.3g} ms copy the kept frames of the clips into the result (*result assembly*); "
+        f"the blend alone takes {', '.join(f'{best_ms[f][BLEND]:.3g}' for f in lengths)} ms at "
+        f"{', '.join(f'{f:,}' for f in lengths)} frames.\n\n"
         f"![Transition cost against clip length]({plot})\n"
     )
     return text
@@ -148,7 +154,7 @@ def _plot(lengths, times: dict[int, dict[str, float]], names: list[str]) -> str:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(7.5, 4.5), dpi=110)
+    figure = Figure(figsize=(10, 4.5), dpi=110)
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
     for name in [REFERENCE, *names]:
@@ -160,7 +166,7 @@ def _plot(lengths, times: dict[int, dict[str, float]], names: list[str]) -> str:
     axes.set_ylabel("ms (best run)")
     axes.set_title(f"One transition, {NEW_FRAMES} new frames, against clip length")
     axes.grid(True, which="both", alpha=0.3)
-    axes.legend(fontsize=6.5, loc="upper left")
+    axes.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     figure.tight_layout()
     PLOT.parent.mkdir(parents=True, exist_ok=True)
     from segue.io.files import atomic_write
