@@ -5,6 +5,7 @@ first read, are those detected on the result."""
 from __future__ import annotations
 
 import gc
+import pickle
 
 import numpy as np
 import pytest
@@ -106,3 +107,13 @@ def test_a_cut_searched_with_the_character_is_the_cut_searched_without(clips):
     alone = find_cut(walk, idle, length=20, facing=facing)
     for _ in range(2):  # the clips' features found, then read back
         assert find_cut(walk, idle, length=20, facing=facing, character=character) == alone
+
+
+def test_a_character_pickles_without_its_analyses(clips):
+    walk, _ = clips
+    character = Character.of(walk)
+    character.clip_analysis(walk, "thing", lambda: 1)
+    copy = pickle.loads(pickle.dumps(character))
+    assert copy.skeleton.names == character.skeleton.names and np.array_equal(copy.reference, character.reference)
+    assert copy.scene.as_dict() == character.scene.as_dict() and len(copy._analyses) == 0
+    assert copy.clip_analysis(walk, "thing", lambda: 2) == 2, "the copy analyses anew"

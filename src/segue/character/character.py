@@ -94,6 +94,15 @@ class Character:
         scene = infer_scene(motion, body_map) if scene is None else scene
         return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0))
 
+    def __getstate__(self) -> dict:
+        """What a pickle keeps: everything but the clips' analyses (kept by the clips' identity, which another
+        process does not share)."""
+        return {name: value for name, value in self.__dict__.items() if name != "_analyses"}
+
+    def __setstate__(self, state: dict) -> None:
+        """A character from a pickle, with no clip analysed yet."""
+        self.__dict__.update(state, _analyses=WeakKeyDictionary())
+
     def clip_analysis(self, motion: Motion, key: Hashable, compute: Callable[[], _T]) -> _T:
         """What ``compute()`` finds about one clip, computed once per clip and ``key`` while ``motion`` lives.
 
