@@ -8,8 +8,11 @@ from it. Nothing below the public API infers a body map or a scene from a motion
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field, replace
 from functools import cached_property, lru_cache
+from typing import TypeVar
+from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -22,10 +25,17 @@ from .limbs import LimbChain, chain_of
 from .scene import Scene, infer_scene
 from .segments import body_model
 
+_T = TypeVar("_T")
+
 
 @dataclass(frozen=True, eq=False)
 class Character:
     """A skeleton with what segue knows about the body it carries.
+
+    What is found about one clip of the skeleton (its facing, its heading track, its contacts: whole-clip
+    analyses that transitions read a few frames of) is kept with the character while the clip lives
+    (:meth:`clip_analysis`), so that transitions between the same clips do not compute it again. A clip is a
+    value: its arrays are not written to in place once it has been analysed.
 
     Attributes
     ----------
@@ -45,6 +55,7 @@ class Character:
     body_map: BodyMap | None
     scene: Scene
     reference: np.ndarray
+    _analyses: WeakKeyDictionary = field(default_factory=WeakKeyDictionary, init=False, repr=False)
 
     @classmethod
     def of(
@@ -82,6 +93,36 @@ class Character:
                 body_map = None
         scene = infer_scene(motion, body_map) if scene is None else scene
         return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0))
+
+    def __getstate__(self) -> dict:
+        """What a pickle keeps: everything but the clips' analyses (kept by the clips' identity, which another
+        process does not share)."""
+        return {name: value for name, value in self.__dict__.items() if name != "_analyses"}
+
+    def __setstate__(self, state: dict) -> None:
+        """A character from a pickle, with no clip analysed yet."""
+        self.__dict__.update(state, _analyses=WeakKeyDictionary())
+
+    def clip_analysis(self, motion: Motion, key: Hashable, compute: Callable[[], _T]) -> _T:
+        """What ``compute()`` finds about one clip, computed once per clip and ``key`` while ``motion`` lives.
+
+        Parameters
+        ----------
+        motion : Motion
+            A clip of :attr:`skeleton` (kept by identity, not by value: its arrays must not change in place).
+        key : hashable
+            What is computed, with every value it depends on besides the clip and this character (settings).
+        compute : callable
+            Computes it (called at most once per clip and key).
+
+        Returns
+        -------
+        The value, the same object at every call.
+        """
+        found = self._analyses.setdefault(motion, {})
+        if key not in found:
+            found[key] = compute()
+        return found[key]
 
     def scene_of(self, motion: Motion, **facts) -> Scene:
         """The scene of another clip of this skeleton (its own floor and facing), found with this body map.

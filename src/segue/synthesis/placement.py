@@ -8,7 +8,7 @@ import numpy as np
 
 from ..character.character import Character
 from ..character.scene import Scene
-from ..kinematics.forward import forward_kinematics
+from ..kinematics.forward import forward_kinematics, joint_world
 from ..model.motion import Motion, resample
 from ..model.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from ..model.skeleton import Skeleton
@@ -75,8 +75,7 @@ class Facing:
         tuple of ndarray
             World rotations ``(..., 4)`` and positions ``(..., 3)`` (file units) of :attr:`joint`.
         """
-        world_rot, world_pos = forward_kinematics(skeleton, rotations, translations)
-        return world_rot[..., self.joint, :], world_pos[..., self.joint, :]
+        return joint_world(skeleton, rotations, translations, self.joint)
 
     def headings(self, skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
         """Heading angles of the body (the joint's forward axis on the ground).
@@ -93,7 +92,7 @@ class Facing:
         ndarray, shape (..., F)
             Radians about the positive up axis (:func:`yaw`), unwrapped over frames.
         """
-        return self.pose_headings(forward_kinematics(skeleton, rotations, translations)[0])
+        return self._headings(self.world(skeleton, rotations, translations)[0])
 
     def pose_headings(self, world_rot: np.ndarray) -> np.ndarray:
         """Heading angles of the body from world rotations already computed.
@@ -108,9 +107,30 @@ class Facing:
         ndarray, shape (..., F)
             Radians about the positive up axis (:func:`yaw`), unwrapped over frames.
         """
-        forward = quat_rotate(world_rot[..., self.joint, :], self.axis)
+        return self._headings(world_rot[..., self.joint, :])
+
+    def _headings(self, world_rot: np.ndarray) -> np.ndarray:
+        """Headings ``(..., F)`` (radians, unwrapped over frames) of the joint's world rotations ``(..., F, 4)``."""
+        forward = quat_rotate(world_rot, self.axis)
         g0, g1 = self.scene.ground_axes
         return np.unwrap(np.arctan2(forward[..., g1], forward[..., g0]))
+
+    def track(self, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+        """The body's headings and ground positions over a clip: :meth:`headings` and the facing joint's
+        world position on the ground, from one forward kinematics.
+
+        Parameters
+        ----------
+        motion : Motion
+            The clip, ``F`` frames.
+
+        Returns
+        -------
+        tuple of ndarray
+            Headings ``(F,)`` (radians, unwrapped) and ground positions ``(F, 3)`` (file units).
+        """
+        world_rot, world_pos = self.world(motion.skeleton, motion.rotations, motion.translations)
+        return self._headings(world_rot), self.scene.horizontal(world_pos)
 
     def momentum(self, skeleton: Skeleton) -> Momentum:
         """The joints carrying the body through the world (:meth:`Momentum.of`) of ``skeleton``."""
@@ -220,7 +240,7 @@ def find_facing(motion: Motion, character: Character | None = None, sample: int 
 
 def turn_on_ground(
     rotations: np.ndarray, translations: np.ndarray, roots: np.ndarray, angle: float, pivot: np.ndarray,
-    target: np.ndarray, scene: Scene,
+    target: np.ndarray, scene: Scene, *, copy: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motion arrays turned about the vertical line through ``pivot`` and moved so that line goes through
     ``target``; heights are kept.
@@ -239,15 +259,18 @@ def turn_on_ground(
         Ground points (world, file units).
     scene : Scene
         The up axis.
+    copy : bool
+        Return new arrays; False: turn the roots of the arrays given, in place (views of a larger motion).
 
     Returns
     -------
     tuple of ndarray
-        The new rotations ``(F, J, 4)`` and translations ``(F, J, 3)``.
+        The new rotations ``(F, J, 4)`` and translations ``(F, J, 3)`` (the arrays given where not ``copy``).
     """
     turn = yaw(angle, scene)
-    rotations = rotations.copy()
-    translations = translations.copy()
+    if copy:
+        rotations = rotations.copy()
+        translations = translations.copy()
     shift = scene.horizontal(target - pivot)
     rotations[:, roots] = quat_mul(turn, rotations[:, roots])
     relative = scene.horizontal(translations[:, roots] - pivot)
