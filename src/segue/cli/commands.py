@@ -20,19 +20,18 @@ from typer.core import TyperCommand
 
 from ..balance.settings import BalanceSettings
 from ..character.bodymap import BodyMapError, find_body_map
-from ..character.character import Character, character_of
 from ..character.scene import infer_scene
 from ..feet.settings import PlantSettings
 from ..io.bvh import BVHError, read_bvh, write_bvh
 from ..io.files import OverwriteError, check_not_input
-from ..model.motion import resample
 from ..synthesis.checks import METHODS
 from ..synthesis.inbetween import DEFAULT_INBETWEEN_METHOD
 from ..synthesis.matching import GapMatcher, MatchFallback
 from ..synthesis.settings import BlendSettings
 from ..synthesis.transition import DEFAULT_BALANCE, DEFAULT_METHOD
-from ..synthesis.transition import transition as make_transition
 from ..version import __version__
+from .jobs import (balance_clip, clean_up, convert_clip, measure_clip, motion_library, parse_frames, report_text,
+                   support_option, support_points_of, transition_clips)
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -108,47 +107,6 @@ def user_errors(command: Callable) -> Callable:
                                  soft_wrap=True)
 
     return wrapper
-
-
-def parse_frames(text: str | None, count: int) -> slice:
-    """The frames ``--frames`` selects.
-
-    Parameters
-    ----------
-    text : str or None
-        ``A:B``, ``A:B:STEP`` or ``A`` (0-based, ``B`` excluded, Python-style negatives and empty ends
-        allowed); None selects every frame.
-    count : int
-        The clip's frame count ``F``.
-
-    Returns
-    -------
-    slice
-        The selection, as Python slicing reads it.
-
-    Raises
-    ------
-    ValueError
-        For text of another form, a step that is not positive, or a selection without frames.
-    """
-    if text is None:
-        return slice(None)
-    pieces = text.split(":")
-    if not 1 <= len(pieces) <= 3:
-        raise ValueError(f"frames {text!r}: expected A:B or A:B:STEP")
-    try:
-        values = [int(p) if p.strip() else None for p in pieces]
-    except ValueError:
-        raise ValueError(f"frames {text!r}: expected whole numbers, as in 10:200 or 0:100:5") from None
-    if len(values) == 1:
-        values = [values[0], None if values[0] is None else values[0] + 1]
-    frames = slice(*values)
-    if frames.step is not None and frames.step <= 0:
-        raise ValueError(f"frames {text!r}: the step must be positive")
-    start, stop, step = frames.indices(count)
-    if not len(range(start, stop, step)):
-        raise ValueError(f"frames {text!r}: no frames selected (the clip has frames 0 to {count - 1})")
-    return frames
 
 
 def version_callback(value: bool) -> None:
@@ -279,10 +237,7 @@ def convert(
     precision: int = typer.Option(6, "--precision", help="Decimals of the channel values."),
 ) -> None:
     """Trim, resample and rewrite a BVH file (same skeleton and channel layout)."""
-    motion = read_bvh(source)
-    motion = motion[parse_frames(frames, motion.num_frames)]
-    if fps is not None:
-        motion = resample(motion, fps)
+    motion = convert_clip(read_bvh(source), frames=frames, fps=fps)
     write_bvh(motion, output, precision=precision, inputs=(source,))
     console().print(f"wrote {output}: {motion.num_frames} frames at {motion.fps:.6g} fps", soft_wrap=True)
 
@@ -415,20 +370,6 @@ BLEND_TIME_OPTION = typer.Option(
 def _blend_time(seconds: float | None) -> float:
     """The blend time a command used: ``--blend-time``, else the default of :class:`BlendSettings`."""
     return BlendSettings().blend_time if seconds is None else seconds
-
-
-def _support_points(path: Path | None) -> list:
-    from ..balance.support import read_support_points
-
-    return read_support_points(path) if path is not None else []
-
-
-def _contacts(path: Path | None, motion, character: Character):
-    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected with ``character``."""
-    from ..feet.detection import detect_contacts
-    from ..io.contact_files import read_contacts
-
-    return read_contacts(path, motion.num_frames) if path is not None else detect_contacts(motion, character=character)
 
 
 def _given(path: Path | None, absent: str) -> str:
@@ -569,25 +510,13 @@ def balance_command(
     quiet: bool = QUIET_OPTION,
 ) -> None:
     """Balance a clip: at key frames move the COM (or ZMP) into the support polygon, spread the change smoothly."""
-    from ..balance.pose import balance_model
-    from ..balance.window import balance_window
-    from ..feet.ik import JointLimits
-
     check_not_input(output, (source,))
     _check_report(report_dir, (source, output))
-    motion = read_bvh(source)
-    window = parse_frames(frames, motion.num_frames)
-    start, stop, step = window.indices(motion.num_frames)
-    if step != 1:
-        raise ValueError(f"frames {frames!r}: the balance window must be contiguous (no step)")
-    keys = [int(k) for k in key_frames.split(",") if k.strip()] if key_frames else []
-    limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
-    model = balance_model(motion, arms=arms, limits=limits)
-    contacts = _contacts(contacts_file, motion, model.character)
-    points = _support_points(support_points)
-    settings = BalanceSettings().with_options(max_keys=max_keys, term=term, jerk_tolerance=jerk_tolerance)
-    report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
-                            key_frames=keys, target=target, settings=settings)
+    done = balance_clip(read_bvh(source), frames=frames, support_points=support_points, key_frames=key_frames,
+                        target=target, contacts_file=contacts_file, limits_file=limits_file, term=term,
+                        max_keys=max_keys, arms=arms, jerk_tolerance=jerk_tolerance)
+    motion, report, contacts, model, points = done.source, done.report, done.contacts, done.model, done.points
+    start, stop = done.window
     write_bvh(report.motion, output, inputs=(source,))
     if report_dir is not None:
         shown = {"input": str(source), "frames": f"{start}:{stop}", "balance target": target, "term": term,
@@ -704,13 +633,6 @@ class _GapPairs(TyperCommand):
         return super().parse_args(ctx, rewritten)
 
 
-def _support_option(text: str | None):
-    """``--support``: None (the default: the sources' contacts), False (``none``) or the intervals as written."""
-    if text is None:
-        return None
-    return False if text.strip().lower() == "none" else text
-
-
 def _gap_pairs(values: list[int]) -> list[tuple[int, int]]:
     if len(values) % 2:
         raise ValueError("--gap takes two frame numbers: --gap A B")
@@ -768,18 +690,19 @@ def transition(
     report: Optional[Path] = REPORT_OPTION,
     quiet: bool = QUIET_OPTION,
     library: list[Path] = typer.Option(
-        [], "--library", help="Clip of the same skeleton searched by --method match besides A and B (repeatable)."),
+        [], "--library", help="Motion library searched by --method match besides A and B: a saved library (segue "
+        "library build), or clips of the same skeleton, BVH files or folders of them (repeatable)."),
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
     from ..character.scene import REFERENCE_HEIGHT_M
 
     check_not_input(output, (first, second))
     _check_report(report, (first, second, output))
-    points = _support_points(support_points)
-    a, b = read_bvh(first), read_bvh(second)
-    result = make_transition(a, b, from_frame, to_frame, length, method, _support_option(support), balance=balance,
-                             balance_target=balance_target, support_points=points, blend_time=blend_time,
-                             library=[read_bvh(p) for p in library] or None)
+    made = transition_clips(read_bvh(first), read_bvh(second), from_frame=from_frame, to_frame=to_frame,
+                            length=length, method=method, support=support, balance=balance,
+                            balance_target=balance_target, support_points=support_points, blend_time=blend_time,
+                            library=library)
+    result, points = made.result, made.points
     write_bvh(result.motion, output, inputs=(first, second))
     cut = result.cut
     say(quiet, f"cut: A frame {cut.from_frame} -> {cut.length} new frames ({method}) -> B frame {cut.to_frame}")
@@ -822,8 +745,8 @@ def inbetween(
     report: Optional[Path] = REPORT_OPTION,
     quiet: bool = QUIET_OPTION,
     library: list[Path] = typer.Option(
-        [], "--library", help="Clip of the same skeleton searched by --method match besides the clip itself "
-        "(repeatable)."),
+        [], "--library", help="Motion library searched by --method match besides the clip itself: a saved library "
+        "(segue library build), or clips of the same skeleton, BVH files or folders of them (repeatable)."),
 ) -> None:
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     from ..character.scene import REFERENCE_HEIGHT_M
@@ -832,14 +755,14 @@ def inbetween(
     check_not_input(output, (source,))
     _check_report(report, (source, output))
     gaps = _gap_pairs(gap)
-    points = _support_points(support_points)
+    points = support_points_of(support_points)
     motion = read_bvh(source)
-    clips = [read_bvh(p) for p in library] or None
+    clips = motion_library(library, motion)
     if method == "match":
         clips = GapMatcher.for_inbetween(motion, gaps, clips, blend_time=blend_time)  # records what filled each gap
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MatchFallback)  # said below, with the matches
-        result = inbetween_result(motion, gaps, method, _support_option(support), balance=balance,
+        result = inbetween_result(motion, gaps, method, support_option(support), balance=balance,
                                   balance_target=balance_target, support_points=points, blend_time=blend_time,
                                   library=clips)
     for fill in getattr(clips, "fills", ()):
@@ -901,14 +824,9 @@ def metrics(
 ) -> None:
     """Foot skate, ground penetration and floating, jerk, seam jumps, bone-length drift and balance (COM and
     ZMP against the support polygon) of a clip: the key metrics, or every value with --all or --json."""
-    from ..io.contact_files import read_contacts
-    from ..metrics.measure import measure
-
-    motion = read_bvh(source)
-    given = read_contacts(contacts_file, motion.num_frames) if contacts_file is not None else None
-    report = measure(motion, contacts=given, seams=seam, support_points=_support_points(support_points))
+    report = measure_clip(read_bvh(source), seam=seam, contacts_file=contacts_file, support_points=support_points)
     if as_json:
-        print(json.dumps(report, indent=2))
+        print(report_text(report), end="")
     elif every:
         print_report(report, str(source))
     else:
@@ -948,20 +866,15 @@ def cleanup(
     quiet: bool = QUIET_OPTION,
 ) -> None:
     """Remove foot skate: each contact holds its foot still; the legs are solved with the limb IK."""
-    from ..feet.cleanup import cleanup as cleanup_motion
     from ..io.files import atomic_write
-    from ..metrics.measure import measure_before_after
 
     check_not_input(output, (source,))
     if report_json is not None:
         check_not_input(report_json, (source, output))
     _check_report(report_dir, (source, output))
-    motion = read_bvh(source)
-    character = character_of(motion)
-    found = _contacts(contacts_file, motion, character)
-    cleaned = cleanup_motion(motion, found, character=character, blend=blend)
+    done = clean_up(read_bvh(source), contacts_file=contacts_file, blend=blend)
+    motion, cleaned, found, character, report = done.source, done.result, done.contacts, done.character, done.report
     write_bvh(cleaned, output, inputs=(source,))
-    report = measure_before_after(motion, cleaned, found, character=character)
     if report_json is not None:
         with atomic_write(report_json, inputs=(source, output)) as handle:
             handle.write(json.dumps(report, indent=2) + "\n")

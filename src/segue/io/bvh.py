@@ -38,7 +38,7 @@ import numpy as np
 from ..model.motion import Motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
-from .files import atomic_write
+from .files import write_text
 
 __all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
 
@@ -736,6 +736,4 @@ def write_bvh(
     OverwriteError
         When ``path`` is the motion's source or one of ``inputs``.
     """
-    text = format_bvh(motion, precision)
-    with atomic_write(path, "w", inputs=(motion.source, *inputs), newline="\n", encoding="utf-8") as handle:
-        handle.write(text)
+    write_text(path, format_bvh(motion, precision), inputs=(motion.source, *inputs))

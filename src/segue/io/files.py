@@ -102,3 +102,19 @@ def atomic_write(
         if os.path.exists(temporary):
             os.unlink(temporary)
         raise
+
+
+def write_text(path: str | os.PathLike, text: str, inputs: Iterable[str | os.PathLike | None] = ()) -> None:
+    """Write text atomically (:func:`atomic_write`) as UTF-8 with ``\n`` line ends on every platform.
+
+    Parameters
+    ----------
+    path : path-like
+        The output file; its folder must exist.
+    text : str
+        The whole file.
+    inputs : iterable of path-like or None
+        Files that must not be overwritten.
+    """
+    with atomic_write(path, "w", inputs=inputs, newline="\n", encoding="utf-8") as handle:
+        handle.write(text)

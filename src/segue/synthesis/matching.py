@@ -370,6 +370,67 @@ class MotionLibrary:
         return cls(conventions, names, origins, bounds, *joined[:6], norms, *joined[6:8],
                    np.ones(bounds[-1], dtype=bool), joined[8].astype(bool))
 
+    @classmethod
+    def restore(cls, skeleton: Skeleton, scene: Scene, facing: Facing, fps: float, settings: MatchSettings,
+                names: Sequence[str], origins: np.ndarray, bounds: np.ndarray, arrays) -> MotionLibrary:
+        """A library from the parts :meth:`build` made of clips (as a saved library keeps them,
+        :mod:`segue.synthesis.library_files`), its conventions made again from the skeleton (its body map found
+        again), scene, facing, frame rate and weights.
+
+        Parameters
+        ----------
+        skeleton, scene, facing, fps, settings
+            As :meth:`build` took them (``scene``: the character's).
+        names, origins, bounds
+            The clips' attributes.
+        arrays : mapping of str to ndarray
+            The per-frame arrays by attribute name (``rotations``, ``pose``, …, ``feet``).
+        """
+        conventions = _Conventions.of(_library_character(skeleton, scene), facing, float(fps), settings)
+        return cls(conventions, tuple(names), np.asarray(origins, dtype=np.intp), np.asarray(bounds, dtype=np.intp),
+                   **{name: np.asarray(arrays[name]) for name in _PER_FRAME})
+
+    def alike(self, clips: Sequence[Motion], *, names: Sequence[str] | None = None,
+              contacts: ContactSettings = ContactSettings()) -> MotionLibrary:
+        """A library of other clips made with this one's conventions (skeleton, frame rate, facing, scene,
+        weights): :meth:`join` of the two holds the same arrays as :meth:`build` of all the clips at once.
+
+        Parameters
+        ----------
+        clips : sequence of Motion
+            Clips of the skeleton.
+        names : sequence of str, optional
+            A name per clip (default: its source file).
+        contacts : ContactSettings
+            How the clips' foot contacts are detected.
+        """
+        conventions = self.conventions
+        return MotionLibrary.build(clips, character=conventions.character, fps=conventions.fps,
+                                   facing=conventions.facing, names=names, settings=conventions.settings,
+                                   contacts=contacts)
+
+    @classmethod
+    def join(cls, libraries: Sequence[MotionLibrary]) -> MotionLibrary:
+        """Libraries made with the same conventions (:meth:`alike`) as one, the clips of each in turn.
+
+        Raises
+        ------
+        ValueError
+            When none is given, or when they differ in skeleton or frame rate.
+        """
+        if not libraries:
+            raise ValueError("no motion libraries to join")
+        first = libraries[0].conventions
+        for other in libraries[1:]:
+            if not other.conventions.skeleton.same_hierarchy(first.skeleton) or other.conventions.fps != first.fps:
+                raise ValueError("motion libraries of different skeletons or frame rates cannot be joined")
+        starts = np.cumsum([0] + [len(library) for library in libraries])
+        bounds = np.concatenate([library.bounds[:-1] + start for library, start in zip(libraries, starts)]
+                                + [starts[-1:]]).astype(np.intp)
+        arrays = {name: np.concatenate([getattr(library, name) for library in libraries]) for name in _PER_FRAME}
+        return cls(first, sum((library.names for library in libraries), ()),
+                   np.concatenate([library.origins for library in libraries]), bounds, **arrays)
+
     @staticmethod
     def _features(conventions: _Conventions, clip: Motion, contacts: ContactSettings) -> tuple[np.ndarray, ...]:
         """Per frame of ``clip`` (brought onto the conventions' skeleton and rate): its local rotations and
@@ -433,6 +494,11 @@ class MotionLibrary:
         """The clip name and the frame of its source that joined frame ``frame`` is."""
         clip = int(np.searchsorted(self.bounds, frame, side="right") - 1)
         return self.names[clip], int(self.origins[clip] + frame - self.bounds[clip])
+
+
+#: the arrays of a :class:`MotionLibrary` with a row per frame.
+_PER_FRAME = ("rotations", "translations", "pose", "behind", "ahead", "axes", "norms", "ground", "heading", "allowed",
+              "feet")
 
 
 @dataclass(frozen=True)
