@@ -891,6 +891,181 @@ def cleanup(
                             settings=settings, inputs=(source, output))
         say(quiet, f"wrote {page}")
 
+batch_app = typer.Typer(name="batch", no_args_is_help=True, help="One command over many files, on a dask.distributed "
+                        "cluster: a local one by default (docs/batch.md).")
+app.add_typer(batch_app)
+
+BATCH_INPUTS = typer.Argument(..., help="BVH files, folders of them, or glob patterns (quoted; ** for any depth).")
+BATCH_OUTPUT = typer.Option(..., "-o", "--output", help="Output folder (made if missing): the outputs, named as the "
+                            "inputs below their common folder, and batch.json and metrics.csv.")
+WORKERS_OPTION = typer.Option(None, "--workers", min=1, help="Worker processes of the local cluster (default: the "
+                              "CPU count).")
+SCHEDULER_OPTION = typer.Option(None, "--scheduler", help="Run on the dask cluster of this scheduler, tcp://HOST:PORT, "
+                                "instead of a local one.")
+FORCE_OPTION = typer.Option(False, "--force", help="Redo the inputs whose outputs are current (skipped otherwise).")
+
+
+def run_batch(command: str, jobs: list, output: Path, options: dict, workers: Optional[int], scheduler: Optional[str],
+              force: bool, quiet: bool) -> None:
+    """Run a batch (:func:`segue.cli.batch.plan`, :func:`segue.cli.batch.run`) with a progress bar, each failed
+    input said in one line as it fails; the summary in one line at the end.
+
+    Raises
+    ------
+    typer.Exit
+        With code 1 when an input failed.
+    """
+    from .batch import plan, run
+
+    batch = plan(command, jobs, output, options, force=force)
+
+    def failed(name: str, error: str) -> None:
+        errors().print(f"segue: failed: {error if name in error else f'{name}: {error}'}", markup=False, highlight=False, emoji=False, soft_wrap=True)
+
+    with progress_bar(f"segue batch {command}", quiet) as progress:
+        run(batch, workers=workers, scheduler=scheduler, progress=progress, failed=failed)
+    if batch.counts()["failed"]:
+        errors().print(batch.summary(), markup=False, highlight=False, emoji=False, soft_wrap=True)
+        raise typer.Exit(1)
+    say(quiet, batch.summary())
+
+
+@batch_app.command("cleanup")
+@user_errors
+def batch_cleanup(
+    inputs: list[str] = BATCH_INPUTS,
+    output: Path = BATCH_OUTPUT,
+    blend: float = typer.Option(PlantSettings().blend_seconds, "--blend", help="Seconds over which corrections fade "
+                                "in and out."),
+    workers: Optional[int] = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
+    force: bool = FORCE_OPTION,
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """segue cleanup over many files (contacts detected on each)."""
+    from .batch import file_jobs
+
+    run_batch("cleanup", file_jobs("cleanup", inputs), output, {"blend": blend}, workers, scheduler, force, quiet)
+
+
+@batch_app.command("balance")
+@user_errors
+def batch_balance(
+    inputs: list[str] = BATCH_INPUTS,
+    output: Path = BATCH_OUTPUT,
+    frames: Optional[str] = typer.Option(None, "--frames", help="Window to balance in each clip, A:B (0-based, B "
+                                         "excluded). Default: all."),
+    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
+    target: str = typer.Option("com", "--balance", help="com (static balance) or zmp (dynamic balance)."),
+    limits_file: Optional[Path] = typer.Option(None, "--limits", help="Joint limits JSON file; default: each clip's "
+                                               "own ranges widened by 10 degrees."),
+    term: str = typer.Option("distance", "--term", help="distance (outside the polygon shrunk by a margin) or area "
+                             "(the paper's)."),
+    max_keys: Optional[int] = typer.Option(None, "--max-keys", help="Most automatic key frames (default: no cap)."),
+    arms: bool = typer.Option(False, "--arms", help="Let the arms move as well as the root, spine and legs."),
+    jerk_tolerance: float = typer.Option(BalanceSettings().jerk_tolerance, "--jerk-tolerance", help="A pass is kept "
+                                         "only if it raises the window's mean jerk by at most this fraction."),
+    workers: Optional[int] = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
+    force: bool = FORCE_OPTION,
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """segue balance over many files (contacts detected on each)."""
+    from .batch import file_jobs
+
+    options = {"frames": frames, "support_points": support_points, "target": target, "limits_file": limits_file,
+               "term": term, "max_keys": max_keys, "arms": arms, "jerk_tolerance": jerk_tolerance}
+    run_batch("balance", file_jobs("balance", inputs), output, options, workers, scheduler, force, quiet)
+
+
+@batch_app.command("convert")
+@user_errors
+def batch_convert(
+    inputs: list[str] = BATCH_INPUTS,
+    output: Path = BATCH_OUTPUT,
+    frames: Optional[str] = typer.Option(None, "--frames", help="Frames to keep, START:STOP or START:STOP:STEP "
+                                         "(0-based, STOP excluded)."),
+    fps: Optional[float] = typer.Option(None, "--fps", help="Resample to this frame rate."),
+    precision: int = typer.Option(6, "--precision", help="Decimals of the channel values."),
+    workers: Optional[int] = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
+    force: bool = FORCE_OPTION,
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """segue convert over many files."""
+    from .batch import file_jobs
+
+    options = {"frames": frames, "fps": fps, "precision": precision}
+    run_batch("convert", file_jobs("convert", inputs), output, options, workers, scheduler, force, quiet)
+
+
+@batch_app.command("metrics")
+@user_errors
+def batch_metrics(
+    inputs: list[str] = BATCH_INPUTS,
+    output: Path = BATCH_OUTPUT,
+    support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
+    workers: Optional[int] = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
+    force: bool = FORCE_OPTION,
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """segue metrics over many files: per input a JSON file as segue metrics --json prints it, the key metrics in
+    metrics.csv."""
+    from .batch import file_jobs
+
+    run_batch("metrics", file_jobs("metrics", inputs), output, {"support_points": support_points}, workers,
+              scheduler, force, quiet)
+
+
+@batch_app.command("transition")
+@user_errors
+def batch_transition(
+    pairs: Path = typer.Argument(..., help="CSV file: a header row naming the columns first and second (clips A and "
+                                 "B, relative to the file's folder) and optionally from, to, length and output."),
+    output: Path = BATCH_OUTPUT,
+    method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+    balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
+                                 help="Balance the new frames (key frames, balance poses, displacement maps)."),
+    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    blend_time: Optional[float] = BLEND_TIME_OPTION,
+    library: list[Path] = typer.Option(
+        [], "--library", help="Motion library searched by --method match: a saved library (segue library build), or "
+        "clips of the same skeleton, BVH files or folders of them (repeatable)."),
+    workers: Optional[int] = WORKERS_OPTION,
+    scheduler: Optional[str] = SCHEDULER_OPTION,
+    force: bool = FORCE_OPTION,
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """segue transition over the pairs of clips of a CSV file."""
+    from .batch import pair_jobs
+
+    options = {"method": method, "balance": balance, "balance_target": balance_target, "blend_time": blend_time,
+               "library": library}
+    run_batch("transition", pair_jobs(pairs), output, options, workers, scheduler, force, quiet)
+
+
+library_app = typer.Typer(name="library", no_args_is_help=True, help="Saved motion libraries: the search features "
+                          "of --method match computed once (--library LIB in transition and inbetween).")
+app.add_typer(library_app)
+
+
+@library_app.command("build")
+@user_errors
+def library_build(
+    inputs: list[str] = typer.Argument(..., help="BVH files of one skeleton, folders of them, or glob patterns."),
+    output: Path = typer.Option(..., "-o", "--output", help="The library's folder (new, or a saved library to "
+                                "replace)."),
+    quiet: bool = QUIET_OPTION,
+) -> None:
+    """Compute the search features of clips once and save them: a folder for --library."""
+    from ..synthesis.library_files import build_library
+    from .batch import expand_inputs
+
+    paths = expand_inputs(inputs)
+    library = build_library([read_bvh(path) for path in paths], output)
+    say(quiet, f"wrote {output}: {len(library)} frames of {len(paths)} clips at {library.conventions.fps:g} fps")
+
 
 def run() -> None:
     """Console entry point."""

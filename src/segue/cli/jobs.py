@@ -9,9 +9,10 @@ points, joint limits, motion libraries) are read here, from their paths.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, Sequence
+from typing import TYPE_CHECKING, Optional
 
 from ..balance.settings import BalanceSettings
 from ..character.character import Character, character_of

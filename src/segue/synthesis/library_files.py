@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +106,23 @@ def save_library(library: MotionLibrary, folder: str | os.PathLike) -> Path:
     with atomic_write(folder / MANIFEST, encoding="utf-8") as handle:
         handle.write(json.dumps(manifest, indent=1) + "\n")
     return folder / MANIFEST
+
+
+def build_library(clips: Sequence[Motion], folder: str | os.PathLike, *,
+                  settings: MatchSettings = MatchSettings()) -> MotionLibrary:
+    """``segue library build``: the library of clips (:meth:`MotionLibrary.build`: the skeleton, frame rate,
+    scene and facing of the first clip) saved into ``folder`` (:func:`save_library`).
+
+    Raises
+    ------
+    ValueError
+        Without clips, for a clip of another skeleton, or a folder :func:`save_library` refuses.
+    """
+    if not clips:
+        raise ValueError(f"{folder}: no clips to build the motion library of")
+    library = MotionLibrary.build(clips, settings=settings)
+    save_library(library, folder)
+    return library
 
 
 def read_manifest(folder: str | os.PathLike) -> dict:
