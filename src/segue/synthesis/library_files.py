@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -174,7 +175,7 @@ def load_library(folder: str | os.PathLike) -> MotionLibrary:
         with np.load(folder / FEATURES) as arrays:
             library = MotionLibrary.restore(skeleton, scene, facing, manifest["fps"], settings, names,
                                             arrays["origins"], arrays["bounds"], {k: arrays[k] for k in arrays.files})
-    except (KeyError, TypeError, OSError, EOFError) as error:
+    except (KeyError, TypeError, ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
         raise ValueError(f"{folder}: the saved motion library is damaged ({error!r}): build it again") from None
     if len(library) != manifest["frames"]:
         raise ValueError(f"{folder}: the features hold {len(library)} frames, the manifest says {manifest['frames']}")
