@@ -77,7 +77,9 @@ def public_modules() -> list[str]:
 
 
 def command_functions() -> set:
-    return {inspect.unwrap(c.callback) for c in typer.main.get_command(segue.cli.app).commands.values()}
+    group = typer.main.get_command(segue.cli.app)
+    return {inspect.unwrap(c.callback) for top in group.commands.values()
+            for c in [top, *getattr(top, "commands", {}).values()] if c.callback is not None}
 
 
 def public_objects():
@@ -126,8 +128,10 @@ def test_every_name_of_segue_all_is_documented():
 
 def test_every_command_and_option_is_in_cli_md_with_its_help():
     cli = (DOCS / "cli.md").read_text(encoding="utf-8")
-    commands = typer.main.get_command(segue.cli.app).commands
-    assert {"transition", "inbetween", "cleanup", "balance", "demo"} <= set(commands)
+    top = typer.main.get_command(segue.cli.app).commands
+    commands = {**top, **{f"{name} {sub}": command for name, group in top.items()
+                          for sub, command in getattr(group, "commands", {}).items()}}
+    assert {"transition", "inbetween", "cleanup", "balance", "demo", "batch cleanup", "library build"} <= set(commands)
     for name, command in commands.items():
         assert command.help, f"segue {name} has no help"
         page = section(cli, f"segue {name}")

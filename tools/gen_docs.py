@@ -129,10 +129,16 @@ def _default(parameter) -> str:
 
 
 def commands() -> dict:
-    """The click commands of the ``segue`` application by name, in :data:`COMMAND_ORDER`."""
+    """The click commands of the ``segue`` application by name, in :data:`COMMAND_ORDER`; a group of commands
+    (``segue batch``) followed by its commands (``batch cleanup``, …)."""
     group = typer.main.get_command(segue.cli.app)
     names = sorted(group.commands, key=lambda n: (COMMAND_ORDER.index(n) if n in COMMAND_ORDER else len(COMMAND_ORDER)))
-    return {name: group.commands[name] for name in names}
+    table = {}
+    for name in names:
+        table[name] = group.commands[name]
+        for sub, command in getattr(group.commands[name], "commands", {}).items():
+            table[f"{name} {sub}"] = command
+    return table
 
 
 def command_usage(name: str, command) -> str:
@@ -213,7 +219,7 @@ def module(name: str):
 
 def command_functions() -> set:
     """The functions behind the CLI commands (documented in cli.md, not in api.md)."""
-    return {inspect.unwrap(command.callback) for command in typer.main.get_command(segue.cli.app).commands.values()}
+    return {inspect.unwrap(command.callback) for command in commands().values() if command.callback is not None}
 
 
 def public_names(name: str) -> list[str]:

@@ -260,9 +260,13 @@ def motion_library(paths: Sequence[Path], motion: Motion) -> MotionLibrary | lis
         library = load_library(saved[0])
         skeleton = library.conventions.skeleton
         if not skeleton.same_hierarchy(motion.skeleton):
-            raise ValueError(f"{saved[0]}: the motion library is of another skeleton ({skeleton.num_joints} joints, "
-                             f"root {skeleton.names[0]!r}) than {motion.source or 'the clip'} "
-                             f"({motion.skeleton.num_joints} joints, root {motion.skeleton.names[0]!r})")
+            theirs = motion.skeleton
+            how = ("the same joints listed in another order: build the library with a clip of the query's order "
+                   "first" if sorted(skeleton.names) == sorted(theirs.names) else
+                   f"{skeleton.num_joints} joints, root {skeleton.names[0]!r}, against {theirs.num_joints}, root "
+                   f"{theirs.names[0]!r}")
+            raise ValueError(f"{saved[0]}: the motion library is of another skeleton than "
+                             f"{motion.source or 'the clip'} ({how})")
         return library
     return [read_bvh(path) for path in clip_files(paths)] or None
 
