@@ -1,10 +1,11 @@
 """``segue batch cleanup`` over the shared corpus (the bundled clips without it): one worker against two, and the
 batch's time per file against the single-file command's.
 
-Run in one process, once each (the corpus takes a minute; the machine is shared): the single-file work in this
-process (read, :func:`segue.cli.jobs.clean_up`, write: what ``segue cleanup`` does after its start-up), then
-``segue cleanup`` itself as one process per file, then the batch (:func:`segue.cli.batch.plan`,
-:func:`segue.cli.batch.run`) on a new local cluster of one and of two workers, every input redone (``force``).
+Run in one process: ``segue cleanup`` itself as one process per file, once; then :data:`ROUNDS` interleaved
+rounds of the single-file work in this process (read, :func:`segue.cli.jobs.clean_up`, write: what ``segue
+cleanup`` does after its start-up) and the batch (:func:`segue.cli.batch.plan`, :func:`segue.cli.batch.run`) on
+a new local cluster of one and of two workers, every input redone (``force``); the fastest round of each is
+reported (the machine is shared).
 Columns: *wall*, the whole call (a batch's includes starting its cluster); *cluster start*, the seconds to start
 the cluster and reach its workers; *overhead per file*, the batch's wall time less its cluster start against the
 single-file work in this process, divided by the files.
@@ -28,6 +29,8 @@ from segue.cli.batch import run as run_batch
 from segue.data import bundled
 
 ORDER = 60
+#: interleaved rounds of the in-process work and the two batches (the least disturbed of each is reported).
+ROUNDS = 2
 
 
 def corpus() -> tuple[list[Path], str]:
@@ -78,14 +81,16 @@ def batch(clips: list[Path], folder: Path, workers: int) -> tuple[float, dict, d
 def run() -> str:
     """Run the batches and the references once each; the markdown section."""
     clips, origin = corpus()
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="segue-bench-batch-") as scratch:
         scratch = Path(scratch)
         for name in ("single", "processes", "one", "two"):
             (scratch / name).mkdir()
-        work, succeeded = single_in_process(clips, scratch / "single")
         processes = single_processes(clips, scratch / "processes")
-        one, one_cluster, counts = batch(clips, scratch / "one", 1)
-        two, two_cluster, _ = batch(clips, scratch / "two", 2)
+        rounds = [(single_in_process(clips, scratch / "single"), batch(clips, scratch / "one", 1),
+                   batch(clips, scratch / "two", 2)) for _ in range(1 if quick() else ROUNDS)]
+    (work, succeeded), (one, one_cluster, counts), (two, two_cluster, _) = (
+        min((r[k] for r in rounds), key=lambda result: result[0]) for k in range(3))
     files = len(clips)
     overhead = (one - one_cluster["seconds"] - work) / files
     rows = [
@@ -98,8 +103,8 @@ def run() -> str:
         "## Batch: `segue batch cleanup` on a local dask cluster",
         "",
         (f"On {origin}: {counts['ok']} cleaned, {counts['failed']} refused by cleanup (no human body map), "
-         f"{succeeded} cleaned by the single-file work. Each run once (wall-clock, seconds), on a machine shared "
-         "with other work."),
+         f"{succeeded} cleaned by the single-file work. Wall-clock seconds, the fastest of {len(rounds)} interleaved "
+         "rounds (the per-process command: one run), on a machine shared with other work."),
         "",
         markdown_table(["run", "wall (s)", "cluster start (s)", "overhead per file (s)"], rows),
         "",
@@ -109,6 +114,9 @@ def run() -> str:
          f"**{100 * (one - one_cluster['seconds'] - work) / work:+.1f} %** without the cluster start (goal < 5 % "
          f"per file), {100 * (one - work) / work:+.1f} % with it; against `segue cleanup` as one process per file: "
          f"{one / processes:.2f}× its time."),
+        "",
+        (f"The load average (1 minute) was {load:.1f} at the start and {os.getloadavg()[0]:.1f} at the end, on "
+         f"{os.cpu_count()} cores: two workers are faster than one only where a second core is free for them."),
     ]
     return "\n".join(lines) + "\n"
 
