@@ -316,7 +316,13 @@ WORK: dict[str, Callable] = {"cleanup": _cleanup, "balance": _balance, "convert"
 
 
 def worker_version() -> str:
-    """The segue version a worker runs (asked of every worker before a batch)."""
+    """The segue version a worker runs, asked of every worker before a batch; the modules the commands import
+    on first use are imported then too, so that the first job of each worker does not pay for them."""
+    import importlib
+
+    for name in ("feet.cleanup", "feet.detection", "metrics.measure", "metrics.summary", "balance.window",
+                 "synthesis.transition", "render.edit_report"):
+        importlib.import_module(f"segue.{name}")
     return __version__
 
 
@@ -521,8 +527,9 @@ def cpu_count() -> int:
 @contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
     """A dask.distributed client: of a new local cluster bound to 127.0.0.1 (``workers`` processes of one thread
-    each, default :func:`cpu_count`; the scheduler's HTTP server on a free port of 127.0.0.1), or of the scheduler at ``scheduler`` (``tcp://HOST:PORT``). The workers
-    are checked to run this segue version.
+    each, default :func:`cpu_count`; the scheduler's HTTP server on a free port of 127.0.0.1), or of the
+    scheduler at ``scheduler`` (``tcp://HOST:PORT``). The workers are checked to run this segue version
+    (:func:`worker_version`), which readies them for the jobs.
 
     Raises
     ------
@@ -547,6 +554,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     with LocalCluster(n_workers=workers or cpu_count(), threads_per_worker=1, processes=True, host="127.0.0.1",
                       scheduler_port=0, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
+        _check_workers(client, cluster.scheduler_address)
         yield client
 
 
