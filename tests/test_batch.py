@@ -249,3 +249,16 @@ def test_scheduler_and_workers_processes_a_worker_killed(inputs: Path, tmp_path:
         assert (batch.folder / f"clip{k}.bvh").read_bytes() == single(["cleanup", str(source)], tmp_path)
     record = json.loads((batch.folder / RECORD).read_text())
     assert record["counts"] == counts and record["cluster"]["scheduler"] == address
+
+
+def trim_threshold() -> str | None:
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_the_local_cluster_keeps_glibcs_malloc_and_runs_one_thread_per_worker():
+    """dask's MALLOC_TRIM_THRESHOLD_ is left out of the local workers' environment (docs/batch.md)."""
+    from segue.cli.batch import dask_client
+
+    with dask_client(2) as client:
+        assert list(client.run(trim_threshold).values()) == [os.environ.get("MALLOC_TRIM_THRESHOLD_")] * 2
+        assert list(client.nthreads().values()) == [1, 1]

@@ -551,8 +551,18 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             _check_workers(client, scheduler)
             yield client
         return
-    with LocalCluster(n_workers=workers or cpu_count(), threads_per_worker=1, processes=True, host="127.0.0.1",
-                      scheduler_port=0, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
+    import dask
+
+    # dask starts its workers with MALLOC_TRIM_THRESHOLD_ set, which also stops glibc from raising its mmap
+    # threshold: every large NumPy temporary is then mapped and unmapped afresh, page faults and all (a fifth
+    # more CPU time for cleanup). The commands free their memory when a job ends; the default is kept. The
+    # workers' statistical profiler takes the GIL from the job every 10 ms: on a busy machine the job then
+    # waits for a thread that waits for a core (jobs took up to twice as long); it is off.
+    unhurried = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
+    with dask.config.set(unhurried), \
+            LocalCluster(n_workers=workers or cpu_count(), threads_per_worker=1, processes=True, host="127.0.0.1",
+                         scheduler_port=0, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         _check_workers(client, cluster.scheduler_address)
         yield client
