@@ -51,8 +51,9 @@ MODULE_ORDER = (
     "segue.balance.support", "segue.balance.zmp", "segue.balance.pose", "segue.balance.displacement",
     "segue.balance.feet", "segue.balance.window", "segue.synthesis", "segue.synthesis.checks",
     "segue.synthesis.placement", "segue.synthesis.seams", "segue.synthesis.cut", "segue.synthesis.carried",
-    "segue.synthesis.window", "segue.synthesis.steps",
-    "segue.synthesis.support", "segue.synthesis.balancing", "segue.synthesis.matching", "segue.synthesis.transition",
+    "segue.synthesis.window", "segue.synthesis.steps", "segue.synthesis.support", "segue.synthesis.balancing",
+    "segue.synthesis.frame_index", "segue.synthesis.matching", "segue.synthesis.library_files",
+    "segue.synthesis.transition",
     "segue.synthesis.inbetween", "segue.metrics", "segue.metrics.measure", "segue.metrics.summary",
     "segue.metrics.settings", "segue.metrics.lafan", "segue.render",
     "segue.render.strip", "segue.render.animation", "segue.render.report", "segue.render.edit_report",
@@ -132,10 +133,16 @@ def _default(parameter) -> str:
 
 
 def commands() -> dict:
-    """The click commands of the ``segue`` application by name, in :data:`COMMAND_ORDER`."""
+    """The click commands of the ``segue`` application by name, in :data:`COMMAND_ORDER`; a group of commands
+    (``segue batch``) followed by its commands (``batch cleanup``, …)."""
     group = typer.main.get_command(segue.cli.app)
     names = sorted(group.commands, key=lambda n: (COMMAND_ORDER.index(n) if n in COMMAND_ORDER else len(COMMAND_ORDER)))
-    return {name: group.commands[name] for name in names}
+    table = {}
+    for name in names:
+        table[name] = group.commands[name]
+        for sub, command in getattr(group.commands[name], "commands", {}).items():
+            table[f"{name} {sub}"] = command
+    return table
 
 
 def command_usage(name: str, command) -> str:
@@ -216,7 +223,7 @@ def module(name: str):
 
 def command_functions() -> set:
     """The functions behind the CLI commands (documented in cli.md, not in api.md)."""
-    return {inspect.unwrap(command.callback) for command in typer.main.get_command(segue.cli.app).commands.values()}
+    return {inspect.unwrap(command.callback) for command in commands().values() if command.callback is not None}
 
 
 def public_names(name: str) -> list[str]:

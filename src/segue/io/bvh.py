@@ -39,7 +39,7 @@ import numpy as np
 from ..model.motion import Motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
-from .files import atomic_write
+from .files import write_text
 from .textfiles import InputFileError, decimal_number, quoted, shortened, whole_number
 
 __all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
@@ -773,6 +773,4 @@ def write_bvh(
     OverwriteError
         When ``path`` is the motion's source or one of ``inputs``.
     """
-    text = format_bvh(motion, precision)
-    with atomic_write(path, "w", inputs=(motion.source, *inputs), newline="\n", encoding="utf-8") as handle:
-        handle.write(text)
+    write_text(path, format_bvh(motion, precision), inputs=(motion.source, *inputs))
