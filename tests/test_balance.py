@@ -169,7 +169,7 @@ def test_user_support_points_from_a_file(tmp_path):
     polygons = support_polygons(motion, np.zeros((50, 4), dtype=bool), support_points=points)
     assert polygons.counts[5] == 1 and polygons.counts[15] == 2
     path.write_text(json.dumps({"points": [{"position": [1, 2]}]}))
-    with pytest.raises(ValueError, match="support.json.*3 coordinates"):
+    with pytest.raises(ValueError, match=r"support.json, line 1: support point 0: position must be 3 finite numbers"):
         read_support_points(path)
     path.write_text("{")
     with pytest.raises(ValueError, match="support.json"):

@@ -371,9 +371,9 @@ def test_unreadable_mapping_file(tmp_path):
     skeleton = load(bundled_path("cmu-cgspeed__walk")).skeleton
     broken = tmp_path / "map.json"
     broken.write_text("{not json")
-    with pytest.raises(BodyMapError, match=r"map.json: cannot read the mapping file"):
+    with pytest.raises(BodyMapError, match=r"map.json, line 1: not valid JSON .*expected a body-map mapping"):
         find_body_map(skeleton, broken)
-    with pytest.raises(BodyMapError, match="cannot read the mapping file"):
+    with pytest.raises(FileNotFoundError, match="absent.json: no such mapping file"):
         find_body_map(skeleton, tmp_path / "absent.json")
 
 

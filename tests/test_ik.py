@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from segue import read_bvh
 from segue.character.bodymap import LIMBS, Limb, find_body_map
 from segue.feet.ik import JointLimits, hinge_axis, limb_chain, solve_limb, swivel_angle, swivel_reference
-from segue.io.limits import read_limit_ranges, write_limit_ranges
+from segue.io.limits import LimitFileError, read_limit_ranges, write_limit_ranges
 from segue.kinematics.forward import forward_kinematics
 from segue.model.intervals import intervals
 from segue.model.motion import Motion
@@ -794,7 +794,7 @@ def test_limits_file_errors_name_the_problem(tmp_path):
     sk = load("games105__walk60.bvh").skeleton
     path = tmp_path / "limits.json"
     for content, message in [
-        ("{", "cannot read"),
+        ("{", "line 1: not valid JSON"),
         (json.dumps({"joints": {"nobody": {"X": [0, 1]}}}), "no joint named 'nobody'"),
         (json.dumps({"joints": {"lHip": {"W": [0, 1]}}}), "axis 'W'"),
         (json.dumps({"joints": {"lHip": {"X": [5, 1]}}}), "lowest, highest"),
@@ -813,5 +813,5 @@ def test_limit_files_round_trip_as_plain_ranges(tmp_path):
     write_limit_ranges(path, ranges)
     assert read_limit_ranges(path) == {"lHip": {"Z": (-30.0, 45.5), "X": None}, "rKnee": {"y": (0.0, 150.0)}}
     path.write_text(json.dumps({"joints": {"lHip": [0, 1]}}))
-    with pytest.raises(ValueError, match="limits.json: joint 'lHip': expected an object of axis ranges"):
+    with pytest.raises(LimitFileError, match="limits.json, line 1: joint 'lHip': expected an object of axis ranges"):
         read_limit_ranges(path)

@@ -15,7 +15,8 @@ from .version import __version__
 #: the public names by the package that defines them (``segue.balance`` is imported above).
 _PUBLIC = {
     "model": ("Contacts", "Motion", "Skeleton", "concatenate", "resample"),
-    "io": ("BVHError", "BVHWarning", "ContactFileError", "read_bvh", "read_contacts", "write_bvh", "write_contacts"),
+    "io": ("BVHError", "BVHWarning", "ContactFileError", "InputFileError", "LimitFileError", "MappingFileError",
+           "SupportPointFileError", "read_bvh", "read_contacts", "write_bvh", "write_contacts"),
     "kinematics": ("fk", "forward_kinematics", "world_positions"),
     "feet": ("FootTargets", "IKResult", "JointLimits", "LimbChain", "cleanup", "detect_contacts", "limb_chain",
              "plant_feet", "solve_limb"),

@@ -504,25 +504,17 @@ class JointLimits:
 
         Raises
         ------
-        ValueError
-            Naming the file and what is wrong: its form, a joint not in the skeleton, a joint without three
-            rotation channels, an axis that is not one of the joint's channels.
+        LimitFileError
+            A ``ValueError`` naming the file, the line and what is wrong: its form, a joint not in the skeleton,
+            a joint without three rotation channels, an axis that is not one of the joint's channels.
         """
-        source = os.fspath(path)
-        ranges = read_limit_ranges(path)
+        ranges = read_limit_ranges(path, {name: skeleton.rotation_order(j) for j, name in enumerate(skeleton.names)})
         base = cls.free(skeleton) if base is None else base
         lower, upper = np.array(base.lower), np.array(base.upper)
         for name, axes in ranges.items():
-            try:
-                j = skeleton.index(name)
-            except KeyError:
-                raise ValueError(f"{source}: no joint named {name!r} in the skeleton") from None
+            j = skeleton.index(name)
             order = skeleton.rotation_order(j)
-            if len(order) != 3:
-                raise ValueError(f"{source}: joint {name!r} has {len(order)} rotation channels; only 3 can be limited")
             for axis, bounds in axes.items():
-                if axis.upper() not in order:
-                    raise ValueError(f"{source}: joint {name!r}: axis {axis!r} is not one of its channels {order}")
                 k = order.index(axis.upper())
                 lower[j, k], upper[j, k] = (-np.inf, np.inf) if bounds is None else bounds
         return cls(lower, upper)

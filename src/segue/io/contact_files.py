@@ -15,19 +15,27 @@ extension. A malformed file raises :class:`ContactFileError` naming the file, th
 
 from __future__ import annotations
 
-import bisect
 import csv
 import io
 import json
 import os
-import re
 from pathlib import Path
 
 import numpy as np
 
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from .files import atomic_write
-from .textfiles import InputFileError, quoted, shortened, whole_number
+from .textfiles import (
+    JSON_SPACE,
+    InputFileError,
+    LineIndex,
+    decode_json,
+    json_integer,
+    json_shown,
+    quoted,
+    read_text,
+    whole_number,
+)
 
 
 class ContactFileError(InputFileError):
@@ -37,12 +45,6 @@ class ContactFileError(InputFileError):
 
 #: how deep a contacts file nests (an object of lists of [start, stop]); deeper is refused.
 _DEEPEST = 3
-
-
-_JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')  # strings (skipped whole) and brackets
-
-
-_JSON_SPACE = re.compile(r"[ \t\n\r]*")
 
 
 def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
@@ -69,23 +71,10 @@ def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
         If there is no such file.
     """
     path = Path(path)
-    source = str(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no such contacts file") from None
-    except OSError as error:
-        raise ContactFileError(source, None, f"cannot read the contacts file ({error.strerror or error})") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        line = raw.count(b"\n", 0, error.start) + 1
-        byte = raw[error.start : error.start + 1].hex()
-        raise ContactFileError(source, line, f"byte 0x{byte} is not UTF-8 text: expected a contacts file") from None
-    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    text = read_text(path, ContactFileError, "contacts file")
     if path.suffix.lower() == ".csv":
-        return _contacts_from_csv(text, num_frames, source)
-    return _contacts_from_json(text, num_frames, source)
+        return _contacts_from_csv(text, num_frames, str(path))
+    return _contacts_from_json(text, num_frames, str(path))
 
 
 def contacts_from_dict(data: dict, num_frames: int, source: str = "contacts") -> Contacts:
@@ -117,67 +106,26 @@ def contacts_from_dict(data: dict, num_frames: int, source: str = "contacts") ->
 
 def _contacts_from_json(text: str, num_frames: int, source: str) -> Contacts:
     """Contacts from a JSON file's text: decoded, then checked member by member with the lines they are on."""
-    lines = _LineIndex(text)
-    try:
-        data = json.loads(text, parse_int=_json_integer)
-    except json.JSONDecodeError as error:
-        raise ContactFileError(
-            source, error.lineno, f"not valid JSON ({error.msg}, column {error.colno}); expected contacts as in "
-            "docs/contacts.md"
-        ) from None
-    except RecursionError:  # json's way of refusing thousands of nested lists
-        data = None
-    deep = _too_deep(text)
-    if deep is not None:
-        raise ContactFileError(
-            source, lines.line(deep), f"nested deeper than a contacts file ({_DEEPEST} levels: an object of lists "
-            "of [start, stop])"
-        )
+    data = decode_json(
+        text, source, ContactFileError, "a contacts file as in docs/contacts.md (an object of lists of [start, stop])",
+        _DEEPEST,
+    )
+    lines = LineIndex(text)
     if not isinstance(data, dict):
-        start = _JSON_SPACE.match(text).end()
+        start = JSON_SPACE.match(text).end()
         raise ContactFileError(
             source, lines.line(start), "expected an object mapping contact points to [start, stop] intervals"
         )
     return _contacts_from_members(_members(text, lines), num_frames, source)
 
 
-def _json_integer(digits: str) -> int | float:
-    """A JSON integer; past 4000 digits, which ``int`` refuses, ``inf``."""
-    return int(digits) if len(digits) <= 4000 else float("-inf" if digits.startswith("-") else "inf")
-
-
-def _too_deep(text: str) -> int | None:
-    """Where ``text`` (JSON) first nests deeper than :data:`_DEEPEST`, else None (brackets in strings skipped;
-    in text that is not JSON, a guess)."""
-    depth = 0
-    for token in _JSON_TOKEN.finditer(text):
-        bracket = token.group()
-        if bracket in "[{":
-            depth += 1
-            if depth > _DEEPEST:
-                return token.start()
-        elif bracket in "]}":
-            depth -= 1
-    return None
-
-
-class _LineIndex:
-    """Line numbers (1-based) of character positions in a text."""
-
-    def __init__(self, text: str):
-        self.starts = [match.end() for match in re.finditer("\n", text)]
-
-    def line(self, position: int) -> int:
-        return bisect.bisect_right(self.starts, position) + 1
-
-
-def _members(text: str, lines: _LineIndex) -> list[tuple[str, object, int, list[int] | None]]:
+def _members(text: str, lines: LineIndex) -> list[tuple[str, object, int, list[int] | None]]:
     """The members of the JSON object ``text`` (valid JSON, an object, already decoded once):
     ``(key, value, line of the key, line of each item if the value is a list)``, in file order."""
-    decoder = json.JSONDecoder(parse_int=_json_integer)
+    decoder = json.JSONDecoder(parse_int=json_integer)
 
     def skip(position: int) -> int:
-        return _JSON_SPACE.match(text, position).end()
+        return JSON_SPACE.match(text, position).end()
 
     def after_comma(position: int) -> int:
         position = skip(position)
@@ -206,14 +154,6 @@ def _members(text: str, lines: _LineIndex) -> list[tuple[str, object, int, list[
     return members
 
 
-def _shown(value: object) -> str:
-    """A JSON value as an error message shows it: one line, cut short; nested lists and objects by their kind."""
-    inner = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
-    if any(isinstance(item, (list, dict)) for item in inner):
-        return "a nested list" if isinstance(value, list) else "an object"
-    return shortened(repr(value))
-
-
 def _contacts_from_members(
     members: list[tuple[str, object, int | None, list[int] | None]], num_frames: int, source: str
 ) -> Contacts:
@@ -226,7 +166,7 @@ def _contacts_from_members(
     for key, spans, line, item_lines in members:
         if key == "frames":
             if spans != num_frames:
-                raise ContactFileError(source, line, f"written for {_shown(spans)} frames, the clip has {num_frames}")
+                raise ContactFileError(source, line, f"written for {json_shown(spans)} frames, the clip has {num_frames}")
             continue
         if key not in CONTACT_POINTS and key not in FEET:
             raise ContactFileError(
@@ -234,7 +174,7 @@ def _contacts_from_members(
             )
         if not isinstance(spans, list):
             raise ContactFileError(
-                source, line, f"{key}: expected a list of [start, stop] intervals, found {_shown(spans)}"
+                source, line, f"{key}: expected a list of [start, stop] intervals, found {json_shown(spans)}"
             )
         for number, span in enumerate(spans):
             where = item_lines[number] if item_lines else line
@@ -244,14 +184,14 @@ def _contacts_from_members(
             )
             if not valid:
                 raise ContactFileError(
-                    source, where, f"{key}: interval {_shown(span)} is not [start, stop] in whole frames"
+                    source, where, f"{key}: interval {json_shown(span)} is not [start, stop] in whole frames"
                 )
             start, stop = span
             if not 0 <= start < stop <= num_frames:
                 raise ContactFileError(
                     source,
                     where,
-                    f"{key}: interval [{_shown(start)}, {_shown(stop)}] must satisfy 0 <= start < stop <= {num_frames}",
+                    f"{key}: interval [{json_shown(start)}, {json_shown(stop)}] must satisfy 0 <= start < stop <= {num_frames}",
                 )
             for name in FOOT_POINTS.get(key, (key,)):
                 masks[name][start:stop] = True

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import os
 import tempfile
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Iterable, Iterator
+from typing import IO
 
 
 class OverwriteError(ValueError):
@@ -37,28 +37,6 @@ def check_not_input(path: str | os.PathLike, inputs: Iterable[str | os.PathLike 
         same = target.exists() and source.exists() and os.path.samefile(target, source)
         if same or target.resolve() == source.resolve():
             raise OverwriteError(f"{target}: refusing to overwrite the input file {source}")
-
-
-def read_json(path: str | os.PathLike, what: str):
-    """The parsed JSON of a file users hand us.
-
-    Parameters
-    ----------
-    path : path-like
-        The file.
-    what : str
-        What the file holds, for the message, e.g. ``"the mapping file"``.
-
-    Raises
-    ------
-    ValueError
-        ``"<path>: cannot read <what> (<reason>)"`` when the file cannot be opened or is not JSON.
-    """
-    try:
-        with open(path, encoding="utf-8") as handle:
-            return json.load(handle)
-    except (OSError, json.JSONDecodeError) as error:
-        raise ValueError(f"{os.fspath(path)}: cannot read {what} ({error})") from None
 
 
 @contextmanager

@@ -3,15 +3,16 @@
 The file is an object naming joints (or ``"<joint>/End Site"``) for any of the parts of a body map: limbs
 (:data:`LIMB_PARTS`) are objects with ``upper``, ``middle`` and ``end`` (required) and ``tip``, ``girdle``
 (optional); ``spine`` and ``neck`` are lists of names; the other parts (:data:`POINT_PARTS`) one name, or null.
-``docs/skeletons.md`` shows an example. This module checks the form; :func:`segue.character.bodymap.find_body_map`
-looks the names up in a skeleton.
+``docs/skeletons.md`` shows an example. This module checks the form (a malformed file raises
+:class:`MappingFileError` naming the file, the line of the offending value and what was expected);
+:func:`segue.character.bodymap.find_body_map` looks the names up in a skeleton.
 """
 
 from __future__ import annotations
 
 import os
 
-from .files import read_json
+from .textfiles import InputFileError, JSONDocument, json_shown
 
 #: the limbs a mapping may name, each an object of :data:`LIMB_POINTS`.
 LIMB_PARTS = ("left_leg", "right_leg", "left_arm", "right_arm")
@@ -21,6 +22,14 @@ LIMB_POINTS = ("upper", "middle", "end", "tip", "girdle")
 CHAIN_PARTS = ("spine", "neck")
 #: the parts that are one name (or null), ``method`` included as the body map's field of that name.
 POINT_PARTS = ("pelvis", "chest", "head", "head_top", "method")
+#: how deeply the form nests: ``{"left_leg": {"upper": name}}``, ``{"spine": [name]}``.
+DEEPEST = 2
+
+
+class MappingFileError(InputFileError):
+    """A malformed body-map mapping (file or dict): a ``ValueError`` whose ``path`` (``"the mapping"`` for a
+    dict), ``line`` (None for an empty file or a dict) and ``reason`` say where and what was expected
+    (:class:`~segue.io.textfiles.InputFileError`)."""
 
 
 def read_mapping(mapping: dict | str | os.PathLike) -> dict:
@@ -29,7 +38,7 @@ def read_mapping(mapping: dict | str | os.PathLike) -> dict:
     Parameters
     ----------
     mapping : dict or path-like
-        The mapping itself, or the path of its JSON file.
+        The mapping itself, or the path of its JSON file (UTF-8, a byte order mark allowed).
 
     Returns
     -------
@@ -39,57 +48,70 @@ def read_mapping(mapping: dict | str | os.PathLike) -> dict:
 
     Raises
     ------
-    ValueError
-        Naming the file (or "the mapping" for a dict) and what was expected: unreadable JSON, an unknown part,
-        a limb without ``upper``, ``middle`` and ``end``, a name that is not text.
+    MappingFileError
+        A ``ValueError`` naming the file (or "the mapping" for a dict), the line and what was expected: not
+        UTF-8 or JSON, an unknown part, a limb without ``upper``, ``middle`` and ``end``, a name that is not text.
+    FileNotFoundError
+        If there is no such file.
+    TypeError
+        If ``mapping`` is neither a dict nor a path.
     """
     if isinstance(mapping, dict):
-        return check_mapping(mapping, "the mapping")
-    return check_mapping(read_json(mapping, "the mapping file"), os.fspath(mapping))
+        return check_mapping(JSONDocument("the mapping", mapping, {}, MappingFileError))
+    if not isinstance(mapping, (str, os.PathLike)):
+        raise TypeError(f"mapping: expected a dict or the path of a mapping file, got {type(mapping).__name__}")
+    return check_mapping(JSONDocument.read(
+        mapping, MappingFileError, "mapping file",
+        'a body-map mapping as in {"left_leg": {"upper": "LeftUpLeg", "middle": "LeftLeg", "end": "LeftFoot"}}',
+        DEEPEST,
+    ))
 
 
-def check_mapping(data, source: str) -> dict:
-    """Parsed JSON checked as a mapping (see :func:`read_mapping`).
+def check_mapping(document: JSONDocument) -> dict:
+    """A decoded mapping checked (see :func:`read_mapping`).
 
     Parameters
     ----------
-    data : object
-        The parsed JSON (or a dict given in its place).
-    source : str
-        Names the data in error messages.
+    document : JSONDocument
+        The decoded JSON (or a dict given in its place, without lines) and its error type.
 
     Returns
     -------
     dict
         As :func:`read_mapping`.
     """
+    data = document.data
     if not isinstance(data, dict):
-        raise ValueError(f"{source}: expected an object naming joints for parts of the body")
+        document.fail((), f"expected an object naming joints for parts of the body, found {json_shown(data)}")
     parts = LIMB_PARTS + CHAIN_PARTS + POINT_PARTS
     result: dict = {}
     for key, value in data.items():
+        at = (key,)
         if key not in parts:
-            raise ValueError(f"{source}: unknown field {key!r} (expected {', '.join(sorted(parts))})")
+            document.fail(at, f"unknown field {json_shown(key)} (expected {', '.join(sorted(parts))})")
         if key in LIMB_PARTS:
             if not isinstance(value, dict) or not {"upper", "middle", "end"} <= set(value):
-                raise ValueError(f"{source}: {key} needs 'upper', 'middle' and 'end'")
+                document.fail(at, f"{key} needs 'upper', 'middle' and 'end', found {json_shown(value)}")
             unknown = [point for point in value if point not in LIMB_POINTS]
             if unknown:
-                raise ValueError(f"{source}: {key}: unknown point {unknown[0]!r} (expected {', '.join(LIMB_POINTS)})")
-            result[key] = {point: _name(name, source, key, optional=True) for point, name in value.items()}
+                document.fail(
+                    at + (unknown[0],), f"{key}: unknown point {json_shown(unknown[0])} (expected "
+                    f"{', '.join(LIMB_POINTS)})"
+                )
+            result[key] = {point: _name(document, at + (point,), name, optional=True) for point, name in value.items()}
         elif key in CHAIN_PARTS:
             if not isinstance(value, list):
-                raise ValueError(f"{source}: {key}: expected a list of joint names")
-            result[key] = [_name(name, source, key) for name in value]
+                document.fail(at, f"{key}: expected a list of joint names, found {json_shown(value)}")
+            result[key] = [_name(document, at + (index,), name) for index, name in enumerate(value)]
         else:
-            result[key] = _name(value, source, key, optional=True)
+            result[key] = _name(document, at, value, optional=True)
     return result
 
 
-def _name(value, source: str, key: str, optional: bool = False) -> str | None:
-    """A joint name of the mapping (or None where a part may be left empty)."""
+def _name(document: JSONDocument, at: tuple, value, optional: bool = False) -> str | None:
+    """A joint name of the mapping at path ``at`` (or None where a part may be left empty)."""
     if value is None and optional:
         return None
     if not isinstance(value, str):
-        raise ValueError(f"{source}: {key}: expected a joint name, got {value!r}")
+        document.fail(at, f"{at[0]}: expected a joint name, found {json_shown(value)}")
     return value

@@ -7,14 +7,26 @@ the body, all frames when left out::
 
     {"points": [{"position": [0.5, 0.0, 0.3], "frames": [[10, 20]]}, {"joint": "LeftHand", "frames": [[20, 60]]}]}
 
-This module checks the form; :func:`segue.balance.support.read_support_points` makes support points of it.
+This module checks the form (a malformed file raises :class:`SupportPointFileError` naming the file, the line of
+the offending value and what was expected); :func:`segue.balance.support.read_support_points` makes support
+points of it.
 """
 
 from __future__ import annotations
 
 import os
 
-from .files import read_json
+from .textfiles import InputFileError, JSONDocument, json_number, json_shown
+
+#: the fields of a support point.
+FIELDS = ("position", "joint", "frames")
+#: how deeply the form nests: ``{"points": [{"frames": [[start, stop]]}]}``.
+DEEPEST = 5
+
+
+class SupportPointFileError(InputFileError):
+    """A malformed support-point file: a ``ValueError`` whose ``path``, ``line`` (None for an empty file) and
+    ``reason`` say where and what was expected (:class:`~segue.io.textfiles.InputFileError`)."""
 
 
 def read_support_entries(path: str | os.PathLike) -> list[dict]:
@@ -23,7 +35,7 @@ def read_support_entries(path: str | os.PathLike) -> list[dict]:
     Parameters
     ----------
     path : path-like
-        The support-point file.
+        The support-point file (UTF-8, a byte order mark allowed).
 
     Returns
     -------
@@ -33,26 +45,69 @@ def read_support_entries(path: str | os.PathLike) -> list[dict]:
 
     Raises
     ------
-    ValueError
-        Naming the file, the point and what was expected: unreadable JSON, no list of points, neither or both
-        of ``position`` and ``joint``, a position that is not three numbers, frames that are not intervals.
+    SupportPointFileError
+        A ``ValueError`` naming the file, the line and what was expected: not UTF-8 or JSON, no list of points,
+        an unknown field, neither or both of ``position`` and ``joint``, a position that is not three finite
+        numbers, a joint that is not a name, frames that are not ``[start, stop]`` whole frames with
+        ``0 <= start < stop``.
+    FileNotFoundError
+        If there is no such file.
     """
-    data = read_json(path, "the support points")
-    entries = data.get("points") if isinstance(data, dict) else data
+    document = JSONDocument.read(
+        path, SupportPointFileError, "support-point file",
+        'support points as in {"points": [{"position": [x, y, z], "frames": [[start, stop]]}, {"joint": name}]}',
+        DEEPEST,
+    )
+    data = document.data
+    if isinstance(data, dict):
+        unknown = [key for key in data if key != "points"]
+        if unknown:
+            document.fail((unknown[0],), f"unknown field {json_shown(unknown[0])} (expected only 'points')")
+        if "points" not in data:
+            document.fail((), 'expected {"points": [...]} with one object per support point')
+    entries, at = (data["points"], ("points",)) if isinstance(data, dict) else (data, ())
     if not isinstance(entries, list):
-        raise ValueError(f"{path}: expected {{\"points\": [...]}} with one object per support point")
-    points = []
-    for number, entry in enumerate(entries):
-        if not isinstance(entry, dict) or ("position" in entry) == ("joint" in entry):
-            raise ValueError(f"{path}: support point {number}: give either \"position\": [x, y, z] or \"joint\": name")
-        try:
-            position = None if "position" not in entry else tuple(float(v) for v in entry["position"])
-            frames = tuple((int(a), int(b)) for a, b in entry.get("frames", ()))
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"{path}: support point {number}: position must be 3 numbers, frames [[start, stop], ...]"
-            ) from None
-        if position is not None and len(position) != 3:
-            raise ValueError(f"{path}: support point {number}: position must have 3 coordinates")
-        points.append({"position": position, "point": entry.get("joint"), "frames": frames})
-    return points
+        document.fail(at, f'expected {{"points": [...]}} with one object per support point, found {json_shown(entries)}')
+    return [_entry(document, at + (number,), entry) for number, entry in enumerate(entries)]
+
+
+def _entry(document: JSONDocument, at: tuple, entry: object) -> dict:
+    """One support point of the file, checked: ``at`` is its path in the document."""
+    number = at[-1]
+    if not isinstance(entry, dict):
+        document.fail(at, f'support point {number}: expected an object, found {json_shown(entry)}')
+    unknown = [key for key in entry if key not in FIELDS]
+    if unknown:
+        document.fail(
+            at + (unknown[0],), f"support point {number}: unknown field {json_shown(unknown[0])} (expected "
+            f"{', '.join(FIELDS)})"
+        )
+    if ("position" in entry) == ("joint" in entry):
+        document.fail(at, f'support point {number}: give either "position": [x, y, z] or "joint": name')
+    position = entry.get("position")
+    if "position" in entry:
+        if not (isinstance(position, list) and len(position) == 3 and all(json_number(v) for v in position)):
+            document.fail(
+                at + ("position",), f"support point {number}: position must be 3 finite numbers [x, y, z], found "
+                f"{json_shown(position)}"
+            )
+        position = tuple(float(v) for v in position)
+    joint = entry.get("joint")
+    if "joint" in entry and not (isinstance(joint, str) and joint):
+        document.fail(at + ("joint",), f"support point {number}: joint must be a joint's name, found {json_shown(joint)}")
+    spans = entry.get("frames", [])
+    if not isinstance(spans, list):
+        document.fail(
+            at + ("frames",), f"support point {number}: frames must be a list of [start, stop] intervals, found "
+            f"{json_shown(spans)}"
+        )
+    for item, span in enumerate(spans):
+        whole = isinstance(span, list) and len(span) == 2 and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in span
+        )
+        if not (whole and 0 <= span[0] < span[1]):
+            document.fail(
+                at + ("frames", item), f"support point {number}: interval {json_shown(span)} is not [start, stop] "
+                "in whole frames with 0 <= start < stop"
+            )
+    return {"position": position, "point": joint, "frames": tuple((start, stop) for start, stop in spans)}
