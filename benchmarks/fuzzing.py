@@ -1,14 +1,20 @@
 """Fuzzing the readers of the files users hand segue: real files mutated, read in-process, each outcome judged.
 
 Kinds (:data:`KINDS`): ``bvh`` (:func:`segue.read_bvh` on a file, and :func:`segue.io.bvh.parse_bvh` on its
-bytes, which must agree with it), ``contacts-json`` and ``contacts-csv`` (:func:`segue.read_contacts`).
+bytes, which must agree with it), ``contacts-json`` and ``contacts-csv`` (:func:`segue.read_contacts`),
+``support-points`` (:func:`segue.io.support_points.read_support_entries`), ``limits``
+(:func:`segue.io.limits.read_limit_ranges`, held to the clip's skeleton) and ``mapping``
+(:func:`segue.io.mapping.read_mapping`).
 
 Seeds (:func:`seeds`) are real files: the BVH files of the shared corpus (``shared/mocap`` and ``odd/``, or the
 clips bundled in ``segue.data`` where it is absent). Files over :data:`WHOLE_BELOW` bytes are cut to their
 hierarchy and first :data:`EXCERPT_ROWS` rows (their ``Frames:`` line says so), so that mutations land where
 the parser decides things and 10⁵ inputs take minutes; :func:`large_seeds` keeps them whole, for a share of the
 inputs. Contact seeds are the files ``segue contacts`` writes for the human clips among them (JSON as written
-and indented, with point and whole-foot keys; CSV).
+and indented, with point and whole-foot keys; CSV); the other JSON kinds' seeds are made of the same clips:
+their joint limits as :meth:`segue.JointLimits.write` writes them (the clip's ranges widened), their body map
+as a mapping file (:meth:`~segue.character.bodymap.BodyMap.named`), support points following the hands while
+the feet are on the ground and fixed at the first frame's pelvis (compact and indented).
 
 An input is 1 to 3 mutations (:data:`MUTATIONS`) of a seed: bits flipped, bytes set, tokens inserted or
 replaced (keywords, separators, control and non-UTF-8 bytes, numbers such as ``nan``, ``1e400``, ``³``, ``٣``,
@@ -17,7 +23,7 @@ the file cut short, a chunk spliced in, deep nesting, line ends and encodings ch
 changed, a huge field, an empty file.
 
 :func:`check` reads one input and returns its :class:`Outcome`: ``parsed``, ``rejected`` with or without a line
-(the declared error: :class:`~segue.io.bvh.BVHError`, :class:`~segue.io.contact_files.ContactFileError`), or a
+(the declared error of the kind, :data:`DECLARED`), or a
 failure, which is a bug: ``exception`` (any other exception, or a warning other than BVHWarning), ``message``
 (an error or warning not naming the file and its line as its attributes say, spanning lines, or longer than
 :data:`MESSAGE_LIMIT`), ``non-finite`` (a parsed motion with NaN or infinite values), ``disagree``
@@ -47,9 +53,22 @@ import numpy as np
 import benchmarks
 from segue.io.bvh import BVHError, BVHWarning, parse_bvh, read_bvh
 from segue.io.contact_files import ContactFileError, read_contacts
+from segue.io.limits import LimitFileError, read_limit_ranges
+from segue.io.mapping import MappingFileError, read_mapping
+from segue.io.support_points import SupportPointFileError, read_support_entries
 
-KINDS = ("bvh", "contacts-json", "contacts-csv")
-FILE_NAMES = {"bvh": "fuzzed.bvh", "contacts-json": "fuzzed.json", "contacts-csv": "fuzzed.csv"}
+KINDS = ("bvh", "contacts-json", "contacts-csv", "support-points", "limits", "mapping")
+#: the kinds that are JSON.
+JSON_KINDS = ("contacts-json", "support-points", "limits", "mapping")
+FILE_NAMES = {
+    "bvh": "fuzzed.bvh", "contacts-json": "fuzzed.json", "contacts-csv": "fuzzed.csv",
+    "support-points": "support.json", "limits": "limits.json", "mapping": "mapping.json",
+}
+#: the error each kind's reader declares.
+DECLARED = {
+    "bvh": BVHError, "contacts-json": ContactFileError, "contacts-csv": ContactFileError,
+    "support-points": SupportPointFileError, "limits": LimitFileError, "mapping": MappingFileError,
+}
 SLOW = 1.0  # CPU seconds: reading an input, good or bad, takes less
 HANG = 20.0  # seconds: a read still running is stopped and counted as a hang
 MESSAGE_LIMIT = 300  # characters of an error message after the file's name
@@ -61,14 +80,16 @@ FAILURES = ("exception", "message", "non-finite", "disagree", "slow", "hang")
 
 @dataclass(frozen=True)
 class Seed:
-    """One real file to mutate: its ``kind``, a ``name`` saying where it came from, its bytes, and (contact
-    files) the clip it belongs to and that clip's frame count, which it is read against."""
+    """One real file to mutate: its ``kind``, a ``name`` saying where it came from, its bytes, and (the files
+    made of a clip) the clip, its frame count (which contacts are read against) and its joints' rotation
+    orders (which limits are read against)."""
 
     kind: str
     name: str
     data: bytes
     num_frames: int = 0
     clip: Path | None = None
+    orders: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -122,7 +143,9 @@ def seeds(kind: str) -> tuple[tuple[Seed, ...], str]:
             small = len(data) <= WHOLE_BELOW
             found.append(Seed(kind, path.name if small else f"{path.name} (excerpt)", data if small else excerpt(data)))
         return tuple(found), source
-    return _contact_seeds(kind, files), f"contacts detected on the human clips of {source}"
+    if kind.startswith("contacts"):
+        return _contact_seeds(kind, files), f"contacts detected on the human clips of {source}"
+    return _clip_seeds(kind, files), f"made of the human clips of {source}"
 
 
 @cache
@@ -132,24 +155,31 @@ def large_seeds() -> tuple[Seed, ...]:
     return tuple(Seed("bvh", p.name, p.read_bytes()) for p in files if p.stat().st_size > WHOLE_BELOW)
 
 
-def _contact_seeds(kind: str, files: list[Path]) -> tuple[Seed, ...]:
+def _human_clips(files: list[Path]):
+    """``(path, motion, contacts)`` of the clips of at most :data:`CONTACT_FRAMES` frames whose body is found."""
     import segue
+
+    for path in files:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", BVHWarning)
+                motion = segue.read_bvh(path)
+            if motion.num_frames > CONTACT_FRAMES:
+                continue
+            contacts = segue.detect_contacts(motion)
+        except ValueError:  # the malformed file (BVHError), or not a human body (BodyMapError): no contacts
+            continue
+        yield path, motion, contacts
+
+
+def _contact_seeds(kind: str, files: list[Path]) -> tuple[Seed, ...]:
     from segue.io.contact_files import write_contacts
     from segue.model.contacts import FEET
     from segue.model.intervals import intervals
 
     found = []
     with tempfile.TemporaryDirectory() as folder:
-        for path in files:
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", BVHWarning)
-                    motion = segue.read_bvh(path)
-                if motion.num_frames > CONTACT_FRAMES:
-                    continue
-                contacts = segue.detect_contacts(motion)
-            except ValueError:  # the malformed file (BVHError), or not a human body (BodyMapError): no contacts
-                continue
+        for path, motion, contacts in _human_clips(files):
             frames = motion.num_frames
             if kind == "contacts-csv":
                 target = Path(folder) / "contacts.csv"
@@ -164,6 +194,39 @@ def _contact_seeds(kind: str, files: list[Path]) -> tuple[Seed, ...]:
                 (f"foot contacts of {path.name} (indented)", json.dumps(feet, indent=1)),
             ):
                 found.append(Seed(kind, name, text.encode(), frames, path))
+    return tuple(found)
+
+
+def _clip_seeds(kind: str, files: list[Path]) -> tuple[Seed, ...]:
+    """Support-point, joint-limit or mapping files made of the human clips (module docstring)."""
+    from segue import JointLimits
+    from segue.character.bodymap import find_body_map, point_name
+    from segue.kinematics import world_positions
+    from segue.model.intervals import intervals
+
+    found = []
+    with tempfile.TemporaryDirectory() as folder:
+        for path, motion, contacts in _human_clips(files):
+            skeleton = motion.skeleton
+            orders = tuple((name, skeleton.rotation_order(j)) for j, name in enumerate(skeleton.names))
+            if kind == "limits":
+                target = Path(folder) / "limits.json"
+                JointLimits.from_motions(motion).write(target, skeleton)
+                texts = {f"limits of {path.name}": target.read_text()}
+            elif kind == "mapping":
+                named = find_body_map(motion).named(skeleton)
+                texts = {f"body map of {path.name}": json.dumps(named) + "\n",
+                         f"body map of {path.name} (indented)": json.dumps(named, indent=2)}
+            else:
+                body = find_body_map(motion)
+                pelvis = world_positions(motion)[0, body.pelvis]
+                points = [{"position": [round(float(v), 3) for v in pelvis], "frames": [[0, motion.num_frames]]}]
+                for side, arm in enumerate(body.arms):
+                    spans = [list(span) for span in intervals(contacts.foot(side))]
+                    points.append({"joint": point_name(skeleton, arm.end), "frames": spans})
+                texts = {f"support points of {path.name}": json.dumps({"points": points}) + "\n",
+                         f"support points of {path.name} (indented)": json.dumps(points, indent=2)}
+            found += [Seed(kind, name, text.encode(), motion.num_frames, path, orders) for name, text in texts.items()]
     return tuple(found)
 
 
@@ -193,6 +256,20 @@ TOKENS = {
         "{", "}", "[", "]", ",", ":", '"', '"left"', '"right_toe"', '"frames"', '"left_knee"', "[]", "{}", "[0, 2]",
         "[5, 1]", "[[0, 1]]", '"\\ud800"', '"\\u0000"', "\\", "NaN",
     ),
+    "support-points": (
+        "{", "}", "[", "]", ",", ":", '"', '"points"', '"position"', '"joint"', '"frames"', '"point"', '"LeftHand"',
+        '"Hips/End Site"', "[0, 0, 0]", "[1, 2]", "[[0, 1]]", "[5, 1]", "[]", "{}", '"\\ud800"', "\\", "NaN",
+        "true", "null",
+    ),
+    "limits": (
+        "{", "}", "[", "]", ",", ":", '"', '"joints"', '"X"', '"y"', '"W"', '"XY"', '""', '"Hips"', '"nobody"',
+        "[-30, 30]", "[30, -30]", "[0]", "null", "{}", "[]", '"\\ud800"', "\\", "NaN", "Infinity", "true",
+    ),
+    "mapping": (
+        "{", "}", "[", "]", ",", ":", '"', '"left_leg"', '"upper"', '"middle"', '"end"', '"tip"', '"girdle"',
+        '"heel"', '"spine"', '"neck"', '"head"', '"method"', '"Hips/End Site"', '"Hips"', "null", "[]", "{}", "3",
+        '"\\ud800"', "\\", "true",
+    ),
     "contacts-csv": (
         ",", '"', '""', '"a\nb"', "frame", "left", "right_heel", "ankle", "true", "yes", "False", "2", "-1", ";",
         "\t",
@@ -202,6 +279,9 @@ COUNT_PATTERNS = {
     "bvh": re.compile(rb"(?:CHANNELS|Frames:)[ \t]*(\S*)", re.IGNORECASE),
     "contacts-json": re.compile(rb'"frames"\s*:\s*([^,}\s]*)'),
     "contacts-csv": re.compile(rb"^(\d+),", re.MULTILINE),
+    "support-points": re.compile(rb"\[\s*(-?\d+)"),
+    "limits": re.compile(rb"\[\s*(-?[\d.]+)"),
+    "mapping": re.compile(rb'"([^"]*)"'),
 }
 _TOKEN = re.compile(rb'[^\s,:\[\]{}"]+')
 _SPACE = re.compile(rb"\s")
@@ -329,7 +409,7 @@ def _nest(data: bytes, rng: random.Random, kind: str) -> tuple[bytes, str]:
         i = rng.randrange(len(lines))
         described = f"{depth} nested joints{' closed' if closed else ''} at line {i + 1}"
         return b"".join(lines[:i]) + nested + b"".join(lines[i:]), described
-    opening, closing = (b"[", b"]") if kind == "contacts-json" and rng.random() < 0.5 else (b'{"a":', b"}")
+    opening, closing = (b"[", b"]") if kind in JSON_KINDS and rng.random() < 0.5 else (b'{"a":', b"}")
     if kind == "contacts-csv":
         opening, closing = b'"', b'"'
     position = rng.randrange(len(data) + 1)
@@ -510,6 +590,15 @@ def _disagreement(from_file: object, from_bytes: object) -> Outcome | None:
     return Outcome("disagree", 0, f"read_bvh: {shown[0]}; parse_bvh: {shown[1]}")
 
 
+def _reading(origin: Seed, path: Path) -> tuple:
+    """The reader of a file of ``origin``'s kind (not BVH) and its arguments."""
+    if origin.kind.startswith("contacts"):
+        return read_contacts, path, origin.num_frames
+    if origin.kind == "limits":
+        return read_limit_ranges, path, dict(origin.orders)
+    return {"support-points": read_support_entries, "mapping": read_mapping}[origin.kind], path
+
+
 def check(origin: Seed, data: bytes, folder: Path, slow: float = SLOW) -> Outcome:
     """Write ``data`` to a file in ``folder``, read it as a file of ``origin``'s kind, and judge the outcome
     (a read over ``slow`` CPU seconds is a failure)."""
@@ -525,8 +614,8 @@ def check(origin: Seed, data: bytes, folder: Path, slow: float = SLOW) -> Outcom
             or _disagreement(result, again)
         )
     else:
-        result, seconds, caught = _timed(read_contacts, path, origin.num_frames)
-        failure = _judge_read(result, caught, ContactFileError, path)
+        result, seconds, caught = _timed(*_reading(origin, path))
+        failure = _judge_read(result, caught, DECLARED[origin.kind], path)
     if failure is not None:
         return Outcome(failure.status, max(seconds, failure.seconds), failure.message)
     if seconds > slow:

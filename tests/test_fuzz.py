@@ -1,5 +1,6 @@
 """The readers of users' files fuzzed (issue 17): every mutated real file parses or raises the declared error
-(``BVHError``, ``ContactFileError``) naming the file and its line, quickly; the CLI says so in one line.
+(``BVHError``, ``ContactFileError``, ``SupportPointFileError``, ``LimitFileError``, ``MappingFileError``) naming the
+file and its line, quickly; the CLI says so in one line.
 
 Short runs of the harness in ``benchmarks/fuzzing.py`` with fixed seeds, and hypothesis driving the same
 mutations (so that a failure shrinks to a small one). The long run (10⁵ inputs per kind) is
@@ -25,7 +26,7 @@ from segue.cli import app
 from .conftest import SHARED
 
 #: inputs of the short run of each kind (a BVH input is read twice, by read_bvh and by parse_bvh).
-SHORT = {"bvh": 600, "contacts-json": 1000, "contacts-csv": 700}
+SHORT = {"bvh": 600, "contacts-json": 1000, "contacts-csv": 700, "support-points": 1000, "limits": 700, "mapping": 1000}
 #: CPU seconds over which a read fails here: a hang on any machine. The rule that no read takes a second is
 #: the long run's (``python -m benchmarks fuzz``), measured, not a timed test on a shared machine.
 STUCK = 10.0

@@ -8,6 +8,7 @@ import json
 import math
 import os
 import re
+import sys
 from typing import NoReturn
 
 #: characters of a file's text an error message shows (a word, a name, a line) before it cuts it short.
@@ -289,8 +290,11 @@ def json_lines(text: str) -> dict[tuple, int]:
 
 
 def json_number(value: object) -> bool:
-    """Whether a decoded JSON value is a finite number (``true`` and ``false`` are not)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """Whether a decoded JSON value is a finite number a float holds (``true`` and ``false`` are not; nor is an
+    integer past the largest float)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return abs(value) <= sys.float_info.max if isinstance(value, int) else math.isfinite(value)
 
 
 def json_shown(value: object) -> str:
