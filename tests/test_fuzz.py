@@ -95,14 +95,28 @@ def rejected_inputs(kind: str, count: int, folder: Path) -> list[tuple[fuzzing.S
     raise AssertionError(f"only {len(found)} rejected inputs")
 
 
-@pytest.mark.parametrize("kind, count", [("bvh", 40), ("contacts-json", 12), ("contacts-csv", 12)])
+def cli_command(kind: str, origin: fuzzing.Seed, path: Path, output: Path) -> list[str]:
+    """The command that reads a file of ``kind`` made of ``origin``'s clip."""
+    if kind == "bvh":
+        return ["info", str(path)]
+    if kind.startswith("contacts"):
+        return ["metrics", str(origin.clip), "--contacts", str(path)]
+    if kind == "mapping":
+        return ["info", str(origin.clip), "--map", str(path)]
+    option = {"support-points": "--support-points", "limits": "--limits"}[kind]
+    return ["balance", str(origin.clip), "-o", str(output), option, str(path)]
+
+
+@pytest.mark.parametrize(
+    "kind, count",
+    [("bvh", 40), ("contacts-json", 12), ("contacts-csv", 12), ("support-points", 8), ("limits", 8), ("mapping", 12)],
+)
 def test_the_cli_reports_fuzzed_files_in_one_line_with_exit_code_2(kind, count, tmp_path):
     runner = CliRunner()
     path = tmp_path / fuzzing.FILE_NAMES[kind]
     for origin, data, made, outcome in rejected_inputs(kind, count, tmp_path):
         path.write_bytes(data)
-        command = ["info", str(path)] if kind == "bvh" else ["metrics", str(origin.clip), "--contacts", str(path)]
-        result = runner.invoke(app, command)
+        result = runner.invoke(app, cli_command(kind, origin, path, tmp_path / "out.bvh"))
         assert result.exit_code == 2, f"{made}: exit code {result.exit_code}, {result.exception!r}"
         assert result.stdout == "", made
         error = f"segue: error: {outcome.message}"
@@ -111,8 +125,8 @@ def test_the_cli_reports_fuzzed_files_in_one_line_with_exit_code_2(kind, count, 
         lines = result.stderr.splitlines()
         if kind == "bvh":
             assert lines == [error], made
-        else:  # a warning about the clip may come first
-            assert lines[-1] == error and all(line.startswith("segue: warning: ") for line in lines[:-1]), made
+        else:  # besides warnings about the clip
+            assert [line for line in lines if not line.startswith("segue: warning: ")] == [error], made
 
 
 def test_the_cli_describes_the_fuzzed_files_the_reader_accepts(tmp_path):
