@@ -353,7 +353,7 @@ def test_mapping_overrides_one_part():
     [
         ({"tail": "Hips"}, "unknown field 'tail'"),
         ({"left_leg": {"upper": "LeftUpLeg"}}, "left_leg needs 'upper', 'middle' and 'end'"),
-        ({"head": "Kopf"}, "head: \"no joint named 'Kopf'\""),
+        ({"head": "Kopf"}, "head: no joint named 'Kopf'"),
         ({"head_top": "Hips/End Site"}, "has no End Site"),
         ({"left_leg": {"upper": "LeftUpLeg", "middle": "LeftLeg", "end": "LeftFoot", "heel": "LeftFoot"}},
          "left_leg: unknown point 'heel'"),

@@ -514,23 +514,12 @@ def _mapping_points(skeleton: Skeleton, mapping: dict | str | os.PathLike | None
     """Mapping overrides (:func:`segue.io.mapping.read_mapping`) as point indices (limbs as :class:`Limb`)."""
     if mapping is None:
         return {}
-    source = "the mapping" if isinstance(mapping, dict) else os.fspath(mapping)
     try:
-        named = read_mapping(mapping)
+        points = read_mapping(mapping, lambda name: point_index(skeleton, name))
     except ValueError as error:
         raise BodyMapError(str(error)) from None
-    result: dict = {}
-    for key, value in named.items():
-        try:
-            if key in LIMBS:
-                result[key] = Limb(**{k: None if v is None else point_index(skeleton, v) for k, v in value.items()})
-            elif key in ("spine", "neck"):
-                result[key] = tuple(point_index(skeleton, v) for v in value)
-            else:
-                result[key] = None if value is None else point_index(skeleton, value)
-        except KeyError as error:
-            raise BodyMapError(f"{source}: {key}: {error}") from None
-    return result
+    return {key: Limb(**value) if key in LIMBS else tuple(value) if key in ("spine", "neck") else value
+            for key, value in points.items()}
 
 
 def find_by_geometry(skeleton: Skeleton, motion: Motion | None = None, *,

@@ -11,6 +11,7 @@ The file is an object naming joints (or ``"<joint>/End Site"``) for any of the p
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 from .textfiles import InputFileError, JSONDocument, json_shown
 
@@ -32,48 +33,54 @@ class MappingFileError(InputFileError):
     (:class:`~segue.io.textfiles.InputFileError`)."""
 
 
-def read_mapping(mapping: dict | str | os.PathLike) -> dict:
+def read_mapping(mapping: dict | str | os.PathLike, lookup: Callable[[str], int] | None = None) -> dict:
     """The mapping of a JSON file, or of a dict in the same form, checked (module docstring).
 
     Parameters
     ----------
     mapping : dict or path-like
         The mapping itself, or the path of its JSON file (UTF-8, a byte order mark allowed).
+    lookup : callable, optional
+        ``lookup(name)``: the point a joint name stands for in the skeleton (``KeyError`` saying why a name
+        is not one, reported at its line); when given, the result holds points instead of names.
 
     Returns
     -------
     dict
         ``{part: name}`` for points, ``{part: [name, ...]}`` for chains, ``{part: {point: name or None}}`` for
-        limbs, in the file's order.
+        limbs, in the file's order (points instead of names with ``lookup``).
 
     Raises
     ------
     MappingFileError
         A ``ValueError`` naming the file (or "the mapping" for a dict), the line and what was expected: not
-        UTF-8 or JSON, an unknown part, a limb without ``upper``, ``middle`` and ``end``, a name that is not text.
+        UTF-8 or JSON, an unknown part, a limb without ``upper``, ``middle`` and ``end``, a name that is not text
+        (or, with ``lookup``, not a point of the skeleton).
     FileNotFoundError
         If there is no such file.
     TypeError
         If ``mapping`` is neither a dict nor a path.
     """
     if isinstance(mapping, dict):
-        return check_mapping(JSONDocument("the mapping", mapping, {}, MappingFileError))
+        return check_mapping(JSONDocument("the mapping", mapping, {}, MappingFileError), lookup)
     if not isinstance(mapping, (str, os.PathLike)):
         raise TypeError(f"mapping: expected a dict or the path of a mapping file, got {type(mapping).__name__}")
     return check_mapping(JSONDocument.read(
         mapping, MappingFileError, "mapping file",
         'a body-map mapping as in {"left_leg": {"upper": "LeftUpLeg", "middle": "LeftLeg", "end": "LeftFoot"}}',
         DEEPEST,
-    ))
+    ), lookup)
 
 
-def check_mapping(document: JSONDocument) -> dict:
+def check_mapping(document: JSONDocument, lookup: Callable[[str], int] | None = None) -> dict:
     """A decoded mapping checked (see :func:`read_mapping`).
 
     Parameters
     ----------
     document : JSONDocument
         The decoded JSON (or a dict given in its place, without lines) and its error type.
+    lookup : callable, optional
+        As in :func:`read_mapping`.
 
     Returns
     -------
@@ -98,20 +105,27 @@ def check_mapping(document: JSONDocument) -> dict:
                     at + (unknown[0],), f"{key}: unknown point {json_shown(unknown[0])} (expected "
                     f"{', '.join(LIMB_POINTS)})"
                 )
-            result[key] = {point: _name(document, at + (point,), name, optional=True) for point, name in value.items()}
+            result[key] = {point: _name(document, at + (point,), name, lookup, optional=True) for point, name in value.items()}
         elif key in CHAIN_PARTS:
             if not isinstance(value, list):
                 document.fail(at, f"{key}: expected a list of joint names, found {json_shown(value)}")
-            result[key] = [_name(document, at + (index,), name) for index, name in enumerate(value)]
+            result[key] = [_name(document, at + (index,), name, lookup) for index, name in enumerate(value)]
         else:
-            result[key] = _name(document, at, value, optional=True)
+            result[key] = _name(document, at, value, lookup, optional=True)
     return result
 
 
-def _name(document: JSONDocument, at: tuple, value, optional: bool = False) -> str | None:
-    """A joint name of the mapping at path ``at`` (or None where a part may be left empty)."""
+def _name(document: JSONDocument, at: tuple, value, lookup: Callable[[str], int] | None,
+          optional: bool = False) -> str | int | None:
+    """A joint name of the mapping at path ``at``, or its point with ``lookup`` (None where a part may be left
+    empty)."""
     if value is None and optional:
         return None
     if not isinstance(value, str):
         document.fail(at, f"{at[0]}: expected a joint name, found {json_shown(value)}")
-    return value
+    if lookup is None:
+        return value
+    try:
+        return lookup(value)
+    except KeyError as error:
+        document.fail(at, f"{at[0]}: {error.args[0] if error.args else error}")
