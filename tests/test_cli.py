@@ -140,8 +140,8 @@ def test_bad_input_gives_one_line_and_exit_code_2(tmp_path):
         "bad frames": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "ten:20"], "frames 'ten:20': expected whole numbers"),
         "no frames": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "500:600"], "no frames selected (the clip has frames 0 to 181)"),
         "zero step": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--frames", "0:10:0"], "the step must be positive"),
-        "bad fps": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--fps", "0"], "fps must be a positive number"),
-        "bad precision": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--precision", "40"], "precision must be between 0 and 17"),
+        "bad fps": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--fps", "0"], "fps: expected a finite number > 0"),
+        "bad precision": (["convert", str(clip), "-o", str(tmp_path / "o.bvh"), "--precision", "40"], "precision (decimals): expected a whole number 0 to 17"),
         "missing folder": (["convert", str(clip), "-o", str(tmp_path / "no" / "o.bvh")], "does not exist"),
     }
     for name, (args, phrase) in cases.items():

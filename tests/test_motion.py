@@ -57,7 +57,7 @@ def test_resample_to_the_same_rate_is_the_identity(cmu):
 
 @pytest.mark.parametrize("fps", [0.0, -30.0, float("nan"), float("inf")])
 def test_resample_refuses_bad_rates(cmu, fps):
-    with pytest.raises(ValueError, match="fps must be a positive number"):
+    with pytest.raises(ValueError, match="fps: expected a finite number > 0"):
         resample(cmu[:10], fps)
 
 
@@ -96,7 +96,7 @@ def test_motion_checks_its_arrays():
         Motion(skeleton, np.zeros((3, 3, 4)), np.zeros((3, 3, 3)), 30.0)
     with pytest.raises(ValueError, match="translations must be shaped"):
         Motion(skeleton, np.zeros((3, 2, 4)), np.zeros((4, 2, 3)), 30.0)
-    with pytest.raises(ValueError, match="fps must be a positive number"):
+    with pytest.raises(ValueError, match="fps: expected a finite number > 0"):
         Motion(skeleton, np.zeros((3, 2, 4)), np.zeros((3, 2, 3)), 0.0)
 
 

@@ -56,6 +56,8 @@ import numpy as np
 from ..character.character import Character
 from ..feet.detection import detect_contacts
 from ..kinematics.forward import WorldPose
+from ..model.checks import expect_instance
+from ..model.motion import expect_motion
 from ..model.contacts import Contacts
 from ..model.intervals import intervals
 from ..model.motion import Motion
@@ -471,6 +473,8 @@ def balance(
     Motion
         The balanced motion (every frame).
     """
+    expect_motion(motion)
+    expect_instance(frames, (slice, type(None)), "frames", "slice(A, B) of the motion's frames, or None for all")
     if contacts is None:
         contacts = detect_contacts(motion)
     start, stop, step = (frames or slice(None)).indices(motion.num_frames)

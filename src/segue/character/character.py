@@ -15,6 +15,8 @@ import numpy as np
 
 from ..kinematics.com import BodyModel
 from ..kinematics.dofs import EulerDofs, euler_dofs
+from ..model.checks import expect_instance
+from ..model.motion import expect_motion
 from ..model.motion import Motion
 from ..model.skeleton import Skeleton
 from .bodymap import BodyMap, BodyMapError, body_root, contact_point_indices, find_body_map
@@ -211,6 +213,10 @@ def character_of(
     BodyMapError
         When no body map is given and ``motion``'s skeleton has none.
     """
+    expect_motion(motion)
+    expect_instance(character, (Character, type(None)), "character", "a Character (Character.of(motion)) or None")
+    expect_instance(body_map, (BodyMap, type(None)), "body", "a BodyMap (find_body_map(motion)) or None")
+    expect_instance(scene, (Scene, type(None)), "scene", "a Scene (infer_scene(motion)) or None")
     if character is not None:
         if body_map is not None:
             character = replace(character, body_map=body_map)

@@ -10,8 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.checks import expect_whole
+from ..model.skeleton import expect_skeleton
 from ..model.skeleton import Skeleton
-from .bodymap import Limb, point_name
+from .bodymap import LIMBS, Limb, point_name
+
+#: what a limb argument may be, as messages say it.
+LIMB_FORMS = f"a limb name ({', '.join(LIMBS)}), a Limb (body.left_leg), or (upper, middle, end) point indices"
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +91,14 @@ def chain_of(skeleton: Skeleton, limb: Limb | tuple[int, int, int]) -> LimbChain
     ValueError
         Naming the points when they do not form a limb.
     """
-    upper, middle, end = (limb.upper, limb.middle, limb.end) if isinstance(limb, Limb) else map(int, limb)
+    expect_skeleton(skeleton)
+    if isinstance(limb, Limb):
+        upper, middle, end = limb.upper, limb.middle, limb.end
+    else:
+        points = tuple(limb) if isinstance(limb, (tuple, list, np.ndarray)) else ()
+        if len(points) != 3:
+            raise ValueError(f"limb {limb!r}: expected {LIMB_FORMS}")
+        upper, middle, end = (expect_whole(point, f"limb {limb!r}") for point in points)
     joints = skeleton.num_joints
     if not (0 <= upper < joints and 0 <= middle < joints and 0 <= end < joints + skeleton.num_end_sites):
         raise ValueError(f"limb {upper, middle, end}: indices out of range for a skeleton of {joints} joints")

@@ -6,6 +6,8 @@ from ..character.bodymap import BodyMap
 from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
+from ..model.contacts import expect_contacts
+from ..model.motion import expect_motion
 from ..model.contacts import Contacts
 from ..model.motion import Motion
 from .detection import detect_contacts
@@ -52,6 +54,7 @@ def cleanup(
         The motion with the same skeleton and channel layout; see :func:`segue.feet.planting.plant_feet`.
         Exported as ``segue.cleanup``.
     """
+    expect_contacts(contacts, expect_motion(motion).num_frames)
     character = character_of(motion, character, body, scene)
     settings = with_overrides(PlantSettings, settings, blend_seconds=blend)
     pose = WorldPose.of(motion)

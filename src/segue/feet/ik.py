@@ -99,10 +99,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..character.bodymap import Limb
-from ..character.limbs import LimbChain, chain_of
+from ..character.bodymap import LIMBS, Limb, find_body_map
+from ..character.limbs import LIMB_FORMS, LimbChain, chain_of
 from ..io.limits import read_limit_ranges, write_limit_ranges
 from ..kinematics.forward import WorldPose
+from ..model.checks import expect_instance
+from ..model.motion import expect_motion
+from ..model.skeleton import expect_skeleton
 from ..model.motion import Motion
 from ..model.rotation import (
     AXES,
@@ -151,7 +154,7 @@ class IKResult:
 
 def limb_chain(
     skeleton: Skeleton,
-    limb: Limb | tuple[int, int, int],
+    limb: str | Limb | tuple[int, int, int],
     motion: Motion | None = None,
     *,
     hinge: np.ndarray | None = None,
@@ -167,8 +170,10 @@ def limb_chain(
     ----------
     skeleton : Skeleton
         The skeleton of the limb.
-    limb : Limb or (int, int, int)
-        The limb's points (:func:`segue.character.limbs.chain_of`).
+    limb : str, Limb or (int, int, int)
+        The limb: its name (``left_leg``, ``right_leg``, ``left_arm``, ``right_arm``: the body map found from
+        ``motion``, else from the skeleton's joint names, says which joints it is), or its points
+        (:func:`segue.character.limbs.chain_of`).
     motion : Motion, optional
         A motion of the skeleton to estimate the hinge axis and the swivel reference from.
     hinge : numpy.ndarray, shape (3,), optional
@@ -178,6 +183,11 @@ def limb_chain(
     -------
     LimbChain
     """
+    expect_skeleton(skeleton)
+    if isinstance(limb, str):
+        if limb not in LIMBS:
+            raise ValueError(f"limb {limb!r}: expected {LIMB_FORMS}")
+        limb = find_body_map(skeleton if motion is None else motion).limb(limb)
     chain = chain_of(skeleton, limb)
     if hinge is not None:
         hinge = np.asarray(hinge, dtype=float)
@@ -1078,6 +1088,8 @@ def solve_limb(
         For non-finite targets, orientations or swivels on solved frames (naming the frame), badly shaped
         input, or an orientation asked of an End Site end.
     """
+    expect_motion(motion)
+    expect_instance(chain, LimbChain, "chain", "a LimbChain (segue.limb_chain(skeleton, \"left_leg\"))")
     count = motion.num_frames
     index = _frame_indices(frames, count)
     targets = _checked(targets, (count, 3), "targets", index)

@@ -60,6 +60,8 @@ import numpy as np
 from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
 from ..kinematics.forward import WorldPose
+from ..model.contacts import expect_contacts
+from ..model.motion import expect_motion
 from ..model.contacts import FEET, Contacts
 from ..model.intervals import intervals
 from ..model.motion import Motion
@@ -464,6 +466,7 @@ def plant_feet(
         Only the legs' hip, knee and ankle rotations change, and the body's position where needed; frames
         farther than ``2.5 · blend_frames`` from every planted frame keep their values.
     """
+    expect_contacts(contacts, expect_motion(motion).num_frames)
     character = character_of(motion, character, body)
     settings = with_overrides(PlantSettings, settings, reach_margin=reach_margin, reach_softness=reach_softness)
     blend_frames = _blend_frames(motion.fps, blend_frames, settings)

@@ -36,6 +36,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..model.checks import expect_path, expect_whole
+from ..model.motion import expect_motion
 from ..model.motion import Motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
@@ -315,6 +317,7 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     BVHError
         When the file is malformed or cannot be read (naming the file, the line and what was expected).
     """
+    expect_path(path)
     path = os.fspath(path)
     try:
         with open(path, "rb") as stream:
@@ -705,8 +708,7 @@ def format_bvh(motion: Motion, precision: int = 6) -> str:
     str
         The whole file.
     """
-    if not 0 <= precision <= 17:
-        raise ValueError(f"precision must be between 0 and 17 decimals, got {precision}")
+    precision = expect_whole(precision, "precision (decimals)", 0, 17)
     skeleton = motion.skeleton
     out = ["HIERARCHY"]
     sites_of: list[list[int]] = [[] for _ in skeleton.names]
@@ -773,6 +775,8 @@ def write_bvh(
     OverwriteError
         When ``path`` is the motion's source or one of ``inputs``.
     """
+    expect_motion(motion)
+    expect_path(path)
     text = format_bvh(motion, precision)
     with atomic_write(path, "w", inputs=(motion.source, *inputs), newline="\n", encoding="utf-8") as handle:
         handle.write(text)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.checks import expect_instance, expect_path, expect_whole
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from .files import atomic_write
 from .textfiles import (
@@ -70,6 +71,8 @@ def read_contacts(path: str | os.PathLike, num_frames: int) -> Contacts:
     FileNotFoundError
         If there is no such file.
     """
+    expect_path(path)
+    expect_whole(num_frames, "num_frames", 1)
     path = Path(path)
     text = read_text(path, ContactFileError, "contacts file")
     if path.suffix.lower() == ".csv":
@@ -277,6 +280,8 @@ def write_contacts(contacts: Contacts, path: str | os.PathLike, inputs=()) -> No
     inputs : iterable of path-like
         Files that must not be overwritten.
     """
+    expect_instance(contacts, Contacts, "contacts", "Contacts (segue.detect_contacts finds them)")
+    expect_path(path)
     path = Path(path)
     with atomic_write(path, inputs=inputs, newline="") as handle:
         if path.suffix.lower() == ".csv":

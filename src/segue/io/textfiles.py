@@ -182,6 +182,7 @@ class LineIndex:
         self.starts = [match.end() for match in re.finditer("\n", text)]
 
     def line(self, position: int) -> int:
+        """The line of character ``position``."""
         return bisect.bisect_right(self.starts, position) + 1
 
 

@@ -10,6 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.checks import expect_array, expect_flag
+from ..model.motion import expect_motion
+from ..model.skeleton import expect_skeleton
 from ..model.motion import Motion
 from ..model.rotation import mul_components, quat_rotate, rotate_components
 from ..model.skeleton import Skeleton
@@ -36,10 +39,11 @@ def forward_kinematics(
     world_pos : numpy.ndarray, shape (..., J, 3)
         World positions, file units.
     """
-    rotations = np.asarray(rotations, dtype=float)
-    translations = np.asarray(translations, dtype=float)
-    lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
+    expect_skeleton(skeleton)
     joints = skeleton.num_joints
+    rotations = expect_array(rotations, (..., joints, 4), "rotations", "(..., joints, 4) quaternions (w, x, y, z)")
+    translations = expect_array(translations, (..., joints, 3), "translations", "(..., joints, 3) local positions")
+    lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
     # Component-first, joint-major copies (J, 4, N): every component of a joint is one contiguous array, so
     # the loop over joints runs on long vectors. The loop turns them into world values in place (a joint's
     # local value is read only when its own world value is computed, after its parent's), so the only
@@ -181,6 +185,7 @@ def fk(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     world_pos : numpy.ndarray, shape (F, J, 3)
         File units.
     """
+    expect_motion(motion)
     return forward_kinematics(motion.skeleton, motion.rotations, motion.translations)
 
 
@@ -199,6 +204,8 @@ def world_positions(motion: Motion, end_sites: bool = False) -> np.ndarray:
     numpy.ndarray, shape (F, J, 3) or (F, J + E, 3)
         File units.
     """
+    expect_motion(motion)
+    expect_flag(end_sites, "end_sites")
     if not end_sites:
         return fk(motion)[1]
     return WorldPose.of(motion).points

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import expect_instance
 from .intervals import intervals
 
 #: the contact points, in the order of :attr:`Contacts.array` columns.
@@ -216,3 +217,14 @@ class Contacts:
         result: dict = {"frames": self.num_frames}
         result.update({name: [list(i) for i in spans] for name, spans in self.intervals().items()})
         return result
+
+
+def expect_contacts(value: object, num_frames: int | None = None, name: str = "contacts") -> Contacts | None:
+    """``value`` when it is None or :class:`~segue.model.contacts.Contacts` (of ``num_frames`` frames when
+    given), else TypeError or ValueError naming ``name``."""
+    if value is None:
+        return None
+    expect_instance(value, Contacts, name, "Contacts (segue.detect_contacts finds them) or None")
+    if num_frames is not None and value.num_frames != num_frames:
+        raise ValueError(f"{name}: {value.num_frames} frames, the motion has {num_frames}")
+    return value

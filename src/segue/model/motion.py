@@ -14,8 +14,9 @@ from typing import Sequence
 
 import numpy as np
 
+from .checks import expect_instance, expect_positive
 from .rotation import quat_slerp, quat_unroll
-from .skeleton import Skeleton
+from .skeleton import Skeleton, expect_skeleton
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +44,7 @@ class Motion:
     source: str | None = None
 
     def __post_init__(self) -> None:
+        expect_skeleton(self.skeleton)
         rotations = np.asarray(self.rotations, dtype=float)
         translations = np.asarray(self.translations, dtype=float)
         joints = self.skeleton.num_joints
@@ -50,11 +52,9 @@ class Motion:
             raise ValueError(f"rotations must be shaped (F, {joints}, 4), got {rotations.shape}")
         if translations.shape != rotations.shape[:2] + (3,):
             raise ValueError(f"translations must be shaped {rotations.shape[:2] + (3,)}, got {translations.shape}")
-        if not (np.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"fps must be a positive number, got {self.fps}")
         object.__setattr__(self, "rotations", rotations)
         object.__setattr__(self, "translations", translations)
-        object.__setattr__(self, "fps", float(self.fps))
+        object.__setattr__(self, "fps", expect_positive(self.fps, "fps"))
 
     @property
     def num_frames(self) -> int:
@@ -129,6 +129,8 @@ def concatenate(motions: Sequence[Motion]) -> Motion:
     ValueError
         When the skeletons or the frame rates differ, or there is nothing to join.
     """
+    for number, motion in enumerate(motions):
+        expect_motion(motion, f"motions[{number}]")
     if not motions:
         raise ValueError("nothing to concatenate")
     first = motions[0]
@@ -162,8 +164,8 @@ def resample(motion: Motion, fps: float) -> Motion:
     Motion
         ``floor(duration · fps) + 1`` frames.
     """
-    if not (np.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be a positive number, got {fps}")
+    expect_motion(motion)
+    fps = expect_positive(fps, "fps")
     count = int(np.floor(motion.duration * fps + 1e-9)) + 1
     position = np.arange(count) * (motion.fps / fps)
     lower = np.minimum(np.floor(position + 1e-9).astype(np.intp), motion.num_frames - 1)
@@ -178,3 +180,8 @@ def resample(motion: Motion, fps: float) -> Motion:
     new_translations = (1.0 - t) * motion.translations[lower] + t * motion.translations[upper]
     new_translations[exact] = motion.translations[lower[exact]]
     return Motion(motion.skeleton, new_rotations, new_translations, fps)
+
+
+def expect_motion(value: object, name: str = "motion") -> Motion:
+    """``value`` when it is a :class:`~segue.model.motion.Motion` (else TypeError naming ``name``)."""
+    return expect_instance(value, Motion, name, "a Motion (segue.read_bvh reads one)")

@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .checks import expect_instance
 from .rotation import check_order
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -258,3 +259,8 @@ class Skeleton:
         bool
         """
         return self.names == other.names and np.array_equal(self.parents, other.parents)
+
+
+def expect_skeleton(value: object, name: str = "skeleton") -> Skeleton:
+    """``value`` when it is a :class:`~segue.model.skeleton.Skeleton` (else TypeError naming ``name``)."""
+    return expect_instance(value, Skeleton, name, "a Skeleton (motion.skeleton)")

@@ -15,6 +15,7 @@ from ..balance.window import BalanceReport
 from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.detection import detect_contacts
+from ..model.motion import expect_motion
 from ..model.contacts import Contacts
 from ..model.motion import Motion
 from .balancing import balance_gaps
@@ -44,6 +45,7 @@ def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | Non
     Motion
         The motion with every gap filled.
     """
+    expect_motion(motion)
     return inbetween_result(motion, gaps, method, support, **options).motion
 
 
@@ -276,6 +278,7 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
     MatchedInbetween
         The motion and one :class:`segue.synthesis.matching.GapFill` per gap.
     """
+    expect_motion(motion)
     settings = (settings or Settings()).with_options(**options)
     character = Character.of(known_frames(motion, check_gaps(gaps, motion.num_frames)), scene=scene)
     matcher = GapMatcher.for_inbetween(motion, gaps, library, character=character, settings=settings,

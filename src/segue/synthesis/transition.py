@@ -113,6 +113,7 @@ from ..balance.window import BalanceReport
 from ..character.character import Character
 from ..character.scene import infer_scene
 from ..feet.detection import detect_contacts
+from ..model.motion import expect_motion
 from ..model.contacts import Contacts
 from ..model.motion import Motion, resample
 from ..model.rotation import quat_rotate
@@ -233,6 +234,8 @@ def transition(
     -------
     TransitionResult
     """
+    expect_motion(a, "a")
+    expect_motion(b, "b")
     settings = (settings or Settings()).with_options(blend_time, halflife)
     check_method(method)
     check_target(balance_target)
