@@ -3,8 +3,8 @@
 Kinds (:data:`KINDS`): ``bvh`` (:func:`segue.read_bvh` on a file, and :func:`segue.io.bvh.parse_bvh` on its
 bytes, which must agree with it), ``contacts-json`` and ``contacts-csv`` (:func:`segue.read_contacts`),
 ``support-points`` (:func:`segue.io.support_points.read_support_entries`), ``limits``
-(:func:`segue.io.limits.read_limit_ranges`, held to the clip's skeleton) and ``mapping``
-(:func:`segue.io.mapping.read_mapping`).
+(:func:`segue.io.limits.read_limit_ranges`) and ``mapping`` (:func:`segue.io.mapping.read_mapping`), the last two
+held to the clip's skeleton (its joints, channels and End Sites).
 
 Seeds (:func:`seeds`) are real files: the BVH files of the shared corpus (``shared/mocap`` and ``odd/``, or the
 clips bundled in ``segue.data`` where it is absent). Files over :data:`WHOLE_BELOW` bytes are cut to their
@@ -596,7 +596,20 @@ def _reading(origin: Seed, path: Path) -> tuple:
         return read_contacts, path, origin.num_frames
     if origin.kind == "limits":
         return read_limit_ranges, path, dict(origin.orders)
-    return {"support-points": read_support_entries, "mapping": read_mapping}[origin.kind], path
+    if origin.kind == "mapping":
+        return read_mapping, path, _point_lookup(origin.clip)
+    return read_support_entries, path
+
+
+@cache
+def _point_lookup(clip: Path):
+    """The point of a joint name (or ``'<joint>/End Site'``) in a clip's skeleton, as a mapping is read for it."""
+    from segue.character.bodymap import point_index
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BVHWarning)
+        skeleton = read_bvh(clip).skeleton
+    return lambda name: point_index(skeleton, name)
 
 
 def check(origin: Seed, data: bytes, folder: Path, slow: float = SLOW) -> Outcome:

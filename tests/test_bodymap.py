@@ -381,3 +381,16 @@ def test_geometry_reports_what_it_cannot_find():
     chain = Skeleton(("a", "b", "c"), [-1, 0, 1], np.array([[0, 0, 0], [0, 1, 0], [0, 1, 0]]), ((), (), ()))
     with pytest.raises(BodyMapError, match="found 0 of the two pairs of limbs"):
         find_by_geometry(chain)
+
+
+def test_a_body_map_written_by_name_reads_back_as_a_mapping(tmp_path):
+    skeleton = load(bundled_path("cmu-cgspeed__walk")).skeleton
+    body = find_body_map(skeleton)
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps(body.named(skeleton), indent=2))
+    again = find_body_map(skeleton, path)
+    assert again.named(skeleton) | {"method": body.method} == body.named(skeleton)
+    path.write_text(path.read_text().replace('"Head"', '"Kopf"'))
+    line = next(number for number, text in enumerate(path.read_text().splitlines(), 1) if "Kopf" in text)
+    with pytest.raises(BodyMapError, match=rf"map.json, line {line}: head: no joint named 'Kopf'"):
+        find_body_map(skeleton, path)

@@ -57,10 +57,9 @@ from ..character.character import Character
 from ..feet.detection import detect_contacts
 from ..kinematics.forward import WorldPose
 from ..model.checks import expect_instance
-from ..model.motion import expect_motion
 from ..model.contacts import Contacts
 from ..model.intervals import intervals
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from .acceptance import balance_targets, outside_integral, quasi_static, refusal, window_balance, window_jerk
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
 from .feet import loose_feet, restore_support_feet_from, sliding_frames

@@ -519,7 +519,7 @@ def _mapping_points(skeleton: Skeleton, mapping: dict | str | os.PathLike | None
     except ValueError as error:
         raise BodyMapError(str(error)) from None
     return {key: Limb(**value) if key in LIMBS else tuple(value) if key in ("spine", "neck") else value
-            for key, value in points.items()}
+            for key, value in points.items() if key != "method"}  # the map's method is how it is found now
 
 
 def find_by_geometry(skeleton: Skeleton, motion: Motion | None = None, *,

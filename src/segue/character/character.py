@@ -16,8 +16,7 @@ import numpy as np
 from ..kinematics.com import BodyModel
 from ..kinematics.dofs import EulerDofs, euler_dofs
 from ..model.checks import expect_instance
-from ..model.motion import expect_motion
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from ..model.skeleton import Skeleton
 from .bodymap import BodyMap, BodyMapError, body_root, contact_point_indices, find_body_map
 from .limbs import LimbChain, chain_of

@@ -11,8 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.checks import expect_whole
-from ..model.skeleton import expect_skeleton
-from ..model.skeleton import Skeleton
+from ..model.skeleton import Skeleton, expect_skeleton
 from .bodymap import LIMBS, Limb, point_name
 
 #: what a limb argument may be, as messages say it.

@@ -6,10 +6,8 @@ from ..character.bodymap import BodyMap
 from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
-from ..model.contacts import expect_contacts
-from ..model.motion import expect_motion
-from ..model.contacts import Contacts
-from ..model.motion import Motion
+from ..model.contacts import Contacts, expect_contacts
+from ..model.motion import Motion, expect_motion
 from .detection import detect_contacts
 from .ik import JointLimits
 from .planting import plant_feet

@@ -104,9 +104,7 @@ from ..character.limbs import LIMB_FORMS, LimbChain, chain_of
 from ..io.limits import read_limit_ranges, write_limit_ranges
 from ..kinematics.forward import WorldPose
 from ..model.checks import expect_instance
-from ..model.motion import expect_motion
-from ..model.skeleton import expect_skeleton
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     AXES,
     quat_between,
@@ -119,7 +117,7 @@ from ..model.rotation import (
     quat_to_matrix,
     wrap_angle,
 )
-from ..model.skeleton import Skeleton
+from ..model.skeleton import Skeleton, expect_skeleton
 from .settings import LimbSettings, with_overrides
 
 TWO_PI = 2.0 * np.pi

@@ -60,11 +60,9 @@ import numpy as np
 from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
 from ..kinematics.forward import WorldPose
-from ..model.contacts import expect_contacts
-from ..model.motion import expect_motion
-from ..model.contacts import FEET, Contacts
+from ..model.contacts import FEET, Contacts, expect_contacts
 from ..model.intervals import intervals
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     quat_conj,
     quat_from_rotvec,

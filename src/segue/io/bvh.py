@@ -36,13 +36,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..model.checks import expect_path, expect_whole
-from ..model.motion import expect_motion
-from ..model.motion import Motion
+from ..model.checks import expect_path, expect_whole, quoted
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
 from .files import atomic_write
-from .textfiles import InputFileError, decimal_number, quoted, shortened, whole_number
+from .textfiles import InputFileError, decimal_number, shortened, whole_number
 
 __all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
 

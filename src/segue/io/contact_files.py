@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.checks import expect_instance, expect_path, expect_whole
+from ..model.checks import expect_instance, expect_path, expect_whole, quoted
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
 from .files import atomic_write
 from .textfiles import (
@@ -33,7 +33,6 @@ from .textfiles import (
     decode_json,
     json_integer,
     json_shown,
-    quoted,
     read_text,
     whole_number,
 )

@@ -21,7 +21,8 @@ LIMB_PARTS = ("left_leg", "right_leg", "left_arm", "right_arm")
 LIMB_POINTS = ("upper", "middle", "end", "tip", "girdle")
 #: the parts that are lists of joint names.
 CHAIN_PARTS = ("spine", "neck")
-#: the parts that are one name (or null), ``method`` included as the body map's field of that name.
+#: the parts that are one name (or null), ``method`` included as the body map's field of that name (text, read
+#: back from :meth:`segue.character.bodymap.BodyMap.named` and not a joint).
 POINT_PARTS = ("pelvis", "chest", "head", "head_top", "method")
 #: how deeply the form nests: ``{"left_leg": {"upper": name}}``, ``{"spine": [name]}``.
 DEEPEST = 2
@@ -110,6 +111,8 @@ def check_mapping(document: JSONDocument, lookup: Callable[[str], int] | None = 
             if not isinstance(value, list):
                 document.fail(at, f"{key}: expected a list of joint names, found {json_shown(value)}")
             result[key] = [_name(document, at + (index,), name, lookup) for index, name in enumerate(value)]
+        elif key == "method":  # how the map was found, as BodyMap.named writes it: text, never looked up
+            result[key] = _name(document, at, value, None, optional=True)
         else:
             result[key] = _name(document, at, value, lookup, optional=True)
     return result

@@ -11,8 +11,7 @@ import re
 import sys
 from typing import NoReturn
 
-#: characters of a file's text an error message shows (a word, a name, a line) before it cuts it short.
-QUOTED_CHARACTERS = 40
+from ..model.checks import QUOTED_CHARACTERS
 
 
 class InputFileError(ValueError):
@@ -37,25 +36,6 @@ class InputFileError(ValueError):
         self.path, self.line, self.reason = path, line, reason
         where = f"{path}, line {line}" if line else str(path)
         super().__init__(f"{where}: {reason}")
-
-
-def quoted(text: str) -> str:
-    """A file's text as an error message quotes it.
-
-    Parameters
-    ----------
-    text : str
-        A word, a name or a line of the file (a word of a broken file can be megabytes long).
-
-    Returns
-    -------
-    str
-        Its repr (one line, whatever it holds), cut after :data:`QUOTED_CHARACTERS` characters with the length
-        said: ``'xxxx'… (140000 characters)``.
-    """
-    if len(text) <= QUOTED_CHARACTERS:
-        return repr(text)
-    return f"{text[:QUOTED_CHARACTERS]!r}… ({len(text)} characters)"
 
 
 def shortened(text: str) -> str:

@@ -11,11 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.checks import expect_array, expect_flag
-from ..model.motion import expect_motion
-from ..model.skeleton import expect_skeleton
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import mul_components, quat_rotate, rotate_components
-from ..model.skeleton import Skeleton
+from ..model.skeleton import Skeleton, expect_skeleton
 
 
 def forward_kinematics(

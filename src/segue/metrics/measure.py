@@ -62,8 +62,7 @@ from ..character.scene import CM_PER_BODY_HEIGHT, REFERENCE_HEIGHT_M, Scene
 from ..feet.detection import FootSignals, detect_contacts, foot_signals
 from ..kinematics.derivatives import joint_differences, joint_jerk
 from ..kinematics.forward import WorldPose
-from ..model.contacts import expect_contacts
-from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
+from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts, expect_contacts
 from ..model.intervals import intervals
 from ..model.motion import Motion
 from .settings import MeasureSettings

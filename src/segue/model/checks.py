@@ -14,6 +14,28 @@ import os
 
 import numpy as np
 
+#: characters of a text an error message shows (a word, a name, a line) before it cuts it short.
+QUOTED_CHARACTERS = 40
+
+
+def quoted(text: str) -> str:
+    """Text as an error message quotes it (a file's, or a name given).
+
+    Parameters
+    ----------
+    text : str
+        A word, a name or a line of the file (a word of a broken file can be megabytes long).
+
+    Returns
+    -------
+    str
+        Its repr (one line, whatever it holds), cut after :data:`QUOTED_CHARACTERS` characters with the length
+        said: ``'xxxx'… (140000 characters)``.
+    """
+    if len(text) <= QUOTED_CHARACTERS:
+        return repr(text)
+    return f"{text[:QUOTED_CHARACTERS]!r}… ({len(text)} characters)"
+
 
 def _shown(value: object) -> str:
     """A value as a message shows it: its type and repr cut short (an array by its shape)."""

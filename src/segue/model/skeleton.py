@@ -13,7 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .checks import expect_instance
+from .checks import expect_instance, quoted
 from .rotation import check_order
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -143,7 +143,7 @@ class Skeleton:
         try:
             return self._index_of[name]
         except KeyError:
-            raise KeyError(f"no joint named {name!r}") from None
+            raise KeyError(f"no joint named {quoted(str(name))}") from None
 
     @cached_property
     def _index_of(self) -> dict[str, int]:

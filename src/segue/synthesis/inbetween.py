@@ -15,9 +15,8 @@ from ..balance.window import BalanceReport
 from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.detection import detect_contacts
-from ..model.motion import expect_motion
 from ..model.contacts import Contacts
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
 from .checks import check_gaps, check_library, check_method

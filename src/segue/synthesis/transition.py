@@ -113,9 +113,8 @@ from ..balance.window import BalanceReport
 from ..character.character import Character
 from ..character.scene import infer_scene
 from ..feet.detection import detect_contacts
-from ..model.motion import expect_motion
 from ..model.contacts import Contacts
-from ..model.motion import Motion, resample
+from ..model.motion import Motion, expect_motion, resample
 from ..model.rotation import quat_rotate
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
