@@ -2,8 +2,9 @@
 
 :func:`benchmarks.fuzzing.run` with a fixed seed for each of :data:`benchmarks.fuzzing.KINDS` (a BVH file read by
 ``read_bvh`` and by ``parse_bvh``, a contacts file in JSON and in CSV, support-point, joint-limit and mapping
-files); :data:`LARGE_SHARE` of the BVH inputs are mutations of whole large files rather than of excerpts. The section counts the outcomes: rejected with the
-declared error naming a line, rejected without one, parsed, and the failures, which must all be 0 (other
+files); :data:`LARGE_SHARE` of the BVH inputs are mutations of whole large files rather than of excerpts. The
+section counts the outcomes: rejected with the declared error naming a line, rejected without one, parsed, and
+the failures, which must all be 0 (other
 exceptions or warnings, ill-formed messages, non-finite motions, read_bvh and parse_bvh disagreeing, reads
 over a second of CPU time, hangs). Every failure is listed with the input that made it, which
 ``python -m benchmarks.fuzzing KIND SEED INDEX -o FILE`` writes out again.
@@ -11,7 +12,8 @@ over a second of CPU time, hangs). Every failure is listed with the input that m
 Not a timing: the slowest rejection is in CPU seconds (the machine is shared) and only says that none is slow.
 Under ``--quick`` each kind has :data:`QUICK_INPUTS` inputs. ``python -m benchmarks.bench_fuzz --kinds KIND ...``
 runs only those kinds (the environment variable :data:`KINDS_ENV` says which) and keeps the rows of the others
-as the document has them, with their run times.
+as the document has them, with their run times; ``--inputs N`` (:data:`INPUTS_ENV`) reads N inputs per kind
+instead of :data:`INPUTS` (the table's inputs column says how many each kind had).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ SEED = 2026
 LARGE_SHARE = 0.005
 LISTED_FAILURES = 20
 KINDS_ENV = "SEGUE_FUZZ_KINDS"  # comma-separated kinds to run; the others' rows are kept
+INPUTS_ENV = "SEGUE_FUZZ_INPUTS"  # inputs per kind, instead of INPUTS
 FAILURE_COLUMNS = (
     ("other exceptions", ("exception", "non-finite")),
     ("bad messages", ("message",)),
@@ -87,7 +90,7 @@ def kept_lines(kinds: tuple[str, ...]) -> dict[str, dict[str, list[str]]]:
 
 
 def run() -> str:
-    count = QUICK_INPUTS if benchmarks.quick() else INPUTS
+    count = QUICK_INPUTS if benchmarks.quick() else int(os.environ.get(INPUTS_ENV) or INPUTS)
     kinds = chosen_kinds()
     kept = kept_lines(kinds) if kinds != fuzzing.KINDS else {}
     tallies = []
@@ -163,16 +166,19 @@ def run() -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m benchmarks.bench_fuzz [--kinds KIND ...] [--quick]``: this section of ``docs/benchmarks.md``
-    (``python -m benchmarks fuzz``), for some kinds only if given."""
+    """``python -m benchmarks.bench_fuzz [--kinds KIND ...] [--inputs N] [--quick]``: this section of
+    ``docs/benchmarks.md`` (``python -m benchmarks fuzz``), for some kinds only if given."""
     from benchmarks.__main__ import main as run_sections
 
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_fuzz", description=main.__doc__.split("\n\n")[0])
     parser.add_argument("--kinds", nargs="+", choices=fuzzing.KINDS, help="run these kinds; keep the others' rows")
+    parser.add_argument("--inputs", type=int, help=f"inputs per kind (default {INPUTS:,})")
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_INPUTS} inputs per kind")
     args = parser.parse_args(argv)
     if args.kinds:
         os.environ[KINDS_ENV] = ",".join(args.kinds)
+    if args.inputs:
+        os.environ[INPUTS_ENV] = str(args.inputs)
     raise SystemExit(run_sections(["fuzz"] + (["--quick"] if args.quick else [])))
 
 

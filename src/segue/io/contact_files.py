@@ -168,7 +168,9 @@ def _contacts_from_members(
     for key, spans, line, item_lines in members:
         if key == "frames":
             if spans != num_frames:
-                raise ContactFileError(source, line, f"written for {json_shown(spans)} frames, the clip has {num_frames}")
+                raise ContactFileError(
+                    source, line, f"written for {json_shown(spans)} frames, the clip has {num_frames}"
+                )
             continue
         if key not in CONTACT_POINTS and key not in FEET:
             raise ContactFileError(
@@ -193,7 +195,8 @@ def _contacts_from_members(
                 raise ContactFileError(
                     source,
                     where,
-                    f"{key}: interval [{json_shown(start)}, {json_shown(stop)}] must satisfy 0 <= start < stop <= {num_frames}",
+                    f"{key}: interval [{json_shown(start)}, {json_shown(stop)}] must satisfy 0 <= start < stop <= "
+                    f"{num_frames}",
                 )
             for name in FOOT_POINTS.get(key, (key,)):
                 masks[name][start:stop] = True

@@ -69,9 +69,7 @@ def read_limit_ranges(
             ("joints",) if isinstance(data, dict) else (),
             "expected an object with a 'joints' object mapping joint names to ranges",
         )
-    unknown = [key for key in data if key != "joints"]
-    if unknown:
-        document.fail((unknown[0],), f"unknown field {json_shown(unknown[0])} (expected only 'joints')")
+    document.only((), data, ("joints",))
     joints = {}
     for name, ranges in data["joints"].items():
         at = ("joints", name)

@@ -91,22 +91,17 @@ def check_mapping(document: JSONDocument, lookup: Callable[[str], int] | None = 
     data = document.data
     if not isinstance(data, dict):
         document.fail((), f"expected an object naming joints for parts of the body, found {json_shown(data)}")
-    parts = LIMB_PARTS + CHAIN_PARTS + POINT_PARTS
+    document.only((), data, tuple(sorted(LIMB_PARTS + CHAIN_PARTS + POINT_PARTS)))
     result: dict = {}
     for key, value in data.items():
         at = (key,)
-        if key not in parts:
-            document.fail(at, f"unknown field {json_shown(key)} (expected {', '.join(sorted(parts))})")
         if key in LIMB_PARTS:
             if not isinstance(value, dict) or not {"upper", "middle", "end"} <= set(value):
                 document.fail(at, f"{key} needs 'upper', 'middle' and 'end', found {json_shown(value)}")
-            unknown = [point for point in value if point not in LIMB_POINTS]
-            if unknown:
-                document.fail(
-                    at + (unknown[0],), f"{key}: unknown point {json_shown(unknown[0])} (expected "
-                    f"{', '.join(LIMB_POINTS)})"
-                )
-            result[key] = {point: _name(document, at + (point,), name, lookup, optional=True) for point, name in value.items()}
+            document.only(at, value, LIMB_POINTS, "point", prefix=f"{key}: ")
+            result[key] = {
+                point: _name(document, at + (point,), name, lookup, optional=True) for point, name in value.items()
+            }
         elif key in CHAIN_PARTS:
             if not isinstance(value, list):
                 document.fail(at, f"{key}: expected a list of joint names, found {json_shown(value)}")

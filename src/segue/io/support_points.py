@@ -60,14 +60,14 @@ def read_support_entries(path: str | os.PathLike) -> list[dict]:
     )
     data = document.data
     if isinstance(data, dict):
-        unknown = [key for key in data if key != "points"]
-        if unknown:
-            document.fail((unknown[0],), f"unknown field {json_shown(unknown[0])} (expected only 'points')")
+        document.only((), data, ("points",))
         if "points" not in data:
             document.fail((), 'expected {"points": [...]} with one object per support point')
     entries, at = (data["points"], ("points",)) if isinstance(data, dict) else (data, ())
     if not isinstance(entries, list):
-        document.fail(at, f'expected {{"points": [...]}} with one object per support point, found {json_shown(entries)}')
+        document.fail(
+            at, f'expected {{"points": [...]}} with one object per support point, found {json_shown(entries)}'
+        )
     return [_entry(document, at + (number,), entry) for number, entry in enumerate(entries)]
 
 
@@ -76,12 +76,7 @@ def _entry(document: JSONDocument, at: tuple, entry: object) -> dict:
     number = at[-1]
     if not isinstance(entry, dict):
         document.fail(at, f'support point {number}: expected an object, found {json_shown(entry)}')
-    unknown = [key for key in entry if key not in FIELDS]
-    if unknown:
-        document.fail(
-            at + (unknown[0],), f"support point {number}: unknown field {json_shown(unknown[0])} (expected "
-            f"{', '.join(FIELDS)})"
-        )
+    document.only(at, entry, FIELDS, prefix=f"support point {number}: ")
     if ("position" in entry) == ("joint" in entry):
         document.fail(at, f'support point {number}: give either "position": [x, y, z] or "joint": name')
     position = entry.get("position")
@@ -94,7 +89,9 @@ def _entry(document: JSONDocument, at: tuple, entry: object) -> dict:
         position = tuple(float(v) for v in position)
     joint = entry.get("joint")
     if "joint" in entry and not (isinstance(joint, str) and joint):
-        document.fail(at + ("joint",), f"support point {number}: joint must be a joint's name, found {json_shown(joint)}")
+        document.fail(
+            at + ("joint",), f"support point {number}: joint must be a joint's name, found {json_shown(joint)}"
+        )
     spans = entry.get("frames", [])
     if not isinstance(spans, list):
         document.fail(

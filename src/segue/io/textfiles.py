@@ -323,6 +323,14 @@ class JSONDocument:
             at = at[:-1]
         return self.lines.get(at)
 
+    def only(self, at: tuple, value: dict, known: tuple[str, ...], what: str = "field", prefix: str = "") -> None:
+        """Fail at the first key of the object ``value`` (at path ``at``) that is not one of ``known``:
+        ``"<prefix>unknown <what> 'key' (expected <known>)"``."""
+        unknown = [key for key in value if key not in known]
+        if unknown:
+            known_list = ", ".join(known)
+            self.fail(at + (unknown[0],), f"{prefix}unknown {what} {json_shown(unknown[0])} (expected {known_list})")
+
     def fail(self, at: tuple, reason: str) -> NoReturn:
         """Raise the reader's error for the value at path ``at``: the file, its line and ``reason``."""
         raise self.error(self.source, self.line(at), reason)
