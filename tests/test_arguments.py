@@ -73,7 +73,7 @@ def table(m, tmp):
         ("measure", lambda: segue.measure(m, seams=[999]), ValueError, "seam frame 999", ()),
         ("plant_feet", lambda: segue.plant_feet("m"), TypeError, "motion: expected a Motion", ()),
         ("plant_feet", lambda: segue.plant_feet(m, np.zeros(3)), TypeError, "contacts: expected Contacts", ()),
-        ("plant_feet", lambda: segue.plant_feet(m, segue.Contacts.none(10)), ValueError, "contacts: 10 frames",
+        ("plant_feet", lambda: segue.plant_feet(m, segue.Contacts.none(10)), ValueError, "contacts cover 10 frames",
          ("40",)),
         ("plant_feet", lambda: segue.plant_feet(m, blend_frames=-2), ValueError, "blend_frames must be >= 0", ()),
         ("read_bvh", lambda: segue.read_bvh(3), TypeError, "path: expected a file path", ()),

@@ -226,5 +226,5 @@ def expect_contacts(value: object, num_frames: int | None = None, name: str = "c
         return None
     expect_instance(value, Contacts, name, "Contacts (segue.detect_contacts finds them) or None")
     if num_frames is not None and value.num_frames != num_frames:
-        raise ValueError(f"{name}: {value.num_frames} frames, the motion has {num_frames}")
+        raise ValueError(f"{name} cover {value.num_frames} frames, the motion has {num_frames}")
     return value
