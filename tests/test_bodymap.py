@@ -353,7 +353,7 @@ def test_mapping_overrides_one_part():
     [
         ({"tail": "Hips"}, "unknown field 'tail'"),
         ({"left_leg": {"upper": "LeftUpLeg"}}, "left_leg needs 'upper', 'middle' and 'end'"),
-        ({"head": "Kopf"}, "head: \"no joint named 'Kopf'\""),
+        ({"head": "Kopf"}, "head: no joint named 'Kopf'"),
         ({"head_top": "Hips/End Site"}, "has no End Site"),
         ({"left_leg": {"upper": "LeftUpLeg", "middle": "LeftLeg", "end": "LeftFoot", "heel": "LeftFoot"}},
          "left_leg: unknown point 'heel'"),
@@ -371,9 +371,9 @@ def test_unreadable_mapping_file(tmp_path):
     skeleton = load(bundled_path("cmu-cgspeed__walk")).skeleton
     broken = tmp_path / "map.json"
     broken.write_text("{not json")
-    with pytest.raises(BodyMapError, match=r"map.json: cannot read the mapping file"):
+    with pytest.raises(BodyMapError, match=r"map.json, line 1: not valid JSON .*expected a body-map mapping"):
         find_body_map(skeleton, broken)
-    with pytest.raises(BodyMapError, match="cannot read the mapping file"):
+    with pytest.raises(FileNotFoundError, match="absent.json: no such mapping file"):
         find_body_map(skeleton, tmp_path / "absent.json")
 
 
@@ -381,3 +381,16 @@ def test_geometry_reports_what_it_cannot_find():
     chain = Skeleton(("a", "b", "c"), [-1, 0, 1], np.array([[0, 0, 0], [0, 1, 0], [0, 1, 0]]), ((), (), ()))
     with pytest.raises(BodyMapError, match="found 0 of the two pairs of limbs"):
         find_by_geometry(chain)
+
+
+def test_a_body_map_written_by_name_reads_back_as_a_mapping(tmp_path):
+    skeleton = load(bundled_path("cmu-cgspeed__walk")).skeleton
+    body = find_body_map(skeleton)
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps(body.named(skeleton), indent=2))
+    again = find_body_map(skeleton, path)
+    assert again.named(skeleton) | {"method": body.method} == body.named(skeleton)
+    path.write_text(path.read_text().replace('"Head"', '"Kopf"'))
+    line = next(number for number, text in enumerate(path.read_text().splitlines(), 1) if "Kopf" in text)
+    with pytest.raises(BodyMapError, match=rf"map.json, line {line}: head: no joint named 'Kopf'"):
+        find_body_map(skeleton, path)

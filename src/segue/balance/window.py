@@ -56,9 +56,10 @@ import numpy as np
 from ..character.character import Character
 from ..feet.detection import detect_contacts
 from ..kinematics.forward import WorldPose
+from ..model.checks import expect_instance
 from ..model.contacts import Contacts
 from ..model.intervals import intervals
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from .acceptance import balance_targets, outside_integral, quasi_static, refusal, window_balance, window_jerk
 from .displacement import DisplacementMap, apply_rotation_offsets, fit_displacement, rotation_offsets
 from .feet import loose_feet, restore_support_feet_from, sliding_frames
@@ -471,6 +472,8 @@ def balance(
     Motion
         The balanced motion (every frame).
     """
+    expect_motion(motion)
+    expect_instance(frames, (slice, type(None)), "frames", "slice(A, B) of the motion's frames, or None for all")
     if contacts is None:
         contacts = detect_contacts(motion)
     start, stop, step = (frames or slice(None)).indices(motion.num_frames)

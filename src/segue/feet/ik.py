@@ -99,11 +99,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..character.bodymap import Limb
-from ..character.limbs import LimbChain, chain_of
+from ..character.bodymap import LIMBS, Limb, find_body_map
+from ..character.limbs import LIMB_FORMS, LimbChain, chain_of
 from ..io.limits import read_limit_ranges, write_limit_ranges
 from ..kinematics.forward import WorldPose
-from ..model.motion import Motion
+from ..model.checks import expect_instance
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     AXES,
     quat_between,
@@ -116,7 +117,7 @@ from ..model.rotation import (
     quat_to_matrix,
     wrap_angle,
 )
-from ..model.skeleton import Skeleton
+from ..model.skeleton import Skeleton, expect_skeleton
 from .settings import LimbSettings, with_overrides
 
 TWO_PI = 2.0 * np.pi
@@ -151,7 +152,7 @@ class IKResult:
 
 def limb_chain(
     skeleton: Skeleton,
-    limb: Limb | tuple[int, int, int],
+    limb: str | Limb | tuple[int, int, int],
     motion: Motion | None = None,
     *,
     hinge: np.ndarray | None = None,
@@ -167,8 +168,10 @@ def limb_chain(
     ----------
     skeleton : Skeleton
         The skeleton of the limb.
-    limb : Limb or (int, int, int)
-        The limb's points (:func:`segue.character.limbs.chain_of`).
+    limb : str, Limb or (int, int, int)
+        The limb: its name (``left_leg``, ``right_leg``, ``left_arm``, ``right_arm``: the body map found from
+        ``motion``, else from the skeleton's joint names, says which joints it is), or its points
+        (:func:`segue.character.limbs.chain_of`).
     motion : Motion, optional
         A motion of the skeleton to estimate the hinge axis and the swivel reference from.
     hinge : numpy.ndarray, shape (3,), optional
@@ -178,6 +181,11 @@ def limb_chain(
     -------
     LimbChain
     """
+    expect_skeleton(skeleton)
+    if isinstance(limb, str):
+        if limb not in LIMBS:
+            raise ValueError(f"limb {limb!r}: expected {LIMB_FORMS}")
+        limb = find_body_map(skeleton if motion is None else motion).limb(limb)
     chain = chain_of(skeleton, limb)
     if hinge is not None:
         hinge = np.asarray(hinge, dtype=float)
@@ -504,25 +512,17 @@ class JointLimits:
 
         Raises
         ------
-        ValueError
-            Naming the file and what is wrong: its form, a joint not in the skeleton, a joint without three
-            rotation channels, an axis that is not one of the joint's channels.
+        LimitFileError
+            A ``ValueError`` naming the file, the line and what is wrong: its form, a joint not in the skeleton,
+            a joint without three rotation channels, an axis that is not one of the joint's channels.
         """
-        source = os.fspath(path)
-        ranges = read_limit_ranges(path)
+        ranges = read_limit_ranges(path, {name: skeleton.rotation_order(j) for j, name in enumerate(skeleton.names)})
         base = cls.free(skeleton) if base is None else base
         lower, upper = np.array(base.lower), np.array(base.upper)
         for name, axes in ranges.items():
-            try:
-                j = skeleton.index(name)
-            except KeyError:
-                raise ValueError(f"{source}: no joint named {name!r} in the skeleton") from None
+            j = skeleton.index(name)
             order = skeleton.rotation_order(j)
-            if len(order) != 3:
-                raise ValueError(f"{source}: joint {name!r} has {len(order)} rotation channels; only 3 can be limited")
             for axis, bounds in axes.items():
-                if axis.upper() not in order:
-                    raise ValueError(f"{source}: joint {name!r}: axis {axis!r} is not one of its channels {order}")
                 k = order.index(axis.upper())
                 lower[j, k], upper[j, k] = (-np.inf, np.inf) if bounds is None else bounds
         return cls(lower, upper)
@@ -1086,6 +1086,8 @@ def solve_limb(
         For non-finite targets, orientations or swivels on solved frames (naming the frame), badly shaped
         input, or an orientation asked of an End Site end.
     """
+    expect_motion(motion)
+    expect_instance(chain, LimbChain, "chain", "a LimbChain (segue.limb_chain(skeleton, \"left_leg\"))")
     count = motion.num_frames
     index = _frame_indices(frames, count)
     targets = _checked(targets, (count, 3), "targets", index)

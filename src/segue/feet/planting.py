@@ -88,9 +88,9 @@ from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
-from ..model.contacts import FEET, Contacts
+from ..model.contacts import FEET, Contacts, expect_contacts
 from ..model.intervals import intervals
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     quat_conj,
     quat_from_rotvec,
@@ -887,6 +887,7 @@ def plant_feet(
         farther than ``2.5 · blend_frames`` from every planted frame — and, for a foot with a swing clock,
         than ``settings.swing_seconds`` but towards an edge of the clip that near — keep their values.
     """
+    expect_contacts(contacts, expect_motion(motion).num_frames)
     character = character_of(motion, character, body)
     settings = with_overrides(PlantSettings, settings, reach_margin=reach_margin, reach_softness=reach_softness)
     blend_frames = _frames(motion.fps, blend_frames, settings.blend_seconds)

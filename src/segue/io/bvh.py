@@ -36,11 +36,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..model.motion import Motion
+from ..model.checks import expect_path, expect_whole, quoted
+from ..model.motion import Motion, expect_motion
 from ..model.rotation import euler_components, quat_angle, quat_from_euler, quat_to_euler
 from ..model.skeleton import CHANNEL_NAMES, ROTATION_CHANNELS, Skeleton
 from .files import write_text
-from .textfiles import InputFileError, decimal_number, quoted, shortened, whole_number
+from .textfiles import InputFileError, decimal_number, shortened, whole_number
 
 __all__ = ["BVHError", "BVHWarning", "format_bvh", "fps_from_frame_time", "parse_bvh", "read_bvh", "write_bvh"]
 
@@ -315,6 +316,7 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     BVHError
         When the file is malformed or cannot be read (naming the file, the line and what was expected).
     """
+    expect_path(path)
     path = os.fspath(path)
     try:
         with open(path, "rb") as stream:
@@ -705,8 +707,7 @@ def format_bvh(motion: Motion, precision: int = 6) -> str:
     str
         The whole file.
     """
-    if not 0 <= precision <= 17:
-        raise ValueError(f"precision must be between 0 and 17 decimals, got {precision}")
+    precision = expect_whole(precision, "precision (decimals)", 0, 17)
     skeleton = motion.skeleton
     out = ["HIERARCHY"]
     sites_of: list[list[int]] = [[] for _ in skeleton.names]
@@ -773,4 +774,6 @@ def write_bvh(
     OverwriteError
         When ``path`` is the motion's source or one of ``inputs``.
     """
+    expect_motion(motion)
+    expect_path(path)
     write_text(path, format_bvh(motion, precision), inputs=(motion.source, *inputs))

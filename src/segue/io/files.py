@@ -5,9 +5,10 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Iterable, Iterator
+from typing import IO
 
 
 class OverwriteError(ValueError):
@@ -40,14 +41,15 @@ def check_not_input(path: str | os.PathLike, inputs: Iterable[str | os.PathLike 
 
 
 def read_json(path: str | os.PathLike, what: str):
-    """The parsed JSON of a file users hand us.
+    """The parsed JSON of a file segue wrote (a batch record, a saved library's manifest); the files users write
+    by hand are read by their own readers, which name the line (:class:`segue.io.textfiles.JSONDocument`).
 
     Parameters
     ----------
     path : path-like
         The file.
     what : str
-        What the file holds, for the message, e.g. ``"the mapping file"``.
+        What the file holds, for the message, e.g. ``"the batch record"``.
 
     Raises
     ------
@@ -57,7 +59,7 @@ def read_json(path: str | os.PathLike, what: str):
     try:
         with open(path, encoding="utf-8") as handle:
             return json.load(handle)
-    except (OSError, json.JSONDecodeError) as error:
+    except (OSError, UnicodeDecodeError, RecursionError, json.JSONDecodeError) as error:
         raise ValueError(f"{os.fspath(path)}: cannot read {what} ({error})") from None
 
 

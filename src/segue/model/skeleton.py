@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .checks import expect_instance, quoted
 from .rotation import check_order
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -142,7 +143,7 @@ class Skeleton:
         try:
             return self._index_of[name]
         except KeyError:
-            raise KeyError(f"no joint named {name!r}") from None
+            raise KeyError(f"no joint named {quoted(str(name))}") from None
 
     @cached_property
     def _index_of(self) -> dict[str, int]:
@@ -258,3 +259,8 @@ class Skeleton:
         bool
         """
         return self.names == other.names and np.array_equal(self.parents, other.parents)
+
+
+def expect_skeleton(value: object, name: str = "skeleton") -> Skeleton:
+    """``value`` when it is a :class:`~segue.model.skeleton.Skeleton` (else TypeError naming ``name``)."""
+    return expect_instance(value, Skeleton, name, "a Skeleton (motion.skeleton)")

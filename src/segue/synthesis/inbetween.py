@@ -16,7 +16,7 @@ from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
-from ..model.motion import Motion
+from ..model.motion import Motion, expect_motion
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
 from .checks import check_gaps, check_library, check_method
@@ -44,6 +44,7 @@ def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | Non
     Motion
         The motion with every gap filled.
     """
+    expect_motion(motion)
     return inbetween_result(motion, gaps, method, support, **options).motion
 
 
@@ -289,6 +290,7 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
     MatchedInbetween
         The motion and one :class:`segue.synthesis.matching.GapFill` per gap.
     """
+    expect_motion(motion)
     settings = (settings or Settings()).with_options(**options)
     character = Character.of(known_frames(motion, check_gaps(gaps, motion.num_frames)), scene=scene)
     matcher = GapMatcher.for_inbetween(motion, gaps, library, character=character, settings=settings,

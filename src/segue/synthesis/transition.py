@@ -121,7 +121,7 @@ from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
-from ..model.motion import Motion, resample
+from ..model.motion import Motion, expect_motion, resample
 from ..model.rotation import quat_rotate
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
@@ -253,6 +253,8 @@ def transition(
     -------
     TransitionResult
     """
+    expect_motion(a, "a")
+    expect_motion(b, "b")
     settings = (settings or Settings()).with_options(blend_time, halflife)
     check_method(method)
     check_target(balance_target)
