@@ -45,6 +45,7 @@ import numpy as np
 from ..character.bodymap import BodyMap, foot_points
 from ..character.character import Character, character_of
 from ..character.scene import Scene
+from ..kinematics.derivatives import savgol_derivative
 from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, Contacts
 from ..model.intervals import close_gaps, drop_short, hysteresis, keep_touching
@@ -183,8 +184,6 @@ def _pieces(breaks: Sequence[int], count: int) -> list[tuple[int, int]]:
 
 def _ground_speed(ground: np.ndarray, fps: float, smoothing: float) -> np.ndarray:
     """Speed ``(F, P)`` (file units per second) of ground-plane tracks ``(F, P, 2)``, Savitzky–Golay smoothed."""
-    from scipy.signal import savgol_filter
-
     frames = ground.shape[0]
     if frames < 2:
         return np.zeros(ground.shape[:2])
@@ -194,7 +193,7 @@ def _ground_speed(ground: np.ndarray, fps: float, smoothing: float) -> np.ndarra
     if length < 3:
         velocity = np.diff(ground, axis=0, append=ground[-1:]) * fps
     else:
-        velocity = savgol_filter(ground, length, polyorder=2, deriv=1, delta=1.0 / fps, axis=0)
+        velocity = savgol_derivative(ground, length, polyorder=2, deriv=1, delta=1.0 / fps)
     return np.linalg.norm(velocity, axis=-1)
 
 

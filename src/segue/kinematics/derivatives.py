@@ -1,6 +1,9 @@
-"""Finite differences of joint positions over frames: velocity, acceleration and jerk."""
+"""Derivatives over frames: finite differences of joint positions (velocity, acceleration, jerk) and the
+Savitzky–Golay derivative of any per-frame signal."""
 
 from __future__ import annotations
+
+from math import factorial
 
 import numpy as np
 
@@ -42,3 +45,77 @@ def joint_jerk(positions: np.ndarray, fps: float) -> np.ndarray:
         File units per s³; stencil ``i`` spans frames ``i .. i + 3``.
     """
     return joint_differences(positions, 3).mean(axis=1) * fps**3
+
+
+def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: int, delta: float) -> np.ndarray:
+    """The Savitzky–Golay derivative of ``values`` along frames, the same numbers as
+    ``scipy.signal.savgol_filter(values, length, polyorder, deriv=deriv, delta=delta, axis=0, mode="interp")``
+    (scipy 1.17's computation step by step), without importing ``scipy.signal``, whose import (it loads
+    ``scipy.stats``) costs more than a command's work.
+
+    Inside, the convolution with the least-squares coefficients of a centred window of ``length`` frames; in the
+    ``length // 2`` frames at each end, the derivative of the polynomial fitted to the first or last ``length``
+    frames (Savitzky & Golay 1964).
+
+    Parameters
+    ----------
+    values : numpy.ndarray, shape (F, ...)
+        Float samples, one per frame.
+    length : int
+        The window, odd, ``polyorder < length <= F``.
+    polyorder : int
+        Degree of the fitted polynomials.
+    deriv : int
+        Order of the derivative, ``0 <= deriv``.
+    delta : float
+        Seconds (or any unit) between frames.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F, ...)
+        Units of ``values`` per ``delta ** deriv``.
+    """
+    from scipy.linalg import lstsq
+    from scipy.ndimage import convolve1d
+
+    values = np.asarray(values, dtype=np.float64)
+    half = length // 2
+    if deriv > polyorder:
+        return np.zeros_like(values)
+    steps = np.flip(np.arange(-half, length - half, dtype=np.float64))
+    design = steps ** np.arange(polyorder + 1, dtype=np.float64).reshape(-1, 1)
+    unit = np.zeros(polyorder + 1)
+    unit[deriv] = factorial(deriv) / delta**deriv
+    coefficients = lstsq(design, unit)[0]
+    result = convolve1d(values, coefficients, axis=0, mode="constant")
+    count = values.shape[0]
+    for start, first, stop in ((0, 0, half), (count - length, count - half, count)):
+        window = values[start:start + length].reshape(length, -1)
+        result[first:stop] = _edge_fit(window, polyorder, deriv, first - start, stop - start, delta).reshape(
+            (stop - first, *values.shape[1:]))
+    return result
+
+
+def _edge_fit(window: np.ndarray, polyorder: int, deriv: int, first: int, stop: int, delta: float) -> np.ndarray:
+    """The ``deriv``-th derivative, at frames ``first .. stop - 1`` of ``window (L, C)``, of each column's
+    least-squares polynomial of degree ``polyorder`` (columns scaled as ``np.polyfit`` does), per
+    ``delta ** deriv``: ``(stop - first, C)``."""
+    from scipy.linalg import lstsq
+
+    frames = np.arange(window.shape[0], dtype=np.float64)
+    vander = frames[:, None] ** np.flip(np.arange(polyorder + 1, dtype=np.float64))[None, :]
+    scale = np.sqrt(np.sum(vander * vander, axis=0))
+    vander /= scale
+    polynomial = (lstsq(vander, window, cond=window.shape[0] * np.finfo(np.float64).eps)[0].T / scale).T
+    degree = polynomial.shape[0]
+    if deriv >= degree:
+        polynomial = np.zeros_like(polynomial[:1])
+    elif deriv:
+        polynomial = polynomial[:-deriv].copy()
+        for k in range(deriv):
+            polynomial *= np.arange(degree - k - 1, deriv - k - 1, -1, dtype=np.float64).reshape(-1, 1)
+    at = np.arange(first, stop, dtype=np.float64).reshape(-1, 1)
+    curve = np.zeros_like(at)
+    for coefficient in polynomial:
+        curve = curve * at + coefficient
+    return curve / delta**deriv
