@@ -26,12 +26,8 @@ from ..feet.settings import PlantSettings
 from ..io.bvh import BVHError, read_bvh, write_bvh
 from ..io.files import OverwriteError, check_not_input
 from ..model.motion import resample
-from ..synthesis.checks import METHODS
-from ..synthesis.inbetween import DEFAULT_INBETWEEN_METHOD
-from ..synthesis.matching import GapMatcher, MatchFallback
+from ..synthesis.checks import DEFAULT_BALANCE, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD, METHODS
 from ..synthesis.settings import BlendSettings
-from ..synthesis.transition import DEFAULT_BALANCE, DEFAULT_METHOD
-from ..synthesis.transition import transition as make_transition
 from ..version import __version__
 
 if TYPE_CHECKING:
@@ -777,6 +773,7 @@ def transition(
 ) -> None:
     """A up to --from, new frames, then B from --to on, B turned and moved to continue from A."""
     from ..character.scene import REFERENCE_HEIGHT_M
+    from ..synthesis.transition import transition as make_transition
 
     check_not_input(output, (first, second))
     _check_report(report, (first, second, output))
@@ -836,6 +833,7 @@ def inbetween(
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     from ..character.scene import REFERENCE_HEIGHT_M
     from ..synthesis.inbetween import inbetween_result
+    from ..synthesis.matching import GapMatcher, MatchFallback
 
     check_not_input(output, (source,))
     _check_report(report, (source, output))

@@ -14,6 +14,15 @@ from ..model.skeleton import Skeleton
 #: the methods that fill a gap (module docstring of :mod:`segue.synthesis.transition`).
 METHODS = ("interp", "hermite", "crossfade", "inertialize", "match")
 
+#: the default method of transitions (module docstring of :mod:`segue.synthesis.transition`, *defaults*).
+DEFAULT_METHOD = "inertialize"
+
+#: whether transitions balance their new frames unless told (``docs/evaluation.md``, section "Balance").
+DEFAULT_BALANCE = False
+
+#: the default method of in-betweening (module docstring of :mod:`segue.synthesis.transition`, *defaults*).
+DEFAULT_INBETWEEN_METHOD = "match"
+
 
 def check_method(method: str) -> str:
     """``method`` after checking it is one of :data:`METHODS` (else ValueError naming them)."""

@@ -19,15 +19,12 @@ from ..model.contacts import Contacts
 from ..model.motion import Motion
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
-from .checks import check_gaps, check_library, check_method
+from .checks import DEFAULT_INBETWEEN_METHOD, check_gaps, check_library, check_method
 from .matching import GapFill, GapMatcher, MatchFallback
 from .placement import Momentum
 from .seams import Side, fill_gap, known_frames
 from .settings import Settings
 from .support import hold_gap_support, parse_support, support_contacts, support_masks
-
-#: the default method of in-betweening (module docstring, *defaults*).
-DEFAULT_INBETWEEN_METHOD = "match"
 
 
 def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | None = None, support=None,

@@ -125,20 +125,13 @@ from ..model.motion import Motion, resample
 from ..model.rotation import quat_rotate
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
-from .checks import check_library, check_method, frame_index, on_skeleton
+from .checks import DEFAULT_BALANCE, DEFAULT_METHOD, check_library, check_method, frame_index, on_skeleton
 from .cut import Cut, find_cut
 from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
 from .seams import Frames, Side, fill_gap
 from .settings import CutSettings, Settings
 from .support import hold_gap_support, parse_support, support_contacts, support_masks
-
-#: the default method of transitions (module docstring, *defaults*).
-DEFAULT_METHOD = "inertialize"
-
-
-#: whether :func:`transition` balances its new frames unless told (``docs/evaluation.md``, section "Balance").
-DEFAULT_BALANCE = False
 
 
 @dataclass(frozen=True)
