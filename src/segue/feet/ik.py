@@ -155,6 +155,7 @@ def limb_chain(
     motion: Motion | None = None,
     *,
     hinge: np.ndarray | None = None,
+    pose: WorldPose | None = None,
 ) -> LimbChain:
     """The model of one limb, its hinge axis and swivel reference estimated once from a motion if one is given.
 
@@ -173,6 +174,8 @@ def limb_chain(
         A motion of the skeleton to estimate the hinge axis and the swivel reference from.
     hinge : numpy.ndarray, shape (3,), optional
         The hinge axis, in the frame of the middle joint's parent (normalised here).
+    pose : WorldPose, optional
+        The world pose of ``motion``, where computed already (else forward kinematics here).
 
     Returns
     -------
@@ -186,7 +189,7 @@ def limb_chain(
             raise ValueError(f"hinge axis must be a non-zero vector (3,), got {hinge!r}")
         chain = replace(chain, hinge_axis=hinge / norm)
     if motion is not None:
-        _, hinge, reference_axis, reference = _model(motion, chain)
+        _, hinge, reference_axis, reference = _model(motion, chain, pose)
         chain = replace(chain, hinge_axis=hinge, reference_axis=reference_axis, reference=reference)
     return chain
 
@@ -221,11 +224,12 @@ class _LimbPose:
         return quat_rotate(quat_mul(self.upper_to_middle, rot), self.shin)
 
 
-def _limb_pose(motion: Motion, chain: LimbChain) -> _LimbPose:
+def _limb_pose(motion: Motion, chain: LimbChain, pose: WorldPose | None = None) -> _LimbPose:
+    """The limb's geometry in ``motion``, whose world pose ``pose`` is (computed here if None)."""
     skeleton = motion.skeleton
     if not skeleton.same_hierarchy(chain.skeleton):
         raise ValueError(f"limb {chain.name()}: the motion's skeleton is not the one the limb was made for")
-    pose = WorldPose.of(motion)
+    pose = WorldPose.of(motion) if pose is None else pose
     world_rot, world_pos = pose.rotations, pose.positions
     parent = skeleton.parents[chain.upper]
     parent_rot = world_rot[:, parent] if parent >= 0 else quat_identity((motion.num_frames,))
@@ -333,9 +337,11 @@ def _estimate_reference(pose: _LimbPose, hinge: np.ndarray) -> tuple[np.ndarray,
     return reference_axis, _unit(reference)
 
 
-def _model(motion: Motion, chain: LimbChain) -> tuple[_LimbPose, np.ndarray, np.ndarray, np.ndarray]:
-    """The limb's pose in ``motion``, its hinge axis and swivel reference (the chain's, else estimated)."""
-    pose = _limb_pose(motion, chain)
+def _model(motion: Motion, chain: LimbChain,
+           world: WorldPose | None = None) -> tuple[_LimbPose, np.ndarray, np.ndarray, np.ndarray]:
+    """The limb's pose in ``motion`` (of world pose ``world``, computed if None), its hinge axis and swivel
+    reference (the chain's, else estimated)."""
+    pose = _limb_pose(motion, chain, world)
     hinge = chain.hinge_axis if chain.hinge_axis is not None else _estimate_hinge(pose)
     if chain.reference is not None:
         return pose, hinge, chain.reference_axis, chain.reference

@@ -908,7 +908,7 @@ def plant_feet(
         offset = _root_offset(goals, hips, weights, start, limit, blend_frames / 2.0)
         solved = solved | np.any(offset != 0.0, axis=1)[:, None]
         goals = _follow_body(goals, hips, offset, weights, (start, limit), solved, character.scene)
-    chains = [limb_chain(motion.skeleton, leg, motion) for leg in legs]
+    chains = [limb_chain(motion.skeleton, leg, motion, pose=pose) for leg in legs]
     body_moved = shift_body(motion, mover, offset, pose.rotations) if np.any(offset) else motion
     moved, unreachable = _solve_legs(body_moved, chains, goals, orientations, solved, limits, settings.limb)
     return PlantResult(moved, solved, offset, unreachable)
