@@ -24,11 +24,8 @@ from ..character.scene import infer_scene
 from ..feet.settings import PlantSettings
 from ..io.bvh import BVHError, read_bvh, write_bvh
 from ..io.files import OverwriteError, check_not_input
-from ..synthesis.checks import METHODS
-from ..synthesis.inbetween import DEFAULT_INBETWEEN_METHOD
-from ..synthesis.matching import GapMatcher, MatchFallback
+from ..synthesis.checks import DEFAULT_BALANCE, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD, METHODS
 from ..synthesis.settings import BlendSettings
-from ..synthesis.transition import DEFAULT_BALANCE, DEFAULT_METHOD
 from ..version import __version__
 from .jobs import (balance_clip, clean_up, convert_clip, measure_clip, motion_library, parse_frames, report_text,
                    support_option, support_points_of, transition_clips)
@@ -758,6 +755,7 @@ def inbetween(
     """Regenerate the frames inside each gap from the frames around it; the rest is kept exactly."""
     from ..character.scene import REFERENCE_HEIGHT_M
     from ..synthesis.inbetween import inbetween_result
+    from ..synthesis.matching import GapMatcher, MatchFallback
 
     check_not_input(output, (source,))
     _check_report(report, (source, output))

@@ -19,7 +19,7 @@ from ..character.character import Character, character_of
 from ..feet.settings import PlantSettings
 from ..io.bvh import read_bvh
 from ..model.motion import Motion, resample
-from ..synthesis.transition import DEFAULT_BALANCE, DEFAULT_METHOD
+from ..synthesis.checks import DEFAULT_BALANCE, DEFAULT_METHOD
 
 if TYPE_CHECKING:
     from ..balance.pose import BalanceModel
