@@ -58,11 +58,33 @@ def test_joined_libraries_hold_the_arrays_of_one_build(clips):
         assert np.array_equal(getattr(joined, name), getattr(whole, name)), name
 
 
+def test_a_library_built_on_a_local_cluster_is_the_one_process_build(clips):
+    """Each clip's features computed on a worker of a real local cluster, the parts joined: the arrays of one
+    build in this process, exactly (a clip given twice, the first clip's conventions for all)."""
+    from dask.distributed import LocalCluster
+
+    from segue.cli.batch import library_on_dask
+
+    paths = [bundled_path(name) for name in CLIPS + CLIPS[1:2]]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", scheduler_port=0,
+                      dashboard_address="127.0.0.1:0") as cluster:
+        joined = library_on_dask(paths, scheduler=cluster.scheduler_address)
+    whole = MotionLibrary.build(clips + clips[1:2])
+    assert joined.names == whole.names == tuple(str(p) for p in paths)
+    for name in PER_FRAME + ("origins", "bounds"):
+        assert np.array_equal(getattr(joined, name), getattr(whole, name)), name
+        assert getattr(joined, name).dtype == getattr(whole, name).dtype, name
+    assert np.array_equal(joined.conventions.points, whole.conventions.points)
+    assert repr(joined.conventions.scene) == repr(whole.conventions.scene)
+    assert np.array_equal(joined.conventions.facing.axis, whole.conventions.facing.axis)
+
+
 def test_cli_build_and_match_with_the_saved_library(clips, tmp_path: Path):
     """segue library build, then segue inbetween --library LIB: the bytes of in-betweening with the library
     built in memory from the same clips (the CLI's own steps)."""
     lib = tmp_path / "lib"
-    result = runner().invoke(app, ["library", "build", *(str(bundled_path(n)) for n in CLIPS), "-o", str(lib)])
+    result = runner().invoke(app, ["library", "build", *(str(bundled_path(n)) for n in CLIPS), "-o", str(lib),
+                                   "--workers", "2"])
     assert result.exit_code == 0, result.output
     assert f"{len(MotionLibrary.build(clips))} frames of 3 clips at 60 fps" in result.stdout
     walk = bundled_path(CLIPS[0])  # a query of the library's skeleton (its first clip's joint order) and rate

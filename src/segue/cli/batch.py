@@ -540,8 +540,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise ValueError("segue batch runs on dask.distributed, which is not installed: pip install 'segue[dask]'") \
-            from None
+        raise ValueError("segue batch and segue library build run on dask.distributed, which is not installed: "
+                         "pip install 'segue[dask]'") from None
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -645,3 +645,52 @@ def _run_on_dask(batch: Batch, todo: list[Job], workers: int | None, scheduler: 
             if time.perf_counter() - written > RECORD_INTERVAL:
                 batch.write()
                 written = time.perf_counter()
+
+
+def _library_part(template, path: str):
+    """The library of one clip file made with the conventions of ``template`` (a dask task)."""
+    from ..io.bvh import read_bvh
+
+    return template.alike([read_bvh(path)])
+
+
+def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
+                    settings=None):
+    """``segue library build``: the motion library of clip files, each clip's features computed on a dask worker
+    (:func:`dask_client`) with the conventions of the first clip (read here:
+    :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
+    (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
+    clips in one process, exactly.
+
+    Parameters
+    ----------
+    paths : sequence of Path
+        BVH files of one skeleton (the workers read them at these paths; a path may repeat).
+    workers, scheduler
+        As :func:`dask_client` takes them.
+    settings : MatchSettings, optional
+        The weights of the features (default ``MatchSettings()``).
+
+    Raises
+    ------
+    ValueError
+        Without paths, for a malformed file or a clip of another skeleton (as a single-process build raises).
+    """
+    from dask.distributed import as_completed
+
+    from ..io.bvh import read_bvh
+    from ..synthesis.matching import MotionLibrary
+    from ..synthesis.settings import MatchSettings
+
+    if not paths:
+        raise ValueError("no clips to build the motion library of")
+    first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
+    parts = {0: first}
+    with dask_client(workers, scheduler) as client:
+        template = client.scatter(first, broadcast=True)
+        futures = {client.submit(_library_part, template, str(path), key=f"segue-library-{k}", pure=False): k
+                   for k, path in enumerate(paths) if k}
+        for future in as_completed(futures):
+            parts[futures.pop(future)] = future.result()
+            future.release()
+    return MotionLibrary.join([parts[k] for k in range(len(paths))])
