@@ -18,10 +18,12 @@ segue version, the input unchanged (size and modification time, else its SHA-256
 
 from __future__ import annotations
 
+import bisect
 import csv
 import glob
 import hashlib
 import io
+import itertools
 import json
 import logging
 import os
@@ -43,6 +45,9 @@ COMMANDS = ("cleanup", "balance", "convert", "metrics", "transition")
 RECORD, TABLE = "batch.json", "metrics.csv"
 #: seconds between two writes of the record while a batch runs (it is written at the end too).
 RECORD_INTERVAL = 5.0
+#: tasks per worker of a library build (clips of about equal bytes each): few, as each task's result crosses
+#: to the client, yet enough to even out the workers.
+LIBRARY_PARTS = 4
 #: seconds to wait for a scheduler given by address.
 CONNECT_TIMEOUT = 10
 
@@ -647,20 +652,20 @@ def _run_on_dask(batch: Batch, todo: list[Job], workers: int | None, scheduler: 
                 written = time.perf_counter()
 
 
-def _library_part(template, path: str):
-    """The library of one clip file made with the conventions of ``template`` (a dask task)."""
+def _library_part(template, paths: Sequence[str]):
+    """The library of clip files made with the conventions of ``template`` (a dask task)."""
     from ..io.bvh import read_bvh
 
-    return template.alike([read_bvh(path)])
+    return template.alike([read_bvh(path) for path in paths])
 
 
 def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
                     settings=None):
-    """``segue library build``: the motion library of clip files, each clip's features computed on a dask worker
+    """``segue library build``: the motion library of clip files, the clips' features computed on dask workers
     (:func:`dask_client`) with the conventions of the first clip (read here:
     :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
     (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
-    clips in one process, exactly.
+    clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes.
 
     Parameters
     ----------
@@ -685,12 +690,16 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     if not paths:
         raise ValueError("no clips to build the motion library of")
     first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
-    parts = {0: first}
+    rest = [str(path) for path in paths[1:]]
+    parts = {-1: first}
     with dask_client(workers, scheduler) as client:
+        count = max(1, LIBRARY_PARTS * len(client.scheduler_info()["workers"]))
+        sizes = [0, *itertools.accumulate(os.path.getsize(path) for path in rest)]
+        cuts = [bisect.bisect_left(sizes, sizes[-1] * k / count) for k in range(count)] + [len(rest)]
         template = client.scatter(first, broadcast=True)
-        futures = {client.submit(_library_part, template, str(path), key=f"segue-library-{k}", pure=False): k
-                   for k, path in enumerate(paths) if k}
+        futures = {client.submit(_library_part, template, rest[start:stop], key=f"segue-library-{k}", pure=False): k
+                   for k, (start, stop) in enumerate(zip(cuts, cuts[1:])) if stop > start}
         for future in as_completed(futures):
             parts[futures.pop(future)] = future.result()
             future.release()
-    return MotionLibrary.join([parts[k] for k in range(len(paths))])
+    return MotionLibrary.join([parts[k] for k in sorted(parts)])
