@@ -3,7 +3,9 @@
 
 The libraries repeat the shared GAMES-105 clips (the bundled ones without the corpus) until they hold the frames
 wanted, each copy's features computed as any clip's (:meth:`segue.synthesis.matching.MotionLibrary.build`, on
-one process). The build of the largest is timed with its save (:func:`segue.synthesis.library_files.save_library`)
+one process); the largest is built again from the files on a local dask cluster of :data:`WORKERS` workers
+(:func:`segue.cli.batch.library_on_dask`, what ``segue library build`` runs). The build of the largest is timed
+with its save (:func:`segue.synthesis.library_files.save_library`)
 and its load. A search is one :meth:`segue.synthesis.matching.GapMatcher.fill` of a gap of the walk (its frames
 around the gap, another clip's library: the search, the warp and the blend), over gaps of 20 to 60 frames; the
 library's frame index (a k-d tree) is built first, timed apart. The indexed search (``exhaustive_frames`` 0:
@@ -24,6 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from benchmarks import markdown_table, quick, shared_folder
+from segue.cli.batch import library_on_dask
 from segue.data import bundled
 from segue.io.bvh import read_bvh
 from segue.synthesis.library_files import load_library, save_library
@@ -34,6 +37,8 @@ from segue.synthesis.settings import Settings
 ORDER = 61
 #: the libraries' frames (quick: the two smallest).
 SIZES = (10_000, 100_000, 1_000_000)
+#: the local cluster's workers for the build on dask (the machine's two cores).
+WORKERS = 2
 #: the gaps of the walk searched for, (A, B).
 GAPS = ((30, 52), (60, 100), (90, 130), (120, 146), (40, 90), (100, 160))
 
@@ -48,18 +53,22 @@ def clips() -> tuple[list, str]:
     return [read_bvh(path) for path in paths], origin
 
 
-def library_of(takes: list, walk, frames: int) -> MotionLibrary:
-    """A library of ``takes`` repeated until it holds ``frames`` frames (at the walk's rate), cut to them."""
-    first = MotionLibrary.build(takes[:1], skeleton=walk.skeleton, fps=walk.fps)
+def repeated(takes: list, walk, frames: int) -> list:
+    """``takes`` repeated until they hold ``frames`` frames at the walk's rate (the last one past them)."""
     per_round = sum(round(take.num_frames * walk.fps / take.fps) for take in takes)
-    repeated = (takes * (frames // per_round + 1))
     chosen, total = [], 0
-    for take in repeated:
+    for take in takes * (frames // per_round + 1):
         if total >= frames:
             break
         chosen.append(take)
         total += round(take.num_frames * walk.fps / take.fps)
-    return first.alike(chosen)
+    return chosen
+
+
+def library_of(takes: list, walk, frames: int) -> MotionLibrary:
+    """A library of ``takes`` repeated until it holds ``frames`` frames (at the walk's rate), on one process."""
+    first = MotionLibrary.build(takes[:1], skeleton=walk.skeleton, fps=walk.fps)
+    return first.alike(repeated(takes, walk, frames))
 
 
 def sides(walk, gap: tuple[int, int]) -> tuple[Side, Side]:
@@ -94,6 +103,11 @@ def run() -> str:
         library = library_of(takes, walk, frames)
         built = time.perf_counter() - begin
         if frames == sizes[-1]:
+            del library
+            gc.collect()
+            begin = time.perf_counter()
+            library = library_on_dask([take.source for take in repeated(takes, walk, frames)], workers=WORKERS)
+            on_dask = time.perf_counter() - begin
             with tempfile.TemporaryDirectory(prefix="segue-bench-library-") as scratch:
                 begin = time.perf_counter()
                 save_library(library, Path(scratch) / "lib")
@@ -103,7 +117,7 @@ def run() -> str:
                 begin = time.perf_counter()
                 library = load_library(Path(scratch) / "lib")
                 loaded = time.perf_counter() - begin
-            build = {"frames": frames, "build": built, "save": saved, "load": loaded}
+            build = {"frames": frames, "build": built, "dask": on_dask, "save": saved, "load": loaded}
         begin = time.perf_counter()
         library.frame_index(settings.match.index_dimensions)
         indexed = time.perf_counter() - begin
@@ -130,8 +144,11 @@ def run() -> str:
         markdown_table(["frames", "build (s)", "frame index (s)", "search per gap, indexed (ms)",
                         "search per gap, exhaustive (ms)"], rows),
         "",
-        (f"The {build['frames']:,}-frame library: built in **{build['build']:.1f} s** on one process (goal: within "
-         f"a minute on 2 cores), saved in {build['save']:.1f} s, loaded in {build['load']:.1f} s.{growth}"),
+        (f"The {build['frames']:,}-frame library: built in {build['build']:.1f} s on one process (from clips in "
+         f"memory), in **{build['dask']:.1f} s** on a local dask cluster of {WORKERS} workers as `segue library "
+         f"build --workers {WORKERS}` builds it (cluster start, each clip read and its features computed on a "
+         f"worker, the parts joined; {build['build'] / build['dask']:.2f}× faster; goal: within a minute on 2 "
+         f"cores), saved in {build['save']:.1f} s, loaded in {build['load']:.1f} s.{growth}"),
     ]
     return "\n".join(lines) + "\n"
 
