@@ -147,7 +147,8 @@ def run() -> str:
         (f"The {build['frames']:,}-frame library: built in {build['build']:.1f} s on one process (from clips in "
          f"memory), in **{build['dask']:.1f} s** on a local dask cluster of {WORKERS} workers as `segue library "
          f"build --workers {WORKERS}` builds it (cluster start, each clip read and its features computed on a "
-         f"worker, the parts joined; {build['build'] / build['dask']:.2f}× faster; goal: within a minute on 2 "
+         f"worker, the parts joined: {build['build'] / build['dask']:.2f}× the speed of the one process, which reads "
+         f"each clip file once; goal: within a minute on 2 "
          f"cores), saved in {build['save']:.1f} s, loaded in {build['load']:.1f} s.{growth}"),
     ]
     return "\n".join(lines) + "\n"
