@@ -18,10 +18,12 @@ segue version, the input unchanged (size and modification time, else its SHA-256
 
 from __future__ import annotations
 
+import bisect
 import csv
 import glob
 import hashlib
 import io
+import itertools
 import json
 import logging
 import os
@@ -43,6 +45,9 @@ COMMANDS = ("cleanup", "balance", "convert", "metrics", "transition")
 RECORD, TABLE = "batch.json", "metrics.csv"
 #: seconds between two writes of the record while a batch runs (it is written at the end too).
 RECORD_INTERVAL = 5.0
+#: tasks per worker of a library build (clips of about equal bytes each): few, as each task's result crosses
+#: to the client, yet enough to even out the workers.
+LIBRARY_PARTS = 4
 #: seconds to wait for a scheduler given by address.
 CONNECT_TIMEOUT = 10
 
@@ -540,8 +545,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise ValueError("segue batch runs on dask.distributed, which is not installed: pip install 'segue[dask]'") \
-            from None
+        raise ValueError("segue batch and segue library build run on dask.distributed, which is not installed: "
+                         "pip install 'segue[dask]'") from None
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -645,3 +650,56 @@ def _run_on_dask(batch: Batch, todo: list[Job], workers: int | None, scheduler: 
             if time.perf_counter() - written > RECORD_INTERVAL:
                 batch.write()
                 written = time.perf_counter()
+
+
+def _library_part(template, paths: Sequence[str]):
+    """The library of clip files made with the conventions of ``template`` (a dask task)."""
+    from ..io.bvh import read_bvh
+
+    return template.alike([read_bvh(path) for path in paths])
+
+
+def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
+                    settings=None):
+    """``segue library build``: the motion library of clip files, the clips' features computed on dask workers
+    (:func:`dask_client`) with the conventions of the first clip (read here:
+    :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
+    (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
+    clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes.
+
+    Parameters
+    ----------
+    paths : sequence of Path
+        BVH files of one skeleton (the workers read them at these paths; a path may repeat).
+    workers, scheduler
+        As :func:`dask_client` takes them.
+    settings : MatchSettings, optional
+        The weights of the features (default ``MatchSettings()``).
+
+    Raises
+    ------
+    ValueError
+        Without paths, for a malformed file or a clip of another skeleton (as a single-process build raises).
+    """
+    from dask.distributed import as_completed
+
+    from ..io.bvh import read_bvh
+    from ..synthesis.matching import MotionLibrary
+    from ..synthesis.settings import MatchSettings
+
+    if not paths:
+        raise ValueError("no clips to build the motion library of")
+    first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
+    rest = [str(path) for path in paths[1:]]
+    parts = {-1: first}
+    with dask_client(workers, scheduler) as client:
+        count = max(1, LIBRARY_PARTS * len(client.scheduler_info()["workers"]))
+        sizes = [0, *itertools.accumulate(os.path.getsize(path) for path in rest)]
+        cuts = [bisect.bisect_left(sizes, sizes[-1] * k / count) for k in range(count)] + [len(rest)]
+        template = client.scatter(first, broadcast=True)
+        futures = {client.submit(_library_part, template, rest[start:stop], key=f"segue-library-{k}", pure=False): k
+                   for k, (start, stop) in enumerate(zip(cuts, cuts[1:])) if stop > start}
+        for future in as_completed(futures):
+            parts[futures.pop(future)] = future.result()
+            future.release()
+    return MotionLibrary.join([parts[k] for k in sorted(parts)])
