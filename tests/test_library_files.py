@@ -50,6 +50,16 @@ def test_a_saved_library_reads_back_its_arrays(clips, tmp_path: Path):
     assert all(len(c["sha256"]) == 64 for c in manifest["clips"])
 
 
+def test_cli_builds_in_this_process_by_default(clips, tmp_path: Path):
+    """segue library build without --workers or --scheduler: no cluster, the arrays of MotionLibrary.build."""
+    lib = tmp_path / "lib"
+    result = runner().invoke(app, ["library", "build", *(str(bundled_path(n)) for n in CLIPS), "-o", str(lib)])
+    assert result.exit_code == 0, result.output
+    back, built = load_library(lib), MotionLibrary.build(clips)
+    for name in PER_FRAME + ("origins", "bounds"):
+        assert np.array_equal(getattr(back, name), getattr(built, name)), name
+
+
 def test_joined_libraries_hold_the_arrays_of_one_build(clips):
     whole = MotionLibrary.build(clips)
     first = MotionLibrary.build(clips[:1])

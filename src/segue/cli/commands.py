@@ -1067,18 +1067,22 @@ def library_build(
     inputs: list[str] = typer.Argument(..., help="BVH files of one skeleton, folders of them, or glob patterns."),
     output: Path = typer.Option(..., "-o", "--output", help="The library's folder (new, or a saved library to "
                                 "replace)."),
-    workers: Optional[int] = WORKERS_OPTION,
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Compute the clips' features on a local "
+                                          "dask cluster of this many workers (default: in this process)."),
     scheduler: Optional[str] = SCHEDULER_OPTION,
     quiet: bool = QUIET_OPTION,
 ) -> None:
-    """Compute the search features of clips once, each clip's on a dask worker, and save them: a folder for
-    --library."""
-    from ..synthesis.library_files import save_library
+    """Compute the search features of clips once and save them: a folder for --library. In this process, or on
+    dask workers with --workers or --scheduler (the same library, array for array)."""
+    from ..synthesis.library_files import build_library, save_library
     from .batch import expand_inputs, library_on_dask
 
     paths = expand_inputs(inputs)
-    library = library_on_dask(paths, workers=workers, scheduler=scheduler)
-    save_library(library, output)
+    if workers is None and scheduler is None:
+        library = build_library([read_bvh(path) for path in paths], output)
+    else:
+        library = library_on_dask(paths, workers=workers, scheduler=scheduler)
+        save_library(library, output)
     say(quiet, f"wrote {output}: {len(library)} frames of {len(paths)} clips at {library.conventions.fps:g} fps")
 
 
