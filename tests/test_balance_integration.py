@@ -93,9 +93,15 @@ def test_support_points_enlarge_the_support(walk):
     assert report["com"]["frames"] == walk.num_frames
 
 
-def test_balance_is_off_by_default_and_checks_its_target(walk):
-    assert DEFAULT_BALANCE is False
-    assert transition(walk, walk, 60, 120, 20).balance is None
+def test_balance_is_dynamic_by_default_and_checks_its_target(walk):
+    assert DEFAULT_BALANCE is True
+    default, off = transition(walk, walk, 60, 120, 20), transition(walk, walk, 60, 120, 20, balance=False)
+    assert default.balance is not None and default.balance.target == "zmp"
+    assert off.balance is None
+    start, stop = default.seams
+    kept = np.r_[0 : start + 1, stop : off.motion.num_frames]
+    np.testing.assert_array_equal(default.motion.rotations[kept], off.motion.rotations[kept])
+    assert not np.array_equal(default.motion.translations, off.motion.translations)
     with pytest.raises(ValueError, match="balance target 'cop'"):
         transition(walk, walk, 60, 120, 20, balance=True, balance_target="cop")
     with pytest.raises(ValueError, match="balance target"):
@@ -107,15 +113,14 @@ def test_transition_balance_changes_only_the_new_frames(idle_to_walk):
     start, end = balanced.seams
     report = balanced.balance
     assert report is not None and (report.start, report.stop) == (start, end)
-    assert any(result.accepted for result in report.results) and report.displacement is not None
+    assert report.target == "zmp" and report.loose_feet == ()  # dynamic balance: the support feet exact
     for name in ("rotations", "translations"):
         before, after = getattr(plain.motion, name), getattr(balanced.motion, name)
         assert np.array_equal(before[: start + 1], after[: start + 1])
         assert np.array_equal(before[end:], after[end:])
         assert not np.allclose(before[start + 1 : end], after[start + 1 : end])
-    # The ZMP of the new frames lies less far outside the support polygon on average (never on more frames).
+    # The ZMP of the new frames lies less far outside the support polygon on average.
     before, after = report.before["zmp"], report.after["zmp"]
-    assert after["share_outside"] <= before["share_outside"]
     assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
 
 
@@ -151,15 +156,15 @@ def test_inbetween_balance_keeps_every_frame_outside_the_gaps(stand_to_sit):
     plain, (start, end), seat, body, scene = stand_to_sit
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     gaps = [(start, end), (220, motion.num_frames - 1)]
-    result = inbetween_result(motion, gaps, "inertialize", balance=True, support_points=seat)
+    result = inbetween_result(motion, gaps, "inertialize", balance=True, balance_target="com", support_points=seat)
     assert len(result.balance) == 2 and result.gaps == tuple(gaps)
     outside = np.ones(motion.num_frames, dtype=bool)
     for a, b in gaps:
         outside[a + 1 : b] = False
-    unbalanced = inbetween(motion, gaps, "inertialize")
+    unbalanced = inbetween(motion, gaps, "inertialize", balance=False)
     assert np.array_equal(result.motion.rotations[outside], motion.rotations[outside])
     assert np.array_equal(result.motion.translations[outside], motion.translations[outside])
-    again = inbetween(motion, gaps, "inertialize", balance=True, support_points=seat)
+    again = inbetween(motion, gaps, "inertialize", balance=True, balance_target="com", support_points=seat)
     assert np.array_equal(again.rotations, result.motion.rotations)
     assert result.balance[0].passes  # the sitting down was balanced
     assert not np.array_equal(unbalanced.rotations, result.motion.rotations)
@@ -197,7 +202,7 @@ def stand_to_sit():
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     body = find_body_map(motion.skeleton)
     gap = (15, 55)
-    plain = inbetween_result(motion, [gap], "inertialize")  # no segment of the clip matches this gap
+    plain = inbetween_result(motion, [gap], "inertialize", balance=False)  # no segment of the clip matches it
     scene = prepare(plain.motion, contacts=plain.contacts).scene
     points = world_positions(plain.motion)
     pelvis = scene.height_of(points[:, body.pelvis])

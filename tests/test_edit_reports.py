@@ -73,9 +73,7 @@ def test_transition_report_with_balance(tmp_path):
     motion = read_bvh(out)
     start = summary["settings"]["from"]
     assert f"Joint curves around frames {start}–{start + 61} (angle from the first frame shown)" in captions
-    assert any(c.startswith("Balance displacement per level") and c.endswith("largest joint rotation")
-               for c in captions)
-    assert any(c.endswith("root translation") for c in captions)
+    assert "the COM path planned for a ZMP reference" in result.stdout  # dynamic balance: no key frames
     # The seams of the transition are measured in both.
     assert f"seams.{start + 1}.velocity_jump.per_s" in summary["metrics_after"]
     data = json.loads(re.search(r'<script type="application/json" id="segue-data">(.*?)</script>', page).group(1))
@@ -201,8 +199,8 @@ def test_demo_on_the_bundled_clips(tmp_path):
     assert frames.ndim == 4 and len(frames) > 10 and frames.shape[1:3] == (360, 480)
     assert np.ptp(frames[len(frames) // 2]) > 100  # something is drawn
     check_common(folder / "report", ["blend", "result"])
-    for words in ("foot skate", "velocity jumps at the seams", "ZMP outside the support polygon", "key frames moved",
-                  "balance poses at frames"):
+    for words in ("foot skate", "velocity jumps at the seams", "ZMP outside the support polygon",
+                  "the COM path planned for a ZMP reference"):
         assert words in done.stdout
     again = subprocess.run([sys.executable, "-m", "segue", "demo", "-o", str(bvh)], capture_output=True, text=True,
                            env=env, cwd=tmp_path, timeout=120)
@@ -224,8 +222,7 @@ def test_the_demo_shows_balance_acting(tmp_path):
 
     made = run_demo(tmp_path)
     report = made.result.balance
-    assert sum(result.accepted for result in report.results) > 0
-    assert report.target == "zmp"
+    assert report.target == "zmp" and report.loose_feet == ()
     before, after = report.before["zmp"], report.after["zmp"]
     assert after["share_outside"] < before["share_outside"] - 0.05  # 74 % -> 67 % of the supported new frames
     # the mean distance over all supported frames (0 inside), what the acceptance lowers by MIN_GAIN at least

@@ -86,7 +86,7 @@ def test_inbetween_keeps_frames_outside_gaps_and_reads_nothing_inside(walk, meth
 
 
 def test_interp_is_lerp_and_slerp(walk):
-    out = inbetween(walk, [(20, 30)], "interp", support=False)
+    out = inbetween(walk, [(20, 30)], "interp", support=False, balance=False)
     s = 4 / 10
     expected = walk.translations[20] + s * (walk.translations[30] - walk.translations[20])
     assert np.allclose(out.translations[24], expected, atol=1e-12)
@@ -204,7 +204,7 @@ def test_transition_of_a_clip_into_itself_reproduces_it(walk, method):
     """B = A cut where it would have been anyway: B must land exactly on A's own later frames (alignment),
     and crossfade of the real tracks reproduces the skipped frames too."""
     with falling_back(method):
-        result = transition(walk, walk, 50, 61, 10, method, support=False)
+        result = transition(walk, walk, 50, 61, 10, method, support=False, balance=False)
     assert result.seams == (50, 61) and result.generated == range(51, 61)
     assert abs(result.turn) < 1e-9 and np.abs(result.shift).max() < 1e-9
     assert np.allclose(result.motion.rotations[61:], walk.rotations[61:], atol=1e-12)
@@ -379,10 +379,10 @@ def test_given_support_feet_stay_still():
     idle, walk = read_bvh(bundled_path("games105__idle.bvh")), read_bvh(bundled_path("games105__walk60.bvh"))
     body = find_body_map(idle.skeleton)
     height = infer_scene(idle, body).height
-    free = transition(idle, walk, 100, 60, 20, support=False)
+    free = transition(idle, walk, 100, 60, 20, support=False, balance=False)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # every goal is within reach: no warning
-        held = transition(idle, walk, 100, 60, 20, support="left:0-10,right:12-18")
+        held = transition(idle, walk, 100, 60, 20, support="left:0-10,right:12-18", balance=False)
     start = held.seams[0]
     for leg, (lo, hi) in ((body.left_leg, (0, 10)), (body.right_leg, (12, 18))):
         position, rotation = ankle_poses(held.motion, leg)
@@ -541,8 +541,8 @@ def test_a_blend_dragging_the_feet_over_the_floor_steps_instead():
     # and 0.37 body heights, 57 and 63 cm at 1.7 m), too fast for a contact (the foot skate does not see it);
     # the support feet make those swings steps.
     walk, idle = (read_bvh(bundled_path(name)) for name in ("games105__walk60.bvh", "games105__idle.bvh"))
-    free = transition(walk, idle, length=60, support=False)
-    held = transition(walk, idle, length=60)
+    free = transition(walk, idle, length=60, support=False, balance=False)
+    held = transition(walk, idle, length=60, balance=False)
     low, high = held.seams
 
     def new_frames(result):
@@ -637,8 +637,9 @@ def test_the_balance_settings_reach_the_balance(stand_to_sit):  # noqa: F811 - t
     plain, gap, seat, _, _ = stand_to_sit
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     no_pass = replace(Settings(), balance=replace(BalanceSettings(), passes=0))
-    balanced = inbetween_result(motion, [gap], "inertialize", balance=True, support_points=seat)
-    held = inbetween_result(motion, [gap], "inertialize", balance=True, support_points=seat, settings=no_pass)
+    balanced = inbetween_result(motion, [gap], "inertialize", balance=True, balance_target="com", support_points=seat)
+    held = inbetween_result(motion, [gap], "inertialize", balance=True, balance_target="com", support_points=seat,
+                            settings=no_pass)
     assert balanced.balance[0].passes and not held.balance[0].passes
     assert np.array_equal(held.motion.rotations, plain.motion.rotations)
     assert np.array_equal(held.motion.translations, plain.motion.translations)

@@ -201,6 +201,66 @@ class ZmpSettings:
 
 
 @dataclass(frozen=True)
+class PreviewSettings:
+    """Dynamic balance of generated frames: the COM path planned for a ZMP reference over the support
+    (:mod:`segue.balance.preview`, :mod:`segue.balance.dynamic`). Weights act on lengths in body heights and
+    times in seconds.
+
+    Attributes
+    ----------
+    outside_weight : float
+        Weight of the ZMP's distance from the reference on the frames whose predicted ZMP is outside the
+        support polygon shrunk by ``margin`` (squared body heights).
+    track_weight : float
+        The same on the other supported frames (0: a ZMP inside the support is left where it is).
+    jerk_weight : float
+        λ, the weight of the displacement's squared jerk ((body heights / s³)²).
+    closeness : float
+        μ, the weight of the squared displacement (squared body heights).
+    flight_weight : float
+        ρ, the weight of the displacement's squared acceleration on flight frames ((body heights / s²)²): a
+        flight phase keeps the dynamics it has.
+    margin : float
+        The support polygon is shrunk by this much for the active set, body heights.
+    max_zmp_offset : float
+        A frame whose measured ZMP lies farther than this from its COM's ground projection, body heights, gets no
+        tracking weight: its vertical acceleration nears −g, where the ZMP is ill-defined.
+    max_shift : float
+        The largest horizontal move of the COM (the root), body heights: a larger planned path is scaled down.
+    seam_seconds : float
+        The displacement rises from each seam over this time, seconds, as a quintic smoothstep (C2 at the seams).
+    seam_hold_seconds : float
+        The displacement is zero over this time next to each seam, seconds (before its ramp), so that no foot
+        correction the limb IK blends out is cut at a seam.
+    hold_swing_feet : bool
+        The limb IK holds the swing feet on their world paths too (else they move with the body).
+    reach_tries : int
+        Where a support foot is out of the displaced hip's reach, the path is halved this many times at most,
+        then dropped (the support feet are exact).
+    active_set_passes : int
+        How many times the frames counted outside are chosen again from the predicted ZMP.
+    corrections : int
+        How many times the ZMP is measured again on the displaced motion (legs re-solved, whole body) and the
+        path planned again from the measured error.
+    """
+
+    outside_weight: float = 1.0
+    track_weight: float = 0.0
+    jerk_weight: float = 1e-7
+    closeness: float = 1e-3
+    flight_weight: float = 1.0
+    margin: float = 0.01
+    max_zmp_offset: float = 0.5
+    max_shift: float = 0.1
+    seam_seconds: float = 0.3
+    seam_hold_seconds: float = 0.15
+    hold_swing_feet: bool = False
+    reach_tries: int = 3
+    active_set_passes: int = 3
+    corrections: int = 1
+
+
+@dataclass(frozen=True)
 class BalanceSettings:
     """What :func:`segue.balance.window.balance_window` uses: passes, scales, acceptance, key frames and the foot
     guard (module docstring of :mod:`segue.balance.window`), with the settings of one pose, the soles and the ZMP.
@@ -259,6 +319,8 @@ class BalanceSettings:
         The soles of the support polygon.
     zmp : ZmpSettings
         The zero moment point's derivatives.
+    preview : PreviewSettings
+        Dynamic balance of generated frames (:func:`segue.balance.dynamic.follow_zmp`).
     """
 
     passes: int = 3
@@ -282,6 +344,7 @@ class BalanceSettings:
     pose: PoseSettings = PoseSettings()
     sole: SoleSettings = SoleSettings()
     zmp: ZmpSettings = ZmpSettings()
+    preview: PreviewSettings = PreviewSettings()
 
     def with_options(self, **options) -> BalanceSettings:
         """These settings with the keyword options of :func:`segue.balance.window.balance_window` applied:

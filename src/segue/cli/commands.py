@@ -30,7 +30,8 @@ from ..synthesis.checks import METHODS
 from ..synthesis.inbetween import DEFAULT_INBETWEEN_METHOD
 from ..synthesis.matching import GapMatcher, MatchFallback
 from ..synthesis.settings import BlendSettings
-from ..synthesis.transition import DEFAULT_BALANCE, DEFAULT_METHOD
+from ..synthesis.balancing import DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET
+from ..synthesis.transition import DEFAULT_METHOD
 from ..synthesis.transition import transition as make_transition
 from ..version import __version__
 
@@ -386,7 +387,10 @@ OVERLAYS_HELP = (
 )
 
 
-BALANCE_TARGET_HELP = "Balance target: com (static balance) or zmp (dynamic balance)."
+BALANCE_HELP = (f"Balance the new frames (default: {'on' if DEFAULT_BALANCE else 'off'} where the skeleton has "
+                "legs); --no-balance keeps them as the method and the support feet made them.")
+BALANCE_TARGET_HELP = ("Balance target: zmp (dynamic balance: the body follows a COM path planned for a ZMP "
+                       "reference over the support feet) or com (static balance: balance poses at key frames).")
 
 
 SUPPORT_POINTS_HELP = ("JSON file of extra support points for the balance (a seat, a hand on a table), as "
@@ -759,9 +763,8 @@ def transition(
         None, "--support", help="Support feet over the frames of the transition, 0 (last of A) to length + 1 "
         "(first of B), inclusive: left:0-12,right:8-30. Default: the sources' contacts carried through the "
         "blend; 'none' to leave the feet as the method makes them."),
-    balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
-                                 help="Balance the new frames (key frames, balance poses, displacement maps)."),
-    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
+    balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points",
                                                   help=SUPPORT_POINTS_HELP + " Frames of the output."),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
@@ -796,7 +799,8 @@ def transition(
 
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
                     "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
-                    "balance": balance, "balance target": balance_target, "blend time (s)": _blend_time(blend_time),
+                    "balance": result.balance is not None, "balance target": balance_target,
+                    "blend time (s)": _blend_time(blend_time),
                     "support points": _given(support_points, "none")}
         page = _edit_report(write_transition_report, report, quiet, f"Transition {first.name} → {second.name}",
                             result, support_points=points, settings=settings, inputs=(first, second, output))
@@ -815,8 +819,8 @@ def inbetween(
         None, "--support", help="Support feet, frames of the clip inside the gaps, inclusive: left:41-55,"
         "right:60-70. Default: the sources' contacts carried through the blend; 'none' to leave the feet as "
         "the method makes them."),
-    balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
-    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
+    balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
     report: Optional[Path] = REPORT_OPTION,
@@ -854,7 +858,8 @@ def inbetween(
         from ..render.edit_report import write_inbetween_report
 
         settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
-                    "support": support or "from the sources", "balance": balance, "balance target": balance_target,
+                    "support": support or "from the sources", "balance": bool(result.balance),
+                    "balance target": balance_target,
                     "blend time (s)": _blend_time(blend_time), "support points": _given(support_points, "none")}
         page = _edit_report(write_inbetween_report, report, quiet, f"In-betweening {source.name}", motion, result,
                             support_points=points, settings=settings, inputs=(source, output))

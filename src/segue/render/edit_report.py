@@ -407,6 +407,7 @@ def balance_summary(reports: Sequence[BalanceReport], cm_per_height: float) -> s
         mean = sum(s["mean_outside"] * s["share_outside"] * s["frames"] for s in stats) / outside if outside else 0.0
         parts.append((outside / frames if frames else 0.0, mean * cm_per_height))
     (share0, mean0), (share1, mean1) = parts
-    return (f"balance: {moved} of {keys} key frames moved; {target.upper()} outside the support polygon on "
+    how = f"{moved} of {keys} key frames moved" if keys else "the COM path planned for a ZMP reference (no key frames)"
+    return (f"balance: {how}; {target.upper()} outside the support polygon on "
             f"{share0:.0%} -> {share1:.0%} of {frames} supported frames, by {mean0:.1f} -> {mean1:.1f} cm on "
             "average where outside (1.7 m person)")

@@ -1,10 +1,13 @@
-"""Balancing the new frames of transitions and in-betweening (paper §2)."""
+"""Balancing the new frames of transitions and in-betweening (paper §2): dynamically by default (the body follows
+a COM path planned for a ZMP reference over its support, :mod:`segue.balance.dynamic`), or statically with the
+balance poses and displacement maps of :mod:`segue.balance.window`."""
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
 
+from ..balance.dynamic import follow_zmp
 from ..balance.pose import balance_model
 from ..balance.settings import BalanceSettings
 from ..balance.support import SupportPoint
@@ -13,6 +16,12 @@ from ..character.character import Character
 from ..model.contacts import Contacts
 from ..model.motion import Motion
 
+#: whether :func:`segue.synthesis.transition.transition` and :func:`segue.synthesis.inbetween.inbetween` balance
+#: their new frames unless told (``docs/balance.md``).
+DEFAULT_BALANCE = True
+#: the balance target they use unless told: ``'zmp'``, dynamic balance (:func:`segue.balance.dynamic.follow_zmp`).
+DEFAULT_BALANCE_TARGET = "zmp"
+
 
 def balance_gaps(
     motion: Motion,
@@ -20,13 +29,16 @@ def balance_gaps(
     contacts: Contacts | None,
     character: Character,
     *,
-    target: str = "com",
+    target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     settings: BalanceSettings = BalanceSettings(),
 ) -> tuple[Motion, tuple[BalanceReport, ...]]:
-    """Balance the frames ``A..B`` of each gap (paper §2) with :func:`segue.balance.window.balance_window`.
+    """Balance the frames ``A..B`` of each gap (paper §2).
 
-    The window of a gap runs from seam to seam: its displacement is held at zero at both (C2), also at a
+    With ``target='zmp'`` (dynamic balance, the default) by :func:`segue.balance.dynamic.follow_zmp`: the frames
+    strictly between the seams follow a COM path planned for a ZMP reference over their support feet, which the
+    limb IK holds exactly; the seams keep their values, position and velocity. With ``target='com'`` (static
+    balance) by :func:`segue.balance.window.balance_window`: the window of a gap runs from seam to seam: its displacement is held at zero at both (C2), also at a
     seam that is the clip's first or last frame, so the frames outside the gaps keep their values; no key
     frame lies within :attr:`segue.balance.settings.BalanceSettings.edge_seconds` of a seam (a gap shorter than
     twice that gets none). The joint limits come from the whole motion (its ranges widened by 10°), the segment
@@ -60,6 +72,8 @@ def balance_gaps(
     """
     if contacts is None or character.body_map is None:
         raise ValueError("balance needs a body map (legs and spine) of the skeleton")
+    if target == "zmp":
+        return _follow_gaps(motion, gaps, contacts, character, support_points, settings)
     model = balance_model(motion, character.body_map, character.scene)
     reports = []
     for start, end in gaps:
@@ -67,6 +81,28 @@ def balance_gaps(
             warnings.simplefilter("ignore", BalanceWarning)
             report = balance_window(motion, contacts, start, end, model=model, support_points=list(support_points),
                                     target=target, held=(True, True), settings=settings)
+        reports.append(report)
+        motion = report.motion
+    return motion, tuple(reports)
+
+
+def _follow_gaps(
+    motion: Motion,
+    gaps: Sequence[tuple[int, int]],
+    contacts: Contacts,
+    character: Character,
+    support_points: Sequence[SupportPoint],
+    settings: BalanceSettings,
+) -> tuple[Motion, tuple[BalanceReport, ...]]:
+    """:func:`balance_gaps` with the ZMP target: :func:`segue.balance.dynamic.follow_zmp` on each gap with new
+    frames, the segment masses placed once."""
+    body = character.segments()
+    reports = []
+    for start, end in gaps:
+        if end - start < 2:
+            continue
+        report = follow_zmp(motion, contacts, start, end, character, body, support_points=list(support_points),
+                            settings=settings)
         reports.append(report)
         motion = report.motion
     return motion, tuple(reports)

@@ -17,7 +17,7 @@ from ..character.scene import Scene
 from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
 from ..model.motion import Motion
-from .balancing import balance_gaps
+from .balancing import DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, balance_gaps
 from .carried import CarriedContacts, carried_from_seams
 from .checks import check_gaps, check_library, check_method
 from .matching import GapFill, GapMatcher, MatchFallback
@@ -75,8 +75,8 @@ def inbetween_result(
     method: str | None = None,
     support: str | Mapping | bool | None = None,
     *,
-    balance: bool = False,
-    balance_target: str = "com",
+    balance: bool | None = None,
+    balance_target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     scene: Scene | None = None,
     blend_time: float | None = None,
@@ -105,7 +105,9 @@ def inbetween_result(
         feet as the method made them; ``"left:41-55,right:60-70"`` or ``{"left": [(41, 55)], ...}`` are frames
         of the motion (first and last, inclusive), each interval inside one gap ``A..B``.
     balance, balance_target : bool, str
-        Balance each gap's frames, ``'com'`` or ``'zmp'`` (:func:`segue.synthesis.balancing.balance_gaps`).
+        Balance each gap's frames: True (an error for a skeleton without legs), False, or None for
+        :data:`segue.synthesis.balancing.DEFAULT_BALANCE` where the skeleton has legs; ``'zmp'`` (dynamic, the
+        default) or ``'com'`` (static) (:func:`segue.synthesis.balancing.balance_gaps`).
     support_points : sequence of SupportPoint
         Extra support points for the balance, frames of the motion.
     scene : Scene, optional
@@ -144,7 +146,7 @@ def inbetween_result(
     contacts = None if character.body_map is None else support_contacts(filled, gaps, held, character,
                                                                          settings.contacts)
     reports: tuple[BalanceReport, ...] = ()
-    if balance:
+    if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)

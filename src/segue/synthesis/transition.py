@@ -116,7 +116,7 @@ from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
 from ..model.motion import Motion, resample
 from ..model.rotation import quat_rotate
-from .balancing import balance_gaps
+from .balancing import DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, balance_gaps
 from .carried import CarriedContacts, carried_from_seams
 from .checks import check_library, check_method, frame_index, on_skeleton
 from .cut import Cut, find_cut
@@ -130,8 +130,6 @@ from .support import hold_gap_support, parse_support, support_contacts, support_
 DEFAULT_METHOD = "inertialize"
 
 
-#: whether :func:`transition` balances its new frames unless told (``docs/evaluation.md``, section "Balance").
-DEFAULT_BALANCE = False
 
 
 @dataclass(frozen=True)
@@ -188,8 +186,8 @@ def transition(
     method: str = DEFAULT_METHOD,
     support: str | Mapping | bool | None = None,
     *,
-    balance: bool = DEFAULT_BALANCE,
-    balance_target: str = "com",
+    balance: bool | None = None,
+    balance_target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     blend_time: float | None = None,
     halflife: float | None = None,
@@ -216,8 +214,9 @@ def transition(
         frames, inclusive); None: the sources' contacts carried through the blend; ``False``: the feet as the
         method made them (:func:`segue.synthesis.support.hold_gap_support`).
     balance, balance_target : bool, str
-        Balance the new frames and the seams (default :data:`DEFAULT_BALANCE`), ``'com'`` (static balance) or
-        ``'zmp'`` (dynamic balance) (:func:`segue.synthesis.balancing.balance_gaps`).
+        Balance the new frames: True (an error for a skeleton without legs), False, or None for
+        :data:`segue.synthesis.balancing.DEFAULT_BALANCE` where the skeleton has legs; ``'zmp'`` (dynamic
+        balance, the default) or ``'com'`` (static balance) (:func:`segue.synthesis.balancing.balance_gaps`).
     support_points : sequence of SupportPoint
         Extra support points for the balance (a seat, a hand on a table), frames of the result.
     blend_time, halflife : float, optional
@@ -254,7 +253,7 @@ def transition(
     legs = character.body_map is not None
     contacts = support_contacts(motion, [(start, end)], [held], character, settings.contacts) if legs else None
     report = None
-    if balance:
+    if balance or (balance is None and DEFAULT_BALANCE and legs):
         motion, (report,) = balance_gaps(motion, [(start, end)], contacts, character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), turn, shift, contacts, report,

@@ -1,0 +1,246 @@
+"""Dynamic balance of a window of generated frames: the body follows a COM path planned for a ZMP reference
+over its support (:mod:`segue.balance.preview`), the support feet held exactly.
+
+1. **Measure**: the whole-body ZMP of the motion (:func:`segue.balance.zmp.pose_zmp`), its COM height (the
+   cart-table lever ``c_h / g``), the soles' heel and ball centres and the support polygons of the window, from
+   the contacts (the support feet held on the new frames).
+2. **Plan**: the ZMP reference (:func:`segue.balance.preview.zmp_reference`), and the COM displacement that
+   brings the predicted ZMP inside the support, towards the reference (:func:`segue.balance.preview.com_path`),
+   the frames counted outside chosen again from the prediction ``active_set_passes`` times.
+3. **Follow**: the displacement moves the root (pelvis) horizontally; it is smooth and zero with its velocity
+   at the held ends of the window (the seams), so the window joins the rest with C1 continuity and small jerk.
+   The legs of the support feet are then re-solved by the limb IK so that each support foot is where it was
+   (:func:`segue.balance.feet.restore_support_feet_from`); swing feet move with the body, at their heights.
+4. **Correct**: the ZMP of the displaced motion is measured again (the legs changed, and the whole body is not
+   a cart on a table), and the displacement is planned again with the measured error, ``corrections`` times.
+
+Frames without support (flight, a jump) get no reference: the displacement keeps their acceleration
+(:attr:`segue.balance.settings.PreviewSettings.flight_weight`), so a ballistic COM stays ballistic, and the
+report names them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from scipy.ndimage import binary_dilation
+
+from ..character.character import Character
+from ..feet.planting import BLEND_SECONDS
+from ..kinematics.com import BodyModel, center_of_mass
+from ..kinematics.forward import WorldPose
+from ..model.contacts import Contacts
+from ..model.motion import Motion
+from .acceptance import outside_stats, window_jerk
+from .feet import loose_feet, restore_support_feet_from
+from .preview import com_path, difference_operator, hip_drop, seam_taper, smooth_envelope, zmp_reference
+from .report import BalanceReport
+from .settings import BalanceSettings
+from .support import SupportPoint, SupportPolygons, foot_support_points, pose_support_polygons, signed_distance
+from .zmp import GRAVITY, pose_zmp
+
+
+def follow_zmp(
+    motion: Motion,
+    contacts: Contacts,
+    start: int,
+    stop: int,
+    character: Character,
+    body: BodyModel | None = None,
+    *,
+    support_points=(),
+    settings: BalanceSettings = BalanceSettings(),
+) -> BalanceReport:
+    """Balance the frames strictly between ``start`` and ``stop`` dynamically (module docstring).
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion (``F`` frames).
+    contacts : Contacts
+        Its foot contacts (on the window: the support feet to hold).
+    start, stop : int
+        The window's held ends (seams), ``0 <= start``, ``start + 1 < stop <= F - 1``; both keep their values.
+    character : Character
+        The skeleton's character (legs, scene).
+    body : BodyModel, optional
+        Segment masses (default ``character.segments()``).
+    support_points : sequence of SupportPoint
+        Extra support points (a seat), part of the support polygons.
+    settings : BalanceSettings
+        :attr:`~segue.balance.settings.BalanceSettings.preview` (weights), ``zmp`` (derivatives), ``sole``
+        (soles) and ``foot_exact``.
+
+    Returns
+    -------
+    BalanceReport
+        The balanced motion (only the frames strictly inside the window changed), target ``'zmp'``, no key
+        frames; ``before`` and ``after`` measured on the same support polygons; ``skipped`` names the flight
+        frames left to their dynamics.
+    """
+    frames = motion.num_frames
+    if not 0 <= start < stop - 1 < frames - 1:
+        raise ValueError(f"window [{start}, {stop}]: expected 0 <= start < stop - 1 and stop <= {frames - 1}")
+    body = character.segments() if body is None else body
+    # The work is done on the window and the frames the ZMP's derivatives and the jerk read around it.
+    pad = 3 + int(np.ceil(settings.zmp.window * motion.fps))
+    first, last = max(0, start - pad), min(frames, stop + 1 + pad)
+    points = [moved for moved in (_shifted(point, first, last) for point in support_points) if moved is not None]
+    local = _follow_local(motion[first:last], contacts[first:last], start - first, stop - first, character, body,
+                          points, settings)
+    rotations, translations = motion.rotations.copy(), motion.translations.copy()
+    rotations[first:last], translations[first:last] = local.motion.rotations, local.motion.translations
+    return replace(local, motion=motion.with_arrays(rotations=rotations, translations=translations), start=start,
+                   stop=stop, skipped=tuple((frame + first, reason) for frame, reason in local.skipped),
+                   loose_feet=tuple((frame + first, side, distance) for frame, side, distance in local.loose_feet))
+
+
+def _shifted(point: SupportPoint, first: int, last: int) -> SupportPoint | None:
+    """A support point's active frames in the frames ``first..last - 1`` (numbered from ``first``); None when it
+    is active on none of them."""
+    if not point.frames:
+        return point
+    spans = ((max(a, first) - first, min(b, last) - first) for a, b in point.frames)
+    kept = tuple((a, b) for a, b in spans if a < b)
+    return replace(point, frames=kept) if kept else None
+
+
+def _follow_local(
+    motion: Motion, contacts: Contacts, start: int, stop: int, character: Character, body: BodyModel,
+    support_points: list[SupportPoint], settings: BalanceSettings,
+) -> BalanceReport:
+    """:func:`follow_zmp` on the frames around its window (the frames of the report are those of ``motion``)."""
+    scene, height, preview = character.scene, character.scene.height, settings.preview
+    inner = slice(start + 1, stop)
+    window = slice(start, stop + 1)
+    source_pose = WorldPose.of(motion)
+    polygons = pose_support_polygons(character, source_pose, contacts, list(support_points), frames=inner,
+                                     sole=settings.sole)
+    window_pose = WorldPose(source_pose.rotations[inner], source_pose.positions[inner], source_pose.points[inner])
+    corners, _ = foot_support_points(character, window_pose, contacts[inner], settings.sole)
+    ground = scene.ground(corners).reshape(-1, 2, 3, 2, 2).mean(axis=3) / height  # (N, foot, heel|ball|tip, 2)
+    feet = np.stack([contacts[inner].foot_points(side) for side in (0, 1)], axis=1)  # (N, foot, heel|toe)
+    reference = zmp_reference(ground[:, :, 0], ground[:, :, 1], feet[..., 0], feet[..., 1])
+    flight = ~polygons.supported
+    reference[flight] = np.nan
+    measured = pose_zmp(source_pose, motion.fps, body, scene, settings=settings.zmp)
+    com = center_of_mass(body, source_pose.rotations, source_pose.positions)
+    lever = scene.height_of(com[inner]) / (GRAVITY / scene.metres_per_unit)
+    acceleration = difference_operator(stop - start - 1, 2, motion.fps)
+    zmp_before = measured[inner] / height
+    ill = np.linalg.norm(zmp_before - scene.ground(com[inner]) / height, axis=-1) > preview.max_zmp_offset
+    reference[ill] = np.nan
+    taper = _taper(stop - start - 1, motion.fps, preview)
+    error = np.zeros_like(zmp_before)  # the measured ZMP minus the prediction of the last plan
+    current, displacement = motion, np.zeros_like(zmp_before)
+    scale = 1.0
+    for _ in range(1 + preview.corrections):
+        base = zmp_before + error
+        outside = _distance(polygons, base, height) > -preview.margin
+        for _ in range(preview.active_set_passes):
+            displacement = com_path(base, reference, lever, outside, motion.fps, preview, taper)
+            predicted = base + displacement - lever[:, None] * (acceleration @ displacement)
+            outside = outside | (_distance(polygons, predicted, height) > -preview.margin)
+        largest = np.linalg.norm(displacement, axis=-1).max()
+        displacement *= min(1.0, preview.max_shift / largest) if largest > 0 else 1.0
+        planned = np.abs(displacement).max()
+        current, after_pose, displacement = _follow(motion, source_pose, contacts, character, start, stop,
+                                                    displacement, settings)
+        scale = np.abs(displacement).max() / planned if planned > 0 else 1.0
+        zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp)[inner] / height
+        error = zmp_after - (zmp_before + displacement - lever[:, None] * (acceleration @ displacement))
+    com_after = center_of_mass(body, after_pose.rotations, after_pose.positions)
+    before = _stats(polygons, scene.ground(com[inner]) / height, zmp_before, height)
+    after = _stats(polygons, scene.ground(com_after[inner]) / height, zmp_after, height)
+    skipped = ()
+    if flight.any():
+        first = int(np.flatnonzero(flight)[0]) + start + 1
+        reason = (f"{int(flight.sum())} frames of the window have no support (flight): no ZMP reference, their COM "
+                  "keeps its acceleration (the dynamics they have)")
+        skipped = ((first, reason),)
+    loose = loose_feet(character, source_pose, after_pose, contacts, inner, settings.foot_exact)
+    if scale < 1.0:
+        reason = f"the planned COM path was scaled by {scale:g} to keep the support feet within the legs' reach"
+        skipped += ((start + 1, reason),)
+    return BalanceReport(current, start, stop, "zmp", np.zeros(0, dtype=np.intp), (), skipped, (),
+                         np.zeros(0, dtype=np.intp), before, after, window_jerk(motion, window, scene),
+                         window_jerk(current, window, scene), loose)
+
+
+def _distance(polygons: SupportPolygons, points: np.ndarray, height: float) -> np.ndarray:
+    """Signed distances ``(N,)`` of ground points in body heights to the polygons, body heights (−inf where no
+    support: never counted outside)."""
+    distance = signed_distance(polygons, points * height)[0] / height
+    return np.where(np.isnan(distance), -np.inf, distance)
+
+
+def _stats(polygons: SupportPolygons, com: np.ndarray, zmp: np.ndarray, height: float) -> dict:
+    """:func:`segue.balance.acceptance.outside_stats` of the COM and the ZMP (body heights) on the polygons."""
+    return {name: outside_stats(signed_distance(polygons, point * height)[0] / height)
+            for name, point in (("com", com), ("zmp", zmp))}
+
+
+def _follow(
+    motion: Motion, source_pose: WorldPose, contacts: Contacts, character: Character, start: int, stop: int,
+    displacement: np.ndarray, settings: BalanceSettings,
+) -> tuple[Motion, WorldPose, np.ndarray]:
+    """``motion`` with its root moved by ``displacement (N, 2)`` (ground plane, body heights) on the frames
+    strictly inside ``[start, stop]``, the support feet put back by the limb IK, and its world transforms. Where
+    a support foot is then off its place (out of the displaced hip's reach), the displacement is halved, up to
+    :attr:`segue.balance.settings.PreviewSettings.reach_tries` times, then dropped: the support feet are a hard
+    constraint. Returns the motion, its world transforms and the displacement applied."""
+    scene = character.scene
+    root = int(motion.skeleton.roots[0])
+    window = slice(start, stop + 1)
+    source = motion[window]
+    source_pose = WorldPose(*(getattr(source_pose, name)[window] for name in ("rotations", "positions", "points")))
+    contacts = contacts[window]
+    inner = slice(1, stop - start)
+    legs = character.body("support feet").legs
+    points = source_pose.points[inner]
+    hips, ankles = (_ground_up(points[:, [getattr(leg, name) for leg in legs]], scene) for name in ("upper", "end"))
+    # the feet the limb IK holds: the support feet, or with hold_swing_feet both feet on every frame (the swing
+    # feet keep their world paths, lifted as they were, and no correction blends in or out)
+    held = Contacts.from_feet(np.ones((stop - start + 1, 2), dtype=bool)) if settings.preview.hold_swing_feet \
+        else contacts
+    # the legs the IK moves: the held feet and the frames their corrections blend over
+    blend = max(1, int(round(BLEND_SECONDS * motion.fps)))
+    supporting = binary_dilation(held.feet, np.ones((2 * blend + 1, 1), dtype=bool))[inner]
+    taper = _taper(stop - start - 1, motion.fps, settings.preview)
+    flight = ~contacts.feet[inner].any(axis=1)
+    for attempt in range(settings.preview.reach_tries + 1):
+        if attempt == settings.preview.reach_tries:
+            displacement = np.zeros_like(displacement)
+        translations = source.translations.copy()
+        for k, axis in enumerate(scene.ground_axes):
+            translations[inner, root, axis] += displacement[:, k] * scene.height
+        drop = hip_drop(hips, ankles, displacement * scene.height, supporting)
+        drop = smooth_envelope(drop, motion.fps, settings.preview.jerk_weight, flight,
+                               settings.preview.flight_weight) * taper
+        translations[inner, root, scene.up_axis] -= scene.up_sign * drop
+        moved = source.with_arrays(translations=translations)
+        # the held ends planted too: their displacement is zero (no correction blends out past a seam)
+        moved = restore_support_feet_from(source, source_pose, moved, held, character, 0, stop - start,
+                                          (False, False))
+        pose = WorldPose.of(moved)
+        if not loose_feet(character, source_pose, pose, contacts, inner, settings.foot_exact):
+            break
+        displacement = 0.5 * displacement
+    rotations, translations = motion.rotations.copy(), motion.translations.copy()
+    rotations[inner.start + start : stop], translations[inner.start + start : stop] = (moved.rotations[inner],
+                                                                                       moved.translations[inner])
+    moved = motion.with_arrays(rotations=rotations, translations=translations)
+    pose = WorldPose.of(moved)
+    return moved, pose, displacement
+
+
+def _ground_up(points: np.ndarray, scene) -> np.ndarray:
+    """World points ``(..., 3)`` as two ground coordinates then the height above the floor."""
+    return np.concatenate((scene.ground(points), scene.height_of(points)[..., None]), axis=-1)
+
+
+def _taper(count: int, fps: float, preview) -> np.ndarray:
+    """:func:`segue.balance.preview.seam_taper` of ``count`` frames with the ramp and hold of ``preview``."""
+    return seam_taper(count, int(round(preview.seam_seconds * fps)), int(round(preview.seam_hold_seconds * fps)))

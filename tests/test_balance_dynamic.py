@@ -1,0 +1,167 @@
+"""Dynamic balance of generated frames: the ZMP reference, the COM path of the cart-table model, and the body
+following it with the support feet exact (segue.balance.preview, segue.balance.dynamic)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from segue import read_bvh, transition
+from segue.balance.dynamic import follow_zmp
+from segue.balance.preview import com_path, difference_operator, zmp_reference
+from segue.balance.settings import BalanceSettings, PreviewSettings
+from segue.character.character import Character
+from segue.data import bundled_path
+from segue.kinematics.forward import WorldPose
+from segue.model.contacts import Contacts
+
+SETTINGS = PreviewSettings()
+
+
+def test_zmp_reference_rolls_heel_to_ball_and_moves_between_the_feet():
+    frames = 12
+    heels = np.zeros((frames, 2, 2))
+    heels[:, 1] = [0.0, 0.3]  # the right foot beside the left
+    balls = heels + [0.2, 0.0]
+    heel_on = np.zeros((frames, 2), dtype=bool)
+    toe_on = np.zeros((frames, 2), dtype=bool)
+    heel_on[0:5, 0] = toe_on[0:5, 0] = True  # left single support 0..4
+    heel_on[5:8] = toe_on[5:8] = True  # double support 5..7
+    heel_on[8:11, 1] = toe_on[8:11, 1] = True  # right single support 8..10; frame 11 flight
+    reference = zmp_reference(heels, balls, heel_on, toe_on)
+    np.testing.assert_allclose(reference[0:5, 0], np.linspace(0.0, 0.2, 5))  # heel to ball
+    np.testing.assert_allclose(reference[0:5, 1], 0.0)
+    np.testing.assert_allclose(reference[8:11, 0], np.linspace(0.0, 0.2, 3))
+    np.testing.assert_allclose(reference[8:11, 1], 0.3)
+    # double support: a straight line from the left ball (frame 4) to the right heel (frame 8)
+    share = np.arange(1, 4) / 4
+    expected = np.array([0.2, 0.0]) + share[:, None] * (np.array([0.0, 0.3]) - [0.2, 0.0])
+    np.testing.assert_allclose(reference[5:8], expected)
+    assert np.isnan(reference[11]).all()
+
+
+def test_zmp_reference_heel_only_and_toe_only():
+    heels = np.zeros((4, 2, 2))
+    balls = heels + [0.2, 0.0]
+    heel_on = np.array([[True, False], [True, False], [False, False], [False, False]])
+    toe_on = np.array([[False, False], [False, False], [True, False], [True, False]])
+    reference = zmp_reference(heels, balls, heel_on, toe_on)
+    np.testing.assert_allclose(reference[:, 0], [0.0, 0.0, 0.2, 0.2])
+
+
+def _objective(d, zmp, reference, lever, outside, fps, settings):
+    """The least-squares objective of com_path written out frame by frame, with the zero padding explicit."""
+    padded = np.concatenate((np.zeros((3, 2)), d, np.zeros((3, 2))))
+    total = 0.0
+    flight = np.isnan(reference).any(axis=1)
+    for t in range(len(d)):
+        k = t + 3
+        acceleration = (padded[k - 1] - 2 * padded[k] + padded[k + 1]) * fps**2
+        if flight[t]:
+            total += settings.flight_weight * acceleration @ acceleration
+        else:
+            weight = settings.outside_weight if outside[t] else settings.track_weight
+            error = zmp[t] + d[t] - lever[t] * acceleration - reference[t]
+            total += weight * error @ error
+        total += settings.closeness * d[t] @ d[t]
+    for k in range(len(padded) - 3):
+        jerk = (padded[k + 3] - 3 * padded[k + 2] + 3 * padded[k + 1] - padded[k]) * fps**3
+        total += settings.jerk_weight * jerk @ jerk
+    return total
+
+
+def test_com_path_minimises_its_objective():
+    rng = np.random.default_rng(3)
+    count, fps = 20, 30.0
+    zmp = rng.normal(0.0, 0.05, (count, 2))
+    reference = np.zeros((count, 2))
+    reference[12:15] = np.nan  # flight
+    lever = np.full(count, 0.055)
+    outside = rng.random(count) < 0.5
+    settings = replace(SETTINGS, track_weight=0.1)
+    d = com_path(zmp, reference, lever, outside, fps, settings)
+    best = _objective(d, zmp, reference, lever, outside, fps, settings)
+    assert best < _objective(np.zeros_like(d), zmp, reference, lever, outside, fps, settings)
+    # a minimum: central finite differences of the objective vanish (relative to its scale)
+    step = 1e-6
+    gradient = np.zeros_like(d)
+    for index in np.ndindex(d.shape):
+        e = np.zeros_like(d)
+        e[index] = step
+        gradient[index] = (_objective(d + e, zmp, reference, lever, outside, fps, settings)
+                           - _objective(d - e, zmp, reference, lever, outside, fps, settings)) / (2 * step)
+    assert np.abs(gradient).max() < 1e-6 * max(1.0, best / step)
+
+
+def test_difference_operator_matches_numpy():
+    values = np.sin(np.linspace(0, 3, 9))
+    padded = np.concatenate((np.zeros(3), values, np.zeros(3)))
+    np.testing.assert_allclose(difference_operator(9, 2, 1.0) @ values, np.diff(padded, 2)[2:-2])
+    np.testing.assert_allclose(difference_operator(9, 3, 1.0) @ values, np.diff(padded, 3))
+    with pytest.raises(ValueError, match="difference order 4"):
+        difference_operator(9, 4, 1.0)
+
+
+@pytest.fixture(scope="module")
+def walk_to_idle():
+    walk, idle = read_bvh(bundled_path("games105__walk60")), read_bvh(bundled_path("games105__idle"))
+    return transition(walk, idle, length=60, balance=False)
+
+
+def test_follow_zmp_keeps_the_support_feet_exact_and_the_rest_unchanged(walk_to_idle):
+    plain = walk_to_idle
+    start, stop = plain.seams
+    character = Character.of(plain.motion)
+    report = follow_zmp(plain.motion, plain.contacts, start, stop, character)
+    motion, height = report.motion, character.scene.height
+    outside = np.r_[0 : start + 1, stop : motion.num_frames]
+    np.testing.assert_array_equal(motion.rotations[outside], plain.motion.rotations[outside])
+    np.testing.assert_array_equal(motion.translations[outside], plain.motion.translations[outside])
+    moved = np.abs(motion.translations[start + 1 : stop, 0] - plain.motion.translations[start + 1 : stop, 0])
+    assert moved.max() > 1e-3 * height  # it acts
+    before, after = WorldPose.of(plain.motion).points, WorldPose.of(motion).points
+    supporting = plain.contacts.feet
+    for side, leg in enumerate(character.body_map.legs):
+        frames = np.arange(start + 1, stop)[supporting[start + 1 : stop, side]]
+        assert len(frames)
+        gap = np.linalg.norm(after[frames, leg.end] - before[frames, leg.end], axis=-1)
+        assert gap.max() <= 1e-6 * height
+    assert report.loose_feet == ()
+    assert report.after["zmp"]["share_outside"] < report.before["zmp"]["share_outside"]
+    assert (report.after["zmp"]["share_outside"] * report.after["zmp"]["mean_outside"]
+            < report.before["zmp"]["share_outside"] * report.before["zmp"]["mean_outside"])
+
+
+def test_follow_zmp_leaves_a_flight_phase_to_its_dynamics(walk_to_idle):
+    """A jump: no foot on the ground for ten frames. Nothing can move its ZMP (there is none), so the COM keeps
+    its acceleration there: the root's displacement is a straight line in time (second differences ~0)."""
+    plain = walk_to_idle
+    start, stop = plain.seams
+    array = plain.contacts.array.copy()
+    middle = (start + stop) // 2
+    flight = slice(middle - 5, middle + 5)  # away from the seams' ramps
+    array[flight] = False
+    contacts = Contacts.from_array(array)
+    character = Character.of(plain.motion)
+    report = follow_zmp(plain.motion, contacts, start, stop, character)
+    assert any("flight" in reason and "dynamics" in reason for _, reason in report.skipped)
+    shift = report.motion.translations[:, 0] - plain.motion.translations[:, 0]
+    bend = np.abs(np.diff(shift[flight.start - 1 : flight.stop + 1], 2, axis=0)).max()
+    elsewhere = np.abs(np.diff(shift[start : stop + 1], 2, axis=0)).max()
+    assert elsewhere > 0
+    assert bend < 0.2 * elsewhere
+
+
+def test_follow_zmp_checks_its_window(walk_to_idle):
+    character = Character.of(walk_to_idle.motion)
+    with pytest.raises(ValueError, match="window"):
+        follow_zmp(walk_to_idle.motion, walk_to_idle.contacts, 10, 11, character)
+
+
+def test_preview_settings_are_nested_in_balance_settings():
+    settings = replace(BalanceSettings(), preview=replace(PreviewSettings(), jerk_weight=1.0))
+    assert settings.preview.jerk_weight == 1.0
+    with pytest.raises(AttributeError):
+        settings.preview.jerk_weight = 2.0
