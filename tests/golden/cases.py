@@ -33,6 +33,11 @@ def transition_searched() -> segue.Motion:
     return segue.transition(clip("games105__idle"), clip("games105__walk60")).motion
 
 
+def transition_searched_no_balance() -> segue.Motion:
+    """``transition_searched`` with ``balance=False``: the frames before dynamic balance became the default."""
+    return segue.transition(clip("games105__idle"), clip("games105__walk60"), balance=False).motion
+
+
 def transition_interp_no_support() -> segue.Motion:
     return segue.transition(clip("games105__walk60"), clip("games105__idle"), 30, 150, 24, method="interp",
                             support=False).motion
@@ -44,7 +49,8 @@ def transition_hermite_given_cut() -> segue.Motion:
 
 
 def transition_balanced_com() -> segue.Motion:
-    return segue.transition(clip("games105__walk60"), clip("games105__idle"), length=60, balance=True).motion
+    return segue.transition(clip("games105__walk60"), clip("games105__idle"), length=60, balance=True,
+                            balance_target="com").motion
 
 
 def transition_match() -> segue.Motion:
@@ -59,6 +65,11 @@ def transition_crossfade_given_support_zmp() -> segue.Motion:
 
 def inbetween_default() -> segue.Motion:
     return segue.inbetween(clip("games105__walk60"), gaps=[(40, 70)])
+
+
+def inbetween_default_no_balance() -> segue.Motion:
+    """``inbetween_default`` with ``balance=False``: the frames before dynamic balance became the default."""
+    return segue.inbetween(clip("games105__walk60"), gaps=[(40, 70)], balance=False)
 
 
 def inbetween_inertialize() -> segue.Motion:
@@ -139,8 +150,9 @@ def demo_report() -> dict:
 MOTIONS = {
     function.__name__: function
     for function in (
-        transition_searched, transition_interp_no_support, transition_hermite_given_cut, transition_balanced_com,
-        transition_match, transition_crossfade_given_support_zmp, inbetween_default, inbetween_inertialize,
+        transition_searched, transition_searched_no_balance, transition_interp_no_support, transition_hermite_given_cut, transition_balanced_com,
+        transition_match, transition_crossfade_given_support_zmp, inbetween_default, inbetween_default_no_balance,
+        inbetween_inertialize,
         inbetween_two_gaps_interp_no_support, inbetween_hermite_given_support, inbetween_balanced_zmp,
         inbetween_match_long, inbetween_match_found, cleanup_cmu_walk, cleanup_walk60, cleanup_run, balance_one_foot_com, balance_one_foot_zmp,
         balance_cmu_jumps,
