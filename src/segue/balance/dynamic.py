@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-
 from scipy.ndimage import binary_dilation
 
 from ..character.character import Character
@@ -206,7 +205,7 @@ def _follow(
     held = Contacts.from_feet(np.ones((stop - start + 1, 2), dtype=bool)) if settings.preview.hold_swing_feet \
         else contacts
     # the legs the IK moves: the held feet and the frames their corrections blend over
-    blend = max(1, int(round(BLEND_SECONDS * motion.fps)))
+    blend = max(1, round(BLEND_SECONDS * motion.fps))
     supporting = binary_dilation(held.feet, np.ones((2 * blend + 1, 1), dtype=bool))[inner]
     taper = _taper(stop - start - 1, motion.fps, settings.preview)
     flight = ~contacts.feet[inner].any(axis=1)
@@ -243,4 +242,4 @@ def _ground_up(points: np.ndarray, scene) -> np.ndarray:
 
 def _taper(count: int, fps: float, preview) -> np.ndarray:
     """:func:`segue.balance.preview.seam_taper` of ``count`` frames with the ramp and hold of ``preview``."""
-    return seam_taper(count, int(round(preview.seam_seconds * fps)), int(round(preview.seam_hold_seconds * fps)))
+    return seam_taper(count, round(preview.seam_seconds * fps), round(preview.seam_hold_seconds * fps))
