@@ -50,8 +50,9 @@ from segue.kinematics.derivatives import joint_jerk
 from segue.kinematics.forward import world_positions
 from segue.metrics.measure import balance_signals, prepare, skate_steps
 from segue.model.intervals import intervals
+from segue.synthesis.balancing import DEFAULT_BALANCE
 from segue.synthesis.inbetween import inbetween_result
-from segue.synthesis.transition import DEFAULT_BALANCE, transition
+from segue.synthesis.transition import transition
 
 lafan = lafan_benchmark.lafan
 SECTION = "balance_eval"
@@ -179,7 +180,7 @@ def evaluate_sitting(shared: Path) -> list[list[str]]:
         if not (shared / name).exists():
             continue
         motion = _load(shared, name)
-        plain = inbetween_result(motion, [gap])
+        plain = inbetween_result(motion, [gap], balance=False)
         body = find_body_map(motion.skeleton)
         scene = infer_scene(motion, body)
         points = seat(plain.motion, body, scene, gap[1]) if with_seat else []
@@ -201,30 +202,54 @@ def _compare(plain, balanced, frames: slice, body, scene, points, report) -> lis
     return [*without.row(), *with_.row(), f"{with_.moved}/{with_.keys}"]
 
 
-def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS) -> list[list[str]]:
-    """Rows ``[data set, length, without..., with..., keys]`` over LaFAN1's windows."""
+def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS, limit: int | None = None) -> list[list[str]]:
+    """Rows ``[data set, length, row, metrics..., L2P, seconds]`` over LaFAN1's windows: per data set and length
+    the truth (its own detected contacts), balance off and the default (dynamic balance), the generated ones on
+    the contacts the in-betweening used. ``limit``: the first windows of each data set only."""
     rows = []
     for name, files in lafan_benchmark.DATASETS.items():
         if not all((shared / f).exists() for f in files):
             continue
         windows, scene, _ = lafan_benchmark.load(files, shared)
         body = find_body_map(windows.skeleton)
+        count = len(windows) if limit is None else min(limit, len(windows))
+        true_p = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)[1]
+        stats = lafan.position_stats(true_p)
         for length in lengths:
-            begin = time.perf_counter()
-            without, with_ = Totals(), Totals()
+            totals = {row: Totals() for row in INBETWEEN_ROWS}
+            predicted = {row: [] for row in INBETWEEN_ROWS[1:]}
+            seconds = {row: 0.0 for row in INBETWEEN_ROWS}
             gap = (lafan.CONTEXT - 1, lafan.CONTEXT + length)
             frames = slice(gap[0], gap[1] + 1)
-            for index in range(len(windows)):
+            for index in range(count):
                 motion = windows.motion(index, slice(0, lafan.CONTEXT + length + 1))
-                plain = inbetween_result(motion, [gap], scene=scene)
-                balanced = inbetween_result(motion, [gap], scene=scene, balance=True)
-                without.add(plain.motion, plain.contacts, frames, body, scene)
-                with_.add(balanced.motion, plain.contacts, frames, body, scene, report=balanced.balance[0])
-            seconds = time.perf_counter() - begin
-            rows.append([f"{name} ({len(windows)} windows)", str(length), *without.row(), *with_.row(),
-                         f"{with_.moved}/{with_.keys}", f"{seconds:.1f}"])
-            print(f"{name}, {length} frames: {seconds:.1f} s", file=sys.stderr)
+                totals["truth"].add(motion, None, frames, body, scene)
+                used = None
+                for row, balance in (("off", False), ("default (dynamic)", True)):
+                    begin = time.perf_counter()
+                    result = inbetween_result(motion, [gap], scene=scene, balance=balance)
+                    seconds[row] += time.perf_counter() - begin
+                    used = result.contacts if used is None else used
+                    totals[row].add(result.motion, used, frames, body, scene)
+                    predicted[row].append(lafan.global_transforms(windows.skeleton, result.motion.rotations,
+                                                                  result.motion.translations)[1])
+            new = slice(lafan.CONTEXT, lafan.CONTEXT + length)
+            for row in INBETWEEN_ROWS:
+                error = "0" if row == "truth" else f"{_l2p(predicted[row], true_p[:count], new, stats):.3f}"
+                rows.append([f"{name} ({count} windows)", str(length), row, *totals[row].row(), error,
+                             f"{seconds[row]:.1f}"])
+            print(f"{name}, {length} frames: " + ", ".join(rows[-1 - k][-1] for k in range(2)) + " s",
+                  file=sys.stderr)
     return rows
+
+
+#: the rows of the in-betweening table, per data set and length.
+INBETWEEN_ROWS = ("truth", "off", "default (dynamic)")
+
+
+def _l2p(positions: list, truth: np.ndarray, new: slice, stats) -> float:
+    """L2P (:func:`segue.metrics.lafan.l2p`) of generated windows' world joint positions ``(T, J, 3)`` each."""
+    return lafan.l2p(np.array(positions)[:, new], truth[:, new], *stats)
 
 
 def table(first: str, rows: list[list[str]]) -> list[str]:
@@ -236,59 +261,50 @@ def table(first: str, rows: list[list[str]]) -> list[str]:
 
 
 def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening: list[list[str]],
-            seconds: float) -> str:
+            seconds: float, command: str = "python -m benchmarks.balance_eval") -> str:
     lines = [
         "## Balance",
         "",
-        f"Written by `python -m benchmarks.balance_eval` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} "
-        f"({platform.machine()}, Python {platform.python_version()}, {seconds:.0f} s); method and cases in the "
-        "module's docstring.",
+        (f"Written by `{command}` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} ({platform.machine()}, "
+         f"Python {platform.python_version()}, {seconds:.0f} s); method and cases in the module's docstring, the "
+         "method of dynamic balance in [balance.md](balance.md)."),
         "",
-        "Each case is made with balance off and on, on the same cut, support feet and contacts (those the "
-        "transition used), and measured on the new frames and their seams: **COM outside** / **ZMP outside**, "
-        "the share of the supported frames whose COM ground projection (zero moment point) lies outside the "
-        "support polygon; **cm**, the mean distance outside over those frames (1.7 m person); **skate**, foot "
-        "skate during contacts (cm/s); **jerk**, mean joint jerk (m/s³); **keys moved**, key frames balanced "
-        "out of those chosen. The balance window runs from seam to seam and no key frame lies within 0.2 s "
-        "of a seam, so transitions shorter than 0.4 s are left as they are.",
+        ("Measured on the new frames and their seams with main's measure (`segue.metrics.measure.balance_signals`: "
+         "sole-rectangle support polygons, multibody ZMP of point masses): **COM outside** / **ZMP outside**, the "
+         "share of the supported frames whose COM ground projection (zero moment point) lies outside the support "
+         "polygon; **cm**, the mean distance outside over those frames (1.7 m person); **skate**, foot skate "
+         "during contacts (cm/s); **jerk**, mean joint jerk (m/s³); **L2P**, LaFAN1's global position error."),
         "",
-        "### Transitions",
+        "### In-betweening (LaFAN1's windows): the truth, balance off, the default",
         "",
-        *table("case", transitions),
+        ("The truth is measured on its own detected contacts, the generated frames on the contacts the "
+         "in-betweening used (the support feet it held); the same windows for all three rows."),
         "",
-        "### Stand → sit, in-betweening",
-        "",
-        "The sitting down of a clip regenerated (`segue.inbetween`) between its standing and its seated "
-        "frames, both fixed in the world, as in the paper's Fig. 9:",
-        "",
-        *table("case", sitting),
-        "",
-        "### In-betweening (LaFAN1's windows)",
-        "",
-        *table("data set", inbetweening),
+        *inbetween_table(inbetweening),
+    ]
+    if transitions:
+        lines += ["", "### Transitions (balance off / on, the default target)", "", *table("case", transitions)]
+    if sitting:
+        lines += ["", "### Stand → sit, in-betweening (off / on)", "",
+                  ("The sitting down of a clip regenerated (`segue.inbetween`) between its standing and its seated "
+                   "frames, both fixed in the world, as in the paper's Fig. 9:"), "", *table("case", sitting)]
+    lines += [
         "",
         "### Default",
         "",
-        f"`segue.transition(balance=...)` and `segue transition --balance/--no-balance` default to "
-        f"**{'on' if DEFAULT_BALANCE else 'off'}** (`segue.synthesis.transition.DEFAULT_BALANCE`); in-betweening balances "
-        "only when asked (`--balance`). " + DEFAULT_REASON,
+        (f"`segue.transition` and `segue.inbetween` balance their new frames by default (`balance=None`: "
+         f"**{'on' if DEFAULT_BALANCE else 'off'}** where the skeleton has legs, "
+         "`segue.synthesis.balancing.DEFAULT_BALANCE`), dynamically (target `zmp`); `balance=False` and "
+         "`--no-balance` keep the frames as the method and the support feet made them."),
     ]
     return "\n".join(lines) + "\n"
 
 
-DEFAULT_REASON = (
-    "Why off: on every transition whose cut is searched (0.25–0.5 s) balance changes nothing, as no key frame "
-    "fits 0.2 s away from both seams. Where it acts (gaps of 0.5 s and more) its acceptance keeps only what "
-    "raises the jerk by at most 10 % and puts neither target farther outside, and within that it gains "
-    "little: on LaFAN1's windows of 45 frames the share of supported frames whose COM lies outside the "
-    "support polygon drops by 1 to 4 points (LaFAN1 take 54 % → 50 %, Bandai 47 % → 43 %), on the paper's "
-    "stand → sit case the COM comes nearer (9.0 → 6.8 cm on average) but stays outside on as many frames; "
-    "foot skate stays within a tenth of a cm/s. Locomotion and kicks are dynamically balanced: their COM "
-    "leaves the polygon of the supporting foot by design, so the COM target skips their frames as too fast "
-    "for static balance (`--balance-target zmp` balances the ZMP instead, and keeps the motion where that "
-    "would not help). Balance is a tool for slow, statically balanced edits — standing, sitting down with the "
-    "seat given as support points (`--support-points`) — that the user asks for with `--balance`."
-)
+def inbetween_table(rows: list[list[str]]) -> list[str]:
+    """The markdown table of :func:`evaluate_inbetweening`'s rows."""
+    head = ["data set", "length", "row", *METRICS, "L2P", "seconds"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
 def main(argv=None) -> int:
@@ -298,15 +314,20 @@ def main(argv=None) -> int:
                         help="folder of the shared mocap corpus")
     parser.add_argument("--print", action="store_true", help="also print the section")
     parser.add_argument("--quick", action="store_true", help="in-betweening at 30 frames only")
+    parser.add_argument("--lengths", type=lambda text: tuple(int(v) for v in text.split(",")), default=lafan.LENGTHS,
+                        help="in-betweening lengths, comma-separated (default: the protocol's)")
+    parser.add_argument("--limit", type=int, default=None, help="the first windows of each data set only")
+    parser.add_argument("--skip-transitions", action="store_true", help="in-betweening only (the rest left out)")
     args = parser.parse_args(argv)
     if not args.shared.is_dir():
         print(f"the shared mocap corpus is not at {args.shared} (give --shared)", file=sys.stderr)
         return 2
     begin = time.perf_counter()
-    transitions = evaluate_transitions(args.shared)
-    sitting = evaluate_sitting(args.shared)
-    inbetweening = evaluate_inbetweening(args.shared, (30,) if args.quick else lafan.LENGTHS)
-    text = section(transitions, sitting, inbetweening, time.perf_counter() - begin)
+    transitions = [] if args.skip_transitions else evaluate_transitions(args.shared)
+    sitting = [] if args.skip_transitions else evaluate_sitting(args.shared)
+    inbetweening = evaluate_inbetweening(args.shared, (30,) if args.quick else args.lengths, args.limit)
+    command = "python -m benchmarks.balance_eval " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = section(transitions, sitting, inbetweening, time.perf_counter() - begin, command.strip())
     lafan_benchmark.put_section(args.output, SECTION, text)
     if args.print:
         print(text)
