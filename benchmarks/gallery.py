@@ -5,10 +5,11 @@ pictures into ``docs/images/gallery/``.
   given as the support foot and once with the left (``support=``, frames of the transition), each leaving
   the walk in the middle of a step on that foot. Poses where they are in the world, overlaid; the held
   foot's ankle marked on the frames it supports.
-* **Fig. 8** — an unbalanced pose and the balance pose computed from it (:func:`segue.balance.pose.balance_pose`):
-  the frame of a 2 s transition from the GAMES-105 idle into the walk with a left turn (bundled clips, not
-  balanced) whose COM projection is farthest outside its support polygon among the frames slow enough for
-  static balance; the COM with its ground projection and the support polygon drawn.
+* **Fig. 8** — static balance of a raised leg: the bundled GAMES-105 idle with its left leg raised 40° forward at
+  the hip on every frame (:func:`benchmarks.balance_measure.raise_leg`), balanced as ``segue balance`` does it
+  (:func:`segue.balance.window.balance_window`, contacts from the soles). A pose before and after, with the COM,
+  its ground projection and the support polygon, and from above the stance sole's support polygon with the
+  paths of the COM's ground projection and of the zero moment point over the clip, before and after.
 * **Fig. 9** — stand → sit without and with balance: the sitting down of Mixamo's Mia ``standToSit``
   regenerated between its standing and seated frames (:func:`segue.inbetween`), the chair's seat given as
   support points (``benchmarks.balance_eval.seat``), with the metrics of each. This clip is not bundled: it
@@ -32,15 +33,16 @@ from PIL import Image
 
 from benchmarks import REPO, shared_folder
 from benchmarks.balance_eval import Totals, seat
+from benchmarks.balance_measure import raise_leg
 from segue import read_bvh, transition, world_positions
-from segue.balance.pose import balance_model, balance_pose
-from segue.balance.support import signed_distance, support_polygons
-from segue.balance.acceptance import quasi_static
+from segue.balance.pose import balance_model
+from segue.balance.window import balance_window
 from segue.character.bodymap import find_body_map
+from segue.character.character import Character
 from segue.character.scene import CM_PER_BODY_HEIGHT, infer_scene
 from segue.data import bundled_path
+from segue.feet.detection import sole_contacts
 from segue.io.files import atomic_write
-from segue.kinematics.com import motion_com
 from segue.metrics.measure import balance_signals, prepare
 from segue.model.motion import concatenate
 from segue.render import Overlays, render_strip
@@ -104,55 +106,75 @@ def support_figure(folder: Path) -> tuple[str, dict]:
     facts["bytes"] = save_png(np.concatenate(strips, axis=1), folder / name)
     return name, facts
 
-#: Fig. 8's transition: starting to walk from standing, the body leans out over its stance foot slowly enough
-#: for static balance.
-FIG8_CLIPS = ("games105__idle", "games105__walk_and_turn_left")
-FIG8_SECONDS = 2.0
+#: Fig. 8: the clip whose leg is raised, and the frame whose poses are drawn.
+FIG8_CLIP, FIG8_FRAME = "games105__idle", 100
 
 
 def balance_pose_figure(folder: Path) -> tuple[str, dict]:
-    """Fig. 8: an unbalanced pose and its balance pose, with COM projection and support polygon: the
-    supported, quasi-static frame of the :data:`FIG8_CLIPS` transition (support feet held, not balanced) whose
-    COM projection lies farthest outside its support polygon."""
-    first, second = (read_bvh(bundled_path(name)) for name in FIG8_CLIPS)
-    result = transition(first, second, length=round(FIG8_SECONDS * first.fps), balance=False)
-    motion, contacts = result.motion, result.contacts.array
-    model = balance_model(motion)
-    polygons = support_polygons(motion, contacts, model.body_map, model.scene)
-    com = model.scene.ground(motion_com(motion, model.body))
-    distance = signed_distance(polygons, com)[0]
-    static = quasi_static(motion, model)[0]
-    window = np.zeros(motion.num_frames, dtype=bool)
-    window[result.seams[0] : result.seams[1] + 1] = True
-    frame = int(np.nanargmax(np.where(window & static & polygons.supported, distance, np.nan)))
-    result_ = balance_pose(model, motion.rotations[frame], motion.translations[frame], polygons.polygon(frame),
-                           contacts[frame])
-    pose = motion[frame : frame + 1]
-    balanced = pose.with_arrays(rotations=result_.rotations[None], translations=result_.translations[None])
-    both = concatenate([pose, balanced])
-    touching = np.repeat(contacts[frame : frame + 1], 2, axis=0)
-    polygons = support_polygons(both, touching, model.body_map, model.scene)
-    standing = touching[:, ::2] | touching[:, 1::2]  # (2, legs): the foot's heel or toe touches
+    """Fig. 8: the idle with a leg raised, before and after static balance: a pose of each with its COM and
+    support polygon, and from above the support polygon with the COM's and the ZMP's paths."""
+    idle = read_bvh(bundled_path(FIG8_CLIP))
+    raised = raise_leg(idle, Character.of(idle))
+    model = balance_model(raised)
+    character = model.character
+    contacts = sole_contacts(raised, character=character)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        report = balance_window(raised, contacts, model=model)
+    signals = {name: balance_signals(prepare(motion, contacts=contacts, character=character))
+               for name, motion in (("raised leg", raised), ("balanced", report.motion))}
+    frame = FIG8_FRAME
+    both = concatenate([raised[frame : frame + 1], report.motion[frame : frame + 1]])
+    standing = contacts.feet[[frame, frame]]
     sides = np.flatnonzero(standing[0])
-    overlays = Overlays(com=motion_com(both, model.body), support=polygons.world(model.scene),
+    support = [signals[name].polygons.world(character.scene)[frame, : signals[name].polygons.counts[frame]]
+               for name in signals]
+    overlays = Overlays(com=np.stack([signals[name].com[frame] for name in signals]), support=support,
                         contacts=standing[:, sides], contact_points=tuple(model.body_map.legs[k].end for k in sides))
-    images = [render_strip({"unbalanced → balance pose": both}, frames=[0, 1], layout="spread", view=view,
-                           overlays=overlays, size=(WIDTH // 2, 420)).image() for view in ("side", "three-quarter")]
+    images = [render_strip({"raised leg → balanced": both}, frames=[0, 1], layout="spread", view=view,
+                           overlays=overlays, size=(WIDTH // 3, 420)).image() for view in ("side", "three-quarter")]
+    images.append(top_view(signals, character, (WIDTH - 2 * (WIDTH // 3), 420)))
     name = "fig8-balance-pose.png"
     size = save_png(np.concatenate(images, axis=1), folder / name)
-    moved = np.linalg.norm(com[frame] - model.scene.ground(motion_com(balanced, model.body))[0])
+    inside = {key: float(np.mean(value.distance["com"][value.supported] < 0)) for key, value in signals.items()}
+    zmp_inside = {key: float(np.nanmean(value.distance["zmp"][value.supported] < 0)) for key, value in signals.items()}
+    after = signals["balanced"].distance["com"]
+    soles = [character.sole.points(pose)[:, 1] for pose in (prepare(raised).pose, prepare(report.motion).pose)]
     return name, {
-        "frame": frame,
-        "seams": result.seams,
-        "feet": [("left", "right")[k] for k in sides],
-        "accepted": result_.accepted,
-        "before_cm": result_.distance_before * CM_PER_BODY_HEIGHT,
-        "after_cm": result_.distance_after * CM_PER_BODY_HEIGHT,
-        "com_moved_cm": float(moved / model.scene.height * CM_PER_BODY_HEIGHT),
-        "drift_cm": result_.drift * CM_PER_BODY_HEIGHT,
-        "evaluations": result_.evaluations,
-        "bytes": size,
+        "frame": frame, "frames": raised.num_frames, "inside": inside, "zmp_inside": zmp_inside,
+        "margin_cm": float(-np.median(after) * CM_PER_BODY_HEIGHT),
+        "least_cm": float(-np.max(after) * CM_PER_BODY_HEIGHT),
+        "exact": float(np.linalg.norm(soles[1] - soles[0], axis=-1).max() / character.height),
+        "keys": len(report.key_frames), "moved": sum(r.accepted for r in report.results),
+        "passes": len(report.passes), "bytes": size,
     }
+
+
+def top_view(signals: dict, character: Character, size: tuple[int, int]) -> np.ndarray:
+    """The support polygon and the paths of the COM's ground projection and of the ZMP over the clip, before
+    and after, seen from above (ground axes in cm for a 1.7 m person): RGB pixels ``(H, W, 3)``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    scale = CM_PER_BODY_HEIGHT / character.height
+    figure = Figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    first = next(iter(signals.values()))
+    for frame in range(0, first.polygons.num_frames, 10):
+        polygon = np.vstack((first.polygons.polygon(frame), first.polygons.polygon(frame)[:1])) * scale
+        axes.plot(*polygon.T, color="0.6", lw=0.8)
+    for (name, value), style in zip(signals.items(), ("--", "-")):
+        com, zmp = character.scene.ground(value.com) * scale, value.zmp * scale
+        axes.plot(*com.T, style, color="tab:red", lw=1.4, label=f"COM, {name}")
+        axes.plot(*zmp.T, style, color="tab:blue", lw=0.9, label=f"ZMP, {name}")
+    axes.set_aspect("equal", adjustable="datalim")
+    axes.set_title("from above: stance sole, COM and ZMP (cm)", fontsize=9)
+    axes.tick_params(labelsize=7)
+    axes.legend(fontsize=7, loc="best")
+    figure.tight_layout()
+    figure.canvas.draw()
+    return np.asarray(figure.canvas.buffer_rgba())[..., :3].copy()
 
 
 def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None:
@@ -217,23 +239,26 @@ def document(support, pose, sitting, images: str) -> str:
           + (f"; segue warns: {s[side]['warnings'][0]}" if s[side]["warnings"] else "") + "."
           for side in ("right", "left")],
         "",
-        "## Fig. 8: an unbalanced pose and its balance pose",
+        "## Fig. 8: static balance of a raised leg",
         "",
-        f"A real unbalanced pose: frame {p['frame']} of a transition from the GAMES-105 idle into the walk with a "
-        f"left turn ({FIG8_SECONDS:g} s, new frames {p['seams'][0] + 1}–{p['seams'][1] - 1}, support feet held, not "
-        "balanced), the frame whose COM projection lies farthest outside its support polygon among those slow "
-        f"enough for static balance. The body leans out over the {' and '.join(p['feet'])} foot it stands on. "
-        "Side and three-quarter views, the unbalanced pose first. The red dot is the COM, the cross below it its "
-        "ground projection, the outline the support polygon of the sole. The balance pose (paper eq. 10, "
-        "L-BFGS-B within the joint limits, the support foot held) brings the COM projection inside the polygon "
-        "while changing the pose as little as it can: the hips shift over the stance foot.",
+        f"The GAMES-105 idle with its left leg raised 40° forward at the hip on every frame: the body stands on its "
+        "right foot with its COM where two feet held it, outside the stance sole. `segue balance` (the COM "
+        "target, contacts detected from the soles: the raised foot bears no weight) finds balance poses at key "
+        "frames (paper eq. 10, L-BFGS-B within the joint limits) and spreads them over the clip with the "
+        "displacement maps; the hips are kept within the stance leg's reach, so the limb IK puts the stance foot "
+        f"back exactly. Left: frame {p['frame']} before and after, side and three-quarter views (the red dot is "
+        "the COM, the cross below it its ground projection, the outline the support polygon of the stance sole); "
+        "right: from above, the support polygon (every tenth frame) with the paths of the COM's ground projection "
+        "and of the zero moment point over the clip, dashed before and solid after: the hips shift over the "
+        "stance foot, the COM's path moves inside the sole and the ZMP's with it.",
         "",
         f"![Fig. 8]({images}/{pose_name})",
         "",
-        f"COM projection {p['before_cm']:.1f} cm outside the polygon → {-p['after_cm']:.1f} cm inside, moved "
-        f"{p['com_moved_cm']:.1f} cm "
-        f"({'accepted' if p['accepted'] else 'not accepted'}; support foot moved {p['drift_cm']:.2f} cm before the "
-        f"leg IK makes it exact; {p['evaluations']} objective evaluations).",
+        f"COM inside the stance sole on {p['inside']['raised leg']:.0%} → {p['inside']['balanced']:.0%} of the "
+        f"{p['frames']} frames ({p['margin_cm']:.1f} cm inside on the median frame, at least {p['least_cm']:.1f} "
+        f"cm, 1.7 m person), the ZMP on {p['zmp_inside']['raised leg']:.0%} → {p['zmp_inside']['balanced']:.0%}; "
+        f"{p['moved']} of {p['keys']} key poses in {p['passes']} pass(es); the stance sole's largest move "
+        f"{p['exact']:.1e} body heights.",
         "",
         "## Fig. 9: stand → sit without and with balance",
         "",

@@ -13,11 +13,13 @@ import pytest
 from matplotlib.path import Path as PolygonPath
 
 from segue import read_bvh
-from segue.balance.displacement import rotation_offsets
 from segue.balance.acceptance import quasi_static
+from segue.balance.displacement import rotation_offsets
 from segue.balance.feet import restore_support_feet
+from segue.balance.keys import select_key_frames
 from segue.balance.pose import _pose_problem, _PoseObjective, balance_model, balance_pose
-from segue.balance.settings import BalanceSettings, BalanceWeights, PoseSettings, SoleSettings, SolverSettings
+from segue.balance.report import BalanceWarning
+from segue.balance.settings import BalanceSettings, BalanceWeights, PoseSettings, SolverSettings
 from segue.balance.support import (
     SupportPoint,
     convex_polygons,
@@ -26,13 +28,13 @@ from segue.balance.support import (
     support_polygons,
     user_support_points,
 )
-from segue.balance.keys import select_key_frames
-from segue.balance.report import BalanceWarning
 from segue.balance.window import balance_window
-from segue.balance.zmp import zmp
+from segue.balance.zmp import pose_zmp, zmp
+from segue.character.character import Character
 from segue.character.scene import infer_scene
+from segue.character.settings import SoleSettings
 from segue.data import bundled_path
-from segue.feet.detection import detect_contacts
+from segue.feet.detection import detect_contacts, sole_contacts
 from segue.kinematics.com import motion_com
 from segue.kinematics.dofs import euler_angles
 from segue.kinematics.forward import WorldPose, fk, world_positions
@@ -149,12 +151,16 @@ def test_sole_polygons_of_a_standing_frame():
     for point in (body.left_leg.end, body.left_leg.tip, body.right_leg.end, body.right_leg.tip):
         assert signed_distance(both, scene.ground(points[point])[None])[0][0] < 0
     heel_only = support_polygons(motion, np.array([[True, False, False, False]]), body, scene)
-    assert heel_only.counts[0] == 2
-    assert np.isclose(np.linalg.norm(np.diff(heel_only.polygon(0), axis=0)), SoleSettings().foot_width * scene.height)
+    assert heel_only.counts[0] == 4  # the heel pad: back and front corners
+    sole = SoleSettings()
+    sides = np.sort(np.linalg.norm(heel_only.polygon(0) - np.roll(heel_only.polygon(0), 1, axis=0), axis=1))
+    expected = np.sort([sole.heel_width * sole.width * scene.height] * 2
+                       + [sole.heel_back * sole.foot_length * scene.height] * 2)
+    assert np.allclose(sides, expected, rtol=0.05)
     one_foot = support_polygons(motion, left_foot_only(1), body, scene)
     ankle_to_toe = np.linalg.norm(scene.ground(points[body.left_leg.tip] - points[body.left_leg.end]))
     extent = np.ptp(one_foot.polygon(0), axis=0).max()
-    assert ankle_to_toe < extent < 0.35 * scene.height
+    assert ankle_to_toe < extent < 0.2 * scene.height
 
 
 def test_user_support_points_from_a_file(tmp_path):
@@ -322,44 +328,84 @@ def test_a_dynamic_target_offset_moves_the_com_the_other_way():
 # --- windows ------------------------------------------------------------------------------------------------
 
 
-def test_balancing_a_window_of_a_real_clip():
-    motion = idle()
-    contacts = np.ones((motion.num_frames, 4), dtype=bool)
-    contacts[60:140, 2:] = False  # the right foot does not support: the weight must go over the left
+def raised(motion: Motion, side: int = 0) -> Motion:
+    """``motion`` with one leg raised 40 degrees forward at the hip on every frame (the paper's Fig. 8 case)."""
+    from benchmarks.balance_measure import raise_leg
+
+    return raise_leg(motion, Character.of(motion), side=side)
+
+
+def com_over_stance(motion: Motion, character: Character, contacts: Contacts) -> np.ndarray:
+    """The signed distance ``(F,)`` of the COM's ground projection to the support polygons, body heights."""
+    polygons = support_polygons(motion, contacts, character=character)
+    com = character.scene.ground(motion_com(motion, character.segments()))
+    return signed_distance(polygons, com)[0] / character.height
+
+
+def stance_move(before: Motion, after: Motion, character: Character, side: int, frames=slice(None)) -> float:
+    """The largest move of a foot's sole points between two motions on some frames, body heights."""
+    points = [character.sole.points(WorldPose.of(m))[frames, side] for m in (before, after)]
+    return float(np.linalg.norm(points[1] - points[0], axis=-1).max() / character.height)
+
+
+def test_static_balance_puts_the_com_inside_the_stance_sole_with_the_stance_foot_exact():
+    """Fig. 8: the idle with its left leg raised stands on its right foot with its COM where two feet held it.
+    Balancing brings the COM inside the stance sole, towards the interior, on every supported frame, and the
+    stance foot does not move (the hips are kept within the leg's reach: the leg IK meets it exactly). Frames
+    without support are skipped."""
+    motion = raised(idle())
+    character = Character.of(motion)
+    contacts = sole_contacts(motion, character=character).array
+    assert not contacts[:, :2].any() and contacts[:, 2:].all()
     contacts[150:155] = False  # five frames of flight
-    start, stop = 30, 170
-    with pytest.warns(BalanceWarning, match="out of the leg's reach"):  # said, and listed in loose_feet
-        report = balance_window(motion, contacts, start, stop)
-    assert report.loose_feet
-    assert report.before["com"]["share_outside"] > 0.4
-    # The right foot cannot reach its place again at 140 once the weight is over the left foot, so the keys
-    # near 140 are dropped (their poses kept) rather than slide it: the balance improves elsewhere.
-    assert report.after["com"]["share_outside"] < 0.5 * report.before["com"]["share_outside"]
-    assert report.after["com"]["mean_outside"] < 0.6 * report.before["com"]["mean_outside"]
-    assert any(reason.startswith("dropped") for _, reason in report.skipped)
+    before = com_over_stance(motion, character, Contacts.from_array(contacts))
+    assert np.nanmin(before) > 0.02  # outside on every frame
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BalanceWarning)
+        report = balance_window(motion, contacts, character=character)
+    after = com_over_stance(report.motion, character, Contacts.from_array(contacts))
+    supported = ~np.isnan(after)
+    assert np.mean(after[supported] < -0.005) >= 0.95 and report.after["com"]["share_outside"] == 0.0
+    assert stance_move(motion, report.motion, character, 1, contacts[:, 2]) <= 1e-6 and not report.loose_feet
     assert any("flight" in reason for _, reason in report.skipped)
     assert not np.any((report.key_frames >= 150) & (report.key_frames < 155))
-    balanced = report.motion
-    # Outside the window, and at its ends, nothing changed; inside, the motion stays smooth.
-    for frames in (slice(0, start + 1), slice(stop, None)):
-        assert np.array_equal(balanced.rotations[frames], motion.rotations[frames])
-        assert np.array_equal(balanced.translations[frames], motion.translations[frames])
-    model = balance_model(motion)
-    height = model.scene.height
-    before, after = world_positions(motion, end_sites=True), world_positions(balanced, end_sites=True)
-    # Seams: the window joins the untouched frames with the same second differences (C2 displacement, zero
-    # at the ends); inside, no pops (the right foot, free from 60 to 140, is set back within 0.1 s at 140).
-    curvature_before, curvature_after = (np.abs(np.diff(p, 2, axis=0)) for p in (before, after))
-    for seam in (start, stop):
-        near = slice(seam - 4, seam + 3)
-        assert np.allclose(curvature_after[near], curvature_before[near], atol=1e-4 * height)
-    assert curvature_after.max() <= 0.005 * height
-    # The supporting feet are back where they were (the leg IK): exactly for the left foot, which supports
-    # throughout, and within max_foot_slide for the right one.
-    for leg, columns, exact in ((model.body_map.left_leg, [0, 1], 1e-9), (model.body_map.right_leg, [2, 3], BalanceSettings().max_foot_slide)):
-        planted = contacts[:, columns].any(axis=1) & (np.arange(motion.num_frames) > start) & (np.arange(motion.num_frames) < stop)
-        for point in (leg.end, leg.tip):
-            assert np.linalg.norm(after[planted, point] - before[planted, point], axis=-1).max() <= exact * height
+    assert report.jerk_after <= max(1.1 * report.jerk_before, report.jerk_before + 0.5)
+    curvature = np.abs(np.diff(world_positions(report.motion), 2, axis=0))
+    assert curvature.max() <= 0.005 * character.height
+    assert report.limited == {}
+
+
+@pytest.mark.parametrize("name, frames", [("games105__idle.bvh", None), ("mixamo-beta__idle.bvh", None),
+                                           ("bandai__dataset-1_bow_normal_001.bvh", None),
+                                           ("mocapbank__test_mocapbank.bvh", (0, 110))])
+def test_static_balance_of_a_raised_leg_on_the_captured_idles(name, frames):
+    """The four standing clips of ../shared/mocap with the left leg raised, as ``segue balance`` does it (contacts
+    from the soles): the COM inside the stance sole by at least 0.5 % H on 95 % of the frames or more, the
+    stance foot exact."""
+    motion = read_bvh(shared(name))
+    motion = raised(motion[slice(*frames)] if frames else motion)
+    character = Character.of(motion)
+    contacts = sole_contacts(motion, character=character)
+    report = balance_window(motion, contacts, character=character)
+    after = com_over_stance(report.motion, character, contacts)
+    assert np.mean(after < -0.005) >= 0.95
+    assert stance_move(motion, report.motion, character, 1) <= 1e-6 and not report.loose_feet
+
+
+def test_joint_limits_that_stop_static_balance_are_named_with_their_frames():
+    """Joint limits at the clip's own ranges (no widening): the root and legs can barely move, the COM stays
+    outside, and the report names the channels held at their limits and the key frames."""
+    from segue.feet.ik import JointLimits
+
+    motion = raised(idle())
+    model = replace(balance_model(motion, limits=JointLimits.from_motions(motion, margin=0.0)), max_translation=0.0)
+    contacts = sole_contacts(motion, character=model.character)
+    with pytest.warns(BalanceWarning, match="held back by the joint limits of"):
+        report = balance_window(motion, contacts, model=model)
+    assert report.limited and all(frames for frames in report.limited.values())
+    channel = next(iter(report.limited))
+    assert channel.split()[0] in motion.skeleton.names and channel.split()[1] in "XYZ"
+    assert report.summary()["limited"] == report.limited
 
 
 def test_zmp_of_a_still_pose_is_the_com_projection():
@@ -372,14 +418,16 @@ def test_zmp_of_a_still_pose_is_the_com_projection():
     com = model.scene.ground(motion_com(still, model.body))
     for method in ("cart-table", "multibody"):
         assert np.allclose(zmp(still, model.body, model.scene, method), com, atol=1e-9 * model.scene.height)
+    assert np.allclose(pose_zmp(WorldPose.of(still), still.fps, model.body, model.scene).load, 1.0)
 
 
 @pytest.mark.parametrize("up", ["+Y", "+Z"])
 def test_zmp_under_constant_acceleration(up):
     """The body translated by x(t) = a t² / 2: every segment accelerates by a, so both forms give
-    p = c − (c_h / g) a (the multibody sum is linear in the heights)."""
+    p = c − (c_h / g) a (the multibody sum is linear in the heights; the segments do not turn). The zero-phase
+    Butterworth filter keeps a quadratic exactly (its response is maximally flat), away from the ends."""
     motion = idle()
-    frames = 40
+    frames = 240
     pose = motion[100:101]
     rotations = np.repeat(pose.rotations, frames, axis=0)
     translations = np.repeat(pose.translations, frames, axis=0)
@@ -396,8 +444,9 @@ def test_zmp_under_constant_acceleration(up):
     model = balance_model(moved, scene=scene)
     com = motion_com(moved, model.body)
     expected = scene.ground(com) - (scene.height_of(com) / 9.80665)[:, None] * scene.ground(acceleration)[None]
+    inner = slice(60, -60)  # a second from the ends, where the filter's edge has died out
     for method in ("cart-table", "multibody"):
-        assert np.allclose(zmp(moved, model.body, scene, method), expected, atol=1e-6 * scene.height)
+        assert np.allclose(zmp(moved, model.body, scene, method)[inner], expected[inner], atol=1e-6 * scene.height)
 
 
 def test_finite_difference_gradient_reaches_the_same_pose():
@@ -426,27 +475,31 @@ def test_support_polygons_as_world_points_on_the_floor():
 
 
 def test_cli_balance(tmp_path):
+    """``segue balance`` on a standing clip with a leg raised, as a user runs it (contacts detected from the
+    soles): the COM comes over the stance foot, which does not move."""
     from typer.testing import CliRunner
 
     from segue.cli import app
+    from segue.io.bvh import write_bvh
 
     runner = CliRunner()
-    source = bundled_path("games105__idle")
-    frames = read_bvh(source).num_frames
-    contacts = tmp_path / "contacts.json"
-    contacts.write_text(json.dumps({"frames": frames, "left": [[0, frames]], "right": [[0, 60], [140, frames]]}))
+    source = tmp_path / "raised.bvh"
+    write_bvh(raised(idle()), source)
     output = tmp_path / "balanced.bvh"
-    result = runner.invoke(
-        app, ["balance", str(source), "--frames", "30:171", "--contacts", str(contacts), "-o", str(output), "--json"]
-    )
+    result = runner.invoke(app, ["balance", str(source), "-o", str(output), "--json"])
     assert result.exit_code == 0, result.stderr
     summary = json.loads(result.stdout)
-    assert summary["window"] == [30, 170] and summary["key_frames"]
-    assert summary["after"]["com"]["share_outside"] < summary["before"]["com"]["share_outside"]
+    assert summary["window"] == [0, 199] and summary["key_frames"] and summary["limited"] == {}
+    assert summary["before"]["com"]["share_outside"] == 1.0 and summary["after"]["com"]["share_outside"] == 0.0
     original, balanced = read_bvh(source), read_bvh(output)
     assert balanced.skeleton.channels == original.skeleton.channels
-    assert np.allclose(world_positions(balanced[:31]), world_positions(original[:31]), atol=1e-4)
     assert not np.allclose(world_positions(balanced[100]), world_positions(original[100]), atol=1e-3)
+    character = Character.of(original)
+    assert stance_move(original, balanced, character, 1) < 1e-5  # the file's six decimals
+    result = runner.invoke(app, ["balance", str(source), "-o", str(tmp_path / "again.bvh")])
+    assert result.exit_code == 0 and "COM outside the support polygon: 100% -> 0% of" in result.stdout, result.stdout
+    contacts = tmp_path / "contacts.json"
+    contacts.write_text(json.dumps({"frames": original.num_frames, "right": [[0, original.num_frames]]}))
     seat = tmp_path / "seat.json"
     seat.write_text("{}")
     for arguments, message in [
@@ -636,10 +689,14 @@ def test_options_and_settings_balance_alike():
 
 def test_segue_0_1_names_resolve_with_a_deprecation_warning():
     package = importlib.import_module("segue.balance")
-    for name, value in (("JERK_TOLERANCE", BalanceSettings().jerk_tolerance), ("FOOT_WIDTH", SoleSettings().foot_width),
-                        ("LBFGS_MEMORY", SolverSettings().lbfgs_memory)):
-        with pytest.warns(DeprecationWarning, match=f"segue.balance.{name} is deprecated: use BalanceSettings"):
+    for name, value, successor in (("JERK_TOLERANCE", BalanceSettings().jerk_tolerance, "BalanceSettings"),
+                                   ("FOOT_WIDTH", SoleSettings().width, "SoleSettings"),
+                                   ("LBFGS_MEMORY", SolverSettings().lbfgs_memory, "BalanceSettings")):
+        with pytest.warns(DeprecationWarning, match=f"segue.balance.{name} is deprecated: use {successor}"):
             assert getattr(package, name) == value
+    for name in ("ZMP_WINDOW", "HEEL_BACK"):
+        with pytest.raises(AttributeError, match=f"segue.balance.{name} was removed: "):
+            getattr(package, name)
     source = idle()
     model = balance_model(source)
     moved = source.with_arrays(translations=source.translations + 0.01 * model.scene.height * model.scene.up)

@@ -77,7 +77,7 @@ def test_metrics_balance_section_against_brute_force_geometry(walk):
         assert entry["max_outside"] == pytest.approx(outside.max(), rel=1e-6)
         assert entry["mean_outside_cm"] == pytest.approx(outside.mean() * CM_PER_BODY_HEIGHT, rel=1e-6)
     # A walk's COM leaves the polygon of its supporting foot: the section sees it.
-    assert 0.3 < section["com"]["share_outside"] < 0.9
+    assert 0.15 < section["com"]["share_outside"] < 0.9
 
 
 def test_support_points_enlarge_the_support(walk):

@@ -224,14 +224,14 @@ def test_balance_takes_the_jerk_tolerance_it_is_given(tmp_path):
     clip = tmp_path / "jumps.bvh"
     write_bvh(read_bvh(bundled_path("cmu-cgspeed__01_01"))[:600], clip)
     out = tmp_path / "out.bvh"
-    result = runner.invoke(app, ["balance", str(clip), "--frames", "180:260", "--balance", "zmp", "--jerk-tolerance",
+    result = runner.invoke(app, ["balance", str(clip), "--frames", "0:120", "--balance", "zmp", "--jerk-tolerance",
                                  "0", "-q", "-o", str(out)])
     assert result.exit_code == 0, result.stderr
     source = read_bvh(clip)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        strict = balance(source, target="zmp", frames=slice(180, 260), jerk_tolerance=0.0)
-        default = balance(source, target="zmp", frames=slice(180, 260))
+        strict = balance(source, target="zmp", frames=slice(0, 120), jerk_tolerance=0.0)
+        default = balance(source, target="zmp", frames=slice(0, 120))
     for motion, name in ((strict, "strict.bvh"), (default, "default.bvh")):
         write_bvh(motion, tmp_path / name)
     assert out.read_bytes() == (tmp_path / "strict.bvh").read_bytes()

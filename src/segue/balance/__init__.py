@@ -51,7 +51,6 @@ from .settings import (
     BalanceSettings,
     BalanceWeights,
     PoseSettings,
-    SoleSettings,
     SolverSettings,
     ZmpSettings,
     check_target,
@@ -60,6 +59,7 @@ from .settings import (
 from .support import (
     SupportPoint,
     SupportPolygons,
+    all_support_points,
     as_contacts,
     character_of,
     convex_polygons,
@@ -69,6 +69,7 @@ from .support import (
     signed_distance,
     support_polygons,
     user_support_points,
+    within_frames,
 )
 from .window import (
     apply_displacement,
@@ -77,12 +78,15 @@ from .window import (
 )
 from .zmp import (
     GRAVITY,
+    ZmpResult,
+    cart_table_zmp,
     pose_zmp,
-    time_derivative,
+    whole_body_zmp,
     zmp,
 )
 
-#: segue 0.1's module constants, now fields of :class:`BalanceSettings` (a path of attributes from it).
+#: segue 0.1's module constants, now fields of :class:`BalanceSettings` (a path of attributes from it), or
+#: of the character's :class:`segue.character.settings.SoleSettings` (a path starting ``character.``).
 MOVED_CONSTANTS = {
     "MAX_FOOT_SLIDE": "max_foot_slide",
     "FOOT_GUARD_TRIES": "foot_guard_tries",
@@ -97,9 +101,7 @@ MOVED_CONSTANTS = {
     "STATIC_ZMP_OFFSET": "static_zmp_offset",
     "EDGE_SECONDS": "edge_seconds",
     "FOOT_EXACT": "foot_exact",
-    "ZMP_WINDOW": "zmp.window",
-    "FOOT_WIDTH": "sole.foot_width",
-    "HEEL_BACK": "sole.heel_back",
+    "FOOT_WIDTH": "character.width",
     "LBFGS_MEMORY": "pose.solver.lbfgs_memory",
     "LBFGS_FTOL": "pose.solver.lbfgs_ftol",
     "GAUSS_NEWTON_STEPS": "pose.solver.gauss_newton_steps",
@@ -114,12 +116,29 @@ def _plant_support_feet(source, motion, contacts, body, start, stop, held=(True,
     return restore_support_feet(source, motion, contacts, character_of(source, body), start, stop, held)
 
 
+#: segue 0.1's constants whose meaning is gone, with what replaced them.
+REMOVED_CONSTANTS = {
+    "ZMP_WINDOW": "the zero moment point's derivatives go through a Butterworth filter, ZmpSettings().cutoff "
+                  "(segue.balance.settings)",
+    "HEEL_BACK": "the heel is the character's sole, SoleSettings().heel_back of the foot length behind the ankle "
+                 "(segue.character.settings)",
+}
+
+
 def __getattr__(name: str):
     if name in MOVED_CONSTANTS:
         path = MOVED_CONSTANTS[name]
+        if path.startswith("character."):
+            from ..character.settings import SoleSettings
+
+            warnings.warn(f"segue.balance.{name} is deprecated: use SoleSettings().{path[10:]} "
+                          "(segue.character.settings)", DeprecationWarning, stacklevel=2)
+            return getattr(SoleSettings(), path[10:])
         warnings.warn(f"segue.balance.{name} is deprecated: use BalanceSettings().{path} (segue.balance.settings)",
                       DeprecationWarning, stacklevel=2)
         return reduce(getattr, path.split("."), BalanceSettings())
+    if name in REMOVED_CONSTANTS:
+        raise AttributeError(f"segue.balance.{name} was removed: {REMOVED_CONSTANTS[name]}")
     if name == "plant_support_feet":
         warnings.warn("segue.balance.plant_support_feet is deprecated: use segue.balance.feet.restore_support_feet",
                       DeprecationWarning, stacklevel=2)

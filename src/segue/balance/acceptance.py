@@ -27,35 +27,41 @@ import numpy as np
 
 from ..character.scene import Scene
 from ..kinematics.com import motion_com
-from ..kinematics.derivatives import joint_jerk
+from ..kinematics.derivatives import joint_jerk, low_pass_derivatives
 from ..kinematics.forward import world_positions
 from ..model.contacts import Contacts
 from ..model.motion import Motion
 from .pose import BalanceModel
 from .settings import BalanceSettings, ZmpSettings, check_target
 from .support import SupportPoint, signed_distance, support_polygons
-from .zmp import time_derivative, zmp
+from .zmp import zmp
 
 
-def outside_stats(distance: np.ndarray) -> dict:
+def outside_stats(distance: np.ndarray, supported: np.ndarray | None = None) -> dict:
     """How much of a window a target spends outside the support polygon.
 
     Parameters
     ----------
     distance : ndarray, shape (F,)
-        Signed distances of the target to the polygons, body heights (NaN without support).
+        Signed distances of the target to the polygons, body heights (NaN without support, or where the target
+        is undefined: a ZMP without load).
+    supported : ndarray, shape (F,), optional
+        Bool: the frames with support (default: those with a distance).
 
     Returns
     -------
     dict
-        ``frames``: supported frames; ``share_outside``: the share of them whose target is outside;
-        ``mean_outside``, ``max_outside``: the mean and largest distance outside over those frames, body heights.
+        ``frames``: supported frames with a distance; ``undefined``: supported frames without one;
+        ``share_outside``: the share of ``frames`` whose target is outside; ``mean_outside``, ``max_outside``:
+        the mean and largest distance outside over those frames, body heights.
     """
-    supported = ~np.isnan(distance)
-    values = distance[supported]
+    measured = ~np.isnan(distance)
+    supported = measured if supported is None else np.asarray(supported, dtype=bool)
+    values = distance[measured]
     outside = values[values > 0]
     return {
-        "frames": int(supported.sum()),
+        "frames": int(measured.sum()),
+        "undefined": int((supported & ~measured).sum()),
         "share_outside": float(len(outside) / len(values)) if len(values) else 0.0,
         "mean_outside": float(outside.mean()) if len(outside) else 0.0,
         "max_outside": float(outside.max()) if len(outside) else 0.0,
@@ -100,7 +106,8 @@ def balance_targets(
     com : ndarray, shape (F, 2)
         The COM's ground projection, file units.
     goal : ndarray, shape (F, 2)
-        The balance target: the COM's projection, or the zero moment point (multibody), file units.
+        The balance target: the COM's projection, or the zero moment point (multibody, NaN where undefined), file
+        units.
     """
     check_target(target)
     com = model.scene.ground(motion_com(motion, model.body))
@@ -121,23 +128,23 @@ def quasi_static(
     model : BalanceModel
         Its balance model.
     settings : BalanceSettings
-        ``static_speed``, ``static_zmp_offset`` and the derivatives' time span (``zmp``).
+        ``static_speed``, ``static_zmp_offset`` and the ZMP's filter (``zmp``).
 
     Returns
     -------
     static : ndarray, shape (F,)
         Bool: the COM moves over the ground slower than ``static_speed`` and the ZMP lies within
-        ``static_zmp_offset`` of the COM's projection.
+        ``static_zmp_offset`` of the COM's projection (False where the ZMP is undefined).
     speed : ndarray, shape (F,)
         The COM's ground speed, body heights per second.
     offset : ndarray, shape (F,)
         The distance of the ZMP from the COM's projection, body heights.
     """
-    scene = model.scene
+    scene, filtering = model.scene, settings.zmp
     com = motion_com(motion, model.body)
-    velocity = time_derivative(com, motion.fps, 1, settings.zmp.window)
+    velocity = low_pass_derivatives(com, motion.fps, filtering.cutoff, filtering.order)[1]
     speed = np.linalg.norm(scene.ground(velocity), axis=-1) / scene.height
-    dynamic = zmp(motion, model.body, scene, settings=settings.zmp)
+    dynamic = zmp(motion, model.body, scene, settings=filtering)
     offset = np.linalg.norm(dynamic - scene.ground(com), axis=-1) / scene.height
     return (speed <= settings.static_speed) & (offset <= settings.static_zmp_offset), speed, offset
 
@@ -165,19 +172,20 @@ def window_balance(
     window : slice
         The frames measured.
     settings : BalanceSettings
-        The soles (``sole``) and the ZMP's derivatives (``zmp``).
+        The ZMP's settings (``zmp``).
 
     Returns
     -------
     dict
-        ``{"com": stats, "zmp": stats}``, each :func:`outside_stats` over the window.
+        ``{"com": stats, "zmp": stats}``, each :func:`outside_stats` over the window (the ZMP's undefined frames
+        counted apart).
     """
     scene = model.scene
     polygons = support_polygons(motion, contacts, support_points=support_points, frames=window,
-                                character=model.character, sole=settings.sole)
+                                character=model.character)
     com, dynamic = balance_targets(motion, model, "zmp", settings=settings.zmp)
     return {
-        name: outside_stats(signed_distance(polygons, point[window])[0] / scene.height)
+        name: outside_stats(signed_distance(polygons, point[window])[0] / scene.height, polygons.supported)
         for name, point in (("com", com), ("zmp", dynamic))
     }
 

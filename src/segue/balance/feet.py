@@ -1,4 +1,17 @@
-"""Putting the support feet back after balancing: the legs re-solved by the limb IK, and what is left loose."""
+"""Putting the support feet back after balancing: the body kept within the legs' reach, the legs re-solved by the
+limb IK, and what is left loose.
+
+The displacement of a balance pass may carry a hip farther from its support foot's place than the leg reaches
+(the COM shifted over the stance foot straightens the stance leg). Before the legs are solved, the body is
+lowered just enough that every supporting leg's hip lies within ``(1 − reach_margin)`` of the leg's reach of its
+goal (or within the source's own distance, where the source's leg is straighter): the knees bend instead of a
+foot sliding, and the ground projection of the COM does not move. The drop is spread over ``spread`` seconds on
+either side (a maximum filter, then a Gaussian of half that width truncated there, so that no frame gets less
+than it needs: a straight leg's knee is hypersensitive near full extension, and a drop that comes and goes
+quickly bends it with a jerk) and tapered to zero at the window's held ends by a smootherstep over ``taper``
+seconds (the window still joins the rest with C2 continuity). The limb IK then meets every goal exactly
+(:func:`segue.feet.ik.solve_limb`).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +19,8 @@ import numpy as np
 
 from ..character.bodymap import BodyMap
 from ..character.character import Character
-from ..feet.planting import BLEND_SECONDS, FootTargets, plant_feet
+from ..feet.ik import limb_chain, limb_reach
+from ..feet.planting import BLEND_SECONDS, FootTargets, plant_feet, shift_body, smootherstep
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
 from ..model.motion import Motion
@@ -132,9 +146,12 @@ def restore_support_feet_from(
     start: int,
     stop: int,
     held: tuple[bool, bool],
+    reach_margin: float = 0.005,
+    spread: float = 0.4,
+    taper: float = 0.2,
 ) -> Motion:
     """:func:`restore_support_feet` with the source's world transforms computed (the balance passes compute
-    them once).
+    them once), the body first lowered into the legs' reach (module docstring).
 
     Parameters
     ----------
@@ -144,6 +161,12 @@ def restore_support_feet_from(
         Its world transforms (``rotations (F, J, 4)``, ``points (F, J + E, 3)``).
     motion, contacts, character, start, stop, held
         As for :func:`restore_support_feet` (``contacts`` a :class:`segue.model.contacts.Contacts`).
+    reach_margin : float
+        The hips are kept within ``1 − reach_margin`` of the legs' reach of their goals.
+    spread : float
+        Seconds over which the body's drop is spread (:func:`within_reach`) …
+    taper : float
+        … and over which it is tapered to zero at the held ends.
 
     Returns
     -------
@@ -152,17 +175,101 @@ def restore_support_feet_from(
     body = character.body("support feet")
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
+    from scipy.ndimage import binary_dilation
+
+    width = max(1, int(round(spread * motion.fps)))
+    ends = smootherstep(_distance_to_held(motion.num_frames, start, stop, held) / max(1.0, taper * motion.fps))
+    blend = max(1, int(round(BLEND_SECONDS * motion.fps)))
+    # The feet are held on their supporting frames and blend in and out around them: the hips must reach both.
+    held_feet = binary_dilation(contacts.feet, np.ones((2 * blend + 1, 1), dtype=bool)) & inside[:, None]
+    motion = within_reach(source_pose, motion, held_feet, character, reach_margin, width, ends)
     targets = _source_feet(source_pose, contacts, body, inside, motion.skeleton.num_joints)
     result = plant_feet(motion, character=character, targets=targets, move_root=False)
-    if result.unreachable.any():
-        reach = 2 * max(1, int(round(BLEND_SECONDS * motion.fps)))
-        away = _away_from(targets, result.unreachable, reach)
+    unreachable = result.unreachable & inside[:, None]  # the frames outside are the source's again below
+    if unreachable.any():
+        reach = 2 * blend
+        away = _away_from(targets, unreachable, reach)
         result = plant_feet(motion, character=character, targets=away, move_root=False)
     rotations, translations = result.motion.rotations.copy(), result.motion.translations.copy()
     outside = ~inside
     rotations[outside] = source.rotations[outside]
     translations[outside] = source.translations[outside]
     return motion.with_arrays(rotations=rotations, translations=translations)
+
+
+def within_reach(source_pose: WorldPose, motion: Motion, supporting: np.ndarray, character: Character,
+                 reach_margin: float, width: int, taper: np.ndarray | None = None) -> Motion:
+    """``motion`` with the body lowered where a supporting leg's hip is out of reach of its ankle's place in the
+    source (module docstring).
+
+    Parameters
+    ----------
+    source_pose : WorldPose
+        World transforms of the source, whose ankles are the goals.
+    motion : Motion
+        The motion to lower (same skeleton and frames).
+    supporting : numpy.ndarray, shape (F, 2)
+        Bool: the frames where the left and the right foot are held.
+    character : Character
+        The skeleton's character (its legs and the joint that carries the body).
+    reach_margin : float
+        The hips are kept within ``1 − reach_margin`` of the leg's reach, or of the source's own distance where
+        that is larger.
+    width : int
+        Frames over which the drop is spread on either side.
+    taper : numpy.ndarray, shape (F,), optional
+        Factors in ``[0, 1]`` the smoothed drop is multiplied by (0 at the held ends of a window).
+
+    Returns
+    -------
+    Motion
+        Only the body's translation changes, downwards, by a smooth drop never less than a frame needs (where
+        ``taper`` is 1).
+    """
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    if character.mover is None or not supporting.any():
+        return motion
+    pose, up = WorldPose.of(motion), character.scene.up
+    drop = np.zeros(motion.num_frames)
+    for side, leg in enumerate(character.body("support feet").legs):
+        reach = limb_reach(motion, limb_chain(motion.skeleton, leg, motion))
+        goal = source_pose.points[:, leg.end]
+        source = np.linalg.norm(source_pose.positions[:, leg.upper] - goal, axis=-1)
+        allowed = np.maximum((1.0 - reach_margin) * reach, source)
+        needed = _drop_into_reach(pose.positions[:, leg.upper] - goal, allowed, up)
+        drop = np.maximum(drop, np.where(supporting[:, side], needed, 0.0))
+    if not drop.any():
+        return motion
+    # A maximum filter then a Gaussian truncated at its width: smooth, and nowhere below what a frame needs.
+    drop = gaussian_filter1d(maximum_filter1d(drop, 2 * width + 1, mode="nearest"), width / 2.0, mode="nearest",
+                             truncate=2.0)
+    if taper is not None:
+        drop = drop * taper
+    return shift_body(motion, character.mover, -drop[:, None] * up, pose.rotations)
+
+
+def _distance_to_held(frames: int, start: int, stop: int, held: tuple[bool, bool]) -> np.ndarray:
+    """Frames ``(F,)`` from each frame to the nearer held end of the window ``[start, stop]`` (infinite without
+    one; 0 at and beyond a held end)."""
+    index = np.arange(frames, dtype=float)
+    distance = np.full(frames, np.inf)
+    if held[0]:
+        distance = np.minimum(distance, np.maximum(index - start, 0.0))
+    if held[1]:
+        distance = np.minimum(distance, np.maximum(stop - index, 0.0))
+    return distance
+
+
+def _drop_into_reach(hip: np.ndarray, allowed: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """How far ``(F,)`` the hips at ``hip (F, 3)`` from their goals must go down for the goals to lie within
+    ``allowed (F,)`` of them: the smallest ``δ ≥ 0`` with ``|hip − δ up| ≤ allowed``; 0 where lowering cannot
+    bring a goal within reach (farther than ``allowed`` over the ground)."""
+    above = hip @ up
+    distance2 = np.sum(hip**2, axis=-1)
+    room = allowed**2 - (distance2 - above**2)
+    drop = np.where(room >= 0.0, np.maximum(above - np.sqrt(np.maximum(room, 0.0)), 0.0), 0.0)
+    return np.where(distance2 > allowed**2 * (1.0 + 1e-12), drop, 0.0)
 
 
 def _source_feet(

@@ -251,6 +251,10 @@ class BalanceResult:
         Largest displacement of a held support point, body heights.
     evaluations : int
         Objective evaluations used.
+    limits : tuple of str
+        Where the target stays outside: the channels held at a bound of their range that the balance term
+        pushes against (``'lHip Z'``: joint and rotation axis; ``'translation'``: the root's), which stop the
+        balance.
     """
 
     rotations: np.ndarray
@@ -261,6 +265,7 @@ class BalanceResult:
     distance_after: float
     drift: float
     evaluations: int
+    limits: tuple[str, ...] = ()
 
 
 def held_points(model: BalanceModel, feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -350,9 +355,11 @@ class _PoseProblem:
         rot = kinematics.world_rot[self.hold_joints]
         return kinematics.world_pos[self.hold_joints] + np.einsum("pij,pj->pi", rot, self.hold_offsets)
 
-    def unchanged(self, reason: str, before: float, after: float, drift: float, evaluations: int) -> BalanceResult:
+    def unchanged(self, reason: str, before: float, after: float, drift: float, evaluations: int,
+                  limits: tuple[str, ...] = ()) -> BalanceResult:
         """The pose left as it was, and why."""
-        return BalanceResult(self.rotations, self.translations, False, reason, before, after, drift, evaluations)
+        return BalanceResult(self.rotations, self.translations, False, reason, before, after, drift, evaluations,
+                             limits)
 
 
 def _pose_problem(
@@ -655,8 +662,11 @@ def _accepted(
     was with the reason."""
     after, drift = final.distance, final.drift
     if after > 0.0:
+        limits = _blocking_limits(problem, x, final)
         reason = f"infeasible: the target stays {after:.3g} body heights outside the support polygon"
-        return problem.unchanged(reason, before, after, drift, evaluations)
+        if limits:
+            reason += f" (held back by the joint limits of {', '.join(limits)})"
+        return problem.unchanged(reason, before, after, drift, evaluations, limits)
     if drift > settings.max_drift:
         reason = f"infeasible: the support feet would move {drift:.3g} body heights"
         return problem.unchanged(reason, before, after, drift, evaluations)
@@ -668,6 +678,27 @@ def _accepted(
         reason = f"infeasible: a joint would turn by {turn:.0f} degrees"
         return problem.unchanged(reason, before, after, drift, evaluations)
     return BalanceResult(new_rotations, new_translations, True, "balanced", before, after, drift, evaluations)
+
+
+def _blocking_limits(problem: _PoseProblem, x: np.ndarray, final: _Evaluation) -> tuple[str, ...]:
+    """The free channels at a bound that the balance term would move past it (its gradient points out of the
+    box there): ``'<joint> <axis>'`` (``'lHip Z'``), or ``'translation'`` for the root's, in channel order."""
+    if final.balance_jacobian is None:
+        return ()
+    lower, upper = _bounds(problem.model, problem.x0)
+    slope = final.balance @ final.balance_jacobian  # half the balance term's gradient (n,)
+    scale = np.maximum(np.abs(x), 1.0) * 1e-9
+    blocked = ((x <= lower + scale) & (slope > 0.0)) | ((x >= upper - scale) & (slope < 0.0))
+    model, free = problem.model, problem.num_free
+    dofs, skeleton = model.dofs, model.skeleton
+    names = []
+    for k in np.flatnonzero(blocked):
+        if k >= free:
+            names.append("translation")
+        else:
+            d = model.free[k]
+            names.append(f"{skeleton.names[int(dofs.joint[d])]} {'XYZ'[int(dofs.axis[d])]}")
+    return tuple(dict.fromkeys(names))
 
 
 @lru_cache(maxsize=1)

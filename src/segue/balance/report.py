@@ -76,6 +76,10 @@ class BalanceReport:
         ``'left'`` or ``'right'`` leg is more than :attr:`segue.balance.settings.BalanceSettings.foot_exact` body
         heights from where the input had it (the leg could not reach it), distance in body heights; empty when
         every support foot is exact.
+    limited : dict of str to list of int
+        Where joint limits stopped the balance: ``{channel: key frames}`` (``'lHip Z'``: a joint and its rotation
+        axis, ``'translation'``: the root's) over the key poses of every pass tried whose target stayed outside
+        with those channels at a bound of their range (:attr:`segue.balance.pose.BalanceResult.limits`).
     """
 
     motion: Motion
@@ -92,6 +96,7 @@ class BalanceReport:
     jerk_before: float = 0.0
     jerk_after: float = 0.0
     loose_feet: tuple[tuple[int, str, float], ...] = ()
+    limited: dict = field(default_factory=dict)
 
     @property
     def displacement(self) -> DisplacementMap | None:
@@ -120,7 +125,8 @@ class BalanceReport:
         -------
         dict
             The window, the target, every key frame with its pass and result, the skipped frames, the passes,
-            the balance and jerk before and after and the loose feet (distances in body heights).
+            the balance and jerk before and after, the loose feet (distances in body heights) and the joint limits
+            that stopped it.
         """
         return {
             "window": [self.start, self.stop],
@@ -151,4 +157,5 @@ class BalanceReport:
             "loose_feet": [{"frame": frame, "side": side, "distance": distance}
                            for frame, side, distance in self.loose_feet],
             "after": self.after,
+            "limited": self.limited,
         }

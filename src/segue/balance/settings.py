@@ -9,7 +9,8 @@ radians unless a field says degrees. A caller changes a value with :func:`datacl
 
 :class:`BalanceSettings` holds what :func:`segue.balance.window.balance_window` uses (passes, scales,
 acceptance, key frames, the foot guard) and nests :class:`PoseSettings` (one balance pose, with its
-:class:`SolverSettings`), :class:`SoleSettings` (the support polygon's soles) and :class:`ZmpSettings`.
+:class:`SolverSettings`) and :class:`ZmpSettings` (the zero moment point). The soles of the support polygons are
+the character's (:attr:`segue.character.Character.sole`, :class:`segue.character.settings.SoleSettings`).
 """
 
 from __future__ import annotations
@@ -171,39 +172,33 @@ class PoseSettings:
 
 
 @dataclass(frozen=True)
-class SoleSettings:
-    """The soles that make the support polygon (module docstring of :mod:`segue.balance.window`, *Support
-    polygon*).
-
-    Attributes
-    ----------
-    foot_width : float
-        Width of a sole, body heights (about 9.5 cm for a 1.7 m person).
-    heel_back : float
-        Distance from the ankle joint back to the heel, body heights (about 5 cm for a 1.7 m person).
-    """
-
-    foot_width: float = 0.055
-    heel_back: float = 0.03
-
-
-@dataclass(frozen=True)
 class ZmpSettings:
-    """How the zero moment point differentiates positions (:func:`segue.balance.zmp.zmp`).
+    """How the zero moment point is computed (:mod:`segue.balance.zmp`).
 
     Attributes
     ----------
-    window : float
-        Time span of the Savitzky–Golay filter that differentiates positions (and the COM's speed), seconds.
+    cutoff : float
+        Cut-off of the zero-phase Butterworth filter the positions and rotations are differentiated through, Hz
+        (4: the lowest that keeps every captured free fall within 10 % of g, ``docs/balance.md``).
+    order : int
+        The filter's order per pass (run forwards and backwards).
+    min_load : float
+        Where the vertical ground reaction is under this many body weights the ZMP is undefined (NaN): next to a
+        flight the filter smears the reaction's step, and the ZMP's error grows as 1 / load.
+    inertia : bool
+        Count the segments' own angular momentum (de Leva's radii of gyration); False: point masses.
     """
 
-    window: float = 0.15
+    cutoff: float = 4.0
+    order: int = 2
+    min_load: float = 0.5
+    inertia: bool = True
 
 
 @dataclass(frozen=True)
 class BalanceSettings:
     """What :func:`segue.balance.window.balance_window` uses: passes, scales, acceptance, key frames and the foot
-    guard (module docstring of :mod:`segue.balance.window`), with the settings of one pose, the soles and the ZMP.
+    guard (module docstring of :mod:`segue.balance.window`), with the settings of one pose and of the ZMP.
 
     Attributes
     ----------
@@ -245,6 +240,14 @@ class BalanceSettings:
         Displacement-map tolerance for rotation offsets, radians (translation: this times the body height).
     plant : bool
         After adding the displacement, put the supporting feet back where they were with the leg IK.
+    reach_margin : float
+        Before the leg IK puts the support feet back, the body is lowered where a supporting hip would lie
+        farther from its foot's place than ``1 − reach_margin`` of the leg's reach (or than in the input, where
+        the input's leg is straighter): the knees bend instead of a foot sliding
+        (:func:`segue.balance.feet.within_reach`) …
+    drop_seconds : float
+        … by a drop spread over this many seconds on either side (and tapered to zero over ``edge_seconds`` at
+        the window's held ends).
     max_foot_slide : float
         The largest slide of a support foot that balancing may leave after the leg IK, body heights; key frames
         whose displacement slides a foot farther are dropped …
@@ -255,10 +258,8 @@ class BalanceSettings:
         frames where it is not are reported (:attr:`segue.balance.window.BalanceReport.loose_feet`).
     pose : PoseSettings
         One balance pose (term, margin, weights, acceptance, solver).
-    sole : SoleSettings
-        The soles of the support polygon.
     zmp : ZmpSettings
-        The zero moment point's derivatives.
+        The zero moment point.
     """
 
     passes: int = 3
@@ -276,11 +277,12 @@ class BalanceSettings:
     edge_seconds: float = 0.2
     tolerance: float = 0.01
     plant: bool = True
+    reach_margin: float = 0.005
+    drop_seconds: float = 0.4
     max_foot_slide: float = 0.01
     foot_guard_tries: int = 4
     foot_exact: float = 1e-6
     pose: PoseSettings = PoseSettings()
-    sole: SoleSettings = SoleSettings()
     zmp: ZmpSettings = ZmpSettings()
 
     def with_options(self, **options) -> BalanceSettings:

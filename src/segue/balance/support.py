@@ -1,12 +1,12 @@
 """Support polygons: the convex hull of the ground projections of the support points, per frame.
 
-A foot's sole is built from its ankle and toe points (the body map's leg ``end`` and ``tip``) and from the toe's
-far end: the heel lies :attr:`~segue.balance.settings.SoleSettings.heel_back` body heights behind the ankle along
-the foot's ground direction, and each of heel, ball and toe end gives two corners half a
-:attr:`~segue.balance.settings.SoleSettings.foot_width` to either side. A heel contact supports on the heel
-corners, a toe contact on the ball and toe-end corners; user-given points (a hand on a table, a seat) add to
-them. One point and a segment are valid polygons. The signed distance of a point to the polygon is negative
-inside.
+The support points are the sole points of the contacting feet (:mod:`segue.character.sole`: a heel contact puts
+the heel pad on the ground, a toe contact the forefoot) and the user-given points (a hand on a table, a seat).
+The hulls are found for all frames at once (:func:`convex_polygons`, gift wrapping vectorised over frames: one
+step per hull vertex); one point and a segment are valid polygons. The signed distance of a point to the
+polygon (:func:`signed_distance`) is negative inside. :func:`pose_support_polygons` can also give each frame
+the support of the frames around it (``reach``): the zero-phase filter of the zero moment point spreads every
+frame's reaction over its neighbours, so a filtered ZMP may lie over a foot that lands a few frames later.
 """
 
 from __future__ import annotations
@@ -20,13 +20,11 @@ import numpy as np
 from ..character.bodymap import BodyMap, find_body_map, point_index
 from ..character.character import Character
 from ..character.scene import Scene
-from ..character.segments import toe_end_point
 from ..io.support_points import read_support_entries
 from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, Contacts
 from ..model.motion import Motion
 from ..model.skeleton import Skeleton
-from .settings import SoleSettings
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,10 +103,13 @@ class SupportPolygons:
 
 
 def convex_polygons(points: np.ndarray, active: np.ndarray) -> SupportPolygons:
-    """Convex hulls of the active points of each frame.
+    """Convex hulls of the active points of each frame, all frames at once.
 
-    Runs scipy's :class:`~scipy.spatial.ConvexHull` (Qhull) frame by frame, as Qhull has no batched form;
-    coincident points give one vertex and collinear ones the segment between the extremes.
+    Gift wrapping vectorised over frames: each frame starts at its leftmost (then lowest) active point heading
+    down, and each step takes the active point reached by the smallest counter-clockwise turn (the farthest of
+    equal turns, so points on an edge are skipped), until it is back at the start: as many steps as the
+    largest hull has vertices. Coincident points give one vertex and collinear ones the segment between the
+    extremes.
 
     Parameters
     ----------
@@ -124,33 +125,40 @@ def convex_polygons(points: np.ndarray, active: np.ndarray) -> SupportPolygons:
     points = np.asarray(points, dtype=float)
     active = np.asarray(active, dtype=bool)
     frames, count = active.shape
-    vertices = np.zeros((frames, max(count, 1), 2))
-    counts = np.zeros(frames, dtype=np.intp)
-    scale = max(float(np.abs(points[active]).max()) if active.any() else 1.0, 1.0)
-    for f in np.flatnonzero(active.any(axis=1)):
-        hull = _hull(points[f, active[f]], 1e-9 * scale)
-        counts[f] = len(hull)
-        vertices[f, : len(hull)] = hull
-        vertices[f, len(hull) :] = hull[-1]
-    return SupportPolygons(vertices[:, : max(counts.max(initial=1), 1)], counts)
-
-
-def _hull(points: np.ndarray, tolerance: float) -> np.ndarray:
-    """Counter-clockwise hull vertices ``(n, 2)`` of ``points (P, 2)``: 1 for one place, 2 for collinear points."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    centred = points - points.mean(axis=0)
-    _, singular, axes = np.linalg.svd(centred, full_matrices=False)
-    if singular[0] <= tolerance:
-        return points[:1]
-    if len(singular) < 2 or singular[1] <= tolerance * max(1.0, len(points)):
-        along = centred @ axes[0]
-        return points[[int(np.argmin(along)), int(np.argmax(along))]]
-    try:
-        return points[ConvexHull(points).vertices]
-    except QhullError:
-        along = centred @ axes[0]
-        return points[[int(np.argmin(along)), int(np.argmax(along))]]
+    rows = np.arange(frames)
+    tolerance = 1e-9 * max(float(np.abs(points[active]).max()) if active.any() else 1.0, 1.0)
+    x = np.where(active, points[..., 0], np.inf)
+    leftmost = active & (x <= x.min(axis=1, keepdims=True) + tolerance)
+    start = np.argmin(np.where(leftmost, points[..., 1], np.inf), axis=1)
+    vertices = np.zeros((frames, max(count, 1) + 1, 2))
+    vertices[:, 0] = points[rows, start]
+    counts = active.any(axis=1).astype(np.intp)
+    current, heading, open_ = start.copy(), np.broadcast_to([0.0, -1.0], (frames, 2)), counts > 0
+    for _ in range(count):
+        if not open_.any():
+            break
+        step = points - points[rows, current][:, None]
+        along = heading[:, :1] * step[..., 0] + heading[:, 1:] * step[..., 1]
+        left = heading[:, :1] * step[..., 1] - heading[:, 1:] * step[..., 0]
+        length = np.abs(along) + np.abs(left)
+        # A pseudo-angle of the turn, increasing with the counter-clockwise angle from the heading: 0 ahead,
+        # 1 a quarter turn left, 2 behind, up to 4 (a turn just short of all the way round counts as none).
+        cosine = along / np.maximum(length, 1e-300)
+        turn = np.where(left >= 0.0, 1.0 - cosine, 3.0 + cosine)
+        turn = np.where(turn > 4.0 - 1e-12, 0.0, turn)
+        turn = np.where(active & (length > tolerance), turn, np.inf)
+        least = turn.min(axis=1, keepdims=True)
+        following = np.argmax(np.where(turn <= least + 1e-12, length, -1.0), axis=1)
+        open_ &= np.isfinite(least[:, 0]) & (following != start)
+        vertices[rows[open_], counts[open_]] = points[rows[open_], following[open_]]
+        heading = np.where(open_[:, None], step[rows, following], heading)
+        current = np.where(open_, following, current)
+        counts += open_
+    size = max(int(counts.max(initial=1)), 1)
+    vertices = vertices[:, :size]
+    pad = np.arange(size)[None, :] >= np.maximum(counts, 1)[:, None]
+    vertices[pad] = np.broadcast_to(vertices[rows, np.maximum(counts, 1) - 1][:, None], vertices.shape)[pad]
+    return SupportPolygons(vertices, counts)
 
 
 def signed_distance(polygons: SupportPolygons, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -161,18 +169,20 @@ def signed_distance(polygons: SupportPolygons, points: np.ndarray) -> tuple[np.n
     polygons : SupportPolygons
         ``F`` polygons.
     points : array_like, shape (F, 2)
-        Ground-plane points, file units.
+        Ground-plane points, file units (NaN for a frame without one: an undefined zero moment point).
 
     Returns
     -------
     distance : ndarray, shape (F,)
-        File units, negative inside; NaN on frames without support.
+        File units, negative inside; NaN on frames without support or without a point.
     gradient : ndarray, shape (F, 2)
-        Unit vector of the distance's gradient; zero on frames without support.
+        Unit vector of the distance's gradient; zero on frames without support or without a point.
     """
     points = np.asarray(points, dtype=float)
     if points.shape != (polygons.num_frames, 2):
         raise ValueError(f"points must be shaped ({polygons.num_frames}, 2), got {points.shape}")
+    known = ~np.isnan(points).any(axis=1)
+    points = np.where(known[:, None], points, 0.0)
     edge, inverse, normal = polygons.edges
     # Per frame and edge (component arrays, few temporaries: this runs once per objective evaluation): P
     # relative to the edge's start, the nearest point's place along the edge, and what is left of P from it.
@@ -193,8 +203,8 @@ def signed_distance(polygons: SupportPolygons, points: np.ndarray) -> tuple[np.n
     on_edge = distance <= 1e-12
     outwards = (sign / np.where(on_edge, 1.0, distance))[:, None] * away
     gradient = np.where(on_edge[:, None], normal[rows, nearest], outwards)
-    supported = polygons.counts > 0
-    return np.where(supported, sign * distance, np.nan), np.where(supported[:, None], gradient, 0.0)
+    measured = (polygons.counts > 0) & known
+    return np.where(measured, sign * distance, np.nan), np.where(measured[:, None], gradient, 0.0)
 
 
 def polygon_depth(polygon: np.ndarray) -> float:
@@ -264,49 +274,29 @@ def as_contacts(contacts: Contacts | np.ndarray, frames: int) -> Contacts:
     return Contacts.from_array(array)
 
 
-def foot_support_points(
-    character: Character, pose: WorldPose, contacts: Contacts, sole: SoleSettings = SoleSettings()
-) -> tuple[np.ndarray, np.ndarray]:
-    """World support points of both soles and which are active.
+def foot_support_points(character: Character, pose: WorldPose, contacts: Contacts) -> tuple[np.ndarray, np.ndarray]:
+    """World sole points of both feet and which bear weight.
 
     Parameters
     ----------
     character : Character
-        The skeleton's character (its body map's legs and its scene).
+        The skeleton's character (its soles, :attr:`segue.character.Character.sole`).
     pose : WorldPose
-        World transforms of the frames, ``points (F, J + E, 3)`` in file units.
+        World transforms of the ``F`` frames.
     contacts : Contacts
-        Foot contacts of the ``F`` frames.
-    sole : SoleSettings
-        The soles' width and heel.
+        Heel and toe contacts of the ``F`` frames (the heel pad and the forefoot of each foot).
 
     Returns
     -------
-    points : ndarray, shape (F, 12, 3)
-        World corners, file units; per foot (left, then right) the heel, ball and toe-end corner pairs.
-    active : ndarray, shape (F, 12)
-        Bool: a heel contact activates the heel corners, a toe contact the four others.
+    points : ndarray, shape (F, 2 K, 3)
+        World sole points, file units: the left foot's :data:`segue.character.sole.SOLE_POINTS`, then the right's.
+    active : ndarray, shape (F, 2 K)
+        Bool: a heel contact activates the heel pad, a toe contact the forefoot.
     """
-    body, scene = character.body("support polygons"), character.scene
-    points = pose.points
-    up = scene.up
-    half = 0.5 * sole.foot_width * scene.height
-    soles, active = [], []
-    for side, leg in enumerate(body.legs):
-        ankle = points[:, leg.end]
-        toe = points[:, leg.tip] if leg.tip is not None else ankle
-        toe_end = toe_end_point(character.skeleton, leg.tip)
-        tip = points[:, toe_end] if toe_end is not None else toe
-        direction = scene.horizontal(tip - ankle)
-        norm = np.linalg.norm(direction, axis=-1, keepdims=True)
-        direction = np.where(norm > 1e-9 * scene.height, direction / np.maximum(norm, 1e-300), scene.forward)
-        lateral = np.cross(up, direction) * half
-        heel = ankle - sole.heel_back * scene.height * direction
-        for centre in (heel, toe, tip):
-            soles += [centre + lateral, centre - lateral]
-        heel_on, toe_on = contacts.foot_points(side).T
-        active += [heel_on, heel_on] + [toe_on] * 4
-    return np.stack(soles, axis=1), np.stack(active, axis=1)
+    sole = character.soles("support polygons")
+    points = sole.points(pose)
+    frames = points.shape[0]
+    return points.reshape(frames, -1, 3), sole.active(contacts).reshape(frames, -1)
 
 
 @dataclass(frozen=True)
@@ -378,7 +368,6 @@ def support_polygons(
     *,
     frames: slice = slice(None),
     character: Character | None = None,
-    sole: SoleSettings = SoleSettings(),
 ) -> SupportPolygons:
     """The support polygon of every frame from foot contacts and user-given support points.
 
@@ -387,17 +376,15 @@ def support_polygons(
     motion : Motion
         The motion (``F`` frames).
     contacts : Contacts or array_like
-        Foot contacts, or a bool array ``(F, 4)`` in :data:`segue.model.contacts.CONTACT_POINTS` order.
+        Heel and toe contacts, or a bool array ``(F, 4)`` in :data:`segue.model.contacts.CONTACT_POINTS` order.
     body, scene : BodyMap, Scene, optional
         Build the character (:func:`character_of`) when ``character`` is None: found from ``motion`` when None.
     support_points : list of SupportPoint
         User-given support points (a seat, a hand on a table).
     frames : slice
-        The frames whose polygons to build (the hulls are the costly part); all by default.
+        The frames whose polygons to build; all by default.
     character : Character, optional
-        The skeleton's character (body map and scene); ``body`` and ``scene`` are not used with it.
-    sole : SoleSettings
-        The soles' width and heel.
+        The skeleton's character (body map, scene, soles); ``body`` and ``scene`` are not used with it.
 
     Returns
     -------
@@ -406,7 +393,38 @@ def support_polygons(
     """
     character = character_of(motion, body, scene) if character is None else character
     return pose_support_polygons(character, WorldPose.of(motion), as_contacts(contacts, motion.num_frames),
-                                 support_points, frames=frames, sole=sole)
+                                 support_points, frames=frames)
+
+
+def all_support_points(
+    character: Character, pose: WorldPose, contacts: Contacts, support_points: list[SupportPoint] = ()
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sole points of the feet (:func:`foot_support_points`) and the user-given support points.
+
+    Parameters
+    ----------
+    character : Character
+        The skeleton's character.
+    pose : WorldPose
+        World transforms of the ``F`` frames.
+    contacts : Contacts
+        Heel and toe contacts of the ``F`` frames.
+    support_points : list of SupportPoint
+        User-given support points.
+
+    Returns
+    -------
+    points : ndarray, shape (F, P, 3)
+        World positions, file units.
+    active : ndarray, shape (F, P)
+        Bool: the point supports at that frame.
+    """
+    points, active = foot_support_points(character, pose, contacts)
+    if support_points:
+        extra, extra_active = user_support_points(character.skeleton, pose, list(support_points))
+        points = np.concatenate((points, extra), axis=1)
+        active = np.concatenate((active, extra_active), axis=1)
+    return points, active
 
 
 def pose_support_polygons(
@@ -416,33 +434,58 @@ def pose_support_polygons(
     support_points: list[SupportPoint] = (),
     *,
     frames: slice = slice(None),
-    sole: SoleSettings = SoleSettings(),
+    reach: int = 0,
 ) -> SupportPolygons:
     """:func:`support_polygons` of frames whose world transforms are computed.
 
     Parameters
     ----------
     character : Character
-        The skeleton's character (body map and scene).
+        The skeleton's character (body map, scene, soles).
     pose : WorldPose
         World transforms of the ``F`` frames.
     contacts : Contacts
-        Foot contacts of the ``F`` frames.
+        Heel and toe contacts of the ``F`` frames.
     support_points : list of SupportPoint
         User-given support points.
     frames : slice
         The frames whose polygons to build.
-    sole : SoleSettings
-        The soles' width and heel.
+    reach : int
+        Each frame's polygon holds the support points of the frames within this many frames of it, each where it
+        is on its own frame (0: the frame's own support).
 
     Returns
     -------
     SupportPolygons
         Ground-plane coordinates, file units.
     """
-    points, active = foot_support_points(character, pose, contacts, sole)
-    if support_points:
-        extra, extra_active = user_support_points(character.skeleton, pose, list(support_points))
-        points = np.concatenate((points, extra), axis=1)
-        active = np.concatenate((active, extra_active), axis=1)
-    return convex_polygons(character.scene.ground(points[frames]), active[frames])
+    points, active = all_support_points(character, pose, contacts, support_points)
+    ground = character.scene.ground(points)
+    if reach:
+        ground, active = within_frames(ground, active, reach)
+    return convex_polygons(ground[frames], active[frames])
+
+
+def within_frames(points: np.ndarray, active: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame's points with those of the frames within ``reach`` frames of it (none beyond the ends).
+
+    Parameters
+    ----------
+    points : ndarray, shape (F, P, D)
+        Points per frame.
+    active : ndarray, shape (F, P)
+        Bool: which are active.
+    reach : int
+        Frames on either side.
+
+    Returns
+    -------
+    points : ndarray, shape (F, (2 reach + 1) P, D)
+    active : ndarray, shape (F, (2 reach + 1) P)
+    """
+    frames = len(points)
+    index = np.arange(frames)[:, None] + np.arange(-reach, reach + 1)
+    inside = (index >= 0) & (index < frames)
+    index = np.clip(index, 0, frames - 1)
+    spread = active[index] & inside[..., None]
+    return points[index].reshape(frames, -1, points.shape[-1]), spread.reshape(frames, -1)

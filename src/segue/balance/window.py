@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..character.character import Character
-from ..feet.detection import detect_contacts
+from ..feet.detection import sole_contacts
 from ..kinematics.forward import WorldPose
 from ..model.contacts import Contacts
 from ..model.intervals import intervals
@@ -170,7 +170,7 @@ def balance_window(
     wanted, skipped = _asked_keys(window, key_frames)
     before = window_balance(motion, contacts, model, window.support_points, window.frames, settings)
     before_jerk = window_jerk(motion, window.frames, model.scene)
-    current, after, accepted, notes, alerts = _passes(model, window, wanted, before, before_jerk, settings)
+    current, after, accepted, notes, alerts, limited = _passes(model, window, wanted, before, before_jerk, settings)
     loose = loose_feet(model.character, window.source_pose, WorldPose.of(current), contacts, window.frames,
                        settings.foot_exact)
     if loose:
@@ -181,7 +181,8 @@ def balance_window(
     results = tuple(r for p in accepted for r in p.results)
     jerk = window_jerk(current, window.frames, model.scene)
     return BalanceReport(current, start, stop, target, keys, results, tuple(skipped + notes), tuple(accepted),
-                         model.free_joints, before, after, before_jerk, jerk, loose)
+                         model.free_joints, before, after, before_jerk, jerk, loose,
+                         {name: sorted(set(frames)) for name, frames in limited.items()})
 
 
 def _window(
@@ -198,8 +199,7 @@ def _window(
     """The :class:`_Window` of ``[start, stop]``: the displacement is held at zero at a window end inside the
     clip (a seam) unless ``held`` says otherwise; it needs some time to get there, so no key lies closer to a
     held end than ``edge_seconds``."""
-    polygons = support_polygons(motion, contacts, support_points=support_points, character=model.character,
-                                sole=settings.sole)
+    polygons = support_polygons(motion, contacts, support_points=support_points, character=model.character)
     held = (start > 0, stop < motion.num_frames - 1) if held is None else tuple(held)
     edge = max(2, int(round(settings.edge_seconds * motion.fps)))
     return _Window(motion, WorldPose.of(motion), contacts, polygons, support_points, start, stop,
@@ -231,15 +231,19 @@ def _asked_keys(window: _Window, key_frames) -> tuple[list[int], list[tuple[int,
 
 def _passes(
     model: BalanceModel, window: _Window, wanted: list[int], before: dict, before_jerk: float, settings: BalanceSettings
-) -> tuple[Motion, dict, list[BalancePass], list[tuple[int, str]], list[str]]:
+) -> tuple[Motion, dict, list[BalancePass], list[tuple[int, str]], list[str], dict]:
     """Up to ``settings.passes`` passes, each on the motion the last accepted one left, until one is not
-    accepted: the motion, its balance, the accepted passes, ``(frame, reason)`` notes and the warnings to give."""
+    accepted: the motion, its balance, the accepted passes, ``(frame, reason)`` notes, the warnings to give and
+    ``{channel: key frames}`` where joint limits stopped a key pose."""
     target, min_gain = window.target, settings.min_gain
-    current, stats, accepted, notes, alerts = window.source, before, [], [], []
+    current, stats, accepted, notes, alerts, limited = window.source, before, [], [], [], {}
     for number in range(1, settings.passes + 1):
         label = "" if number == 1 else f" (pass {number})"
         keys, com, goal, found = _pass_keys(current, model, window, settings, wanted if number == 1 else ())
         results, infeasible = _key_poses(current, model, window, keys, goal - com, settings)
+        for frame, result in zip(keys, results):
+            for name in result.limits:
+                limited.setdefault(name, []).append(int(frame))
         notes += [(frame, reason + label) for frame, reason in found + infeasible]
         alerts += [f"frame {frame}: {reason}; the pose is left as it was" for frame, reason in infeasible]
         offsets = _key_offsets(current, model, keys, results)
@@ -260,7 +264,7 @@ def _passes(
         notes += [(frame, dropped) for frame in best.dropped]
         accepted.append(BalancePass(keys, tuple(results), best.displacement, best.scale, best.after))
         current, stats = best.motion, best.after
-    return current, stats, accepted, notes, alerts
+    return current, stats, accepted, notes, alerts, limited
 
 
 def _pass_keys(
@@ -384,7 +388,8 @@ def _displaced(
         balanced = apply_displacement(motion, displacement, joints, tj)
         if settings.plant:
             balanced = restore_support_feet_from(window.source, window.source_pose, balanced, window.contacts,
-                                                 model.character, window.start, window.stop, window.held)
+                                                 model.character, window.start, window.stop, window.held,
+                                                 settings.reach_margin, settings.drop_seconds, settings.drop_seconds)
         after = WorldPose.of(balanced).points
         sliding = sliding_frames(window.source_pose.points, after, window.contacts, model.body_map)
         slid = np.flatnonzero(sliding > settings.max_foot_slide * scene.height)
@@ -456,8 +461,8 @@ def balance(
     motion : Motion
         The motion.
     contacts : Contacts or array_like, optional
-        Foot contacts (or a bool array ``(F, 4)``); detected from the data when None
-        (:func:`segue.feet.detection.detect_contacts`).
+        Heel and toe contacts (or a bool array ``(F, 4)``); the sole parts' contacts detected from the data when
+        None (:func:`segue.feet.detection.sole_contacts`).
     frames : slice, optional
         The window, stop excluded as in ``--frames A:B``; every frame when None.
     settings : BalanceSettings
@@ -472,7 +477,7 @@ def balance(
         The balanced motion (every frame).
     """
     if contacts is None:
-        contacts = detect_contacts(motion)
+        contacts = sole_contacts(motion, character=options.get("character"))
     start, stop, step = (frames or slice(None)).indices(motion.num_frames)
     if step != 1:
         raise ValueError("the balance window must be contiguous (no step)")

@@ -15,12 +15,15 @@ import numpy as np
 
 from ..kinematics.com import BodyModel
 from ..kinematics.dofs import EulerDofs, euler_dofs
+from ..kinematics.forward import WorldPose
 from ..model.motion import Motion
 from ..model.skeleton import Skeleton
 from .bodymap import BodyMap, BodyMapError, body_root, contact_point_indices, find_body_map
 from .limbs import LimbChain, chain_of
 from .scene import Scene, infer_scene
 from .segments import body_model
+from .settings import SoleSettings
+from .sole import SoleModel, fit_soles
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,12 +42,16 @@ class Character:
     reference : numpy.ndarray, shape (J, 3)
         Local joint translations of the reference pose, file units: the median over the frames of the motion
         the character was found in. The segment masses are placed on it.
+    sole : SoleModel or None
+        The soles of the feet (:mod:`segue.character.sole`), fitted on the motion the character was found in;
+        None without a body map or where a foot has no toe point to orient its sole by.
     """
 
     skeleton: Skeleton
     body_map: BodyMap | None
     scene: Scene
     reference: np.ndarray
+    sole: SoleModel | None = None
 
     @classmethod
     def of(
@@ -54,8 +61,10 @@ class Character:
         body_map: BodyMap | None = None,
         scene: Scene | None = None,
         mapping=None,
+        sole: SoleSettings = SoleSettings(),
     ) -> Character:
-        """The character of a motion's skeleton, its scene inferred from the motion unless given.
+        """The character of a motion's skeleton, its scene inferred from the motion unless given, its soles
+        fitted on the motion.
 
         Parameters
         ----------
@@ -68,6 +77,8 @@ class Character:
             The scene, inferred from ``motion`` when None.
         mapping : dict or path-like, optional
             A mapping file or dict for :func:`segue.character.bodymap.find_body_map`.
+        sole : SoleSettings
+            The soles' proportions (:func:`segue.character.sole.fit_soles`).
 
         Returns
         -------
@@ -81,7 +92,30 @@ class Character:
                     raise
                 body_map = None
         scene = infer_scene(motion, body_map) if scene is None else scene
-        return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0))
+        return cls(motion.skeleton, body_map, scene, np.median(motion.translations, axis=0),
+                   _fitted_soles(motion, body_map, scene, sole))
+
+    def soles(self, what: str) -> SoleModel:
+        """The sole model, for a job that needs one.
+
+        Parameters
+        ----------
+        what : str
+            The job, for the message (e.g. ``"support polygons"``).
+
+        Returns
+        -------
+        SoleModel
+
+        Raises
+        ------
+        ValueError
+            Saying that ``what`` needs the soles, when the character has none.
+        """
+        if self.sole is None:
+            raise ValueError(f"{what} need(s) the soles of the feet: a body map whose legs have toe points ahead of "
+                             "the ankles")
+        return self.sole
 
     def scene_of(self, motion: Motion, **facts) -> Scene:
         """The scene of another clip of this skeleton (its own floor and facing), found with this body map.
@@ -217,6 +251,18 @@ def character_of(
         return character if scene is None else character.with_scene(scene)
     body_map = find_body_map(motion.skeleton) if body_map is None else body_map
     return Character.of(motion, body_map=body_map, scene=scene)
+
+
+def _fitted_soles(motion: Motion, body_map: BodyMap | None, scene: Scene, settings: SoleSettings) -> SoleModel | None:
+    """The soles fitted on up to ``settings.frames`` evenly spaced frames of ``motion``; None without a body map
+    or where a foot cannot be oriented."""
+    if body_map is None:
+        return None
+    frames = np.unique(np.linspace(0, motion.num_frames - 1, min(settings.frames, motion.num_frames)).astype(int))
+    try:
+        return fit_soles(motion.skeleton, body_map, scene, WorldPose.of(motion[frames]), settings)
+    except ValueError:
+        return None
 
 
 @lru_cache(maxsize=64)

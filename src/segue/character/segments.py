@@ -27,6 +27,19 @@ The COM of a segment is the point at its fraction of the polyline's arc length; 
 that owns the piece it falls on (a piece from a joint to its child belongs to that joint) as a fixed offset in
 that joint's frame. Fingers, face joints, twist and helper bones carry no mass of their own: their mass is in
 their segment. Lengths are in file units; masses in kilograms (or fractions with ``mass=1``).
+
+Inertia
+-------
+Each segment's second moment about its COM, ``J = Σ m d dᵀ`` (the inertia tensor is ``tr(J) 1 − J``), comes
+from de Leva's radii of gyration (:data:`DE_LEVA_RADII`, fractions of the segment length about its sagittal,
+transverse and longitudinal axes) on the segment's length and axes in the reference pose: the longitudinal
+axis along the segment (the trunk's sub-segments along the spine polyline, the hand from the wrist to the
+third metacarpal, the foot from the ankle to the toe), the antero-posterior one the body's forward direction
+(left hip × the trunk's up) made orthogonal to it (the trunk's up for a segment along forward, as the foot),
+the medio-lateral one completing them. The lengths are the polyline's (trunk sub-segments: de Leva's
+sub-segment lengths along the spine; head: vertex → C7; upper and lower limbs: joint to joint; hand and foot:
+de Leva's lengths of the body height). In the reference pose every joint's world rotation is the identity, so
+the tensors are in the owning joints' frames.
 """
 
 from __future__ import annotations
@@ -66,6 +79,36 @@ DE_LEVA = {
         "thigh": (0.1478, 0.3612),
         "shank": (0.0481, 0.4352),
         "foot": (0.0129, 0.4014),
+    },
+}
+
+
+#: de Leva (1996) table 4, per sex: segment -> radii of gyration as fractions of the segment length, about its
+#: sagittal (antero-posterior), transverse (medio-lateral) and longitudinal axes.
+DE_LEVA_RADII = {
+    "male": {
+        "head": (0.303, 0.315, 0.261),
+        "upper_trunk": (0.505, 0.320, 0.465),
+        "middle_trunk": (0.482, 0.383, 0.468),
+        "lower_trunk": (0.615, 0.551, 0.587),
+        "upper_arm": (0.285, 0.269, 0.158),
+        "forearm": (0.276, 0.265, 0.121),
+        "hand": (0.628, 0.513, 0.401),
+        "thigh": (0.329, 0.329, 0.149),
+        "shank": (0.251, 0.246, 0.102),
+        "foot": (0.257, 0.245, 0.124),
+    },
+    "female": {
+        "head": (0.271, 0.295, 0.261),
+        "upper_trunk": (0.466, 0.314, 0.449),
+        "middle_trunk": (0.433, 0.354, 0.415),
+        "lower_trunk": (0.433, 0.402, 0.444),
+        "upper_arm": (0.278, 0.260, 0.148),
+        "forearm": (0.261, 0.257, 0.094),
+        "hand": (0.531, 0.454, 0.335),
+        "thigh": (0.369, 0.364, 0.162),
+        "shank": (0.267, 0.263, 0.092),
+        "foot": (0.299, 0.279, 0.139),
     },
 }
 
@@ -123,7 +166,7 @@ def body_model(
     Returns
     -------
     BodyModel
-        ``S`` point masses, each fixed in a joint's frame of the reference pose.
+        ``S`` segments, each a mass fixed in a joint's frame of the reference pose, with its second moment.
     """
     if sex not in DE_LEVA:
         raise ValueError(f"sex {sex!r}: expected 'male' or 'female'")
@@ -136,59 +179,121 @@ def body_model(
     if reference.ndim == 3:
         reference = np.median(reference, axis=0)
     rest = WorldPose.compute(skeleton, quat_identity((skeleton.num_joints,)), reference)
-    names, joints, positions = _place_segments(skeleton, body, rest.points, height, sex)
+    names, joints, positions, spans = _place_segments(skeleton, body, rest.points, height, sex)
     fractions = {name: DE_LEVA[sex][_segment_kind(name)][0] for name in names}
     segment_mass = np.array([fractions[name] for name in names]) * (mass / sum(fractions.values()))
     joint_array = np.array(joints, dtype=np.intp)
     # Offsets in the owning joint's frame of the reference pose.
     local = quat_rotate(quat_conj(rest.rotations[joint_array]), np.array(positions) - rest.positions[joint_array])
-    for array in (segment_mass, joint_array, local):
+    radii = np.array([DE_LEVA_RADII[sex][_segment_kind(name)] for name in names])
+    lengths, axes = _segment_axes(body, rest.points, spans)
+    moments = second_moments(segment_mass, lengths, radii, axes)
+    for array in (segment_mass, joint_array, local, moments):
         array.setflags(write=False)
-    return BodyModel(tuple(names), segment_mass, joint_array, local, sex)
+    return BodyModel(tuple(names), segment_mass, joint_array, local, sex, moments)
 
 
-def _place_segments(skeleton: Skeleton, body: BodyMap, points: np.ndarray, height: float,
-                    sex: str) -> tuple[list[str], list[int], list[np.ndarray]]:
-    """The segments' names, owning joints and COM positions ``(3,)`` in the reference pose whose points
-    (joints, then End Sites) are ``points (J + E, 3)`` (module docstring, *Placement*)."""
+def second_moments(mass: np.ndarray, lengths: np.ndarray, radii: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """Second moments ``J = Σ m d dᵀ`` of segments about their COMs from radii of gyration.
+
+    Parameters
+    ----------
+    mass : numpy.ndarray, shape (S,)
+        Segment masses.
+    lengths : numpy.ndarray, shape (S,)
+        Segment lengths, file units.
+    radii : numpy.ndarray, shape (S, 3)
+        Radii of gyration as fractions of the length, about the axes ``axes[:, :, k]``.
+    axes : numpy.ndarray, shape (S, 3, 3)
+        Orthonormal principal axes (columns), in the frame ``J`` is wanted in.
+
+    Returns
+    -------
+    numpy.ndarray, shape (S, 3, 3)
+        Mass × file units²: from the principal moments of inertia ``I_k = m (r_k ℓ)²``, ``I = Σ_k I_k a_k a_kᵀ``
+        and ``J = ½ tr(I) 1 − I``.
+    """
+    principal = mass[:, None] * (radii * lengths[:, None]) ** 2
+    inertia = np.einsum("sik,sk,sjk->sij", axes, principal, axes)
+    return 0.5 * np.trace(inertia, axis1=1, axis2=2)[:, None, None] * np.eye(3) - inertia
+
+
+def _segment_axes(body: BodyMap, points: np.ndarray, spans: list[tuple[np.ndarray, float]]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Lengths ``(S,)`` and principal axes ``(S, 3, 3)`` (columns: antero-posterior, medio-lateral,
+    longitudinal) of segments given as ``(direction (3,), length)`` in the reference pose whose points are
+    ``points (J + E, 3)`` (module docstring, *Inertia*)."""
+    mid_hip = points[[body.left_leg.upper, body.right_leg.upper]].mean(axis=0)
+    neck_base = body.neck[0] if body.neck else body.head
+    up = _unit(points[neck_base] - mid_hip)
+    forward = _unit(np.cross(points[body.left_leg.upper] - points[body.right_leg.upper], up))
+    lengths, axes = [], []
+    for direction, length in spans:
+        along = _unit(direction) if np.linalg.norm(direction) > 1e-12 else up
+        front = forward - (forward @ along) * along
+        if np.linalg.norm(front) < 0.3:
+            front = up - (up @ along) * along
+        front = _unit(front)
+        axes.append(np.stack((front, np.cross(along, front), along), axis=1))
+        lengths.append(length)
+    return np.array(lengths), np.array(axes)
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / max(float(np.linalg.norm(vector)), 1e-300)
+
+
+def _place_segments(skeleton: Skeleton, body: BodyMap, points: np.ndarray, height: float, sex: str
+                    ) -> tuple[list[str], list[int], list[np.ndarray], list[tuple[np.ndarray, float]]]:
+    """The segments' names, owning joints, COM positions ``(3,)`` and ``(direction (3,), length)`` spans in
+    the reference pose whose points (joints, then End Sites) are ``points (J + E, 3)`` (module docstring,
+    *Placement* and *Inertia*)."""
     placer = _Placer(skeleton, points)
     table, lengths = DE_LEVA[sex], DE_LEVA_LENGTHS[sex]
     names: list[str] = []
     joints: list[int] = []
     positions: list[np.ndarray] = []
+    spans: list[tuple[np.ndarray, float]] = []
 
-    def add(name: str, chain: list[int], extra: list[np.ndarray], fraction: float) -> None:
+    def add(name: str, chain: list[int], extra: list[np.ndarray], fraction: float, span) -> None:
         joint, position = placer.place(chain, extra, fraction)
         names.append(name)
         joints.append(joint)
         positions.append(position)
+        spans.append(span)
 
     neck_base = body.neck[0] if body.neck else body.head
     # Head: vertex -> head -> neck -> C7, placed from C7 upwards (fraction measured from C7).
     head_chain = skeleton.chain(neck_base, body.head)
     vertex = _vertex(skeleton, body, points, neck_base, lengths["head"] * height)
-    add("head", head_chain, [vertex], 1.0 - table["head"][1])
+    head = vertex - points[neck_base]
+    add("head", head_chain, [vertex], 1.0 - table["head"][1], (head, float(np.linalg.norm(head))))
     # Trunk: C7 -> ... -> pelvis -> mid-hip, by the sub-segment lengths.
     trunk_chain = skeleton.chain(body.pelvis, neck_base)[::-1]
     mid_hip = points[[body.left_leg.upper, body.right_leg.upper]].mean(axis=0)
     total = sum(lengths["trunk"])
+    arc = placer.length(trunk_chain, [mid_hip])
     start = 0.0
     for part, length in zip(_TRUNK_PARTS, lengths["trunk"]):
-        add(part, trunk_chain, [mid_hip], (start + table[part][1] * length) / total)
+        ends = [placer.place(trunk_chain, [mid_hip], at / total)[1] for at in (start, start + length)]
+        add(part, trunk_chain, [mid_hip], (start + table[part][1] * length) / total,
+            (ends[0] - ends[1], arc * length / total))
         start += length
     for side in ("left", "right"):
         arm, leg = body.limb(f"{side}_arm"), body.limb(f"{side}_leg")
-        add(f"{side}_upper_arm", placer.chain(arm.upper, arm.middle), [], table["upper_arm"][1])
-        add(f"{side}_forearm", placer.chain(arm.middle, arm.end), [], table["forearm"][1])
+        for name, upper, lower in (("upper_arm", arm.upper, arm.middle), ("forearm", arm.middle, arm.end),
+                                   ("thigh", leg.upper, leg.middle), ("shank", leg.middle, leg.end)):
+            span = points[upper] - points[lower]
+            add(f"{side}_{name}", placer.chain(upper, lower), [], table[name][1], (span, float(np.linalg.norm(span))))
         met3 = _third_metacarpal(skeleton, points, arm, lengths["hand"] * height)
-        add(f"{side}_hand", [arm.end], [met3], table["hand"][1])
-        add(f"{side}_thigh", placer.chain(leg.upper, leg.middle), [], table["thigh"][1])
-        add(f"{side}_shank", placer.chain(leg.middle, leg.end), [], table["shank"][1])
+        add(f"{side}_hand", [arm.end], [met3], table["hand"][1], (met3 - points[arm.end], lengths["hand"] * height))
         foot = [leg.end] if leg.tip is None else placer.chain(leg.end, leg.tip)
         toe_end = toe_end_point(skeleton, leg.tip)
         foot_extra = [points[toe_end]] if toe_end is not None and toe_end != leg.tip else []
-        add(f"{side}_foot", foot, foot_extra, (table["foot"][1] - HEEL_SHARE) / (1.0 - HEEL_SHARE))
-    return names, joints, positions
+        front = points[toe_end if toe_end is not None else leg.end] - points[leg.end]
+        add(f"{side}_foot", foot, foot_extra, (table["foot"][1] - HEEL_SHARE) / (1.0 - HEEL_SHARE),
+            (front, lengths["foot"] * height))
+    return names, joints, positions, spans
 
 
 def _segment_kind(name: str) -> str:
@@ -211,6 +316,11 @@ class _Placer:
         """Point indices from joint ``start`` down to point ``end`` (a joint or an End Site below it)."""
         path = self.skeleton.chain(start, self.owner(end))
         return path + ([end] if end != path[-1] else [])
+
+    def length(self, chain: list[int], extra: list[np.ndarray]) -> float:
+        """The arc length of the polyline ``chain`` (point indices) then ``extra`` (world points), file units."""
+        vertices = np.concatenate((self.points[chain], np.reshape(extra, (-1, 3))))
+        return float(np.linalg.norm(np.diff(vertices, axis=0), axis=1).sum())
 
     def place(self, chain: list[int], extra: list[np.ndarray], fraction: float) -> tuple[int, np.ndarray]:
         """``(joint, world point)`` at ``fraction`` of the polyline ``chain`` (point indices) then ``extra``

@@ -423,12 +423,15 @@ def _support_points(path: Path | None) -> list:
     return read_support_points(path) if path is not None else []
 
 
-def _contacts(path: Path | None, motion, character: Character):
-    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected with ``character``."""
-    from ..feet.detection import detect_contacts
+def _contacts(path: Path | None, motion, character: Character, soles: bool = False):
+    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected with ``character`` (the
+    ankle and toe points', or with ``soles`` the sole parts', :func:`segue.feet.detection.sole_contacts`)."""
+    from ..feet.detection import detect_contacts, sole_contacts
     from ..io.contact_files import read_contacts
 
-    return read_contacts(path, motion.num_frames) if path is not None else detect_contacts(motion, character=character)
+    if path is not None:
+        return read_contacts(path, motion.num_frames)
+    return (sole_contacts if soles else detect_contacts)(motion, character=character)
 
 
 def _given(path: Path | None, absent: str) -> str:
@@ -583,7 +586,7 @@ def balance_command(
     keys = [int(k) for k in key_frames.split(",") if k.strip()] if key_frames else []
     limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
     model = balance_model(motion, arms=arms, limits=limits)
-    contacts = _contacts(contacts_file, motion, model.character)
+    contacts = _contacts(contacts_file, motion, model.character, soles=True)
     points = _support_points(support_points)
     settings = BalanceSettings().with_options(max_keys=max_keys, term=term, jerk_tolerance=jerk_tolerance)
     report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
@@ -638,6 +641,8 @@ def say_balance_window(report, output: Path, quiet: bool) -> None:
             f"(for a {REFERENCE_HEIGHT_M:g} m person)")
     for frame, reason in report.skipped:
         say(quiet, f"  frame {frame}: {reason}")
+    for channel, frames in report.limited.items():
+        say(quiet, f"  joint limit of {channel} stops the balance at key frames {', '.join(map(str, frames))}")
 
 
 @app.command()

@@ -31,6 +31,19 @@ them; speeds, hysteresis, closing and dropping stay within each piece, and a con
 however short (it goes on beyond the piece). A piece of one frame has no speed: it counts as slow, and its
 contacts follow its clearance.
 
+Sole contacts
+-------------
+:func:`sole_contacts` reads the soles (:mod:`segue.character.sole`) instead of the ankle and toe joints: per
+foot, the heel pad and the forefoot each touch the ground when the part's lowest point is near the local floor
+and its slowest point is slow (:class:`segue.feet.settings.SoleContactSettings`, with hysteresis). The local floor
+is the median over ±1 s of the lowest slow sole point; a part's resting height is its 5th percentile above it
+while slow, but no more than the other foot's same part's plus the contact height (a foot held up through a
+whole clip does not make its height its rest); a flat foot (both parts at one height) with one part down has
+both down (feet that sink through the floor as they stand). These are the contacts the balance measure's
+support polygons are made of: the heel pad for a heel contact, the forefoot for a toe contact
+(``docs/balance.md`` compares them with :func:`detect_contacts`, which misses double support, heel strikes and
+toe-offs).
+
 The files users write to give contacts instead are read in :mod:`segue.io.contact_files`.
 """
 
@@ -45,11 +58,12 @@ import numpy as np
 from ..character.bodymap import BodyMap, foot_points
 from ..character.character import Character, character_of
 from ..character.scene import Scene
+from ..character.sole import HEEL_PART, TOE_PART
 from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, Contacts
 from ..model.intervals import close_gaps, drop_short, hysteresis, keep_touching
 from ..model.motion import Motion
-from .settings import ContactSettings, with_overrides
+from .settings import ContactSettings, SoleContactSettings, with_overrides
 
 
 @dataclass(frozen=True)
@@ -292,3 +306,82 @@ def clean_runs(mask: np.ndarray, fps: float, edges: np.ndarray, min_duration: fl
     """
     mask = close_gaps(mask, int(np.floor(max_gap * fps + 1e-9)))
     return drop_short(mask, int(np.ceil(min_duration * fps - 1e-9))) | keep_touching(mask, edges)
+
+
+def sole_contacts(
+    motion: Motion,
+    *,
+    character: Character | None = None,
+    pose: WorldPose | None = None,
+    settings: SoleContactSettings = SoleContactSettings(),
+) -> Contacts:
+    """Heel-pad and forefoot contacts of both feet from their soles (module docstring, *Sole contacts*).
+
+    Parameters
+    ----------
+    motion : Motion
+        The clip, ``F`` frames at ``motion.fps``.
+    character : Character, optional
+        The character of ``motion``'s skeleton (its scene and soles); found from ``motion`` when None.
+    pose : WorldPose, optional
+        The forward kinematics of ``motion``, if already computed.
+    settings : SoleContactSettings
+        Thresholds and windows.
+
+    Returns
+    -------
+    Contacts
+        ``left_heel``/``right_heel``: the heel pads, ``left_toe``/``right_toe``: the forefeet.
+    """
+    character = character_of(motion, character)
+    pose = WorldPose.of(motion) if pose is None else pose
+    points = character.soles("sole contacts").points(pose)
+    clearance, speed, lowest = _sole_signals(character.scene, points, motion.fps, settings)
+    strict = (clearance < settings.height) & (speed < settings.speed)
+    loose = (clearance < settings.height_exit) & (speed < settings.speed_exit)
+    contact = np.empty_like(strict)
+    for side, part in itertools.product(range(2), range(2)):
+        contact[:, side, part] = hysteresis(strict[:, side, part], loose[:, side, part])
+    flat = (np.abs(lowest[..., 1] - lowest[..., 0]) < settings.flat)[..., None]
+    contact |= contact[..., ::-1] & flat & (speed < settings.speed_exit)
+    shortest = int(np.ceil(settings.min_duration * motion.fps - 1e-9))
+    for side, part in itertools.product(range(2), range(2)):
+        contact[:, side, part] = drop_short(contact[:, side, part], shortest)
+    return Contacts.from_array(contact.reshape(len(contact), 4))
+
+
+def _sole_signals(scene: Scene, points: np.ndarray, fps: float, settings: SoleContactSettings
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Clearance and speed of each sole part ``(F, 2, 2)`` (feet, then heel pad and forefoot), body heights and
+    body heights per second, and the parts' lowest heights ``(F, 2, 2)`` above the scene's floor, body heights,
+    from the sole points ``(F, 2, K, 3)``."""
+    frames, height = len(points), scene.height
+    heights = scene.height_of(points) / height
+    point_speed = _ground_speed(scene.ground(points).reshape(frames, -1, 2), fps, settings.smoothing)
+    point_speed = point_speed.reshape(heights.shape) / height
+    parts = (HEEL_PART, TOE_PART)
+    speed = np.stack([point_speed[..., part].min(axis=-1) for part in parts], axis=-1)
+    lowest = np.stack([heights[..., part].min(axis=-1) for part in parts], axis=-1)
+    slow = speed < settings.speed
+    floor = _local_floor(np.where(slow, lowest, np.nan).reshape(frames, -1), fps, settings.floor_window)
+    above = lowest - floor[:, None, None]
+    resting = np.array([[np.percentile(above[slow[:, s, p], s, p], 5) if slow[:, s, p].sum() >= 3 else 0.0
+                         for p in range(2)] for s in range(2)])
+    resting = np.minimum(resting, resting[::-1] + settings.height)
+    return above - resting, speed, lowest
+
+
+def _local_floor(heights: np.ndarray, fps: float, window: float) -> np.ndarray:
+    """The floor's height ``(F,)`` near each frame: the median, over the frames within ``window`` seconds, of the
+    lowest of ``heights (F, P)`` (NaN where a point says nothing: it moves fast); 0 (the scene's floor) where no
+    height is known in the window."""
+    lowest = np.min(np.where(np.isnan(heights), np.inf, heights), axis=1)
+    lowest = np.where(np.isfinite(lowest), lowest, np.nan)
+    span = max(1, round(window * fps))
+    padded = np.concatenate((np.full(span, np.nan), lowest, np.full(span, np.nan)))
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * span + 1)
+    known = np.isfinite(windows).any(axis=1)
+    floor = np.zeros(len(lowest))
+    if known.any():
+        floor[known] = np.nanmedian(windows[known], axis=1)
+    return floor

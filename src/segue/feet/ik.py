@@ -342,6 +342,27 @@ def _model(motion: Motion, chain: LimbChain) -> tuple[_LimbPose, np.ndarray, np.
     return pose, hinge, *_estimate_reference(pose, hinge)
 
 
+def limb_reach(motion: Motion, chain: LimbChain) -> np.ndarray:
+    """The longest distance the limb spans about its hinge axis (the solver's ``reach``, module docstring):
+    targets within ``(1 − reach_margin)`` of it are met to rounding.
+
+    Parameters
+    ----------
+    motion : Motion
+        A motion of the chain's skeleton, ``F`` frames.
+    chain : LimbChain
+        The limb (its hinge axis, else estimated from ``motion``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        File units.
+    """
+    pose, hinge, _, _ = _model(motion, chain)
+    base, cos_part, sin_part = _flexion_parts(pose, hinge)
+    return np.sqrt(base + 2.0 * np.hypot(cos_part, sin_part))
+
+
 def swivel_reference(motion: Motion, chain: LimbChain) -> tuple[np.ndarray, np.ndarray]:
     """The swivel reference ``(n_ref, u_ref)``: the chain's, else estimated from a motion (mean limb direction,
     and mean bend direction carried to it).

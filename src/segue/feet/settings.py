@@ -57,6 +57,46 @@ class ContactSettings:
 
 
 @dataclass(frozen=True)
+class SoleContactSettings:
+    """When a part of a sole bears weight (:func:`segue.feet.detection.sole_contacts`): thresholds in body heights
+    ``H``, speeds in body heights per second, times in seconds.
+
+    Attributes
+    ----------
+    height, height_exit : float
+        Clearance of the part's lowest point (height above the local floor minus the part's resting height)
+        below which a contact starts / goes on.
+    speed, speed_exit : float
+        Horizontal speed of the part's slowest point (the heel a foot rolls on, the ball it pivots on) below which
+        a contact starts / goes on.
+    smoothing : float
+        Savitzky–Golay window of the speed.
+    floor_window : float
+        The local floor is the median, over the frames within this of a frame, of the lowest slow sole point
+        (it follows steps and platforms; a foot in the air does not lower it, nor a toe poking through the floor
+        for a few frames).
+    min_duration : float
+        Contacts shorter than this are dropped.
+    flat : float
+        A foot whose heel pad and forefoot lie within this of each other is flat: one part on the ground puts
+        the other on it too.
+    """
+
+    height: float = 0.02
+    height_exit: float = 0.035
+    speed: float = 0.5
+    speed_exit: float = 1.0
+    smoothing: float = 1.0 / 15.0
+    floor_window: float = 1.0
+    min_duration: float = 0.05
+    flat: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not (0 < self.height <= self.height_exit and 0 < self.speed <= self.speed_exit):
+            raise ValueError("sole contact thresholds: need 0 < height <= height_exit and 0 < speed <= speed_exit")
+
+
+@dataclass(frozen=True)
 class LimbSettings:
     """The tunable values of the analytic limb solver (:func:`segue.feet.ik.solve_limb`).
 

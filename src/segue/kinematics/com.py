@@ -264,8 +264,8 @@ def pinocchio_model(body: BodyModel, dofs: EulerDofs, translations: np.ndarray):
 
 @dataclass(frozen=True, eq=False)
 class BodyModel:
-    """Point masses fixed in joint frames: segment ``s`` weighs ``mass[s]`` and sits at ``offset[s]`` in the frame of
-    joint ``joint[s]``.
+    """Segments fixed in joint frames: segment ``s`` weighs ``mass[s]``, has its COM at ``offset[s]`` in the frame of
+    joint ``joint[s]`` and turns with that joint.
 
     Attributes
     ----------
@@ -279,6 +279,9 @@ class BodyModel:
         Segment COM in that joint's frame, file units.
     sex : str
         ``'male'`` or ``'female'`` (the table used).
+    moments : numpy.ndarray, shape (S, 3, 3), optional
+        Second moment of each segment about its COM, ``J = Σ m d dᵀ`` in the owning joint's frame (mass × file
+        units²; the inertia tensor is ``tr(J) 1 − J``); None for point masses.
     """
 
     names: tuple[str, ...]
@@ -286,6 +289,7 @@ class BodyModel:
     joint: np.ndarray
     offset: np.ndarray
     sex: str
+    moments: np.ndarray | None = None
 
     @property
     def total_mass(self) -> float:

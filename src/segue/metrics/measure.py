@@ -42,11 +42,19 @@ Definitions (``p`` world positions, frame ``k`` at time ``k / fps``):
 * **Bone-length drift**: per bone, the range over frames of the distance between a joint and its parent;
   the largest, absolute and as a fraction of that bone's length. (A joint with position channels right
   below a root carries the body's motion, as Bandai's ``Hips``: that link is not a bone.)
-* **Balance**: on the frames with support (a contact, or a user-given support point such as a seat), the
-  signed distance of the ground projection of the COM (de Leva body model, :mod:`segue.character.segments`)
-  and of the zero moment point (multibody form, :func:`segue.balance.zmp.zmp`) to the support polygon
-  (:func:`segue.balance.support.support_polygons`; negative inside): the share of those frames outside, and
-  the mean and largest distance outside over the frames outside.
+* **Balance**: on the frames with support (a sole part in contact — :func:`segue.feet.detection.sole_contacts`,
+  or the given contacts — or a user-given support point such as a seat), the signed distance of the ground
+  projection of the COM (de Leva body model, :mod:`segue.character.segments`) and of the zero moment point
+  (the whole body's linear and angular momentum through a 4 Hz filter, :mod:`segue.balance.zmp`) to the
+  support polygon (the convex hull of the sole points bearing weight and the support points,
+  :func:`segue.balance.support.pose_support_polygons`; negative inside): the share of those frames outside,
+  the shares more than 1, 2 and 3 % of the body height outside (``settings.balance_tolerances``; 3 % is the
+  measure's accuracy on clean captures, ``docs/balance.md``), and the mean and largest distance outside over
+  the frames outside. The ZMP is undefined where the load is under half the body weight: those frames are
+  counted apart (``undefined``), as are the frames without support (``flight_frames``). As a second reading,
+  the ZMP's shares beyond the tolerances against the support of the frames within ±``support_reach`` seconds
+  (``beyond_near``): the 4 Hz filter spreads each frame's reaction over about ±0.1 s, so at a landing or a
+  push-off the filtered ZMP may lie over a foot that lands or leaves a few frames away.
 """
 
 from __future__ import annotations
@@ -59,7 +67,7 @@ import numpy as np
 from ..character.bodymap import BodyMap, point_name
 from ..character.character import Character, character_of
 from ..character.scene import CM_PER_BODY_HEIGHT, REFERENCE_HEIGHT_M, Scene
-from ..feet.detection import FootSignals, detect_contacts, foot_signals
+from ..feet.detection import FootSignals, detect_contacts, foot_signals, sole_contacts
 from ..kinematics.derivatives import joint_differences, joint_jerk
 from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, FEET, FOOT_POINTS, Contacts
@@ -99,6 +107,9 @@ class Clip:
         added to the feet's support polygons.
     settings : MeasureSettings
         The tunable values of the measures.
+    support : Contacts or None
+        The heel-pad and forefoot contacts the balance section's support polygons are made of
+        (:func:`segue.feet.detection.sole_contacts`, or the given contacts); None: ``contacts``.
     """
 
     motion: Motion
@@ -110,6 +121,12 @@ class Clip:
     seams: tuple[int, ...] = ()
     support_points: tuple = ()
     settings: MeasureSettings = field(default_factory=MeasureSettings)
+    support: Contacts | None = None
+
+    @property
+    def support_contacts(self) -> Contacts:
+        """The contacts of the balance section's support polygons (:attr:`support`, else :attr:`contacts`)."""
+        return self.contacts if self.support is None else self.support
 
     @property
     def scene(self) -> Scene:
@@ -140,6 +157,7 @@ def prepare(
     support_points: Sequence = (),
     character: Character | None = None,
     settings: MeasureSettings | None = None,
+    support: Contacts | None = None,
 ) -> Clip:
     """A :class:`Clip` of ``motion``: forward kinematics, foot signals and contacts computed once.
 
@@ -149,6 +167,9 @@ def prepare(
         The clip, ``F`` frames.
     contacts : Contacts, optional
         Contacts of ``F`` frames to measure against; detected from the motion when None.
+    support : Contacts, optional
+        Heel-pad and forefoot contacts of the balance section; ``contacts`` when those are given, else detected
+        from the soles (:func:`segue.feet.detection.sole_contacts`).
     seams : iterable of int
         Seam frames, each the first frame after a cut (``1 <= s < F``).
     body, scene : BodyMap, Scene, optional
@@ -158,7 +179,7 @@ def prepare(
     support_points : sequence of SupportPoint
         Extra support points of the balance section.
     character : Character, optional
-        The skeleton's character (body map and scene), built once by the caller.
+        The skeleton's character (body map, scene and soles), built once by the caller.
     settings : MeasureSettings, optional
         The tunable values (the defaults when None).
 
@@ -178,11 +199,15 @@ def prepare(
         contacts = detect_contacts(motion, character.body_map, character.scene, positions=pose.points, signals=signals)
     elif contacts.num_frames != motion.num_frames:
         raise ValueError(f"contacts cover {contacts.num_frames} frames, the motion has {motion.num_frames}")
+    if support is None and not given and character.sole is not None:
+        support = sole_contacts(motion, character=character, pose=pose, settings=settings.sole_contacts)
+    elif support is not None and support.num_frames != motion.num_frames:
+        raise ValueError(f"support contacts cover {support.num_frames} frames, the motion has {motion.num_frames}")
     seams = tuple(sorted({int(s) for s in seams}))
     for s in seams:
         if not 1 <= s < motion.num_frames:
             raise ValueError(f"seam frame {s}: expected 1 to {motion.num_frames - 1} (the first frame after a cut)")
-    return Clip(motion, character, pose, contacts, given, signals, seams, tuple(support_points), settings)
+    return Clip(motion, character, pose, contacts, given, signals, seams, tuple(support_points), settings, support)
 
 
 def contact_point_positions(clip: Clip) -> np.ndarray:
@@ -445,25 +470,39 @@ class BalanceSignals:
     com : np.ndarray, shape (F, 3)
         Whole-body centre of mass, world, file units (de Leva body model).
     zmp : np.ndarray, shape (F, 2)
-        Zero moment point in ground-plane coordinates, file units.
+        Zero moment point in ground-plane coordinates, file units (whole body: the segments' linear and angular
+        momentum, :func:`segue.balance.zmp.pose_zmp`); NaN where the load is under half the body weight.
+    load : np.ndarray, shape (F,)
+        The vertical ground reaction over the body weight.
     polygons : segue.balance.support.SupportPolygons
-        The support polygons of every frame.
+        The support polygons of every frame: the sole parts in contact and the support points.
     distance : dict
         ``{'com': (F,), 'zmp': (F,)}``: signed distances of the COM's ground projection and of the ZMP to
-        the polygon, body heights (negative inside; NaN without support).
+        the polygon, body heights (negative inside; NaN without support or without a ZMP).
+    near : np.ndarray, shape (F,)
+        The ZMP's signed distance to the support of the frames within
+        :attr:`~segue.metrics.settings.MeasureSettings.support_reach` seconds, body heights.
     """
 
     com: np.ndarray
     zmp: np.ndarray
+    load: np.ndarray
     polygons: object
     distance: dict
+    near: np.ndarray
+
+    @property
+    def supported(self) -> np.ndarray:
+        """Frames with support ``(F,)``."""
+        return self.polygons.supported
 
 
 def balance_signals(clip: Clip) -> BalanceSignals:
     """COM, ZMP, support polygons and their signed distances of every frame of ``clip``.
 
     The body model's masses are placed on the median local translations of ``clip.motion`` itself
-    (:func:`segue.character.segments.body_model`), so two motions of one character each get their own.
+    (:func:`segue.character.segments.body_model`), so two motions of one character each get their own; the
+    soles are the character's, the contacts :attr:`Clip.support_contacts`.
     """
     from ..balance.support import pose_support_polygons, signed_distance
     from ..balance.zmp import pose_zmp
@@ -472,32 +511,46 @@ def balance_signals(clip: Clip) -> BalanceSignals:
 
     motion, scene, body = clip.motion, clip.scene, clip.character.body("the balance metrics")
     model = body_model(motion.skeleton, body, height=scene.height, translations=motion.translations)
-    polygons = pose_support_polygons(clip.character, clip.pose, clip.contacts, list(clip.support_points))
+    contacts, points = clip.support_contacts, list(clip.support_points)
+    polygons = pose_support_polygons(clip.character, clip.pose, contacts, points)
     com = center_of_mass(model, clip.pose.rotations, clip.pose.positions)
-    ground = {"com": scene.ground(com), "zmp": pose_zmp(clip.pose, motion.fps, model, scene)}
+    dynamic = pose_zmp(clip.pose, motion.fps, model, scene, settings=clip.settings.zmp)
+    ground = {"com": scene.ground(com), "zmp": dynamic.zmp}
     distance = {name: signed_distance(polygons, point)[0] / scene.height for name, point in ground.items()}
-    return BalanceSignals(com, ground["zmp"], polygons, distance)
+    reach = int(round(clip.settings.support_reach * motion.fps))
+    around = pose_support_polygons(clip.character, clip.pose, contacts, points, reach=reach) if reach else polygons
+    near = signed_distance(around, dynamic.zmp)[0] / scene.height
+    return BalanceSignals(com, dynamic.zmp, dynamic.load, polygons, distance, near)
 
 
-def outside_summary(clip: Clip, distance: np.ndarray) -> dict:
-    """Supported frames, the share of them outside the polygon, and the mean and largest distance outside.
+def outside_summary(clip: Clip, distance: np.ndarray, supported: np.ndarray | None = None) -> dict:
+    """Supported frames, the share of them outside the polygon and beyond each tolerance, and the mean and
+    largest distance outside.
 
     Parameters
     ----------
     clip : Clip
-        The measured clip (for its body height).
+        The measured clip (its body height and ``settings.balance_tolerances``).
     distance : np.ndarray, shape (F,)
-        Signed distances to the support polygon, body heights (positive outside, NaN without support).
+        Signed distances to the support polygon, body heights (positive outside, NaN without support or
+        without the point).
+    supported : np.ndarray, shape (F,), optional
+        Bool: the frames with support (default: those with a distance).
 
     Returns
     -------
     dict
-        ``frames``, ``share_outside``, and ``mean_outside``/``max_outside`` in body heights and cm at 1.7 m.
+        ``frames`` (supported, with a distance), ``undefined`` (supported, without), ``share_outside``,
+        ``beyond`` (``{tolerance: share of the frames more than tolerance body heights outside}``, the keys
+        ``'0.01'``, …), and ``mean_outside``/``max_outside`` in body heights and cm at 1.7 m.
     """
     from ..balance.acceptance import outside_stats
 
-    stats = outside_stats(distance)
-    result = {"frames": stats["frames"], "share_outside": stats["share_outside"]}
+    stats = outside_stats(distance, supported)
+    values = distance[~np.isnan(distance)]
+    result = {"frames": stats["frames"], "undefined": stats["undefined"], "share_outside": stats["share_outside"],
+              "beyond": {f"{t:g}": float(np.mean(values > t)) if values.size else 0.0
+                         for t in clip.settings.balance_tolerances}}
     for key in ("mean_outside", "max_outside"):
         result.update(clip.lengths(stats[key] * clip.scene.height, key))
     return result
@@ -505,7 +558,13 @@ def outside_summary(clip: Clip, distance: np.ndarray) -> dict:
 
 def balance_section(clip: Clip) -> dict:
     """COM and ZMP against the support polygon (see the module docstring)."""
-    return {name: outside_summary(clip, distance) for name, distance in balance_signals(clip).distance.items()}
+    signals = balance_signals(clip)
+    supported = signals.supported
+    result = {name: outside_summary(clip, distance, supported) for name, distance in signals.distance.items()}
+    result["zmp"]["beyond_near"] = outside_summary(clip, signals.near, supported)["beyond"]
+    result["support_reach_s"] = clip.settings.support_reach
+    result["flight_frames"] = int((~supported).sum())
+    return result
 
 
 #: the report's sections, in order: name → function of a :class:`Clip` returning a dict.

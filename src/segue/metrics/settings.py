@@ -10,6 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..balance.settings import ZmpSettings
+from ..feet.settings import SoleContactSettings
+
 
 @dataclass(frozen=True)
 class MeasureSettings:
@@ -34,6 +37,17 @@ class MeasureSettings:
         The same for the acceleration-jump ratio, body heights per second squared: a step ``Δa`` moves the
         joints ``½·Δa·t²``, the same 5 mm in 0.1 s at 0.6 H/s². Both floors lie below the typical changes of
         walking, so they change only ratios measured against a body nearly at rest.
+    balance_tolerances : tuple of float
+        The balance section reports the shares of the supported frames whose COM and ZMP lie more than each
+        of these outside the support polygon, body heights; the last, 3 % H, is the measure's accuracy on
+        clean captures (``docs/balance.md``).
+    support_reach : float
+        The ZMP's second reading is against the support of the frames within this many seconds, the reach of
+        its 4 Hz filter.
+    zmp : ZmpSettings
+        How the zero moment point is computed.
+    sole_contacts : SoleContactSettings
+        How the sole parts' contacts are detected (when no contacts are given).
     """
 
     floor_clearance: float = 0.02
@@ -41,3 +55,7 @@ class MeasureSettings:
     seam_window: float = 0.5
     seam_velocity_floor: float = 0.03
     seam_acceleration_floor: float = 0.6
+    balance_tolerances: tuple[float, ...] = (0.01, 0.02, 0.03)
+    support_reach: float = 0.1
+    zmp: ZmpSettings = ZmpSettings()
+    sole_contacts: SoleContactSettings = SoleContactSettings()
