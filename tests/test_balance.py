@@ -392,7 +392,48 @@ def test_static_balance_of_a_raised_leg_on_the_captured_idles(name, frames):
     assert stance_move(motion, report.motion, character, 1) <= 1e-6 and not report.loose_feet
 
 
-def test_joint_limits_that_stop_static_balance_are_named_with_their_frames():
+def test_the_body_is_lowered_into_the_legs_reach_and_nowhere_else():
+    """The idle lifted by up to 0.1 H over frames 60..140: the hips lie beyond the legs' reach of the ankles'
+    places in the idle. ``within_reach`` lowers the body (its translation alone, straight down: the COM's ground
+    projection stays) until every supporting hip is within ``1 − reach_margin`` of the leg's reach of its goal
+    (or within the idle's own distance), never less than a frame needs, and leaves the frames far from the lift
+    as they were; the limb IK then meets the ankles exactly."""
+    from segue.balance.feet import within_reach
+    from segue.feet.ik import limb_chain, limb_reach
+
+    source = idle()
+    character = Character.of(source)
+    scene, body = character.scene, character.body_map
+    frames = source.num_frames
+    lift = 0.1 * scene.height * np.clip(1.0 - np.abs(np.arange(frames) - 100) / 40.0, 0.0, 1.0)
+    source_pose = WorldPose.of(source)
+    from segue.feet.planting import shift_body
+
+    lifted = shift_body(source, character.mover, lift[:, None] * scene.up, source_pose.rotations)
+    supporting = np.ones((frames, 2), dtype=bool)
+    margin = 0.005
+    lowered = within_reach(source_pose, lifted, supporting, character, margin, 12)
+    assert np.array_equal(lowered.rotations, lifted.rotations)
+    moved = WorldPose.of(lowered).positions[:, character.mover] - WorldPose.of(lifted).positions[:, character.mover]
+    assert np.allclose(scene.horizontal(moved), 0.0, atol=1e-9 * scene.height)
+    drop = -(moved @ scene.up)
+    assert drop.min() >= -1e-12 and drop[60:141].max() > 0.05 * scene.height
+    assert np.allclose(drop[:30], 0.0) and np.allclose(drop[-30:], 0.0)  # far from the lift: untouched
+    after = WorldPose.of(lowered)
+    for leg in body.legs:
+        reach = limb_reach(lowered, limb_chain(lowered.skeleton, leg, lowered))
+        goal = source_pose.points[:, leg.end]
+        own = np.linalg.norm(source_pose.positions[:, leg.upper] - goal, axis=-1)
+        allowed = np.maximum((1.0 - margin) * reach, own)
+        assert np.all(np.linalg.norm(after.positions[:, leg.upper] - goal, axis=-1) <= allowed * (1 + 1e-9))
+    planted = restore_support_feet(source, lowered, Contacts.from_array(np.ones((frames, 4), dtype=bool)),
+                                   character, 0, frames - 1, held=(False, False))
+    ankles = [leg.end for leg in body.legs]
+    gap = np.linalg.norm(WorldPose.of(planted).positions[:, ankles] - source_pose.positions[:, ankles], axis=-1)
+    assert gap.max() <= 1e-6 * scene.height
+
+
+def test_joint_limits_that_stop_static_balance_are_named_with_their_frames(capsys):
     """Joint limits at the clip's own ranges (no widening): the root and legs can barely move, the COM stays
     outside, and the report names the channels held at their limits and the key frames."""
     from segue.feet.ik import JointLimits
@@ -406,6 +447,13 @@ def test_joint_limits_that_stop_static_balance_are_named_with_their_frames():
     channel = next(iter(report.limited))
     assert channel.split()[0] in motion.skeleton.names and channel.split()[1] in "XYZ"
     assert report.summary()["limited"] == report.limited
+    from pathlib import Path
+
+    from segue.cli.commands import say_balance_window
+
+    say_balance_window(report, Path("balanced.bvh"), quiet=False)
+    frames = ", ".join(map(str, report.limited[channel]))
+    assert f"joint limit of {channel} stops the balance at key frames {frames}" in capsys.readouterr().out
 
 
 def test_zmp_of_a_still_pose_is_the_com_projection():
