@@ -133,7 +133,7 @@ def balance_pose_figure(folder: Path) -> tuple[str, dict]:
                         contacts=standing[:, sides], contact_points=tuple(model.body_map.legs[k].end for k in sides))
     images = [render_strip({"raised leg → balanced": both}, frames=[0, 1], layout="spread", view=view,
                            overlays=overlays, size=(WIDTH // 3, 420)).image() for view in ("side", "three-quarter")]
-    images.append(top_view(signals, character, (WIDTH - 2 * (WIDTH // 3), 420)))
+    images.append(top_view(signals, character.scene, (WIDTH - 2 * (WIDTH // 3), 420)))
     name = "fig8-balance-pose.png"
     size = save_png(np.concatenate(images, axis=1), folder / name)
     inside = {key: float(np.mean(value.distance["com"][value.supported] < 0)) for key, value in signals.items()}
@@ -150,26 +150,29 @@ def balance_pose_figure(folder: Path) -> tuple[str, dict]:
     }
 
 
-def top_view(signals: dict, character: Character, size: tuple[int, int]) -> np.ndarray:
-    """The support polygon and the paths of the COM's ground projection and of the ZMP over the clip, before
-    and after, seen from above (ground axes in cm for a 1.7 m person): RGB pixels ``(H, W, 3)``."""
+def top_view(signals: dict, scene, size: tuple[int, int], frames: slice = slice(None), every: int = 10,
+             title: str = "from above: stance sole, COM and ZMP (cm)") -> np.ndarray:
+    """The support polygons (every ``every``-th frame of ``frames``) and the paths of the COM's ground
+    projection and of the ZMP over ``frames``, of each motion's balance signals (dashed, then solid), seen from
+    above (ground axes in cm for a 1.7 m person): RGB pixels ``(H, W, 3)``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    scale = CM_PER_BODY_HEIGHT / character.height
+    scale = CM_PER_BODY_HEIGHT / scene.height
     figure = Figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
     FigureCanvasAgg(figure)
     axes = figure.add_subplot()
     first = next(iter(signals.values()))
-    for frame in range(0, first.polygons.num_frames, 10):
-        polygon = np.vstack((first.polygons.polygon(frame), first.polygons.polygon(frame)[:1])) * scale
-        axes.plot(*polygon.T, color="0.6", lw=0.8)
-    for (name, value), style in zip(signals.items(), ("--", "-")):
-        com, zmp = character.scene.ground(value.com) * scale, value.zmp * scale
+    for frame in range(first.polygons.num_frames)[frames][::every]:
+        if first.polygons.counts[frame]:
+            polygon = np.vstack((first.polygons.polygon(frame), first.polygons.polygon(frame)[:1])) * scale
+            axes.plot(*polygon.T, color="0.6", lw=0.8)
+    for (name, value), style in zip(signals.items(), ("--", "-", ":")):
+        com, zmp = scene.ground(value.com[frames]) * scale, value.zmp[frames] * scale
         axes.plot(*com.T, style, color="tab:red", lw=1.4, label=f"COM, {name}")
         axes.plot(*zmp.T, style, color="tab:blue", lw=0.9, label=f"ZMP, {name}")
     axes.set_aspect("equal", adjustable="datalim")
-    axes.set_title("from above: stance sole, COM and ZMP (cm)", fontsize=9)
+    axes.set_title(title, fontsize=9)
     axes.tick_params(labelsize=7)
     axes.legend(fontsize=7, loc="best")
     figure.tight_layout()
@@ -191,24 +194,41 @@ def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None
     points = seat(plain.motion, body, scene, gap[1])
     balanced = inbetween_result(motion, [gap], balance=True, support_points=points)
     motions = {"without balance": plain.motion, "with balance (seat given)": balanced.motion}
-    overlays, metrics = {}, {}
+    overlays, metrics, signals = {}, {}, {}
     frames = slice(gap[0], gap[1] + 1)
     for name, result in motions.items():
         clip_ = prepare(result, contacts=plain.contacts, body=body, scene=scene, support_points=points)
-        signals = balance_signals(clip_)
-        overlays[name] = Overlays(com=signals.com, support=signals.polygons.world(scene))
+        signals[name] = balance_signals(clip_)
+        overlays[name] = Overlays(com=signals[name].com, support=signals[name].polygons.world(scene))
         totals = Totals()
         totals.add(result, plain.contacts, frames, body, scene, points,
                    balanced.balance[0] if result is balanced.motion else None)
         metrics[name] = totals.row()
+    captured = Totals()
+    captured.add(motion, plain.contacts, frames, body, scene, points)
+    metrics["captured (the truth)"] = captured.row()
     shown = np.unique(np.linspace(gap[0], gap[1], 8).round().astype(int))
     strip = render_strip(motions, frames=shown, layout="spread", overlays=overlays, size=(WIDTH, 330 * 2))
+    signals["captured"] = balance_signals(prepare(motion, contacts=plain.contacts, body=body, scene=scene,
+                                                  support_points=points))
+    top = top_view({"without": signals["without balance"], "with balance": signals["with balance (seat given)"],
+                    "captured": signals["captured"]}, scene, (WIDTH, 420), frames, every=3,
+                   title="from above: support polygons (feet, then feet and seat), COM and ZMP over the gap (cm)")
     name = "fig9-stand-to-sit.png"
-    size = save_png(strip.image(), folder / name)
+    size = save_png(np.concatenate((strip.image(), _fit_width(top, strip.image().shape[1])), axis=0), folder / name)
     report = balanced.balance[0]
     return name, {"metrics": metrics, "bytes": size, "frames": shown.tolist(), "keys": report.key_frames.tolist(),
                   "moved": sum(r.accepted for r in report.results), "scales": [p.scale for p in report.passes],
                   "clip": clip, "gap": gap}
+
+
+def _fit_width(image: np.ndarray, width: int) -> np.ndarray:
+    """``image (H, W, 3)`` padded with white (or cropped) to ``width`` columns, centred."""
+    if image.shape[1] >= width:
+        start = (image.shape[1] - width) // 2
+        return image[:, start : start + width]
+    left = (width - image.shape[1]) // 2
+    return np.pad(image, ((0, 0), (left, width - image.shape[1] - left), (0, 0)), constant_values=255)
 
 
 def document(support, pose, sitting, images: str) -> str:
@@ -267,7 +287,7 @@ def document(support, pose, sitting, images: str) -> str:
         lines += ["The shared clip `mixamo-mia__standToSit.bvh` was not found: this figure was skipped.", ""]
     else:
         name, q = sitting
-        (label0, row0), (label1, row1) = q["metrics"].items()
+        (label0, row0), (label1, row1), (label2, row2) = q["metrics"].items()
         lines += [
             f"Data: `{q['clip']}` from the shared corpus — Mixamo's character Mia (Adobe Mixamo export, taken from "
             "alinen/animation-toolkit, MIT-licensed code with no separate statement for the motions, so Adobe's "
@@ -275,15 +295,19 @@ def document(support, pose, sitting, images: str) -> str:
             f"{q['gap'][0]}–{q['gap'][1]}, regenerated from the standing and seated frames (`segue inbetween "
             f"--gap {q['gap'][0]} {q['gap'][1]}`, support feet held), without and with `--balance`; the chair is "
             "not in the data, so its seat is given as support points at the seated hips and knees, active once "
-            "the pelvis is within 5 cm of its seated height. Shown: frames "
-            f"{', '.join(map(str, q['frames']))}, with the COM and the support polygon. The interpolated poses "
-            "lower the pelvis while the COM hangs behind the feet; balanced, the body leans towards the feet. "
+            "the pelvis is within 5 cm of its seated height. Top: frames "
+            f"{', '.join(map(str, q['frames']))}, with the COM and the support polygon. Bottom: from above, the "
+            "support polygons of every third frame of the gap (the soles, then the soles and the seat) with the "
+            "paths of the COM's ground projection (red) and of the zero moment point (blue) over the gap: dashed "
+            "without balance, solid with, dotted the captured sitting down. The interpolated poses lower the "
+            "pelvis while the COM hangs behind the feet; balanced, the body leans towards the feet. "
             f"Balancing found balance poses at {q['moved']} of {len(q['keys'])} key frames (frames "
             f"{', '.join(map(str, q['keys']))}) in {len(q['scales'])} accepted pass(es), added at scale "
-            f"{', '.join(f'{x:g}' for x in q['scales'])} of the step they ask for: larger steps raise the mean jerk by "
-            "more than the 10 % the acceptance allows (`BalanceSettings.jerk_tolerance`), since the body would have to "
-            "shift back over 10 cm in the 0.2 s before the seated frame. So the COM comes nearer the polygon on "
-            "most frames rather than inside it.",
+            f"{', '.join(f'{x:g}' for x in q['scales'])} of the step they ask for: the acceptance refuses what "
+            "raises the mean jerk by more than 10 % (`BalanceSettings.jerk_tolerance`), and the interpolated "
+            "sitting down is much smoother than the captured one, so the COM comes nearer the polygon on most "
+            "frames rather than inside it. The captured sitting down itself has its COM behind the feet before "
+            "its seat becomes active (the actor drops onto the chair).",
             "",
             f"![Fig. 9]({images}/{name})",
             "",
@@ -291,6 +315,7 @@ def document(support, pose, sitting, images: str) -> str:
             "|---|---|---|---|---|---|---|---|",
             f"| {label0} | " + " | ".join(row0) + " | — |",
             f"| {label1} | " + " | ".join(row1) + f" | {q['moved']} of {len(q['keys'])} |",
+            f"| {label2} | " + " | ".join(row2) + " | — |",
             "",
             "Measured on the regenerated frames as in `docs/evaluation.md` (section Balance): share of the "
             "supported frames whose COM (ZMP) lies outside the support polygon and mean distance outside (1.7 m "
