@@ -27,6 +27,7 @@ import numpy as np
 from scipy.ndimage import binary_dilation
 
 from ..character.character import Character
+from ..character.sole import SOLE_POINTS
 from ..feet.planting import BLEND_SECONDS
 from ..kinematics.com import BodyModel, center_of_mass
 from ..kinematics.forward import WorldPose
@@ -69,8 +70,8 @@ def follow_zmp(
     support_points : sequence of SupportPoint
         Extra support points (a seat), part of the support polygons.
     settings : BalanceSettings
-        :attr:`~segue.balance.settings.BalanceSettings.preview` (weights), ``zmp`` (derivatives), ``sole``
-        (soles) and ``foot_exact``.
+        :attr:`~segue.balance.settings.BalanceSettings.preview` (weights), ``zmp`` (the ZMP) and
+        ``foot_exact``.
 
     Returns
     -------
@@ -84,7 +85,7 @@ def follow_zmp(
         raise ValueError(f"window [{start}, {stop}]: expected 0 <= start < stop - 1 and stop <= {frames - 1}")
     body = character.segments() if body is None else body
     # The work is done on the window and the frames the ZMP's derivatives and the jerk read around it.
-    pad = 3 + int(np.ceil(settings.zmp.window * motion.fps))
+    pad = 3 + int(np.ceil(2.0 * motion.fps / settings.zmp.cutoff))  # about the low-pass filter's memory
     first, last = max(0, start - pad), min(frames, stop + 1 + pad)
     points = [moved for moved in (_shifted(point, first, last) for point in support_points) if moved is not None]
     local = _follow_local(motion[first:last], contacts[first:last], start - first, stop - first, character, body,
@@ -115,22 +116,27 @@ def _follow_local(
     inner = slice(start + 1, stop)
     window = slice(start, stop + 1)
     source_pose = WorldPose.of(motion)
-    polygons = pose_support_polygons(character, source_pose, contacts, list(support_points), frames=inner,
-                                     sole=settings.sole)
+    polygons = pose_support_polygons(character, source_pose, contacts, list(support_points), frames=inner)
     window_pose = WorldPose(source_pose.rotations[inner], source_pose.positions[inner], source_pose.points[inner])
-    corners, _ = foot_support_points(character, window_pose, contacts[inner], settings.sole)
-    ground = scene.ground(corners).reshape(-1, 2, 3, 2, 2).mean(axis=3) / height  # (N, foot, heel|ball|tip, 2)
+    corners, _ = foot_support_points(character, window_pose, contacts[inner])
+    ground = scene.ground(corners).reshape(len(corners), 2, len(SOLE_POINTS), 2) / height  # (N, foot, point, 2)
+    heels, balls = (ground[:, :, [SOLE_POINTS.index(f"{name}_out"), SOLE_POINTS.index(f"{name}_in")]].mean(axis=2)
+                    for name in ("heel", "ball"))
     feet = np.stack([contacts[inner].foot_points(side) for side in (0, 1)], axis=1)  # (N, foot, heel|toe)
-    reference = zmp_reference(ground[:, :, 0], ground[:, :, 1], feet[..., 0], feet[..., 1])
+    reference = zmp_reference(heels, balls, feet[..., 0], feet[..., 1])
     flight = ~polygons.supported
     reference[flight] = np.nan
-    measured = pose_zmp(source_pose, motion.fps, body, scene, settings=settings.zmp)
+    measured = pose_zmp(source_pose, motion.fps, body, scene, settings=settings.zmp).zmp
     com = center_of_mass(body, source_pose.rotations, source_pose.positions)
     lever = scene.height_of(com[inner]) / (GRAVITY / scene.metres_per_unit)
     acceleration = difference_operator(stop - start - 1, 2, motion.fps)
     zmp_before = measured[inner] / height
-    ill = np.linalg.norm(zmp_before - scene.ground(com[inner]) / height, axis=-1) > preview.max_zmp_offset
+    projection = scene.ground(com[inner]) / height
+    # no ZMP (a vertical load under ZmpSettings.min_load) or an ill-conditioned one: no reference there
+    ill = ~(np.linalg.norm(zmp_before - projection, axis=-1) <= preview.max_zmp_offset)
     reference[ill] = np.nan
+    undefined = np.isnan(zmp_before).any(axis=1)
+    zmp_before = np.where(undefined[:, None], projection, zmp_before)
     taper = _taper(stop - start - 1, motion.fps, preview)
     error = np.zeros_like(zmp_before)  # the measured ZMP minus the prediction of the last plan
     current, displacement = motion, np.zeros_like(zmp_before)
@@ -148,10 +154,11 @@ def _follow_local(
         current, after_pose, displacement = _follow(motion, source_pose, contacts, character, start, stop,
                                                     displacement, settings)
         scale = np.abs(displacement).max() / planned if planned > 0 else 1.0
-        zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp)[inner] / height
-        error = zmp_after - (zmp_before + displacement - lever[:, None] * (acceleration @ displacement))
+        zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp).zmp[inner] / height
+        predicted = zmp_before + displacement - lever[:, None] * (acceleration @ displacement)
+        error = np.nan_to_num(zmp_after - predicted)
     com_after = center_of_mass(body, after_pose.rotations, after_pose.positions)
-    before = _stats(polygons, scene.ground(com[inner]) / height, zmp_before, height)
+    before = _stats(polygons, projection, np.where(undefined[:, None], np.nan, zmp_before), height)
     after = _stats(polygons, scene.ground(com_after[inner]) / height, zmp_after, height)
     skipped = ()
     if flight.any():
