@@ -22,11 +22,14 @@ run (Bandai, GAMES-105); stand → kick (Bandai). Each with the cut searched and
 Stand → sit in-betweening, the paper's Fig. 9 case: the sitting down of Mia's standToSit and of the
 mocapbank take regenerated between their standing and seated frames (both fixed in the world), with and
 without the seat. In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context
-frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set.
+frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set, three
+rows each: the truth (the captured frames, on their own detected contacts), balance off and the default
+(dynamic balance), with LaFAN1's L2P.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
 ``$SEGUE_SHARED_MOCAP`` or the first ``shared/mocap`` beside the checkout or a folder above it), ``--print`` (also print the section), ``--quick`` (one
-length per data set in the in-betweening part).
+length per data set in the in-betweening part), ``--lengths 15,30,45``, ``--limit N`` (the first ``N`` windows
+of each data set), ``--skip-transitions`` (the in-betweening part only).
 """
 
 from __future__ import annotations
