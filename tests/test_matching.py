@@ -232,7 +232,7 @@ def test_a_library_holding_the_truth_reproduces_it(name):
     # The clip's scene: inferred on the turned Bandai window, whose rig is not upright at rest, up comes out
     # as -Z (segue.character.scene).
     result = match_inbetween(with_nan(window, [gap], lambda shape: np.full(shape, np.nan)), [gap], [clip],
-                             support=False, guard=100.0, scene=scene)
+                             support=False, guard=100.0, scene=scene, balance=False)
     fill = result.fills[0]
     assert fill.method == "match" and fill.distance < 1e-6 and fill.frames == (50, 90), fill.reason
     error = np.abs(world_positions(result.motion) - world_positions(window)).max()
@@ -262,7 +262,7 @@ def test_poor_matches_fall_back_with_a_reason(walk):
 def test_a_transition_of_a_clip_into_itself_reproduces_it(walk):
     """The two clips of a transition are its library: cut where it would have gone anyway, the segment found
     is the clip's own frames, cost zero, and no warp changes them."""
-    result = transition(walk, walk, 40, 101, 60, "match", support=False)
+    result = transition(walk, walk, 40, 101, 60, "match", support=False, balance=False)
     height = infer_scene(walk).height
     assert np.abs(world_positions(result.motion) - world_positions(walk)).max() < 1e-6 * height
 

@@ -256,7 +256,7 @@ class MatchedInbetween:
 
 def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=None, support=None, *,
                     scene: Scene | None = None, settings: Settings | None = None, displace: bool = True,
-                    **options) -> MatchedInbetween:
+                    balance: bool | None = None, **options) -> MatchedInbetween:
     """:func:`inbetween` with ``method="match"``, returning what filled each gap as well.
 
     Parameters
@@ -269,6 +269,8 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
         The tunable values (default :class:`segue.synthesis.settings.Settings`).
     displace : bool
         Warp the segments onto the seams (False: the nearest segment as found).
+    balance : bool or None
+        As :func:`inbetween_result` takes it (None: the default, dynamic balance where the skeleton has legs).
     **options
         ``blend_time`` and :class:`segue.synthesis.settings.MatchSettings` fields by name (``limit``,
         ``guard``, ``neighbours``, …), applied to ``settings``.
@@ -284,5 +286,6 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
                                        displace=displace)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MatchFallback)  # reported in the fills
-        filled = inbetween(motion, gaps, "match", support, library=matcher, settings=settings, character=character)
+        filled = inbetween(motion, gaps, "match", support, library=matcher, settings=settings, character=character,
+                           balance=balance)
     return MatchedInbetween(filled, tuple(matcher.fills))
