@@ -252,3 +252,28 @@ def test_a_pass_that_would_raise_the_jerk_is_refused(stand_to_sit):
     assert not report.passes and report.motion is plain.motion
     assert report.after == report.before and report.jerk_after == report.jerk_before
     assert any("mean jerk would rise" in reason for _, reason in report.skipped)
+
+
+def test_stand_to_sit_judged_against_the_captured_motion(stand_to_sit):
+    """The paper's Fig. 9 case with the acceptance's jerk bound taken from the captured sitting down (the truth
+    is the reference, ``max_jerk``): the COM comes inside on far more of the supported frames than the relative
+    tolerance allows, the jerk stays at most the capture's and the ZMP outside on no more frames than the
+    capture's (all measured independently of the acceptance)."""
+    plain, gap, seat, body, scene = stand_to_sit
+    window = slice(gap[0], gap[1] + 1)
+    captured = read_bvh(shared("mixamo-mia__standToSit.bvh"))
+    truth_jerk = jerk_reference(captured, window, scene.height)
+    judged = replace(SETTINGS, max_jerk=truth_jerk)
+    relative = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat)
+    report = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat, settings=judged)
+
+    def share_outside(motion, name):
+        distance = balance_signals(prepare(motion, contacts=plain.contacts, support_points=seat)).distance[name]
+        distance = distance[window][~np.isnan(distance[window])]
+        return float((distance > 0).mean())
+
+    com = [share_outside(m, "com") for m in (plain.motion, relative.motion, report.motion)]
+    assert com[2] <= 0.25 < com[1] <= com[0]  # measured: 54 % -> 51 % (relative) -> 22 %
+    assert jerk_reference(report.motion, window, scene.height) <= truth_jerk
+    assert share_outside(report.motion, "zmp") <= share_outside(captured, "zmp")  # measured: 34 % and 39 %
+    _assert_support_feet_exact(plain.motion, report, plain.contacts.array, body, scene.height)

@@ -11,7 +11,8 @@ window's mean joint jerk — and a displacement is applied only if (:func:`refus
   ``min_gain``;
 * the window's mean jerk stays within ``jerk_tolerance`` of the input's, or within ``jerk_floor`` body heights
   per s³ of it on a window that stands nearly still (whose jerk is near zero): this refuses the maps that jerk
-  the body back into place near a seam;
+  the body back into place near a seam; or, where the caller knows the captured motion of the window (the
+  truth) and gives its jerk as ``max_jerk``, no higher than that;
 * the other target (the ZMP when balancing the COM, the COM when balancing the ZMP) lies, on average over the
   supported frames, no farther outside than ``cross_tolerance`` more than in the input, or ``cross_floor`` body
   heights more where that allows more (a ZMP inside everywhere must not refuse every pass for a millimetre).
@@ -252,9 +253,11 @@ def refusal(
     """
     if not _no_worse(measured[target], last[target]):
         return f"the {target.upper()} balance would get worse"
-    if jerk > max((1.0 + settings.jerk_tolerance) * before_jerk, before_jerk + settings.jerk_floor):
+    jerk_bound = max((1.0 + settings.jerk_tolerance) * before_jerk, before_jerk + settings.jerk_floor,
+                     settings.max_jerk or 0.0)
+    if jerk > jerk_bound:
         return (f"the mean jerk would rise from {before_jerk:.3g} to {jerk:.3g} body heights/s³ (at most "
-                f"{settings.jerk_tolerance:.0%} or {settings.jerk_floor:g} more)")
+                f"{jerk_bound:.3g})")
     other = "zmp" if target == "com" else "com"
     allowed = max((1.0 + settings.cross_tolerance) * outside_integral(before[other]),
                   outside_integral(before[other]) + settings.cross_floor)

@@ -215,7 +215,13 @@ class BalanceSettings:
         input's (fraction) …
     jerk_floor : float
         … or by ``jerk_floor`` body heights per s³, whichever allows more: a window standing still has a jerk
-        near zero, where any relative rise is infinite.
+        near zero, where any relative rise is infinite …
+    max_jerk : float or None
+        … or up to ``max_jerk`` body heights per s³ where that allows more: the mean jerk of the captured motion
+        of the same window (:func:`segue.balance.acceptance.window_jerk` of the truth, the reference), when the
+        caller has it. An interpolated window is far smoother than the motion it stands for, and a tolerance
+        relative to its own jerk refuses the displacements that bring it towards the captured motion's
+        balance (``docs/balance.md``, Fig. 9). None: no such bound.
     cross_tolerance : float
         A pass is refused if it puts the other target (the ZMP when balancing the COM, and vice versa) farther
         outside, on average over the supported frames, than ``1 + cross_tolerance`` times the input's …
@@ -269,6 +275,7 @@ class BalanceSettings:
     jerk_floor: float = 0.5
     cross_tolerance: float = 0.1
     cross_floor: float = 0.002
+    max_jerk: float | None = None
     static_speed: float = 0.25
     static_zmp_offset: float = 0.05
     max_keys: int | None = None
