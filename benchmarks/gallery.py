@@ -12,7 +12,9 @@ pictures into ``docs/images/gallery/``.
   paths of the COM's ground projection and of the zero moment point over the clip, before and after.
 * **Fig. 9** — stand → sit without and with balance: the sitting down of Mixamo's Mia ``standToSit``
   regenerated between its standing and seated frames (:func:`segue.inbetween`), the chair's seat given as
-  support points (``benchmarks.balance_eval.seat``), with the metrics of each. This clip is not bundled: it
+  support points (``benchmarks.balance_eval.seat``), balanced with the acceptance's jerk bound taken from the
+  captured sitting down, once as by default and once with static balance asked of every frame
+  (:func:`sitting_settings`), with the metrics of each and of the captured sitting down. This clip is not bundled: it
   comes from ``../shared/mocap``, and the figure is skipped where that is absent.
 
 Options: ``--output FILE`` (default ``docs/gallery.md``; the pictures go into ``images/gallery/`` beside it),
@@ -25,6 +27,7 @@ import argparse
 import io
 import sys
 import warnings
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -35,11 +38,13 @@ from benchmarks import REPO, shared_folder
 from benchmarks.balance_eval import Totals, seat
 from benchmarks.balance_measure import raise_leg
 from segue import read_bvh, transition, world_positions
+from segue.balance.acceptance import window_jerk
 from segue.balance.pose import balance_model
+from segue.balance.settings import BalanceSettings
 from segue.balance.window import balance_window
 from segue.character.bodymap import find_body_map
 from segue.character.character import Character
-from segue.character.scene import CM_PER_BODY_HEIGHT, infer_scene
+from segue.character.scene import CM_PER_BODY_HEIGHT, REFERENCE_HEIGHT_M, infer_scene
 from segue.data import bundled_path
 from segue.feet.detection import sole_contacts
 from segue.io.files import atomic_write
@@ -47,6 +52,7 @@ from segue.metrics.measure import balance_signals, prepare
 from segue.model.motion import concatenate
 from segue.render import Overlays, render_strip
 from segue.synthesis.inbetween import inbetween_result
+from segue.synthesis.settings import Settings
 
 #: Fig. 4/5: per support foot, the walk's last frame kept (mid-stance of that foot); the idle's first frame
 #: kept and the new frames; the frames of the transition the support foot holds.
@@ -167,7 +173,7 @@ def top_view(signals: dict, scene, size: tuple[int, int], frames: slice = slice(
         if first.polygons.counts[frame]:
             polygon = np.vstack((first.polygons.polygon(frame), first.polygons.polygon(frame)[:1])) * scale
             axes.plot(*polygon.T, color="0.6", lw=0.8)
-    for (name, value), style in zip(signals.items(), ("--", "-", ":")):
+    for (name, value), style in zip(signals.items(), ("--", "-", ":", "-.")):
         com, zmp = scene.ground(value.com[frames]) * scale, value.zmp[frames] * scale
         axes.plot(*com.T, style, color="tab:red", lw=1.4, label=f"COM, {name}")
         axes.plot(*zmp.T, style, color="tab:blue", lw=0.9, label=f"ZMP, {name}")
@@ -178,6 +184,17 @@ def top_view(signals: dict, scene, size: tuple[int, int], frames: slice = slice(
     figure.tight_layout()
     figure.canvas.draw()
     return np.asarray(figure.canvas.buffer_rgba())[..., :3].copy()
+
+
+def sitting_settings(captured_jerk: float) -> dict[str, BalanceSettings]:
+    """Fig. 9's two balanced sittings down, by label: the acceptance judged against the captured sitting down
+    (its mean jerk over the gap, body heights per s³, bounds the jerk: ``max_jerk``), and the same with static
+    balance asked of every frame (the COM target on the moving frames too, the ZMP allowed up to three times
+    farther outside on average than in the interpolated frames: ``cross_tolerance`` 2)."""
+    judged = BalanceSettings(max_jerk=captured_jerk)
+    return {"with balance (seat given, jerk bound by the capture's)": judged,
+            "static balance on every frame (ZMP guard relaxed)": replace(
+                judged, static_speed=float("inf"), static_zmp_offset=float("inf"), cross_tolerance=2.0)}
 
 
 def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None:
@@ -192,34 +209,39 @@ def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None
     body = find_body_map(motion.skeleton)
     scene = infer_scene(motion, body)
     points = seat(plain.motion, body, scene, gap[1])
-    balanced = inbetween_result(motion, [gap], balance=True, support_points=points)
-    motions = {"without balance": plain.motion, "with balance (seat given)": balanced.motion}
-    overlays, metrics, signals = {}, {}, {}
     frames = slice(gap[0], gap[1] + 1)
+    captured_jerk = window_jerk(motion, frames, scene)
+    balanced = {label: inbetween_result(motion, [gap], balance=True, support_points=points,
+                                        settings=replace(Settings(), balance=settings))
+                for label, settings in sitting_settings(captured_jerk).items()}
+    motions = {"without balance": plain.motion, **{label: result.motion for label, result in balanced.items()}}
+    reports = {label: result.balance[0] for label, result in balanced.items()}
+    overlays, metrics, signals = {}, {}, {}
     for name, result in motions.items():
         clip_ = prepare(result, contacts=plain.contacts, body=body, scene=scene, support_points=points)
         signals[name] = balance_signals(clip_)
         overlays[name] = Overlays(com=signals[name].com, support=signals[name].polygons.world(scene))
         totals = Totals()
-        totals.add(result, plain.contacts, frames, body, scene, points,
-                   balanced.balance[0] if result is balanced.motion else None)
+        totals.add(result, plain.contacts, frames, body, scene, points, reports.get(name))
         metrics[name] = totals.row()
     captured = Totals()
     captured.add(motion, plain.contacts, frames, body, scene, points)
     metrics["captured (the truth)"] = captured.row()
     shown = np.unique(np.linspace(gap[0], gap[1], 8).round().astype(int))
-    strip = render_strip(motions, frames=shown, layout="spread", overlays=overlays, size=(WIDTH, 330 * 2))
+    strip = render_strip(motions, frames=shown, layout="spread", overlays=overlays, size=(WIDTH, 330 * len(motions)))
     signals["captured"] = balance_signals(prepare(motion, contacts=plain.contacts, body=body, scene=scene,
                                                   support_points=points))
-    top = top_view({"without": signals["without balance"], "with balance": signals["with balance (seat given)"],
-                    "captured": signals["captured"]}, scene, (WIDTH, 420), frames, every=3,
+    judged, static = reports
+    top = top_view({"without": signals["without balance"], "judged by the capture": signals[judged],
+                    "captured": signals["captured"], "static on every frame": signals[static]}, scene, (WIDTH, 480),
+                   frames, every=3,
                    title="from above: support polygons (feet, then feet and seat), COM and ZMP over the gap (cm)")
     name = "fig9-stand-to-sit.png"
     size = save_png(np.concatenate((strip.image(), _fit_width(top, strip.image().shape[1])), axis=0), folder / name)
-    report = balanced.balance[0]
-    return name, {"metrics": metrics, "bytes": size, "frames": shown.tolist(), "keys": report.key_frames.tolist(),
-                  "moved": sum(r.accepted for r in report.results), "scales": [p.scale for p in report.passes],
-                  "clip": clip, "gap": gap}
+    passes = {label: {"keys": report.key_frames.tolist(), "moved": sum(r.accepted for r in report.results),
+                      "scales": [p.scale for p in report.passes]} for label, report in reports.items()}
+    return name, {"metrics": metrics, "bytes": size, "frames": shown.tolist(), "passes": passes,
+                  "captured_jerk": captured_jerk, "clip": clip, "gap": gap}
 
 
 def _fit_width(image: np.ndarray, width: int) -> np.ndarray:
@@ -287,35 +309,45 @@ def document(support, pose, sitting, images: str) -> str:
         lines += ["The shared clip `mixamo-mia__standToSit.bvh` was not found: this figure was skipped.", ""]
     else:
         name, q = sitting
-        (label0, row0), (label1, row1), (label2, row2) = q["metrics"].items()
+        (plain_label, plain_row), *balanced_rows, (truth_label, truth_row) = q["metrics"].items()
+        (judged, j), (static, t) = q["passes"].items()
+        jerk_m = q["captured_jerk"] * REFERENCE_HEIGHT_M
         lines += [
             f"Data: `{q['clip']}` from the shared corpus — Mixamo's character Mia (Adobe Mixamo export, taken from "
             "alinen/animation-toolkit, MIT-licensed code with no separate statement for the motions, so Adobe's "
             "Mixamo terms may govern the data; not bundled with segue). Its sitting down, frames "
             f"{q['gap'][0]}–{q['gap'][1]}, regenerated from the standing and seated frames (`segue inbetween "
-            f"--gap {q['gap'][0]} {q['gap'][1]}`, support feet held), without and with `--balance`; the chair is "
-            "not in the data, so its seat is given as support points at the seated hips and knees, active once "
-            "the pelvis is within 5 cm of its seated height. Top: frames "
+            f"--gap {q['gap'][0]} {q['gap'][1]}`, support feet held), without balance and balanced twice; the chair "
+            "is not in the data, so its seat is given as support points at the seated hips and knees, active once "
+            "the pelvis is within 5 cm of its seated height, part of the support polygon of both the COM and the "
+            "ZMP. The truth is the reference: both balanced versions accept a pass only if the gap's mean joint "
+            f"jerk stays at most the captured sitting down's ({jerk_m:.0f} m/s³, `BalanceSettings.max_jerk`; the "
+            "default tolerance, 10 % above the interpolated frames' own jerk, leaves the COM outside on 51 % of "
+            f"the frames). **{judged}**: the COM target on the quasi-static frames, the ZMP guarded as by "
+            f"default; balance poses at {j['moved']} of {len(j['keys'])} key frames in {len(j['scales'])} "
+            f"pass(es) (scales {', '.join(f'{x:g}' for x in j['scales'])}). **{static}**: static balance asked of "
+            "every frame (`static_speed` and `static_zmp_offset` infinite) and the ZMP allowed three times farther "
+            f"outside on average than in the interpolated frames (`cross_tolerance` 2); {t['moved']} of "
+            f"{len(t['keys'])} key frames in {len(t['scales'])} pass(es) (scales "
+            f"{', '.join(f'{x:g}' for x in t['scales'])}). Only the second keeps the COM inside on 90 % of the "
+            "supported frames, and only by moving the ZMP: the captured sitting down itself has its COM behind the "
+            "feet for the 0.6 s before its seat becomes active (the actor drops onto the chair), so a COM held "
+            "over the feet there is balance the captured body does not have, paid with a ZMP outside on more "
+            "frames and farther than the truth's. Top: frames "
             f"{', '.join(map(str, q['frames']))}, with the COM and the support polygon. Bottom: from above, the "
             "support polygons of every third frame of the gap (the soles, then the soles and the seat) with the "
             "paths of the COM's ground projection (red) and of the zero moment point (blue) over the gap: dashed "
-            "without balance, solid with, dotted the captured sitting down. The interpolated poses lower the "
-            "pelvis while the COM hangs behind the feet; balanced, the body leans towards the feet. "
-            f"Balancing found balance poses at {q['moved']} of {len(q['keys'])} key frames (frames "
-            f"{', '.join(map(str, q['keys']))}) in {len(q['scales'])} accepted pass(es), added at scale "
-            f"{', '.join(f'{x:g}' for x in q['scales'])} of the step they ask for: the acceptance refuses what "
-            "raises the mean jerk by more than 10 % (`BalanceSettings.jerk_tolerance`), and the interpolated "
-            "sitting down is much smoother than the captured one, so the COM comes nearer the polygon on most "
-            "frames rather than inside it. The captured sitting down itself has its COM behind the feet before "
-            "its seat becomes active (the actor drops onto the chair).",
+            "without balance, solid judged by the capture, dotted the captured sitting down, dash-dotted static "
+            "balance on every frame. Made by `python -m benchmarks.gallery`.",
             "",
             f"![Fig. 9]({images}/{name})",
             "",
             "| | COM outside | COM cm | ZMP outside | ZMP cm | skate cm/s | jerk m/s³ | key frames |",
             "|---|---|---|---|---|---|---|---|",
-            f"| {label0} | " + " | ".join(row0) + " | — |",
-            f"| {label1} | " + " | ".join(row1) + f" | {q['moved']} of {len(q['keys'])} |",
-            f"| {label2} | " + " | ".join(row2) + " | — |",
+            f"| {plain_label} | " + " | ".join(plain_row) + " | — |",
+            *[f"| {label} | " + " | ".join(row) + f" | {p['moved']} of {len(p['keys'])} |"
+              for (label, row), p in zip(balanced_rows, q["passes"].values())],
+            f"| {truth_label} | " + " | ".join(truth_row) + " | — |",
             "",
             "Measured on the regenerated frames as in `docs/evaluation.md` (section Balance): share of the "
             "supported frames whose COM (ZMP) lies outside the support polygon and mean distance outside (1.7 m "
