@@ -258,7 +258,8 @@ def test_stand_to_sit_judged_against_the_captured_motion(stand_to_sit):
     """The paper's Fig. 9 case with the acceptance's jerk bound taken from the captured sitting down (the truth
     is the reference, ``max_jerk``): the COM comes inside on far more of the supported frames than the relative
     tolerance allows, the jerk stays at most the capture's and the ZMP outside on no more frames than the
-    capture's (all measured independently of the acceptance)."""
+    capture's; the issue's 90 % only with static balance on every frame, at the ZMP's expense (all measured
+    independently of the acceptance, as in docs/balance.md)."""
     plain, gap, seat, body, scene = stand_to_sit
     window = slice(gap[0], gap[1] + 1)
     captured = read_bvh(shared("mixamo-mia__standToSit.bvh"))
@@ -277,3 +278,13 @@ def test_stand_to_sit_judged_against_the_captured_motion(stand_to_sit):
     assert jerk_reference(report.motion, window, scene.height) <= truth_jerk
     assert share_outside(report.motion, "zmp") <= share_outside(captured, "zmp")  # measured: 34 % and 39 %
     _assert_support_feet_exact(plain.motion, report, plain.contacts.array, body, scene.height)
+    # Static balance asked of every frame (the moving ones before the seat too), the ZMP allowed three times
+    # farther outside on average: the COM inside on at least 90 % of the supported frames, the jerk still at
+    # most the capture's, and the ZMP outside on fewer frames than unbalanced but more than the truth's.
+    everywhere = replace(judged, static_speed=np.inf, static_zmp_offset=np.inf, cross_tolerance=2.0)
+    static = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat, settings=everywhere)
+    assert share_outside(static.motion, "com") <= 0.1  # measured: 7 %
+    assert jerk_reference(static.motion, window, scene.height) <= truth_jerk  # measured: 56 against 85 m/s³
+    # measured: the ZMP outside on 39 % (captured) < 61 % < 66 % (unbalanced)
+    assert share_outside(captured, "zmp") < share_outside(static.motion, "zmp") < share_outside(plain.motion, "zmp")
+    _assert_support_feet_exact(plain.motion, static, plain.contacts.array, body, scene.height)
