@@ -21,7 +21,8 @@ seated height (the chair is not in the data; the paper's user names it); idle �
 run (Bandai, GAMES-105); stand → kick (Bandai). Each with the cut searched and with fixed lengths.
 Stand → sit in-betweening, the paper's Fig. 9 case: the sitting down of Mia's standToSit and of the
 mocapbank take regenerated between their standing and seated frames (both fixed in the world), with and
-without the seat. In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context
+without the seat, and with the seat and the acceptance's jerk bound taken from the captured sitting down
+(``BalanceSettings.max_jerk``); the captured sitting down measured beside them. In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context
 frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
@@ -36,6 +37,7 @@ import platform
 import sys
 import time
 import warnings
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -43,6 +45,8 @@ import numpy as np
 
 from benchmarks import inbetween as lafan_benchmark
 from segue import read_bvh
+from segue.balance.acceptance import window_jerk
+from segue.balance.settings import BalanceSettings
 from segue.balance.support import SupportPoint
 from segue.character.bodymap import find_body_map
 from segue.character.scene import CM_PER_BODY_HEIGHT, REFERENCE_HEIGHT_M, infer_scene
@@ -51,6 +55,7 @@ from segue.kinematics.forward import world_positions
 from segue.metrics.measure import balance_signals, prepare, skate_steps
 from segue.model.intervals import intervals
 from segue.synthesis.inbetween import inbetween_result
+from segue.synthesis.settings import Settings
 from segue.synthesis.transition import DEFAULT_BALANCE, transition
 
 lafan = lafan_benchmark.lafan
@@ -69,13 +74,18 @@ TRANSITIONS = (
     ("stand → kick (Bandai)", "bandai__dataset-1_bow_normal_001.bvh", "bandai__dataset-1_kick_normal_001.bvh", {},
      False, (None, 0.5, 1.0)),
 )
-#: (label, clip, gap, seat): the sitting down of a clip regenerated between its standing and seated frames,
-#: both fixed in the world (the paper's Fig. 9 case).
+#: (label, clip, gap, seat, judged): the sitting down of a clip regenerated between its standing and seated
+#: frames, both fixed in the world (the paper's Fig. 9 case); judged: the acceptance's jerk bound is the captured
+#: sitting down's (``BalanceSettings.max_jerk``: the truth is the reference).
 SITTING = (
-    ("stand → sit, seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), True),
-    ("stand → sit, no seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), False),
-    ("stand → sit, seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), True),
-    ("stand → sit, no seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), False),
+    ("stand → sit, seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), True, False),
+    ("stand → sit, seat, jerk bound by the capture's (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55),
+     True, True),
+    ("stand → sit, no seat (Mia standToSit)", "mixamo-mia__standToSit.bvh", (15, 55), False, False),
+    ("stand → sit, seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), True, False),
+    ("stand → sit, seat, jerk bound by the capture's (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165),
+     True, True),
+    ("stand → sit, no seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), False, False),
 )
 METRICS = ("COM outside", "COM cm", "ZMP outside", "ZMP cm", "skate cm/s", "jerk m/s³")
 
@@ -173,24 +183,33 @@ def evaluate_transitions(shared: Path) -> list[list[str]]:
 
 
 def evaluate_sitting(shared: Path) -> list[list[str]]:
-    """Rows of the stand → sit in-betweening cases."""
-    rows = []
-    for label, name, gap, with_seat in SITTING:
+    """Rows of the stand → sit in-betweening cases, then per clip the captured sitting down (the truth, with the
+    seat, in the "off" columns)."""
+    rows, truths = [], {}
+    for label, name, gap, with_seat, judged in SITTING:
         if not (shared / name).exists():
             continue
         motion = _load(shared, name)
         plain = inbetween_result(motion, [gap])
         body = find_body_map(motion.skeleton)
         scene = infer_scene(motion, body)
+        frames = slice(gap[0], gap[1] + 1)
         points = seat(plain.motion, body, scene, gap[1]) if with_seat else []
+        bound = BalanceSettings(max_jerk=window_jerk(motion, frames, scene)) if judged else BalanceSettings()
         begin = time.perf_counter()
-        balanced = inbetween_result(motion, [gap], balance=True, support_points=points)
+        balanced = inbetween_result(motion, [gap], balance=True, support_points=points,
+                                    settings=replace(Settings(), balance=bound))
         seconds = time.perf_counter() - begin
         shown = f"{gap[1] - gap[0] - 1} ({(gap[1] - gap[0] - 1) / motion.fps:.2f} s)"
-        rows.append([label, shown, *_compare(plain, balanced, slice(gap[0], gap[1] + 1), body, scene, points,
-                                             balanced.balance[0]), f"{seconds:.2f}"])
+        rows.append([label, shown, *_compare(plain, balanced, frames, body, scene, points, balanced.balance[0]),
+                     f"{seconds:.2f}"])
+        if with_seat and name not in truths:
+            captured = Totals()
+            captured.add(motion, plain.contacts, frames, body, scene, points)
+            truths[name] = [f"captured sitting down, seat (`{name}`)", shown, *captured.row(),
+                            *["—"] * (len(METRICS) + 2)]
         print(f"{label}: {seconds:.1f} s", file=sys.stderr)
-    return rows
+    return rows + list(truths.values())
 
 
 def _compare(plain, balanced, frames: slice, body, scene, points, report) -> list[str]:
@@ -259,7 +278,10 @@ def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening
         "### Stand → sit, in-betweening",
         "",
         "The sitting down of a clip regenerated (`segue.inbetween`) between its standing and its seated "
-        "frames, both fixed in the world, as in the paper's Fig. 9:",
+        "frames, both fixed in the world, as in the paper's Fig. 9; *jerk bound by the capture's*: the "
+        "acceptance lets the gap's mean jerk rise up to the captured sitting down's (`BalanceSettings.max_jerk`) "
+        "instead of 10 % above the interpolated frames'; the last rows measure the captured sitting down itself "
+        "(the truth) with the seat:",
         "",
         *table("case", sitting),
         "",
