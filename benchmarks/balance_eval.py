@@ -22,8 +22,9 @@ run (Bandai, GAMES-105); stand → kick (Bandai). Each with the cut searched and
 Stand → sit in-betweening, the paper's Fig. 9 case: the sitting down of Mia's standToSit and of the
 mocapbank take regenerated between their standing and seated frames (both fixed in the world), with and
 without the seat, and with the seat and the acceptance's jerk bound taken from the captured sitting down
-(``BalanceSettings.max_jerk``); the captured sitting down measured beside them. In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context
-frames, gaps of 5, 15, 30, 45 frames, the support feet held), pooled over the windows of each data set.
+(``BalanceSettings.max_jerk``); the captured sitting down measured beside them. In-betweening: the windows
+of LaFAN1's protocol (``benchmarks.inbetween``: 10 context frames, gaps of 5, 15, 30, 45 frames, the support
+feet held), pooled over the windows of each data set.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
 ``$SEGUE_SHARED_MOCAP`` or the first ``shared/mocap`` beside the checkout or a folder above it), ``--print`` (also print the section), ``--quick`` (one
