@@ -14,8 +14,8 @@ pictures into ``docs/images/gallery/``.
   regenerated between its standing and seated frames (:func:`segue.inbetween`), the chair's seat given as
   support points (``benchmarks.balance_eval.seat``), balanced with the acceptance's jerk bound taken from the
   captured sitting down, once as by default and once with static balance asked of every frame
-  (:func:`sitting_settings`), with the metrics of each and of the captured sitting down. This clip is not bundled: it
-  comes from ``../shared/mocap``, and the figure is skipped where that is absent.
+  (:func:`sitting_settings`), with the metrics of each and of the captured sitting down. This clip is not
+  bundled: it comes from ``../shared/mocap``, and the figure is skipped where that is absent.
 
 Options: ``--output FILE`` (default ``docs/gallery.md``; the pictures go into ``images/gallery/`` beside it),
 ``--shared DIR``.
@@ -228,7 +228,8 @@ def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None
     captured.add(motion, plain.contacts, frames, body, scene, points)
     metrics["captured (the truth)"] = captured.row()
     shown = np.unique(np.linspace(gap[0], gap[1], 8).round().astype(int))
-    strip = render_strip(motions, frames=shown, layout="spread", overlays=overlays, size=(WIDTH, 330 * len(motions)))
+    strip = render_strip(motions, frames=shown, layout="spread", overlays=overlays,
+                         size=(WIDTH, 330 * len(motions)))
     signals["captured"] = balance_signals(prepare(motion, contacts=plain.contacts, body=body, scene=scene,
                                                   support_points=points))
     judged, static = reports
@@ -322,8 +323,9 @@ def document(support, pose, sitting, images: str) -> str:
             "the pelvis is within 5 cm of its seated height, part of the support polygon of both the COM and the "
             "ZMP. The truth is the reference: both balanced versions accept a pass only if the gap's mean joint "
             f"jerk stays at most the captured sitting down's ({jerk_m:.0f} m/s³, `BalanceSettings.max_jerk`; the "
-            "default tolerance, 10 % above the interpolated frames' own jerk, leaves the COM outside on 51 % of "
-            f"the frames). **{judged}**: the COM target on the quasi-static frames, the ZMP guarded as by "
+            "default tolerance, 10 % above the interpolated frames' own jerk, admits only a fraction of the step: "
+            "[balance.md](balance.md#what-to-expect)). "
+            f"**{judged}**: the COM target on the quasi-static frames, the ZMP guarded as by "
             f"default; balance poses at {j['moved']} of {len(j['keys'])} key frames in {len(j['scales'])} "
             f"pass(es) (scales {', '.join(f'{x:g}' for x in j['scales'])}). **{static}**: static balance asked of "
             "every frame (`static_speed` and `static_zmp_offset` infinite) and the ZMP allowed three times farther "
