@@ -10,7 +10,7 @@ import pytest
 
 from segue import read_bvh, transition
 from segue.balance.dynamic import follow_zmp
-from segue.balance.preview import com_path, difference_operator, zmp_reference
+from segue.balance.preview import com_path, difference_operator, seam_taper, zmp_reference
 from segue.balance.settings import BalanceSettings, PreviewSettings
 from segue.character.character import Character
 from segue.data import bundled_path
@@ -102,6 +102,16 @@ def test_difference_operator_matches_numpy():
     np.testing.assert_allclose(difference_operator(9, 3, 1.0) @ values, np.diff(padded, 3))
     with pytest.raises(ValueError, match="difference order 4"):
         difference_operator(9, 4, 1.0)
+
+
+def test_seam_taper_holds_each_end_on_its_own():
+    free, held = seam_taper(40, 10, (0, 0)), seam_taper(40, 10, (4, 0))
+    np.testing.assert_allclose(free, free[::-1])
+    u = np.arange(1, 11) / 10
+    np.testing.assert_allclose(free[:10], u**3 * (10 - 15 * u + 6 * u**2))  # the quintic smoothstep from the seam
+    np.testing.assert_array_equal(held[:4], 0.0)  # held four frames at the first end ...
+    np.testing.assert_allclose(held[4:14], free[:10])  # ... then the same ramp, four frames later
+    np.testing.assert_allclose(held[20:], free[20:])  # the last end not held
 
 
 @pytest.fixture(scope="module")

@@ -137,7 +137,7 @@ def _follow_local(
     reference[ill] = np.nan
     undefined = np.isnan(zmp_before).any(axis=1)
     zmp_before = np.where(undefined[:, None], projection, zmp_before)
-    taper = _taper(stop - start - 1, motion.fps, preview)
+    taper = _taper(contacts[start : stop + 1], motion.fps, preview)
     error = np.zeros_like(zmp_before)  # the measured ZMP minus the prediction of the last plan
     current, displacement = motion, np.zeros_like(zmp_before)
     scale = 1.0
@@ -214,7 +214,7 @@ def _follow(
     # the legs the IK moves: the held feet and the frames their corrections blend over
     blend = max(1, round(BLEND_SECONDS * motion.fps))
     supporting = binary_dilation(held.feet, np.ones((2 * blend + 1, 1), dtype=bool))[inner]
-    taper = _taper(stop - start - 1, motion.fps, settings.preview)
+    taper = _taper(contacts, motion.fps, settings.preview)
     flight = ~contacts.feet[inner].any(axis=1)
     for attempt in range(settings.preview.reach_tries + 1):
         if attempt == settings.preview.reach_tries:
@@ -247,6 +247,15 @@ def _ground_up(points: np.ndarray, scene) -> np.ndarray:
     return np.concatenate((scene.ground(points), scene.height_of(points)[..., None]), axis=-1)
 
 
-def _taper(count: int, fps: float, preview) -> np.ndarray:
-    """:func:`segue.balance.preview.seam_taper` of ``count`` frames with the ramp and hold of ``preview``."""
-    return seam_taper(count, round(preview.seam_seconds * fps), round(preview.seam_hold_seconds * fps))
+def _taper(contacts: Contacts, fps: float, preview) -> np.ndarray:
+    """:func:`segue.balance.preview.seam_taper` of the frames strictly inside the window whose ``contacts``
+    (held ends included) are given, with the ramp of ``preview``; the hold of
+    :attr:`segue.balance.settings.PreviewSettings.seam_hold_seconds` only at a seam with a foot contact starting
+    or ending within the limb IK's blend time of it (a foot correction blending out there is not cut), none at
+    the others (the ramp alone joins them C2)."""
+    feet = contacts.feet
+    blend = max(1, round(BLEND_SECONDS * fps))
+    changes = np.flatnonzero((feet[1:] != feet[:-1]).any(axis=1)) + 1  # frames where a contact starts or ends
+    near = (bool(np.any(changes <= blend)), bool(np.any(changes >= len(feet) - blend)))
+    hold = round(preview.seam_hold_seconds * fps)
+    return seam_taper(len(feet) - 2, round(preview.seam_seconds * fps), tuple(hold * n for n in near))

@@ -156,8 +156,8 @@ def com_path(
     return taper[:, None] * solveh_banded(bands, right)
 
 
-def seam_taper(count: int, frames: int, hold: int = 0) -> np.ndarray:
-    """Zero over ``hold`` frames from each held end, then a quintic smoothstep ``10u³ − 15u⁴ + 6u⁵`` over
+def seam_taper(count: int, frames: int, hold: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """Zero over ``hold`` frames from each held end (its own count per end), then a quintic smoothstep ``10u³ − 15u⁴ + 6u⁵`` over
     ``frames`` frames, 1 between: a displacement multiplied by it joins the seams with zero value, velocity and
     acceleration (C2).
 
@@ -167,8 +167,8 @@ def seam_taper(count: int, frames: int, hold: int = 0) -> np.ndarray:
         Frames ``N`` strictly between the held ends.
     frames : int
         Frames of each ramp (at least 1; the ramps meet in the middle of a short window).
-    hold : int
-        Frames kept at zero next to each held end.
+    hold : (int, int)
+        Frames kept at zero next to the first and the last held end.
 
     Returns
     -------
@@ -176,8 +176,8 @@ def seam_taper(count: int, frames: int, hold: int = 0) -> np.ndarray:
         In ``[0, 1]``.
     """
     steps = np.arange(1, count + 1)
-    distance = (np.minimum(steps, count + 1 - steps) - hold) / max(frames, 1)
-    u = np.clip(distance, 0.0, 1.0)
+    ramps = [(end - held) / max(frames, 1) for end, held in zip((steps, count + 1 - steps), hold)]
+    u = np.clip(np.minimum(*ramps), 0.0, 1.0)
     return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 

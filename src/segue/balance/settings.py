@@ -225,8 +225,9 @@ class PreviewSettings:
     seam_seconds : float
         The displacement rises from each seam over this time, seconds, as a quintic smoothstep (C2 at the seams).
     seam_hold_seconds : float
-        The displacement is zero over this time next to each seam, seconds (before its ramp), so that no foot
-        correction the limb IK blends out is cut at a seam.
+        The displacement is zero over this time next to a seam with a foot contact starting or ending within the
+        limb IK's blend time of it, seconds (before its ramp), so that no foot correction the limb IK blends out
+        is cut at that seam; the other seams have the ramp alone.
     hold_swing_feet : bool
         The limb IK holds the swing feet on their world paths too (else they move with the body).
     reach_tries : int
