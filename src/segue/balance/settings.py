@@ -223,7 +223,8 @@ class PreviewSettings:
     max_shift : float
         The largest horizontal move of the COM (the root), body heights: a larger planned path is scaled down.
     seam_seconds : float
-        The displacement rises from each seam over this time, seconds, as a quintic smoothstep (C2 at the seams).
+        The displacement rises from each seam over this time, seconds, as a quintic smoothstep (0: no ramp; the
+        jerk term over the stencils that reach into the held ends then joins the seams smoothly).
     seam_hold_seconds : float
         The displacement is zero over this time next to a seam with a foot contact starting or ending within the
         limb IK's blend time of it, seconds (before its ramp), so that no foot correction the limb IK blends out
@@ -242,13 +243,13 @@ class PreviewSettings:
 
     outside_weight: float = 1.0
     track_weight: float = 0.0
-    jerk_weight: float = 1e-7
+    jerk_weight: float = 1e-6
     closeness: float = 1e-3
     flight_weight: float = 1.0
     margin: float = 0.01
     max_zmp_offset: float = 0.5
     max_shift: float = 0.1
-    seam_seconds: float = 0.3
+    seam_seconds: float = 0.0
     seam_hold_seconds: float = 0.15
     hold_swing_feet: bool = False
     reach_tries: int = 3
