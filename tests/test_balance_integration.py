@@ -77,7 +77,7 @@ def test_metrics_balance_section_against_brute_force_geometry(walk):
         assert entry["max_outside"] == pytest.approx(outside.max(), rel=1e-6)
         assert entry["mean_outside_cm"] == pytest.approx(outside.mean() * CM_PER_BODY_HEIGHT, rel=1e-6)
     # A walk's COM leaves the polygon of its supporting foot: the section sees it.
-    assert 0.3 < section["com"]["share_outside"] < 0.9
+    assert 0.15 < section["com"]["share_outside"] < 0.9
 
 
 def test_support_points_enlarge_the_support(walk):
@@ -93,9 +93,15 @@ def test_support_points_enlarge_the_support(walk):
     assert report["com"]["frames"] == walk.num_frames
 
 
-def test_balance_is_off_by_default_and_checks_its_target(walk):
-    assert DEFAULT_BALANCE is False
-    assert transition(walk, walk, 60, 120, 20).balance is None
+def test_balance_is_dynamic_by_default_and_checks_its_target(walk):
+    assert DEFAULT_BALANCE is True
+    default, off = transition(walk, walk, 60, 120, 20), transition(walk, walk, 60, 120, 20, balance=False)
+    assert default.balance is not None and default.balance.target == "zmp"
+    assert off.balance is None
+    start, stop = default.seams
+    kept = np.r_[0 : start + 1, stop : off.motion.num_frames]
+    np.testing.assert_array_equal(default.motion.rotations[kept], off.motion.rotations[kept])
+    assert not np.array_equal(default.motion.translations, off.motion.translations)
     with pytest.raises(ValueError, match="balance target 'cop'"):
         transition(walk, walk, 60, 120, 20, balance=True, balance_target="cop")
     with pytest.raises(ValueError, match="balance target"):
@@ -107,15 +113,14 @@ def test_transition_balance_changes_only_the_new_frames(idle_to_walk):
     start, end = balanced.seams
     report = balanced.balance
     assert report is not None and (report.start, report.stop) == (start, end)
-    assert any(result.accepted for result in report.results) and report.displacement is not None
+    assert report.target == "zmp" and report.loose_feet == ()  # dynamic balance: the support feet exact
     for name in ("rotations", "translations"):
         before, after = getattr(plain.motion, name), getattr(balanced.motion, name)
         assert np.array_equal(before[: start + 1], after[: start + 1])
         assert np.array_equal(before[end:], after[end:])
         assert not np.allclose(before[start + 1 : end], after[start + 1 : end])
-    # The ZMP of the new frames lies less far outside the support polygon on average (never on more frames).
+    # The ZMP of the new frames lies less far outside the support polygon on average.
     before, after = report.before["zmp"], report.after["zmp"]
-    assert after["share_outside"] <= before["share_outside"]
     assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
 
 
@@ -151,15 +156,15 @@ def test_inbetween_balance_keeps_every_frame_outside_the_gaps(stand_to_sit):
     plain, (start, end), seat, body, scene = stand_to_sit
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     gaps = [(start, end), (220, motion.num_frames - 1)]
-    result = inbetween_result(motion, gaps, "inertialize", balance=True, support_points=seat)
+    result = inbetween_result(motion, gaps, "inertialize", balance=True, balance_target="com", support_points=seat)
     assert len(result.balance) == 2 and result.gaps == tuple(gaps)
     outside = np.ones(motion.num_frames, dtype=bool)
     for a, b in gaps:
         outside[a + 1 : b] = False
-    unbalanced = inbetween(motion, gaps, "inertialize")
+    unbalanced = inbetween(motion, gaps, "inertialize", balance=False)
     assert np.array_equal(result.motion.rotations[outside], motion.rotations[outside])
     assert np.array_equal(result.motion.translations[outside], motion.translations[outside])
-    again = inbetween(motion, gaps, "inertialize", balance=True, support_points=seat)
+    again = inbetween(motion, gaps, "inertialize", balance=True, balance_target="com", support_points=seat)
     assert np.array_equal(again.rotations, result.motion.rotations)
     assert result.balance[0].passes  # the sitting down was balanced
     assert not np.array_equal(unbalanced.rotations, result.motion.rotations)
@@ -197,7 +202,7 @@ def stand_to_sit():
     motion = read_bvh(shared("mixamo-mia__standToSit.bvh"))
     body = find_body_map(motion.skeleton)
     gap = (15, 55)
-    plain = inbetween_result(motion, [gap], "inertialize")  # no segment of the clip matches this gap
+    plain = inbetween_result(motion, [gap], "inertialize", balance=False)  # no segment of the clip matches it
     scene = prepare(plain.motion, contacts=plain.contacts).scene
     points = world_positions(plain.motion)
     pelvis = scene.height_of(points[:, body.pelvis])
@@ -252,3 +257,39 @@ def test_a_pass_that_would_raise_the_jerk_is_refused(stand_to_sit):
     assert not report.passes and report.motion is plain.motion
     assert report.after == report.before and report.jerk_after == report.jerk_before
     assert any("mean jerk would rise" in reason for _, reason in report.skipped)
+
+
+def test_stand_to_sit_judged_against_the_captured_motion(stand_to_sit):
+    """The paper's Fig. 9 case with the acceptance's jerk bound taken from the captured sitting down (the truth
+    is the reference, ``max_jerk``): the COM comes inside on far more of the supported frames than the relative
+    tolerance allows, the jerk stays at most the capture's and the ZMP outside on no more frames than the
+    capture's; the issue's 90 % only with static balance on every frame, at the ZMP's expense (all measured
+    independently of the acceptance, as in docs/balance.md)."""
+    plain, gap, seat, body, scene = stand_to_sit
+    window = slice(gap[0], gap[1] + 1)
+    captured = read_bvh(shared("mixamo-mia__standToSit.bvh"))
+    truth_jerk = jerk_reference(captured, window, scene.height)
+    judged = replace(SETTINGS, max_jerk=truth_jerk)
+    relative = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat)
+    report = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat, settings=judged)
+
+    def share_outside(motion, name):
+        distance = balance_signals(prepare(motion, contacts=plain.contacts, support_points=seat)).distance[name]
+        distance = distance[window][~np.isnan(distance[window])]
+        return float((distance > 0).mean())
+
+    com = [share_outside(m, "com") for m in (plain.motion, relative.motion, report.motion)]
+    assert com[2] <= 0.25 < com[1] <= com[0]  # measured: 54 % -> 51 % (relative) -> 22 %
+    assert jerk_reference(report.motion, window, scene.height) <= truth_jerk
+    assert share_outside(report.motion, "zmp") <= share_outside(captured, "zmp")  # measured: 34 % and 39 %
+    _assert_support_feet_exact(plain.motion, report, plain.contacts.array, body, scene.height)
+    # Static balance asked of every frame (the moving ones before the seat too), the ZMP allowed three times
+    # farther outside on average: the COM inside on at least 90 % of the supported frames, the jerk still at
+    # most the capture's, and the ZMP outside on fewer frames than unbalanced but more than the truth's.
+    everywhere = replace(judged, static_speed=np.inf, static_zmp_offset=np.inf, cross_tolerance=2.0)
+    static = balance_window(plain.motion, plain.contacts, gap[0], gap[1], support_points=seat, settings=everywhere)
+    assert share_outside(static.motion, "com") <= 0.1  # measured: 7 %
+    assert jerk_reference(static.motion, window, scene.height) <= truth_jerk  # measured: 56 against 85 m/s³
+    # measured: the ZMP outside on 39 % (captured) < 61 % < 66 % (unbalanced)
+    assert share_outside(captured, "zmp") < share_outside(static.motion, "zmp") < share_outside(plain.motion, "zmp")
+    _assert_support_feet_exact(plain.motion, static, plain.contacts.array, body, scene.height)

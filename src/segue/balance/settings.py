@@ -9,7 +9,8 @@ radians unless a field says degrees. A caller changes a value with :func:`datacl
 
 :class:`BalanceSettings` holds what :func:`segue.balance.window.balance_window` uses (passes, scales,
 acceptance, key frames, the foot guard) and nests :class:`PoseSettings` (one balance pose, with its
-:class:`SolverSettings`), :class:`SoleSettings` (the support polygon's soles) and :class:`ZmpSettings`.
+:class:`SolverSettings`) and :class:`ZmpSettings` (the zero moment point). The soles of the support polygons are
+the character's (:attr:`segue.character.Character.sole`, :class:`segue.character.settings.SoleSettings`).
 """
 
 from __future__ import annotations
@@ -171,39 +172,95 @@ class PoseSettings:
 
 
 @dataclass(frozen=True)
-class SoleSettings:
-    """The soles that make the support polygon (module docstring of :mod:`segue.balance.window`, *Support
-    polygon*).
+class ZmpSettings:
+    """How the zero moment point is computed (:mod:`segue.balance.zmp`).
 
     Attributes
     ----------
-    foot_width : float
-        Width of a sole, body heights (about 9.5 cm for a 1.7 m person).
-    heel_back : float
-        Distance from the ankle joint back to the heel, body heights (about 5 cm for a 1.7 m person).
+    cutoff : float
+        Cut-off of the zero-phase Butterworth filter the positions and rotations are differentiated through, Hz
+        (4: the lowest that keeps every captured free fall within 10 % of g, ``docs/balance.md``).
+    order : int
+        The filter's order per pass (run forwards and backwards).
+    min_load : float
+        Where the vertical ground reaction is under this many body weights the ZMP is undefined (NaN): next to a
+        flight the filter smears the reaction's step, and the ZMP's error grows as 1 / load.
+    inertia : bool
+        Count the segments' own angular momentum (de Leva's radii of gyration); False: point masses.
     """
 
-    foot_width: float = 0.055
-    heel_back: float = 0.03
+    cutoff: float = 4.0
+    order: int = 2
+    min_load: float = 0.5
+    inertia: bool = True
 
 
 @dataclass(frozen=True)
-class ZmpSettings:
-    """How the zero moment point differentiates positions (:func:`segue.balance.zmp.zmp`).
+class PreviewSettings:
+    """Dynamic balance of generated frames: the COM path planned for a ZMP reference over the support
+    (:mod:`segue.balance.preview`, :mod:`segue.balance.dynamic`). Weights act on lengths in body heights and
+    times in seconds.
 
     Attributes
     ----------
-    window : float
-        Time span of the Savitzky–Golay filter that differentiates positions (and the COM's speed), seconds.
+    outside_weight : float
+        Weight of the ZMP's distance from the reference on the frames whose predicted ZMP is outside the
+        support polygon shrunk by ``margin`` (squared body heights).
+    track_weight : float
+        The same on the other supported frames (0: a ZMP inside the support is left where it is).
+    jerk_weight : float
+        λ, the weight of the displacement's squared jerk ((body heights / s³)²).
+    closeness : float
+        μ, the weight of the squared displacement (squared body heights).
+    flight_weight : float
+        ρ, the weight of the displacement's squared acceleration on flight frames ((body heights / s²)²): a
+        flight phase keeps the dynamics it has.
+    margin : float
+        The support polygon is shrunk by this much for the active set, body heights.
+    max_zmp_offset : float
+        A frame whose measured ZMP lies farther than this from its COM's ground projection, body heights, gets no
+        tracking weight: its vertical acceleration nears −g, where the ZMP is ill-defined.
+    max_shift : float
+        The largest horizontal move of the COM (the root), body heights: a larger planned path is scaled down.
+    seam_seconds : float
+        The displacement rises from each seam over this time, seconds, as a quintic smoothstep (0: no ramp; the
+        jerk term over the stencils that reach into the held ends then joins the seams smoothly).
+    seam_hold_seconds : float
+        The displacement is zero over this time next to a seam with a foot contact starting or ending within the
+        limb IK's blend time of it, seconds (before its ramp), so that no foot correction the limb IK blends out
+        is cut at that seam; the other seams have the ramp alone.
+    hold_swing_feet : bool
+        The limb IK holds the swing feet on their world paths too (else they move with the body).
+    reach_tries : int
+        Where a support foot is out of the displaced hip's reach, the path is halved this many times at most,
+        then dropped (the support feet are exact).
+    active_set_passes : int
+        How many times the frames counted outside are chosen again from the predicted ZMP.
+    corrections : int
+        How many times the ZMP is measured again on the displaced motion (legs re-solved, whole body) and the
+        path planned again from the measured error.
     """
 
-    window: float = 0.15
+    outside_weight: float = 1.0
+    track_weight: float = 0.0
+    jerk_weight: float = 1e-6
+    closeness: float = 1e-3
+    flight_weight: float = 1.0
+    margin: float = 0.01
+    max_zmp_offset: float = 0.5
+    max_shift: float = 0.1
+    seam_seconds: float = 0.0
+    seam_hold_seconds: float = 0.15
+    hold_swing_feet: bool = False
+    reach_tries: int = 3
+    active_set_passes: int = 3
+    corrections: int = 1
 
 
 @dataclass(frozen=True)
 class BalanceSettings:
     """What :func:`segue.balance.window.balance_window` uses: passes, scales, acceptance, key frames and the foot
-    guard (module docstring of :mod:`segue.balance.window`), with the settings of one pose, the soles and the ZMP.
+    guard (module docstring of :mod:`segue.balance.window`), with the settings of one pose and of the ZMP.
 
     Attributes
     ----------
@@ -220,7 +277,13 @@ class BalanceSettings:
         input's (fraction) …
     jerk_floor : float
         … or by ``jerk_floor`` body heights per s³, whichever allows more: a window standing still has a jerk
-        near zero, where any relative rise is infinite.
+        near zero, where any relative rise is infinite …
+    max_jerk : float or None
+        … or up to ``max_jerk`` body heights per s³ where that allows more: the mean jerk of the captured motion
+        of the same window (:func:`segue.balance.acceptance.window_jerk` of the truth, the reference), when the
+        caller has it. An interpolated window is far smoother than the motion it stands for, and a tolerance
+        relative to its own jerk refuses the displacements that bring it towards the captured motion's
+        balance (``docs/balance.md``, Fig. 9). None: no such bound.
     cross_tolerance : float
         A pass is refused if it puts the other target (the ZMP when balancing the COM, and vice versa) farther
         outside, on average over the supported frames, than ``1 + cross_tolerance`` times the input's …
@@ -245,6 +308,14 @@ class BalanceSettings:
         Displacement-map tolerance for rotation offsets, radians (translation: this times the body height).
     plant : bool
         After adding the displacement, put the supporting feet back where they were with the leg IK.
+    reach_margin : float
+        Before the leg IK puts the support feet back, the body is lowered where a supporting hip would lie
+        farther from its foot's place than ``1 − reach_margin`` of the leg's reach (or than in the input, where
+        the input's leg is straighter): the knees bend instead of a foot sliding
+        (:func:`segue.balance.feet.within_reach`) …
+    drop_seconds : float
+        … by a drop spread over this many seconds on either side (and tapered to zero over ``edge_seconds`` at
+        the window's held ends).
     max_foot_slide : float
         The largest slide of a support foot that balancing may leave after the leg IK, body heights; key frames
         whose displacement slides a foot farther are dropped …
@@ -255,10 +326,10 @@ class BalanceSettings:
         frames where it is not are reported (:attr:`segue.balance.window.BalanceReport.loose_feet`).
     pose : PoseSettings
         One balance pose (term, margin, weights, acceptance, solver).
-    sole : SoleSettings
-        The soles of the support polygon.
     zmp : ZmpSettings
-        The zero moment point's derivatives.
+        The zero moment point.
+    preview : PreviewSettings
+        Dynamic balance of generated frames (:func:`segue.balance.dynamic.follow_zmp`).
     """
 
     passes: int = 3
@@ -268,6 +339,7 @@ class BalanceSettings:
     jerk_floor: float = 0.5
     cross_tolerance: float = 0.1
     cross_floor: float = 0.002
+    max_jerk: float | None = None
     static_speed: float = 0.25
     static_zmp_offset: float = 0.05
     max_keys: int | None = None
@@ -276,12 +348,14 @@ class BalanceSettings:
     edge_seconds: float = 0.2
     tolerance: float = 0.01
     plant: bool = True
+    reach_margin: float = 0.005
+    drop_seconds: float = 0.4
     max_foot_slide: float = 0.01
     foot_guard_tries: int = 4
     foot_exact: float = 1e-6
     pose: PoseSettings = PoseSettings()
-    sole: SoleSettings = SoleSettings()
     zmp: ZmpSettings = ZmpSettings()
+    preview: PreviewSettings = PreviewSettings()
 
     def with_options(self, **options) -> BalanceSettings:
         """These settings with the keyword options of :func:`segue.balance.window.balance_window` applied:

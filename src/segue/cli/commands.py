@@ -24,7 +24,8 @@ from ..character.scene import infer_scene
 from ..feet.settings import PlantSettings
 from ..io.bvh import BVHError, read_bvh, write_bvh
 from ..io.files import OverwriteError, check_not_input
-from ..synthesis.checks import DEFAULT_BALANCE, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD, METHODS
+from ..synthesis.checks import (DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD,
+                                METHODS)
 from ..synthesis.settings import BlendSettings
 from ..version import __version__
 from .jobs import (balance_clip, clean_up, convert_clip, measure_clip, motion_library, parse_frames, report_text,
@@ -338,7 +339,10 @@ OVERLAYS_HELP = (
 )
 
 
-BALANCE_TARGET_HELP = "Balance target: com (static balance) or zmp (dynamic balance)."
+BALANCE_HELP = (f"Balance the new frames (default: {'on' if DEFAULT_BALANCE else 'off'} where the skeleton has "
+                "legs); --no-balance keeps them as the method and the support feet made them.")
+BALANCE_TARGET_HELP = ("Balance target: zmp (dynamic balance: the body follows a COM path planned for a ZMP "
+                       "reference over the support feet) or com (static balance: balance poses at key frames).")
 
 
 SUPPORT_POINTS_HELP = ("JSON file of extra support points for the balance (a seat, a hand on a table), as "
@@ -564,6 +568,8 @@ def say_balance_window(report, output: Path, quiet: bool) -> None:
             f"(for a {REFERENCE_HEIGHT_M:g} m person)")
     for frame, reason in report.skipped:
         say(quiet, f"  frame {frame}: {reason}")
+    for channel, frames in report.limited.items():
+        say(quiet, f"  joint limit of {channel} stops the balance at key frames {', '.join(map(str, frames))}")
 
 
 @app.command()
@@ -683,9 +689,8 @@ def transition(
         "(first of B), inclusive: left:0-12,right:8-30. Default: the sources' contacts carried through the "
         "blend; 'none' to leave the feet as the method makes them."),
     steps: bool = typer.Option(True, "--steps/--no-steps", help=STEPS_HELP),
-    balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
-                                 help="Balance the new frames (key frames, balance poses, displacement maps)."),
-    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
+    balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points",
                                                   help=SUPPORT_POINTS_HELP + " Frames of the output."),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
@@ -721,7 +726,7 @@ def transition(
 
         settings = {"A": str(first), "B": str(second), "from": cut.from_frame, "to": cut.to_frame,
                     "length": cut.length, "cut": cut.reason, "method": method, "support": support or "from the sources",
-                    "steps": steps, "balance": balance, "balance target": balance_target,
+                    "steps": steps, "balance": result.balance is not None, "balance target": balance_target,
                     "blend time (s)": _blend_time(blend_time),
                     "support points": _given(support_points, "none")}
         page = _edit_report(write_transition_report, report, quiet, f"Transition {first.name} → {second.name}",
@@ -742,8 +747,8 @@ def inbetween(
         "right:60-70. Default: the sources' contacts carried through the blend; 'none' to leave the feet as "
         "the method makes them."),
     steps: bool = typer.Option(True, "--steps/--no-steps", help=STEPS_HELP),
-    balance: bool = typer.Option(False, "--balance/--no-balance", help="Balance each gap's frames."),
-    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
+    balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     support_points: Optional[Path] = typer.Option(None, "--support-points", help=SUPPORT_POINTS_HELP),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
     report: Optional[Path] = REPORT_OPTION,
@@ -782,7 +787,7 @@ def inbetween(
         from ..render.edit_report import write_inbetween_report
 
         settings = {"input": str(source), "gaps": [f"{a}-{b}" for a, b in result.gaps], "method": method,
-                    "support": support or "from the sources", "steps": steps, "balance": balance,
+                    "support": support or "from the sources", "steps": steps, "balance": bool(result.balance),
                     "balance target": balance_target, "blend time (s)": _blend_time(blend_time),
                     "support points": _given(support_points, "none")}
         page = _edit_report(write_inbetween_report, report, quiet, f"In-betweening {source.name}", motion, result,
@@ -1036,9 +1041,8 @@ def batch_transition(
                                  "B, relative to the file's folder) and optionally from, to, length and output."),
     output: Path = BATCH_OUTPUT,
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
-    balance: bool = typer.Option(DEFAULT_BALANCE, "--balance/--no-balance",
-                                 help="Balance the new frames (key frames, balance poses, displacement maps)."),
-    balance_target: str = typer.Option("com", "--balance-target", help=BALANCE_TARGET_HELP),
+    balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
+    balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
     library: list[Path] = typer.Option(
         [], "--library", help="Motion library searched by --method match: a saved library (segue library build), or "

@@ -19,7 +19,7 @@ from ..character.character import Character, character_of
 from ..feet.settings import PlantSettings
 from ..io.bvh import read_bvh
 from ..model.motion import Motion, resample
-from ..synthesis.checks import DEFAULT_BALANCE, DEFAULT_METHOD
+from ..synthesis.checks import DEFAULT_BALANCE_TARGET, DEFAULT_METHOD
 
 if TYPE_CHECKING:
     from ..balance.pose import BalanceModel
@@ -78,12 +78,15 @@ def support_points_of(path: Path | None) -> list:
     return read_support_points(path) if path is not None else []
 
 
-def contacts_of(path: Path | None, motion: Motion, character: Character) -> Contacts:
-    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected with ``character``."""
-    from ..feet.detection import detect_contacts
+def contacts_of(path: Path | None, motion: Motion, character: Character, soles: bool = False) -> Contacts:
+    """The contacts of ``motion``: read from ``path`` (``--contacts``), else detected with ``character`` (the
+    ankle and toe points', or with ``soles`` the sole parts', :func:`segue.feet.detection.sole_contacts`)."""
+    from ..feet.detection import detect_contacts, sole_contacts
     from ..io.contact_files import read_contacts
 
-    return read_contacts(path, motion.num_frames) if path is not None else detect_contacts(motion, character=character)
+    if path is not None:
+        return read_contacts(path, motion.num_frames)
+    return (sole_contacts if soles else detect_contacts)(motion, character=character)
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +174,7 @@ def balance_clip(motion: Motion, *, frames: Optional[str] = None, support_points
     keys = [int(k) for k in key_frames.split(",") if k.strip()] if key_frames else []
     limits = JointLimits.read(limits_file, motion.skeleton) if limits_file else "data"
     model = balance_model(motion, arms=arms, limits=limits)
-    contacts = contacts_of(contacts_file, motion, model.character)
+    contacts = contacts_of(contacts_file, motion, model.character, soles=True)
     points = support_points_of(support_points)
     settings = BalanceSettings().with_options(max_keys=max_keys, term=term, jerk_tolerance=jerk_tolerance)
     report = balance_window(motion, contacts, start, stop - 1, model=model, support_points=points,
@@ -220,7 +223,8 @@ class Transitioning:
 
 def transition_clips(a: Motion, b: Motion, *, from_frame: Optional[int] = None, to_frame: Optional[int] = None,
                      length: Optional[int] = None, method: str = DEFAULT_METHOD, support: Optional[str] = None,
-                     steps: bool = True, balance: bool = DEFAULT_BALANCE, balance_target: str = "com",
+                     steps: bool = True, balance: bool | None = None,
+                     balance_target: str = DEFAULT_BALANCE_TARGET,
                      support_points: Optional[Path] = None, blend_time: Optional[float] = None,
                      library: Sequence[Path] = ()) -> Transitioning:
     """``segue transition``: ``a`` into ``b`` (:func:`segue.synthesis.transition.transition`), ``--support

@@ -17,8 +17,12 @@ METHODS = ("interp", "hermite", "crossfade", "inertialize", "match")
 #: the default method of transitions (module docstring of :mod:`segue.synthesis.transition`, *defaults*).
 DEFAULT_METHOD = "inertialize"
 
-#: whether transitions balance their new frames unless told (``docs/evaluation.md``, section "Balance").
-DEFAULT_BALANCE = False
+#: whether :func:`segue.synthesis.transition.transition` and :func:`segue.synthesis.inbetween.inbetween` balance
+#: their new frames unless told, where the skeleton has legs (``docs/balance.md``).
+DEFAULT_BALANCE = True
+
+#: the balance target they use unless told: ``'zmp'``, dynamic balance (:func:`segue.balance.dynamic.follow_zmp`).
+DEFAULT_BALANCE_TARGET = "zmp"
 
 #: the default method of in-betweening (module docstring of :mod:`segue.synthesis.transition`, *defaults*).
 DEFAULT_INBETWEEN_METHOD = "match"

@@ -19,7 +19,8 @@ from ..model.contacts import Contacts
 from ..model.motion import Motion, expect_motion
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
-from .checks import DEFAULT_INBETWEEN_METHOD, check_gaps, check_library, check_method
+from .checks import (DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_INBETWEEN_METHOD, check_gaps, check_library,
+                     check_method)
 from .matching import GapFill, GapMatcher, MatchFallback
 from .placement import Momentum
 from .seams import Side, fill_gap, known_frames
@@ -74,8 +75,8 @@ def inbetween_result(
     support: str | Mapping | bool | None = None,
     *,
     steps: bool = True,
-    balance: bool = False,
-    balance_target: str = "com",
+    balance: bool | None = None,
+    balance_target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     scene: Scene | None = None,
     blend_time: float | None = None,
@@ -107,7 +108,9 @@ def inbetween_result(
         Plan footsteps where the body travels over a blend (:mod:`segue.synthesis.steps`; default); False holds
         only the sources' contacts.
     balance, balance_target : bool, str
-        Balance each gap's frames, ``'com'`` or ``'zmp'`` (:func:`segue.synthesis.balancing.balance_gaps`).
+        Balance each gap's frames: True (an error for a skeleton without legs), False, or None for
+        :data:`segue.synthesis.checks.DEFAULT_BALANCE` where the skeleton has legs; ``'zmp'`` (dynamic, the
+        default) or ``'com'`` (static) (:func:`segue.synthesis.balancing.balance_gaps`).
     support_points : sequence of SupportPoint
         Extra support points for the balance, frames of the motion.
     scene : Scene, optional
@@ -143,7 +146,7 @@ def inbetween_result(
     contacts = None if character.body_map is None else support_contacts(filled, gaps, held, character,
                                                                          settings.contacts)
     reports: tuple[BalanceReport, ...] = ()
-    if balance:
+    if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
@@ -265,7 +268,7 @@ class MatchedInbetween:
 
 def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=None, support=None, *,
                     steps: bool = True, scene: Scene | None = None, settings: Settings | None = None,
-                    displace: bool = True, **options) -> MatchedInbetween:
+                    displace: bool = True, balance: bool | None = None, **options) -> MatchedInbetween:
     """:func:`inbetween` with ``method="match"``, returning what filled each gap as well.
 
     Parameters
@@ -278,6 +281,8 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
         The tunable values (default :class:`segue.synthesis.settings.Settings`).
     displace : bool
         Warp the segments onto the seams (False: the nearest segment as found).
+    balance : bool or None
+        As :func:`inbetween_result` takes it (None: the default, dynamic balance where the skeleton has legs).
     **options
         ``blend_time`` and :class:`segue.synthesis.settings.MatchSettings` fields by name (``limit``,
         ``guard``, ``neighbours``, …), applied to ``settings``.
@@ -295,5 +300,5 @@ def match_inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], library=Non
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MatchFallback)  # reported in the fills
         filled = inbetween(motion, gaps, "match", support, steps=steps, library=matcher, settings=settings,
-                           character=character)
+                           character=character, balance=balance)
     return MatchedInbetween(filled, tuple(matcher.fills))

@@ -125,7 +125,8 @@ from ..model.motion import Motion, expect_motion, resample
 from ..model.rotation import quat_rotate
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
-from .checks import DEFAULT_BALANCE, DEFAULT_METHOD, check_library, check_method, frame_index, on_skeleton
+from .checks import (DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_METHOD, check_library, check_method, frame_index,
+                     on_skeleton)
 from .cut import Cut, find_cut
 from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
@@ -198,8 +199,8 @@ def transition(
     support: str | Mapping | bool | None = None,
     *,
     steps: bool = True,
-    balance: bool = DEFAULT_BALANCE,
-    balance_target: str = "com",
+    balance: bool | None = None,
+    balance_target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     blend_time: float | None = None,
     halflife: float | None = None,
@@ -229,8 +230,9 @@ def transition(
         Plan footsteps where the body travels over a blend (:mod:`segue.synthesis.steps`; default); False holds
         only the sources' contacts.
     balance, balance_target : bool, str
-        Balance the new frames and the seams (default :data:`DEFAULT_BALANCE`), ``'com'`` (static balance) or
-        ``'zmp'`` (dynamic balance) (:func:`segue.synthesis.balancing.balance_gaps`).
+        Balance the new frames: True (an error for a skeleton without legs), False, or None for
+        :data:`segue.synthesis.checks.DEFAULT_BALANCE` where the skeleton has legs; ``'zmp'`` (dynamic
+        balance, the default) or ``'com'`` (static balance) (:func:`segue.synthesis.balancing.balance_gaps`).
     support_points : sequence of SupportPoint
         Extra support points for the balance (a seat, a hand on a table), frames of the result.
     blend_time, halflife : float, optional
@@ -272,7 +274,7 @@ def transition(
         return support_contacts(held_motion, [(start, end)], [held], character, settings.contacts)
 
     report = None
-    if balance:
+    if balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None):
         motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
