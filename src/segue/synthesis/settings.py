@@ -74,6 +74,10 @@ class SupportSettings:
     contact_evidence : float
         Contact evidence (a blend weight, :class:`segue.synthesis.carried.CarriedContacts`) at which a foot of
         the new frames is in contact.
+    release_in_air : bool
+        Where a support-foot plant ends, make up its correction across the swing as the new frames' foot lifts
+        and moves (the cleanup's rule: :func:`segue.feet.planting.swing_clock`), never as a low fast slide;
+        False fades it over the blend in plain time.
     """
 
     seam_rest_speed: float = 0.3
@@ -92,6 +96,7 @@ class SupportSettings:
     plant_drift: float = 0.05
     seam_contact_s: float = 0.25
     contact_evidence: float = 0.5
+    release_in_air: bool = True
 
 
 @dataclass(frozen=True)

@@ -30,8 +30,16 @@ import numpy as np
 from ..character.bodymap import Limb
 from ..character.character import Character
 from ..character.scene import CM_PER_BODY_HEIGHT, Scene
-from ..feet.detection import detect_contacts
-from ..feet.planting import FootTargets, PlantResult, pin_targets, plant_feet, shift_body, smootherstep
+from ..feet.detection import detect_contacts, foot_signals
+from ..feet.planting import (
+    FootTargets,
+    PlantResult,
+    pin_targets,
+    plant_feet,
+    shift_body,
+    smootherstep,
+    swing_clock,
+)
 from ..feet.settings import ContactSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
@@ -751,8 +759,8 @@ def _out_of_reach(pose: np.ndarray, hips: np.ndarray, reach: np.ndarray) -> np.n
 def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResult:
     """The legs of the window solved for ``targets``.
 
-    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections fading in and out
-    over the blend); a body shift the solver needs is tapered to zero at the seams, and the legs solved again under
+    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections fading in over the
+    blend and, where a plant ends, made up across the swing as the foot lifts: :func:`released_in_the_air`); a body shift the solver needs is tapered to zero at the seams, and the legs solved again under
     it, so the seams keep their values.
 
     Parameters
@@ -768,6 +776,7 @@ def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResul
         Frames of the window.
     """
     window, character, count, blend_frames = gap.motion, gap.character, gap.count, gap.blend_frames
+    targets = released_in_the_air(gap, targets)
     solved = plant_feet(window, targets=targets, blend_frames=blend_frames, character=character, pose=gap.pose,
                         settings=gap.planting)
     if np.abs(solved.root_offset[[0, -1]]).max() > 1e-9 * gap.scene.height:
@@ -777,6 +786,37 @@ def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResul
         solved = plant_feet(shifted, targets=targets, blend_frames=blend_frames, move_root=False, character=character,
                             settings=gap.planting)
     return solved
+
+
+def released_in_the_air(gap: GapWindow, targets: dict[str, FootTargets]) -> dict[str, FootTargets]:
+    """``targets`` with each foot's swing clock on the window's frames, so that where a plant ends its correction
+    is made up across the swing as the new frames' foot lifts and moves — the cleanup's rule
+    (:func:`segue.feet.planting.swing_clock`, :func:`segue.feet.planting.spread_over_swing`), never a low fast
+    slide; unchanged where the window measures no clearances (:attr:`GapWindow.contacts` None).
+
+    Parameters
+    ----------
+    gap : GapWindow
+        The gap: its pose, and the contact settings its foot clearances are measured with
+        (:func:`segue.feet.detection.foot_signals` on the window).
+    targets : dict of str to FootTargets
+        Per foot, its goals over the window; a clock already given is kept.
+
+    Returns
+    -------
+    dict of str to FootTargets
+    """
+    if gap.contacts is None or all(goal.clock is not None for goal in targets.values()):
+        return targets
+    signals = foot_signals(gap.motion, character=gap.character, pose=gap.pose, settings=gap.contacts)
+    released = dict(targets)
+    for side, (foot, leg) in enumerate(zip(FEET, gap.legs)):
+        goal = targets[foot]
+        if goal.clock is None:
+            lowest = signals.clearance[:, 2 * side : 2 * side + 2].min(axis=1)  # heel, toe
+            clock = swing_clock(gap.pose.points[:, leg.end], lowest, gap.scene, gap.planting)
+            released[foot] = FootTargets(goal.planted, goal.positions, goal.orientations, clock)
+    return released
 
 
 def support_contacts(motion: Motion, gaps: Sequence[tuple[int, int]], held: Sequence[Contacts | None],

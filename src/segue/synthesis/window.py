@@ -10,7 +10,7 @@ from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.planting import shift_body
-from ..feet.settings import PlantSettings
+from ..feet.settings import ContactSettings, PlantSettings
 from ..kinematics.forward import WorldPose
 from ..model.motion import Motion
 from .settings import Settings, SupportSettings
@@ -40,6 +40,9 @@ class GapWindow:
         Frames over which the legs' corrections fade in and out.
     planting : PlantSettings
         How the legs are solved (:func:`segue.feet.planting.plant_feet`).
+    contacts : ContactSettings or None
+        How the new frames' foot clearances are measured for the swing clocks of released plants
+        (:attr:`SupportSettings.release_in_air`); None: plants fade over the blend in plain time.
     """
 
     motion: Motion
@@ -50,6 +53,7 @@ class GapWindow:
     arriving: float
     blend_frames: int
     planting: PlantSettings = PlantSettings()
+    contacts: ContactSettings | None = None
 
     @classmethod
     def of(cls, motion: Motion, start: int, end: int, character: Character, settings: Settings) -> GapWindow:
@@ -64,7 +68,8 @@ class GapWindow:
         character : Character
             The motion's character (with a body map).
         settings : Settings
-            ``support.plant_reach``, ``support.plant_shift`` and ``planting`` (its ``blend_seconds``: how fast the
+            ``support.plant_reach``, ``support.plant_shift``, ``support.release_in_air`` (with ``contacts``) and
+            ``planting`` (its ``blend_seconds``: how fast the
             corrections fade).
 
         Returns
@@ -76,7 +81,8 @@ class GapWindow:
         legs = character.body("support feet").legs
         reach = np.stack([_leg_reach(pose, leg, settings.support) for leg in legs], axis=1)
         return cls(window, start, character, pose, reach, settings.support.plant_shift * character.scene.height,
-                   max(1, round(settings.planting.blend_seconds * motion.fps)), settings.planting)
+                   max(1, round(settings.planting.blend_seconds * motion.fps)), settings.planting,
+                   settings.contacts if settings.support.release_in_air else None)
 
     @property
     def count(self) -> int:
