@@ -1,0 +1,112 @@
+"""Releases in the air in the support feet of new frames (issue 14): where a held plant of a transition or an
+in-betweening ends, its correction is made up across the swing as the foot lifts — the cleanup's rule — so the
+catch-up is no low fast slide. Measured with GMD's skating ratio over the new frames against the same without
+the rule (:attr:`SupportSettings.release_in_air` off), the truth's beside, and the toe's ground speed while it is
+below the skating height, computed here from the toes' world positions."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from segue import read_bvh
+from segue.character.character import Character
+from segue.character.scene import REFERENCE_HEIGHT_M
+from segue.data import bundled_path
+from segue.metrics import lafan
+from segue.metrics.measure import prepare, skating_section
+from segue.metrics.skating import SKATING_HEIGHT_M
+from segue.model.contacts import CONTACT_POINTS
+from segue.synthesis.inbetween import inbetween
+from segue.synthesis.placement import find_facing
+from segue.synthesis.settings import Settings, SupportSettings
+from segue.synthesis.transition import transition
+
+from .conftest import shared
+
+WITHOUT = Settings(support=SupportSettings(release_in_air=False))
+TOES = [CONTACT_POINTS.index("left_toe"), CONTACT_POINTS.index("right_toe")]
+#: LaFAN1-protocol windows of captured walks the subset below reads (four per clip, two gap lengths).
+WALKS = ("bandai__dataset-2_walk_normal_001.bvh", "cmu-cgspeed__walk.bvh", "iclone-cmu__002_01.bvh")
+
+
+def clip(name: str):
+    return read_bvh(bundled_path(name))
+
+
+def new_frames(motion, seams: tuple[int, int], character: Character) -> tuple[float, float]:
+    """Over the new frames ``seams[0] .. seams[1] - 1``: GMD's skating ratio, and the largest ground speed of a
+    toe (m/s at 1.7 m) from a frame to the next while it is below the skating height at both."""
+    measured = prepare(motion, seams=seams, character=character)
+    ratio = skating_section(measured)["new_frames"]["ratio"]
+    scene = measured.scene
+    toes = measured.pose.points[:, [character.contact_points[k] for k in TOES]]
+    step = np.linalg.norm(np.diff(scene.horizontal(toes), axis=0), axis=-1) / scene.height * motion.fps
+    low = measured.signals.clearance[:, TOES] < SKATING_HEIGHT_M / REFERENCE_HEIGHT_M
+    inside = np.zeros(motion.num_frames - 1, dtype=bool)
+    inside[seams[0] - 1 : seams[1]] = True  # the steps into, through and out of the new frames
+    speeds = step[(low[1:] & low[:-1]) & inside[:, None]]
+    return ratio, float(speeds.max(initial=0.0)) * REFERENCE_HEIGHT_M
+
+
+def quiet(function, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return function(*args, **kwargs)
+
+
+@pytest.mark.parametrize("gap", [(40, 70), (40, 131)])
+def test_a_walk_gap_releases_its_plants_in_the_air(gap):
+    walk = clip("games105__walk60")
+    character = Character.of(walk)
+    seams = (gap[0] + 1, gap[1])
+    with_rule = quiet(inbetween, walk, [gap])
+    without = quiet(inbetween, walk, [gap], settings=WITHOUT)
+    assert not np.array_equal(with_rule.rotations, without.rotations)  # the rule acts on these gaps
+    ratio, speed = new_frames(with_rule, seams, character)
+    ratio_without, speed_without = new_frames(without, seams, character)
+    truth_ratio, _ = new_frames(walk, seams, character)
+    assert ratio <= ratio_without
+    assert speed <= speed_without + 1e-9
+    # 40-70 (the default's golden gap): the rule halves the ratio, to half the truth's; the catch-up no faster
+    # than the truth's own toe near the floor.
+    if gap == (40, 70):
+        assert ratio < 0.6 * ratio_without and ratio <= truth_ratio
+        assert speed < new_frames(walk, seams, character)[1]
+
+
+def test_a_walk_to_idle_transition_releases_its_plants_in_the_air():
+    walk, idle = clip("games105__walk60"), clip("games105__idle")
+    with_rule = quiet(transition, walk, idle)
+    without = quiet(transition, walk, idle, settings=WITHOUT)
+    assert with_rule.seams == without.seams
+    seams = (with_rule.seams[0] + 1, with_rule.seams[1])
+    character = Character.of(with_rule.motion)
+    ratio, speed = new_frames(with_rule.motion, seams, character)
+    ratio_without, speed_without = new_frames(without.motion, seams, character)
+    assert ratio <= ratio_without
+    assert speed <= speed_without + 1e-9
+
+
+def test_lafan_windows_of_captured_walks_skate_no_more_with_the_rule():
+    """The default in-betweening with support feet on the protocol's windows (15 and 30 frames): the mean skating
+    ratio of the new frames is not above the same without the rule."""
+    ratios = []
+    for name in WALKS:
+        motion = lafan.at_protocol_rate(read_bvh(shared(name)))
+        character = Character.of(motion)
+        windows = lafan.make_windows(motion, find_facing(motion, character), name)
+        for index in range(min(4, len(windows))):
+            for length in (15, 30):
+                visible = windows.motion(index, slice(0, lafan.CONTEXT + length + 1))
+                gap = [(lafan.CONTEXT - 1, lafan.CONTEXT + length)]
+                seams = (lafan.CONTEXT, lafan.CONTEXT + length)
+                row = [new_frames(visible, seams, Character.of(visible, scene=character.scene))[0]]
+                for settings in (WITHOUT, Settings()):
+                    filled = quiet(inbetween, visible, gap, scene=character.scene, settings=settings)
+                    row.append(new_frames(filled, seams, Character.of(filled, scene=character.scene))[0])
+                ratios.append(row)
+    truth, without, with_rule = np.mean(ratios, axis=0)
+    assert with_rule <= without, f"new frames' skating ratio {with_rule:.3f} with the rule, {without:.3f} without, truth {truth:.3f}"
