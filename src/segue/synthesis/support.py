@@ -792,7 +792,9 @@ def released_in_the_air(gap: GapWindow, targets: dict[str, FootTargets]) -> dict
     """``targets`` with each foot's swing clock on the window's frames, so that where a plant ends its correction
     is made up across the swing as the new frames' foot lifts and moves — the cleanup's rule
     (:func:`segue.feet.planting.swing_clock`, :func:`segue.feet.planting.spread_over_swing`), never a low fast
-    slide; unchanged where the window measures no clearances (:attr:`GapWindow.contacts` None).
+    slide; within a blend of a seam the clock eases to its mean rate (plain time), so the new frames leave and
+    join the source's without a jolt. Unchanged where the window measures no clearances
+    (:attr:`GapWindow.contacts` None).
 
     Parameters
     ----------
@@ -814,7 +816,13 @@ def released_in_the_air(gap: GapWindow, targets: dict[str, FootTargets]) -> dict
         goal = targets[foot]
         if goal.clock is None:
             lowest = signals.clearance[:, 2 * side : 2 * side + 2].min(axis=1)  # heel, toe
-            clock = swing_clock(gap.pose.points[:, leg.end], lowest, gap.scene, gap.planting)
+            steps = np.diff(swing_clock(gap.pose.points[:, leg.end], lowest, gap.scene, gap.planting))
+            # Within a blend of a seam the clock runs at its mean rate: the frames beyond the seam are the
+            # source's, which a clock racing there (a foot swinging at the seam) would meet with a jolt.
+            frame = np.arange(1, gap.count) - 0.5
+            near = smootherstep(np.minimum(frame, gap.count - 1 - frame) / gap.blend_frames)
+            steps = near * steps + (1.0 - near) * steps.mean()
+            clock = np.concatenate(([0.0], np.cumsum(steps)))
             released[foot] = FootTargets(goal.planted, goal.positions, goal.orientations, clock)
     return released
 
