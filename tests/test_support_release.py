@@ -14,7 +14,9 @@ import pytest
 from segue import read_bvh
 from segue.character.character import Character
 from segue.character.scene import REFERENCE_HEIGHT_M
+from segue.cli.demo import LENGTH_SECONDS
 from segue.data import bundled_path
+from segue.kinematics.forward import WorldPose
 from segue.metrics import lafan
 from segue.metrics.measure import prepare, skating_section
 from segue.metrics.skating import SKATING_HEIGHT_M
@@ -88,6 +90,20 @@ def test_a_walk_to_idle_transition_releases_its_plants_in_the_air():
     ratio_without, speed_without = new_frames(without.motion, seams, character)
     assert ratio <= ratio_without
     assert speed <= speed_without + 1e-9
+
+
+def test_the_demo_transition_leaves_its_seams_without_a_jolt():
+    """Near the seams the clock runs in plain time: at both seams of the demo's walk -> idle no point of the body
+    accelerates more than without the rule (a clock racing at seam A, where a foot swings, tripled it)."""
+    walk, idle = clip("games105__walk60"), clip("games105__idle")
+    length = round(LENGTH_SECONDS * walk.fps)
+    jolts = []
+    for settings in (Settings(), WITHOUT):
+        result = quiet(transition, walk, idle, length=length, settings=settings)
+        points = WorldPose.of(result.motion).points
+        acceleration = np.linalg.norm(points[2:] - 2.0 * points[1:-1] + points[:-2], axis=-1)  # frame k + 1
+        jolts.append([acceleration[seam - 2 : seam + 1].max() for seam in (result.seams[0] + 1, result.seams[1])])
+    assert np.all(np.array(jolts[0]) <= np.array(jolts[1]) + 1e-9 * Character.of(walk).scene.height)
 
 
 def test_lafan_windows_of_captured_walks_skate_no_more_with_the_rule():

@@ -759,9 +759,9 @@ def _out_of_reach(pose: np.ndarray, hips: np.ndarray, reach: np.ndarray) -> np.n
 def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResult:
     """The legs of the window solved for ``targets``.
 
-    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections fading in over the
-    blend and, where a plant ends, made up across the swing as the foot lifts: :func:`released_in_the_air`); a body shift the solver needs is tapered to zero at the seams, and the legs solved again under
-    it, so the seams keep their values.
+    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections made up across the
+    swings as the foot lifts, :func:`released_in_the_air`); a body shift the solver needs is tapered to zero at the
+    seams, and the legs solved again under it, so the seams keep their values.
 
     Parameters
     ----------
