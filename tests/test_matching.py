@@ -144,12 +144,15 @@ def test_a_repeated_walk_is_filled_with_its_own_steps(looped):
     held = match_inbetween(looped, [gap]).motion
     assert touchdowns(held, *gap) == truth
     assert gap_skate(held, *gap) < 0.9 * gap_skate(free.motion, *gap)
-    # The default of in-betweening is match; inertialize without footsteps glides through the same gap: fewer
-    # steps, the feet far from the truth's (with them, the default, it steps as the truth: test_steps.py).
+    # The default of in-betweening is match; inertialize without footsteps glides through the same gap: the feet
+    # far from the truth's (with them, the default, it steps as the truth: test_steps.py). Its held plants release
+    # in the air, so it touches down as often as the truth (fewer without releases in the air).
     default = inbetween(looped, [gap])
     assert np.array_equal(default.rotations, held.rotations) and np.array_equal(default.translations, held.translations)
     glide = inbetween(looped, [gap], "inertialize", steps=False)
-    assert touchdowns(glide, *gap) < truth
+    assert touchdowns(glide, *gap) <= truth
+    low = inbetween(looped, [gap], "inertialize", steps=False, settings=Settings(support=SupportSettings(release_in_air=False)))
+    assert touchdowns(low, *gap) < truth
     assert np.linalg.norm(world_positions(glide) - world_positions(looped), axis=-1).max() / height > 4 * error
 
 
