@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -222,7 +222,8 @@ def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],
     steps = plan_gap_steps(motion, gap, context, settings.steps, settings.contacts)
     if steps is None:
         return None
-    moved = gap.shifted(steps.body_offset)
+    # The planned swings are lifted paths already, and a foot is let go only next to a seam: no swing clock.
+    moved = replace(gap.shifted(steps.body_offset), contacts=None)
     result = solve_support(moved, steps.targets)
     pelvis = gap.body.pelvis
     shift = np.linalg.norm(WorldPose.of(result.motion).positions[:, pelvis] - moved.pose.positions[:, pelvis], axis=-1)
