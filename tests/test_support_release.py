@@ -1,7 +1,7 @@
 """Releases in the air in the support feet of new frames (issue 14): where a held plant of a transition or an
 in-betweening ends, its correction is made up across the swing as the foot lifts — the cleanup's rule — so the
 catch-up is no low fast slide. Measured with GMD's skating ratio over the new frames against the same without
-the rule (:attr:`SupportSettings.release_in_air` off), the truth's beside, and the toe's ground speed while it is
+the rule (:attr:`SupportSettings.release_in_air` off; the truth's named on the protocol windows), and the toe's speed while it is
 below the skating height, computed here from the toes' world positions."""
 
 from __future__ import annotations
