@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -30,8 +30,16 @@ import numpy as np
 from ..character.bodymap import Limb
 from ..character.character import Character
 from ..character.scene import CM_PER_BODY_HEIGHT, Scene
-from ..feet.detection import detect_contacts
-from ..feet.planting import FootTargets, PlantResult, pin_targets, plant_feet, shift_body, smootherstep
+from ..feet.detection import detect_contacts, foot_signals
+from ..feet.planting import (
+    FootTargets,
+    PlantResult,
+    pin_targets,
+    plant_feet,
+    shift_body,
+    smootherstep,
+    swing_clock,
+)
 from ..feet.settings import ContactSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
@@ -214,7 +222,8 @@ def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],
     steps = plan_gap_steps(motion, gap, context, settings.steps, settings.contacts)
     if steps is None:
         return None
-    moved = gap.shifted(steps.body_offset)
+    # The planned swings are lifted paths already, and a foot is let go only next to a seam: no swing clock.
+    moved = replace(gap.shifted(steps.body_offset), contacts=None)
     result = solve_support(moved, steps.targets)
     pelvis = gap.body.pelvis
     shift = np.linalg.norm(WorldPose.of(result.motion).positions[:, pelvis] - moved.pose.positions[:, pelvis], axis=-1)
@@ -751,9 +760,9 @@ def _out_of_reach(pose: np.ndarray, hips: np.ndarray, reach: np.ndarray) -> np.n
 def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResult:
     """The legs of the window solved for ``targets``.
 
-    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections fading in and out
-    over the blend); a body shift the solver needs is tapered to zero at the seams, and the legs solved again under
-    it, so the seams keep their values.
+    :func:`segue.feet.planting.plant_feet` (analytic limb IK with swivel continuity, corrections made up across the
+    swings as the foot lifts, :func:`released_in_the_air`); a body shift the solver needs is tapered to zero at the
+    seams, and the legs solved again under it, so the seams keep their values.
 
     Parameters
     ----------
@@ -768,6 +777,7 @@ def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResul
         Frames of the window.
     """
     window, character, count, blend_frames = gap.motion, gap.character, gap.count, gap.blend_frames
+    targets = released_in_the_air(gap, targets)
     solved = plant_feet(window, targets=targets, blend_frames=blend_frames, character=character, pose=gap.pose,
                         settings=gap.planting)
     if np.abs(solved.root_offset[[0, -1]]).max() > 1e-9 * gap.scene.height:
@@ -777,6 +787,45 @@ def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResul
         solved = plant_feet(shifted, targets=targets, blend_frames=blend_frames, move_root=False, character=character,
                             settings=gap.planting)
     return solved
+
+
+def released_in_the_air(gap: GapWindow, targets: dict[str, FootTargets]) -> dict[str, FootTargets]:
+    """``targets`` with each foot's swing clock on the window's frames, so that where a plant ends its correction
+    is made up across the swing as the new frames' foot lifts and moves — the cleanup's rule
+    (:func:`segue.feet.planting.swing_clock`, :func:`segue.feet.planting.spread_over_swing`), never a low fast
+    slide; within a blend of a seam the clock eases to its mean rate (plain time), so the new frames leave and
+    join the source's without a jolt. Unchanged where the window measures no clearances
+    (:attr:`GapWindow.contacts` None).
+
+    Parameters
+    ----------
+    gap : GapWindow
+        The gap: its pose, and the contact settings its foot clearances are measured with
+        (:func:`segue.feet.detection.foot_signals` on the window).
+    targets : dict of str to FootTargets
+        Per foot, its goals over the window; a clock already given is kept.
+
+    Returns
+    -------
+    dict of str to FootTargets
+    """
+    if gap.contacts is None or all(goal.clock is not None for goal in targets.values()):
+        return targets
+    signals = foot_signals(gap.motion, character=gap.character, pose=gap.pose, settings=gap.contacts)
+    released = dict(targets)
+    for side, (foot, leg) in enumerate(zip(FEET, gap.legs)):
+        goal = targets[foot]
+        if goal.clock is None:
+            lowest = signals.clearance[:, 2 * side : 2 * side + 2].min(axis=1)  # heel, toe
+            steps = np.diff(swing_clock(gap.pose.points[:, leg.end], lowest, gap.scene, gap.planting))
+            # Within a blend of a seam the clock runs at its mean rate: the frames beyond the seam are the
+            # source's, which a clock racing there (a foot swinging at the seam) would meet with a jolt.
+            frame = np.arange(1, gap.count) - 0.5
+            near = smootherstep(np.minimum(frame, gap.count - 1 - frame) / gap.blend_frames)
+            steps = near * steps + (1.0 - near) * steps.mean()
+            clock = np.concatenate(([0.0], np.cumsum(steps)))
+            released[foot] = FootTargets(goal.planted, goal.positions, goal.orientations, clock)
+    return released
 
 
 def support_contacts(motion: Motion, gaps: Sequence[tuple[int, int]], held: Sequence[Contacts | None],
