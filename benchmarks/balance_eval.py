@@ -58,7 +58,7 @@ from segue.kinematics.derivatives import joint_jerk
 from segue.kinematics.forward import world_positions
 from segue.metrics.measure import balance_signals, prepare, skate_steps
 from segue.model.intervals import intervals
-from segue.synthesis.balancing import DEFAULT_BALANCE
+from segue.synthesis.checks import DEFAULT_BALANCE
 from segue.synthesis.inbetween import inbetween_result
 from segue.synthesis.settings import Settings
 from segue.synthesis.transition import transition
@@ -322,7 +322,7 @@ def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening
         "",
         (f"`segue.transition` and `segue.inbetween` balance their new frames by default (`balance=None`: "
          f"**{'on' if DEFAULT_BALANCE else 'off'}** where the skeleton has legs, "
-         "`segue.synthesis.balancing.DEFAULT_BALANCE`), dynamically (target `zmp`); `balance=False` and "
+         "`segue.synthesis.checks.DEFAULT_BALANCE`), dynamically (target `zmp`); `balance=False` and "
          "`--no-balance` keep the frames as the method and the support feet made them."),
     ]
     return "\n".join(lines) + "\n"

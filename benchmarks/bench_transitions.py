@@ -38,13 +38,14 @@ NEW_FRAMES = 30
 B_LATER, JOIN_AFTER = 700, 40
 REFERENCE = "np.loadtxt (MOTION rows of CMU 01_01)"
 #: the issue's goals, as ratios to the reference (about 2 ms, 10 ms and 33 ms on its machine).
-GOALS = {"inertialize, no support": 0.15, "inertialize, support feet": 10 / 13, "inertialize, support feet, balance (COM)": 2.5}
+GOALS = {"inertialize, no support": 0.15, "inertialize, support feet": 10 / 13,
+         "inertialize, support feet, balance (the default)": 2.5}
 NO_SUPPORT, ASSEMBLY, BLEND = ("inertialize, no support", "result assembly (np.concatenate of its frames)",
                               "blend (inertialize, 30 frames)")
 #: stages timed as the difference of two rows: (with the stage, without it).
 DIFFERENCES = {
     "support feet (difference)": ("inertialize, support feet", "inertialize, no support"),
-    "balance (difference)": ("inertialize, support feet, balance (COM)", "inertialize, support feet"),
+    "balance (difference)": ("inertialize, support feet, balance (the default)", "inertialize, support feet"),
 }
 PLOT = REPO / "docs" / "images" / "benchmarks" / "transitions.png"
 
@@ -67,25 +68,27 @@ def _cases(clip: Motion, frames: int, balance: bool):
     cut = frames // 2, frames // 2 + JOIN_AFTER, NEW_FRAMES
     facing = find_facing(a, character)
     before, after = Side.ending_at(a, cut[0], 3), Side.starting_at(b, cut[1], 3)
-    result = transition(a, b, *cut, character=character, support=False)
+    result = transition(a, b, *cut, character=character, support=False, balance=False)
     kept = (a.rotations[: cut[0] + 1], result.motion.rotations[cut[0] + 1 : cut[0] + NEW_FRAMES + 1],
             b.rotations[cut[1]:])
     kept_translations = (a.translations[: cut[0] + 1], result.motion.translations[cut[0] + 1 : cut[0] + NEW_FRAMES + 1],
                          b.translations[cut[1]:])
     cases = {
-        NO_SUPPORT: lambda: transition(a, b, *cut, character=character, support=False),
+        NO_SUPPORT: lambda: transition(a, b, *cut, character=character, support=False, balance=False),
         "inertialize, no support, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character,
-                                                                  support=False),
-        "inertialize, support feet": lambda: transition(a, b, *cut, character=character),
-        "inertialize, support feet, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character),
-        "contacts of the result (read after)": lambda: transition(a, b, *cut, character=character).contacts,
+                                                                  support=False, balance=False),
+        "inertialize, support feet": lambda: transition(a, b, *cut, character=character, balance=False),
+        "inertialize, support feet, first call": lambda: transition(fresh(a), fresh(b), *cut, character=character,
+                                                                    balance=False),
+        "contacts of the result (read after)": lambda: transition(a, b, *cut, character=character,
+                                                                  balance=False).contacts,
         "cut search (from and to)": lambda: find_cut(a, b, length=NEW_FRAMES, facing=facing, character=character),
         BLEND: lambda: fill_gap(before, after, NEW_FRAMES, a.fps, "inertialize"),
         ASSEMBLY: lambda: (np.concatenate(kept), np.concatenate(kept_translations)),
     }
     if balance:
-        cases["inertialize, support feet, balance (COM)"] = lambda: transition(a, b, *cut, character=character,
-                                                                               balance=True)
+        cases["inertialize, support feet, balance (the default)"] = lambda: transition(a, b, *cut,
+                                                                                     character=character)
     return cases
 
 

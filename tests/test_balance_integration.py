@@ -22,7 +22,7 @@ from segue.metrics.measure import balance_signals, prepare
 from segue.model.rotation import quat_identity
 from segue.model.skeleton import Skeleton
 from segue.synthesis.inbetween import inbetween_result
-from segue.synthesis.transition import DEFAULT_BALANCE
+from segue.synthesis.checks import DEFAULT_BALANCE
 
 from .conftest import jerk_reference, shared
 

@@ -107,5 +107,5 @@ def test_joining_windows_of_another_skeleton_names_the_clip():
     first = at_protocol_rate(read_bvh(bundled_path("games105__walk_and_turn_left.bvh")))
     cmu = at_protocol_rate(read_bvh(bundled_path("cmu-cgspeed__walk.bvh")))
     windows = [make_windows(first, find_facing(first), "turn"), make_windows(cmu, find_facing(cmu), "cmu walk")]
-    with pytest.raises(ValueError, match="cmu walk: its joints are not the first clip's"):
+    with pytest.raises(ValueError, match="cmu walk: the clips have different skeletons"):
         join_windows(windows)

@@ -35,6 +35,7 @@ from ..kinematics.forward import forward_kinematics
 from ..model.motion import Motion, resample
 from ..model.rotation import quat_unroll
 from ..model.skeleton import Skeleton
+from ..synthesis.checks import joint_order
 from ..synthesis.placement import SAME_RATE, Facing, turn_on_ground
 
 #: the protocol's frame rate, frames per second.
@@ -147,20 +148,26 @@ def join_windows(parts: Sequence[Windows]) -> Windows:
     """Windows of several clips of one skeleton in one batch, on the first one's skeleton.
 
     Clips may list the same tree's joints in another order (GAMES-105's walk60 lists the arms before the right
-    leg): their joints are reordered by name to the first clip's order. Windows carry every joint's local
-    translation, so no offset is replaced.
+    leg): their joints are reordered to the first clip's order (:func:`segue.synthesis.checks.joint_order`: by
+    name, or by place where a few are named differently). Windows carry every joint's local translation, so no
+    offset is replaced.
 
     Raises
     ------
     ValueError
         When no clip gave a window (every clip is shorter than the protocol's window), or when a clip's joints
-        are not the first one's (names, or the parent of a joint), naming the clip and the joint.
+        are not the first one's, naming the clip and the joint.
     """
     parts = [p for p in parts if len(p)]
     if not parts:
         raise ValueError("no windows: every clip is shorter than the protocol's window")
     skeleton = parts[0].skeleton
-    orders = [joint_order(skeleton, p.skeleton, p.origins[0][0] if p.origins else "a clip") for p in parts]
+    orders = []
+    for part in parts:
+        try:
+            orders.append(joint_order(skeleton, part.skeleton))
+        except ValueError as error:
+            raise ValueError(f"{part.origins[0][0] if part.origins else 'a clip'}: {error}") from None
     return Windows(
         skeleton,
         np.concatenate([p.rotations[:, :, order] for p, order in zip(parts, orders)]),
@@ -168,26 +175,6 @@ def join_windows(parts: Sequence[Windows]) -> Windows:
         parts[0].fps,
         tuple(o for p in parts for o in p.origins),
     )
-
-
-def joint_order(skeleton: Skeleton, other: Skeleton, name: str) -> np.ndarray:
-    """Indices of ``skeleton``'s joints in ``other``, shape (J,), matched by name with the same parents.
-
-    Raises
-    ------
-    ValueError
-        Naming ``name`` (the clip of ``other``) and the first joint that differs.
-    """
-    if sorted(skeleton.names) != sorted(other.names):
-        missing = sorted(set(skeleton.names) ^ set(other.names))
-        raise ValueError(f"{name}: its joints are not the first clip's (joint {missing[0]!r} is in one only)")
-    order = np.array([other.names.index(n) for n in skeleton.names])
-    parent_names = [None if p < 0 else skeleton.names[p] for p in skeleton.parents]
-    other_parents = [None if p < 0 else other.names[p] for p in other.parents[order]]
-    for joint, mine, theirs in zip(skeleton.names, parent_names, other_parents):
-        if mine != theirs:
-            raise ValueError(f"{name}: joint {joint!r} hangs from {theirs!r}, from {mine!r} in the first clip")
-    return order
 
 
 def global_transforms(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray):

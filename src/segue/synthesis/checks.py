@@ -68,7 +68,22 @@ def on_skeleton(skeleton: Skeleton, motion: Motion) -> Motion:
     Motion
         Its frames on ``skeleton`` (same frame rate and source).
     """
-    theirs = motion.skeleton
+    order = joint_order(skeleton, motion.skeleton)
+    fixed = np.array([not skeleton.position_axes(j) for j in range(skeleton.num_joints)])
+    translations = np.where(fixed[:, None], skeleton.offsets, motion.translations[:, order])
+    return Motion(skeleton, motion.rotations[:, order], translations, motion.fps, motion.source)
+
+
+def joint_order(skeleton: Skeleton, theirs: Skeleton) -> np.ndarray:
+    """Where each joint of ``skeleton`` is in ``theirs``, shape (J,): by name where both name the same joints
+    with the same parents (in any order), else by place where the parents arrays are identical and at most
+    :data:`RENAMED_SHARE` of the joints are named differently (with a warning); see :func:`on_skeleton`.
+
+    Raises
+    ------
+    ValueError
+        Naming the first joint that differs.
+    """
     missing = [n for n in skeleton.names if n not in theirs._index_of]
     if missing:
         renamed = [j for j, (x, y) in enumerate(zip(skeleton.names, theirs.names)) if x != y]
@@ -81,24 +96,21 @@ def on_skeleton(skeleton: Skeleton, motion: Motion) -> Motion:
         warnings.warn(
             "matching joints by their place in the hierarchy: "
             + ", ".join(f"{skeleton.names[j]!r} = {theirs.names[j]!r}" for j in renamed),
-            stacklevel=2,
+            stacklevel=3,
         )
-        order = np.arange(skeleton.num_joints)
-    else:
-        extra = [n for n in theirs.names if n not in skeleton._index_of]
-        if extra:
-            raise ValueError(f"the clips have different skeletons: the second has a joint {extra[0]!r} the first lacks")
-        order = np.array([theirs.index(n) for n in skeleton.names])
-        for j, name in enumerate(skeleton.names):
-            parent, other = skeleton.parents[j], theirs.parents[order[j]]
-            mine = skeleton.names[parent] if parent >= 0 else None
-            their_parent = theirs.names[other] if other >= 0 else None
-            if mine != their_parent:
-                raise ValueError(f"the clips have different skeletons: joint {name!r} hangs from {mine!r} in the "
-                                 f"first and from {their_parent!r} in the second")
-    fixed = np.array([not skeleton.position_axes(j) for j in range(skeleton.num_joints)])
-    translations = np.where(fixed[:, None], skeleton.offsets, motion.translations[:, order])
-    return Motion(skeleton, motion.rotations[:, order], translations, motion.fps, motion.source)
+        return np.arange(skeleton.num_joints)
+    extra = [n for n in theirs.names if n not in skeleton._index_of]
+    if extra:
+        raise ValueError(f"the clips have different skeletons: the second has a joint {extra[0]!r} the first lacks")
+    order = np.array([theirs.index(n) for n in skeleton.names])
+    for j, name in enumerate(skeleton.names):
+        parent, other = skeleton.parents[j], theirs.parents[order[j]]
+        mine = skeleton.names[parent] if parent >= 0 else None
+        their_parent = theirs.names[other] if other >= 0 else None
+        if mine != their_parent:
+            raise ValueError(f"the clips have different skeletons: joint {name!r} hangs from {mine!r} in the "
+                             f"first and from {their_parent!r} in the second")
+    return order
 
 
 def frame_index(value, count: int, what: str) -> int:
