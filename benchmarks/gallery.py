@@ -211,13 +211,13 @@ def sitting_figure(folder: Path, shared: Path | None) -> tuple[str, dict] | None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         motion = read_bvh(shared / clip)
-    plain = inbetween_result(motion, [gap])
+    plain = inbetween_result(motion, [gap], balance=False)
     body = find_body_map(motion.skeleton)
     scene = infer_scene(motion, body)
     points = seat(plain.motion, body, scene, gap[1])
     frames = slice(gap[0], gap[1] + 1)
     captured_jerk = window_jerk(motion, frames, scene)
-    balanced = {label: inbetween_result(motion, [gap], balance=True, support_points=points,
+    balanced = {label: inbetween_result(motion, [gap], balance=True, balance_target="com", support_points=points,
                                         settings=replace(Settings(), balance=settings))
                 for label, settings in sitting_settings(captured_jerk).items()}
     motions = {"without balance": plain.motion, **{label: result.motion for label, result in balanced.items()}}
