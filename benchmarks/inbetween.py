@@ -128,7 +128,8 @@ def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
 
 def predict(windows, scene, length: int, method: str, future: int = 0, **options):
     """Predicted windows ``(W, context + length + 1, J, ·)`` of one row (``future`` frames after the target
-    are visible to it, then dropped). Rows are a method with its feet as it makes them (``support=False``),
+    are visible to it, then dropped). Rows are a method with its feet as it makes them (``support=False``, no
+    balance),
     or :data:`TRANSITION_ROW`, the transitions' default with the support feet held (and
     :data:`TRANSITION_BEFORE`, the same without footsteps)."""
     context = lafan.CONTEXT
@@ -143,7 +144,8 @@ def predict(windows, scene, length: int, method: str, future: int = 0, **options
         else:
             support = None if method in (TRANSITION_ROW, TRANSITION_BEFORE) else False
             filled = engine.inbetween(motion, [(context - 1, context + length)], method.split(" ")[0], support,
-                                      steps=method != TRANSITION_BEFORE, scene=scene, **options)
+                                      steps=method != TRANSITION_BEFORE, scene=scene,
+                                      balance=None if support is None else False, **options)
             rot, trans = filled.rotations, filled.translations
         rotations.append(rot[: context + length + 1])
         translations.append(trans[: context + length + 1])
@@ -164,7 +166,7 @@ def predict_match(windows, scene, library, length: int, future: int = 0, steps: 
         own = library.excluding(library.names.index(name), start - GUARD, start + lafan.WINDOW + GUARD)
         began = time.perf_counter()
         result = engine.match_inbetween(windows.motion(index, slice(0, visible)), [gap], own, support=False,
-                                          scene=scene, **options)
+                                          scene=scene, balance=False, **options)
         seconds += time.perf_counter() - began
         matched += result.fills[0].method == "match"
         filled.append(result.motion)
@@ -372,12 +374,13 @@ def document(all_results: dict, counts: dict, seconds: float) -> str:
         "",
         "Rows: **truth** is the ground truth (its own foot skate); **zero-velocity** holds the last context "
         "frame; **interp** is LaFAN1's baseline (root lerp, local slerp); **hermite**, **crossfade** and "
-        "**inertialize** are segue's methods with the feet as they make them; "
+        "**inertialize** are segue's methods with the feet as they make them (no balance); "
         f"**{TRANSITION_ROW}** is segue's default for transitions: `{transition_module.DEFAULT_METHOD}` with its support "
         "feet held still by the limb IK (`segue.synthesis.support.hold_gap_support`): footsteps planned where the "
         "body travels (`segue.synthesis.steps`), else the new frames' contacts carried from the context's and the "
         f"target's own through the blend; **{TRANSITION_BEFORE}** holds only the latter (`steps=False`, the support "
-        "feet before footsteps). No training, no data beyond the window.",
+        "feet before footsteps). The rows with support feet are balanced as the defaults balance (dynamic balance, "
+        "`docs/balance.md`). No training, no data beyond the window.",
         "",
         "**match** (`segue.synthesis.matching`) fills the gap with real motion: the 8 segments of a motion library that "
         "best match the context and the target (poses, orientations, velocities, root trajectory), each "
