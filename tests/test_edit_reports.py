@@ -224,15 +224,14 @@ def test_the_demo_shows_balance_acting(tmp_path):
     report = made.result.balance
     assert report.target == "zmp" and report.loose_feet == ()
     before, after = report.before["zmp"], report.after["zmp"]
-    # 64 % -> 62 % of the supported new frames with the validated measure (soles, whole-body ZMP, 4 Hz), whose
-    # ZMP leaves the soles less than the old one's did (74 % -> 67 %, sole rectangles and point masses)
+    # dynamic balance lowers the share of the supported new frames with the ZMP outside (docs/balance.md)
     assert after["share_outside"] < before["share_outside"]
     # the mean distance over all supported frames (0 inside), what the acceptance lowers by MIN_GAIN at least
     assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
     assert report.after["com"]["share_outside"] <= report.before["com"]["share_outside"]
     # Over the whole clip, measured as the user sees it: less foot skate and no feet dragged over the floor.
-    # (Measured on the same contacts, the blend's ZMP is outside on fewer supported frames than the result's,
-    # 51 % against 72 % over the clip: the steps that replace its slides stand on one foot; docs/balance.md.)
+    # (On the same contacts the blend's ZMP can read inside more often than the result's: the steps that replace
+    # its slides stand on one foot; docs/balance.md.)
     blend, result = made.metrics["blend"], made.metrics["result"]
     assert result["foot_skate"]["all"]["mean_per_s"] < 0.1 * blend["foot_skate"]["all"]["mean_per_s"]
     slides = [metrics["foot_skate"]["floor_slide"]["all"]["total"] for metrics in (blend, result)]
@@ -260,18 +259,10 @@ def test_the_demo_shows_balance_acting(tmp_path):
     window = slice(report.start, report.stop + 1)
     jerks = [jerk_reference(clip, window) for clip in (plain.motion, motion)]
     assert jerks[1] <= (1 + BalanceSettings().jerk_tolerance) * jerks[0]
-    # Support feet exact, but on the frames listed as loose: where the transition holds a foot at the edge of
-    # the leg's reach (landing in the idle's straight-legged stance, or leaving a plant whose release is made up
-    # in the air) and the displaced hips cannot quite reach it, by 2.5e-3 body heights (4.3 mm for a 1.7 m
-    # person) at most, as reported and as measured here (2.35e-3 where the right foot leaves its plant at frame
-    # 61; 1e-3 before releases in the air).
+    # Support feet exact: dynamic balance holds them by the limb IK as a hard constraint (no loose feet above).
     balanced, held = world_positions(motion, end_sites=True), world_positions(plain.motion, end_sites=True)
     contacts = made.result.contacts.array
-    loose = {(frame, side) for frame, side, _ in report.loose_feet}
-    assert max((distance for *_, distance in report.loose_feet), default=0.0) < 2.5e-3
-    for side, (foot, leg) in enumerate(zip(("left", "right"), body.legs)):
+    for side, leg in enumerate(body.legs):
         supporting = contacts[:, 2 * side : 2 * side + 2].any(axis=1)
         moved = np.linalg.norm(balanced[:, leg.end] - held[:, leg.end], axis=-1)
-        for frame in np.flatnonzero(supporting & (moved > BalanceSettings().foot_exact * height)):
-            assert (frame, foot) in loose
-            assert moved[frame] < 2.5e-3 * height
+        assert supporting.any() and moved[supporting].max() <= BalanceSettings().foot_exact * height
