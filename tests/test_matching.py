@@ -152,7 +152,7 @@ def test_a_repeated_walk_is_filled_with_its_own_steps(looped):
     default = inbetween(looped, [gap])
     assert np.array_equal(default.rotations, held.rotations) and np.array_equal(default.translations, held.translations)
     glide = inbetween(looped, [gap], "inertialize", steps=False)
-    assert touchdowns(glide, *gap) <= truth
+    assert touchdowns(glide, *gap) == truth
     low = inbetween(looped, [gap], "inertialize", steps=False, settings=Settings(support=SupportSettings(release_in_air=False)))
     assert touchdowns(low, *gap) < truth
     assert np.linalg.norm(world_positions(glide) - world_positions(looped), axis=-1).max() / height > 4 * error
