@@ -307,9 +307,10 @@ def test_bad_transition_requests(walk):
         transition(walk, other, 10, 10, 5)
     with pytest.raises(ValueError, match="length"):
         transition(walk, walk, 10, 20, 0)
-    with pytest.raises(ValueError, match="from_frame 500 is out of range"):
+    last = walk.num_frames - 1
+    with pytest.raises(ValueError, match=f"from_frame: expected a whole number 0 to {last}, got 500"):
         transition(walk, walk, 500, 20, 5)
-    with pytest.raises(ValueError, match="to_frame -1 is out of range"):
+    with pytest.raises(ValueError, match=f"to_frame: expected a whole number 0 to {last}, got -1"):
         transition(walk, walk, 10, -1, 5)
     with pytest.raises(ValueError, match="method"):
         transition(walk, walk, 10, 20, 5, "spline")
@@ -349,7 +350,7 @@ def test_cli_transition_and_inbetween(tmp_path):
          "different skeletons"),
         (("transition", "games105__walk60.bvh", "games105__idle.bvh", "--from", "5", "--to", "5", "--length", "0"),
          "length"),
-        (("transition", "games105__walk60.bvh", "games105__idle.bvh", "--from", "999", "--to", "5"), "out of range"),
+        (("transition", "games105__walk60.bvh", "games105__idle.bvh", "--from", "999", "--to", "5"), "from_frame: expected a whole number 0 to"),
         (("inbetween", "games105__walk60.bvh", "--gap", "10", "5"), "A must come before B"),
         (("inbetween", "games105__walk60.bvh", "--gap", "10", "999"), "outside the clip"),
         (("inbetween", "games105__walk60.bvh", "--gap", "10", "30", "--gap", "20", "40"), "overlap"),

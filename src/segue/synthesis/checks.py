@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..model.motion import Motion
+from ..model.checks import expect_whole
 from ..model.skeleton import Skeleton
 
 #: the methods that fill a gap (module docstring of :mod:`segue.synthesis.transition`).
@@ -113,15 +114,6 @@ def joint_order(skeleton: Skeleton, theirs: Skeleton) -> np.ndarray:
     return order
 
 
-def frame_index(value, count: int, what: str) -> int:
-    """``value`` as a frame index of a clip of ``count`` frames, else ValueError naming ``what``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{what} {value!r}: expected a whole frame number")
-    if not 0 <= value < count:
-        raise ValueError(f"{what} {value} is out of range: the clip has frames 0 to {count - 1}")
-    return int(value)
-
-
 def check_gaps(gaps: Sequence[tuple[int, int]], count: int) -> list[tuple[int, int]]:
     """Gaps checked and sorted.
 
@@ -144,10 +136,7 @@ def check_gaps(gaps: Sequence[tuple[int, int]], count: int) -> list[tuple[int, i
             start, end = gap
         except (TypeError, ValueError):
             raise ValueError(f"gap {gap!r}: expected a pair of frames (A, B)") from None
-        for value in (start, end):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ValueError(f"gap {gap!r}: expected whole frame numbers")
-        start, end = int(start), int(end)
+        start, end = (expect_whole(value, f"gap {gap!r}") for value in (start, end))
         if start >= end:
             raise ValueError(f"gap ({start}, {end}): A must come before B")
         if start < 0 or end >= count:

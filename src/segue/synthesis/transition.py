@@ -121,12 +121,12 @@ from ..character.character import Character
 from ..character.scene import Scene
 from ..feet.detection import detect_contacts
 from ..model.contacts import Contacts
+from ..model.checks import expect_whole
 from ..model.motion import Motion, expect_motion, resample
 from ..model.rotation import quat_rotate
 from .balancing import balance_gaps
 from .carried import CarriedContacts, carried_from_seams
-from .checks import (DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_METHOD, check_library, check_method, frame_index,
-                     on_skeleton)
+from .checks import DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_METHOD, check_library, check_method, on_skeleton
 from .cut import Cut, find_cut
 from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
@@ -284,13 +284,11 @@ def transition(
 def _checked_frames(a: Motion, b: Motion, from_frame, to_frame, length) -> tuple[int | None, int | None, int | None]:
     """``from_frame`` (of ``a``), ``to_frame`` (of ``b``) and ``length`` checked (None where searched)."""
     if from_frame is not None:
-        from_frame = frame_index(from_frame, a.num_frames, "from_frame")
+        from_frame = expect_whole(from_frame, "from_frame", 0, a.num_frames - 1)
     if to_frame is not None:
-        to_frame = frame_index(to_frame, b.num_frames, "to_frame")
+        to_frame = expect_whole(to_frame, "to_frame", 0, b.num_frames - 1)
     if length is not None:
-        if isinstance(length, bool) or not isinstance(length, (int, np.integer)) or length < 1:
-            raise ValueError(f"length {length!r}: expected a whole number of new frames, at least 1")
-        length = int(length)
+        length = expect_whole(length, "length", 1)
     return from_frame, to_frame, length
 
 
