@@ -1041,6 +1041,7 @@ def batch_transition(
                                  "B, relative to the file's folder) and optionally from, to, length and output."),
     output: Path = BATCH_OUTPUT,
     method: str = typer.Option(DEFAULT_METHOD, "--method", help=f"One of: {', '.join(METHODS)}."),
+    steps: bool = typer.Option(True, "--steps/--no-steps", help=STEPS_HELP),
     balance: Optional[bool] = typer.Option(None, "--balance/--no-balance", show_default=False, help=BALANCE_HELP),
     balance_target: str = typer.Option(DEFAULT_BALANCE_TARGET, "--balance-target", help=BALANCE_TARGET_HELP),
     blend_time: Optional[float] = BLEND_TIME_OPTION,
@@ -1055,8 +1056,8 @@ def batch_transition(
     """segue transition over the pairs of clips of a CSV file."""
     from .batch import pair_jobs
 
-    options = {"method": method, "balance": balance, "balance_target": balance_target, "blend_time": blend_time,
-               "library": library}
+    options = {"method": method, "steps": steps, "balance": balance, "balance_target": balance_target,
+               "blend_time": blend_time, "library": library}
     run_batch("transition", pair_jobs(pairs), output, options, workers, scheduler, force, quiet)
 
 
