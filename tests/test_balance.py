@@ -709,12 +709,12 @@ def test_keyword_options_are_fields_of_the_settings():
     assert BalanceSettings().with_options() == BalanceSettings()
     with pytest.raises(TypeError, match="nothing"):
         BalanceSettings().with_options(nothing=1)
-    with pytest.raises(ValueError, match="balance term 'volume': expected 'distance' or 'area'"):
+    with pytest.raises(ValueError, match="balance term 'volume': expected one of 'distance', 'area'"):
         PoseSettings(term="volume")
     with pytest.raises(ValueError, match="gradient 'exact'"):
         SolverSettings(gradient="exact")
     motion = idle()[:60]
-    with pytest.raises(ValueError, match="balance target 'cop': expected 'com' or 'zmp'"):
+    with pytest.raises(ValueError, match="balance target 'cop': expected one of 'com', 'zmp'"):
         balance_window(motion, left_foot_only(60), target="cop")
     with pytest.raises(ValueError, match="balance term 'volume'"):
         balance_window(motion, left_foot_only(60), term="volume")

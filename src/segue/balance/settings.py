@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
+from ..model.checks import expect_choice
+
 #: the balance targets: the COM's ground projection (static balance) or the zero moment point (dynamic).
 TARGETS = ("com", "zmp")
 #: the balance terms of eq. 10: the distance outside the shrunk polygon, or the paper's sum of squared areas.
@@ -38,19 +40,13 @@ def check_target(target: str) -> str:
     str
         ``target``; ValueError naming it and the choices for any other value.
     """
-    return _check_choice("balance target", target, TARGETS)
+    return expect_choice(target, TARGETS, "balance target")
 
 
 def check_term(term: str) -> str:
     """:func:`check_target` for the balance term of eq. 10: ``term`` one of :data:`TERMS` (``'distance'``,
     ``'area'``)."""
-    return _check_choice("balance term", term, TERMS)
-
-
-def _check_choice(what: str, value: str, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        raise ValueError(f"{what} {value!r}: expected {' or '.join(map(repr, choices))}")
-    return value
+    return expect_choice(term, TERMS, "balance term")
 
 
 @dataclass(frozen=True)
@@ -119,7 +115,7 @@ class SolverSettings:
     finite_difference_step: float = 1.5e-8
 
     def __post_init__(self) -> None:
-        _check_choice("gradient", self.gradient, GRADIENTS)
+        expect_choice(self.gradient, GRADIENTS, "gradient")
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..model.motion import Motion
-from ..model.checks import expect_whole
+from ..model.checks import expect_choice, expect_whole
 from ..model.skeleton import Skeleton
 
 #: the methods that fill a gap (module docstring of :mod:`segue.synthesis.transition`).
@@ -31,9 +31,7 @@ DEFAULT_INBETWEEN_METHOD = "match"
 
 def check_method(method: str) -> str:
     """``method`` after checking it is one of :data:`METHODS` (else ValueError naming them)."""
-    if method not in METHODS:
-        raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
-    return method
+    return expect_choice(method, METHODS, "method")
 
 
 def check_library(method: str, library) -> None:
