@@ -215,7 +215,45 @@ def test_the_heavy_libraries_load_only_where_they_are_used():
 
     assert loaded() == set()
     assert loaded(", segue.render, segue.render.edit_report, segue.metrics") == set()
-    assert loaded(", segue.cli") == {"typer"}
+    assert loaded(", segue.cli") == set()
+    assert loaded(", segue.cli.commands") == {"typer"}
+
+
+def test_version_and_info_answered_without_typer_as_typer_answers_them(tmp_path):
+    """``segue --version`` and ``segue info FILE ... [--json]`` are answered without the typer application (its
+    parsing imports pydantic): the same stdout, stderr and exit code, byte for byte, as the typer application
+    gives for the same command line, also for bad input and warnings; other command lines go to typer."""
+    walk, idle = str(bundled_path("games105__walk60")), str(bundled_path("games105__idle"))
+    warned = tmp_path / "warned.bvh"
+    warned.write_text(bundled_path("games105__walk60").read_text().replace("Frames: 182", "Frames: 200"))
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n}\n")
+    mapping = tmp_path / "map.json"
+    mapping.write_text("{}")
+    env = dict(os.environ, PYTHONPATH=str(SRC), COLUMNS="100")
+    probe = ("import sys\ntry:\n    {code}\nfinally:\n    print(sorted({{m.split('.')[0] for m in sys.modules}} & "
+             "{{'typer', 'pydantic'}}), file=sys.stderr)")
+    quick = probe.format(code="sys.argv[0] = 'segue'; from segue.cli import run; run()")
+    typer_app = probe.format(code="sys.argv[0] = 'segue'; from segue.cli.commands import app; app()")
+
+    def answer(code: str, *args: str) -> tuple:
+        done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
+                              timeout=120)
+        *said, modules = done.stderr.splitlines() or [""]
+        return (done.returncode, done.stdout, said), modules
+
+    lines = [["--version"], ["info", walk], ["info", walk, "--json"], ["info", "--json", walk, idle],
+             ["info", str(warned)], ["info", str(bad)], ["info", str(tmp_path / "absent.bvh")], ["info", str(tmp_path)]]
+    for args in lines:
+        (quick_answer, quick_modules), (typer_answer, _) = answer(quick, *args), answer(typer_app, *args)
+        assert quick_answer == typer_answer, args
+        assert quick_modules == "[]", args
+    codes = {args[-1]: answer(quick, *args)[0][0] for args in lines}
+    assert codes[str(bad)] == codes[str(tmp_path)] == 2 and codes[walk] == codes[idle] == 0
+    for args in (["info", walk, "--map", str(mapping)], ["info", "--help"], ["info"]):
+        (quick_answer, quick_modules), (typer_answer, _) = answer(quick, *args), answer(typer_app, *args)
+        assert quick_answer == typer_answer, args
+        assert "typer" in quick_modules, args
 
 
 def test_balance_takes_the_jerk_tolerance_it_is_given(tmp_path):

@@ -243,7 +243,7 @@ def run_job(command: str, job: Job, options: Mapping) -> Outcome:
 
 
 def one_line(error) -> str:
-    """An error or warning in one line: the message of bad input (:data:`segue.cli.commands.USER_ERRORS`'s
+    """An error or warning in one line: the message of bad input (:data:`segue.cli.output.USER_ERRORS`'s
     kinds), the exception's type and message otherwise."""
     from ..character.bodymap import BodyMapError
     from ..io.bvh import BVHError

@@ -7,32 +7,27 @@ naming the problem, never a traceback.
 
 from __future__ import annotations
 
-import functools
 import json
-import sys
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterator, Optional
+from typing import Callable, Iterator, Optional
 
 import typer
 from typer.core import TyperCommand
 
 from ..balance.settings import BalanceSettings
-from ..character.bodymap import BodyMapError, find_body_map
-from ..character.scene import infer_scene
 from ..feet.settings import PlantSettings
-from ..io.bvh import BVHError, read_bvh, write_bvh
-from ..io.files import OverwriteError, check_not_input
+from ..io.bvh import read_bvh, write_bvh
+from ..io.files import check_not_input
 from ..synthesis.checks import (DEFAULT_BALANCE, DEFAULT_BALANCE_TARGET, DEFAULT_INBETWEEN_METHOD, DEFAULT_METHOD,
                                 METHODS)
 from ..synthesis.settings import BlendSettings
 from ..version import __version__
+from .info import show_info
 from .jobs import (balance_clip, clean_up, convert_clip, measure_clip, motion_library, parse_frames, report_text,
                    support_option, support_points_of, transition_clips)
-
-if TYPE_CHECKING:
-    from rich.console import Console
+from .output import console, errors, fail, user_errors
 
 app = typer.Typer(
     name="segue",
@@ -41,70 +36,6 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-
-
-@functools.cache
-def _console(stderr: bool) -> Console:
-    from rich.console import Console
-
-    return Console(stderr=stderr)
-
-
-def console() -> Console:
-    """The rich console of the commands' output (stdout), made on first use."""
-    return _console(False)
-
-
-def errors() -> Console:
-    """The rich console of errors, warnings and progress bars (stderr), made on first use."""
-    return _console(True)
-
-
-#: exceptions that mean "bad input": reported in one line, exit code 2.
-USER_ERRORS = (BVHError, BodyMapError, OverwriteError, ValueError, KeyError, FileNotFoundError, IsADirectoryError)
-
-
-def fail(message: str) -> None:
-    """Print ``segue: error: MESSAGE`` as one line on stderr and exit with code 2.
-
-    Raises
-    ------
-    typer.Exit
-        Always, with code 2.
-    """
-    errors().print(f"segue: error: {message}", markup=False, highlight=False, emoji=False, soft_wrap=True)
-    raise typer.Exit(2)
-
-
-def user_errors(command: Callable) -> Callable:
-    """A command that reports bad input as one line on stderr and exit code 2, and each warning as one line.
-
-    Parameters
-    ----------
-    command : callable
-        The command's function; the exceptions of :data:`USER_ERRORS` it raises mean bad input.
-
-    Returns
-    -------
-    callable
-        The wrapped function (``functools.wraps``: typer reads the same signature).
-    """
-
-    @functools.wraps(command)
-    def wrapper(*args, **kwargs):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                return command(*args, **kwargs)
-            except USER_ERRORS as error:
-                message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
-                fail(message)
-            finally:
-                for warning in caught:
-                    errors().print(f"segue: warning: {warning.message}", markup=False, highlight=False, emoji=False,
-                                 soft_wrap=True)
-
-    return wrapper
 
 
 def version_callback(value: bool) -> None:
@@ -123,53 +54,6 @@ def main(
     """segue: motion transitions with balance control."""
 
 
-def describe(path: Path, mapping: Path | None = None) -> dict:
-    """The facts ``segue info`` shows about one BVH file.
-
-    Parameters
-    ----------
-    path : Path
-        The file.
-    mapping : Path, optional
-        A body-map file (JSON); its errors are raised, while without one a skeleton without a body map only
-        gets ``body_map_error``.
-
-    Returns
-    -------
-    dict
-        Plain JSON values: joints, End Sites, channels, roots, frames, fps, duration (s), rotation orders,
-        the scene (up axis, floor, body height, units) and the body map by joint names.
-    """
-    motion = read_bvh(path)
-    skeleton = motion.skeleton
-    try:
-        body = find_body_map(motion, mapping)
-        body_error = None
-    except BodyMapError as error:
-        if mapping is not None:
-            raise
-        body, body_error = None, str(error)
-    scene = infer_scene(motion, body)
-    orders: dict[str, int] = {}
-    for j in range(skeleton.num_joints):
-        order = skeleton.rotation_order(j) or "none"
-        orders[order] = orders.get(order, 0) + 1
-    return {
-        "file": str(path),
-        "joints": skeleton.num_joints,
-        "end_sites": skeleton.num_end_sites,
-        "channels": skeleton.num_channels,
-        "roots": [skeleton.names[r] for r in skeleton.roots],
-        "frames": motion.num_frames,
-        "fps": motion.fps,
-        "duration_s": motion.duration,
-        "rotation_orders": orders,
-        "scene": scene.as_dict(),
-        "body_map": body.named(skeleton) if body else None,
-        "body_map_error": body_error,
-    }
-
-
 @app.command()
 @user_errors
 def info(
@@ -180,47 +64,7 @@ def info(
     ),
 ) -> None:
     """Joints, frames, fps, duration, channel orders, up axis, height and units, and the body map."""
-    from rich.table import Table
-
-    facts = [describe(path, mapping) for path in files]
-    if as_json:
-        print(json.dumps(facts if len(facts) > 1 else facts[0], indent=2))
-        return
-    for fact in facts:
-        scene = fact["scene"]
-        table = Table(title=fact["file"], show_header=False, title_justify="left")
-        table.add_row("joints", f"{fact['joints']} ({fact['end_sites']} End Sites, {fact['channels']} channels)")
-        table.add_row("roots", ", ".join(fact["roots"]))
-        table.add_row("frames", f"{fact['frames']} at {fact['fps']:.6g} fps ({fact['duration_s']:.2f} s)")
-        table.add_row("rotation orders", ", ".join(f"{o}×{n}" for o, n in fact["rotation_orders"].items()))
-        table.add_row("up, facing", f"{scene['up']}, facing {direction_name(scene['forward'])} (frame 0)")
-        if fact["body_map"]:
-            table.add_row(
-                "height",
-                f"{scene['height']:.4g} file units ≈ {scene['height_m']:.2f} m (unit guess: {scene['unit']}); "
-                f"floor at {scene['floor']:.3g}",
-            )
-            body = fact["body_map"]
-            table.add_row("body map", f"found by {body['method']}")
-            for part in ("pelvis", "spine", "neck", "head"):
-                value = body[part]
-                table.add_row(part, (", ".join(value) or "—") if isinstance(value, list) else str(value))
-            for limb in ("left_leg", "right_leg", "left_arm", "right_arm"):
-                members = [v for k, v in body[limb].items() if v is not None and k != "girdle"]
-                girdle = body[limb]["girdle"]
-                table.add_row(limb.replace("_", " "), (f"({girdle}) " if girdle else "") + " → ".join(members))
-        else:
-            table.add_row("extent", f"{scene['height']:.4g} file units along the up axis (not a body: no unit guess)")
-            table.add_row("body map", fact["body_map_error"])
-        console().print(table)
-
-
-def direction_name(vector: list[float]) -> str:
-    """``'+Z'`` for a unit direction ``(3,)`` within 18° of an axis, else the rounded vector."""
-    axis = max(range(3), key=lambda i: abs(vector[i]))
-    if abs(vector[axis]) >= 0.95:
-        return ("+" if vector[axis] > 0 else "-") + "XYZ"[axis]
-    return "(" + ", ".join(f"{v:.2f}" for v in vector) + ")"
+    show_info(files, as_json, mapping)
 
 
 @app.command()
@@ -1089,12 +933,3 @@ def library_build(
         library = library_on_dask(paths, workers=workers, scheduler=scheduler)
         save_library(library, output)
     say(quiet, f"wrote {output}: {len(library)} frames of {len(paths)} clips at {library.conventions.fps:g} fps")
-
-
-def run() -> None:
-    """Console entry point."""
-    app()
-
-
-if __name__ == "__main__":
-    sys.exit(run())
