@@ -147,17 +147,105 @@ def low_pass_derivatives(values: np.ndarray, fps: float, cutoff: float, order: i
     smooth, velocity, acceleration : numpy.ndarray, shape (F, ...)
         Units of ``values``, per second and per second squared; zero derivatives for fewer than 3 frames.
     """
-    from scipy.signal import butter, filtfilt
-
     values = np.asarray(values, dtype=float)
     frames = len(values)
     if frames < 3:
         return values.copy(), np.zeros_like(values), np.zeros_like(values)
     smooth = values
     if cutoff < 0.5 * fps:
-        b, a = butter(order, cutoff / (0.5 * fps))
-        smooth = filtfilt(b, a, values, axis=0, padlen=min(frames - 1, 3 * max(len(a), len(b))))
+        b, a = butterworth_low_pass(order, cutoff / (0.5 * fps))
+        smooth = zero_phase_filter(b, a, values, min(frames - 1, 3 * max(len(a), len(b))))
     return smooth, np.gradient(smooth, 1.0 / fps, axis=0, edge_order=2), second_difference(smooth, fps)
+
+
+def butterworth_low_pass(order: int, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """The digital Butterworth low-pass filter's coefficients, the same numbers as ``scipy.signal.butter(order,
+    cutoff)`` (scipy 1.17's computation step by step: the analogue prototype's poles, pre-warped to the
+    cut-off, moved to the z-plane by the bilinear transform, multiplied out), without importing
+    ``scipy.signal``, whose import (it loads ``scipy.stats``) costs more than a command's work.
+
+    Parameters
+    ----------
+    order : int
+        The filter's order, ``>= 1``.
+    cutoff : float
+        The cut-off frequency (−3 dB) as a fraction of the Nyquist frequency, ``0 < cutoff < 1``.
+
+    Returns
+    -------
+    b, a : numpy.ndarray, shape (order + 1,)
+        Numerator and denominator of the transfer function in powers of ``z⁻¹`` (``a[0] = 1``).
+    """
+    steps = np.arange(-order + 1, order, 2, dtype=np.float64)
+    warped = float(2 * 2.0 * np.tan(np.pi * np.asarray(cutoff, dtype=np.float64) / 2.0))
+    poles = warped * -np.exp(1j * np.pi * steps / (2 * order))
+    gain = 1.0 * warped**order
+    digital_poles = (4.0 + poles) / (4.0 - poles)
+    gain = gain * np.real(np.prod(np.ones(0)) / np.prod(4.0 - poles))
+    b = np.multiply(np.atleast_1d(np.asarray(gain, dtype=np.float64)), _polynomial(-np.ones(order)))
+    a = _polynomial(digital_poles)
+    if np.all(np.sort(digital_poles.imag) == np.sort(np.conj(digital_poles).imag)):
+        a = np.real(a).copy()
+    return b, a
+
+
+def _polynomial(roots: np.ndarray) -> np.ndarray:
+    """The coefficients of ``prod (z - root)``, highest power first, multiplied out one root after the other."""
+    product = np.ones((1,), dtype=roots.dtype)
+    for root in roots:
+        product = np.convolve(product, np.stack((np.ones_like(roots[0]), -root)), mode="full")
+    return product
+
+
+def zero_phase_filter(b: np.ndarray, a: np.ndarray, values: np.ndarray, padding: int) -> np.ndarray:
+    """``values`` filtered forwards and backwards along frames, the same numbers as ``scipy.signal.filtfilt(b, a,
+    values, axis=0, padlen=padding)`` (scipy 1.17's computation step by step; the recursion in the order of
+    scipy's direct form II transposed), without importing ``scipy.signal``.
+
+    The ends are extended by ``padding`` frames of odd reflection (``2 values[0] - values[k]``); each pass starts
+    from the filter's steady state for a step of the first value it meets.
+
+    Parameters
+    ----------
+    b, a : numpy.ndarray, shape (N,)
+        The filter's coefficients (:func:`butterworth_low_pass`), ``a[0] = 1``.
+    values : numpy.ndarray, shape (F, ...)
+        Float samples, one per frame, ``padding < F``.
+    padding : int
+        Frames of reflection at each end, ``>= 1``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F, ...)
+        The filtered values.
+    """
+    first, last = values[:1], values[-1:]
+    extended = np.concatenate((2 * first - values[padding:0:-1], values, 2 * last - values[-2:-(padding + 2):-1]))
+    companion = np.zeros((len(a) - 1, len(a) - 1))
+    companion[0] = -a[1:] / (1.0 * a[0])
+    companion[np.arange(1, len(a) - 1), np.arange(0, len(a) - 2)] = 1
+    steady = np.linalg.solve(np.eye(len(a) - 1) - companion.T, b[1:] - a[1:] * b[0])
+    steady = steady.reshape((-1,) + (1,) * (values.ndim - 1))
+    forwards = _filter_pass(b, a, extended, steady * extended[0])
+    backwards = _filter_pass(b, a, forwards[::-1], steady * forwards[-1])
+    return backwards[::-1][padding:-padding]
+
+
+def _filter_pass(b: np.ndarray, a: np.ndarray, values: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """One pass of the filter ``b / a`` (``a[0] = 1``, ``len(b) = len(a) >= 2``) over the frames of ``values``
+    from the delay ``state (N - 1, ...)``, in direct form II transposed: ``y = z₀ + b₀ x``, ``zᵢ = (zᵢ₊₁ + x bᵢ₊₁)
+    − y aᵢ₊₁``, the last ``x b − y a``."""
+    state = np.array(state, dtype=np.float64)
+    result = np.empty_like(values)
+    b, a = b.tolist(), a.tolist()  # the same doubles, multiplied faster
+    last = len(b) - 1
+    for frame, sample in enumerate(values):
+        output = state[0] + b[0] * sample
+        result[frame] = output
+        for k in range(last - 1):
+            state[k] = state[k + 1] + sample * b[k + 1] - output * a[k + 1]
+        state[last - 1] = sample * b[last] - output * a[last]
+    return result
 
 
 def second_difference(values: np.ndarray, fps: float) -> np.ndarray:
