@@ -267,3 +267,21 @@ def test_quat_mean_of_rotations_about_one_axis():
     assert rotation_distance(quat_mean(pair, weights), quat_from_axis_angle(axis, expected)) < 1e-12
     many = quat_from_axis_angle(axis, np.zeros((3, 5, 2)))
     assert quat_mean(many).shape == (5, 2, 4)
+
+
+def test_quat_to_matrix_is_scipys_bit_for_bit():
+    """On every joint rotation of bundled clips and on quaternions of any norm and sign, the matrices are
+    scipy's ``Rotation.from_quat(q, scalar_first=True).as_matrix()`` to the last bit; a zero quaternion is
+    refused as scipy refuses it."""
+    from segue import read_bvh
+    from segue.data import bundled_path
+
+    rng = np.random.default_rng(15)
+    arbitrary = rng.normal(size=(20000, 4)) * rng.uniform(1e-3, 1e3, size=(20000, 1))
+    for q in (read_bvh(bundled_path("cmu-cgspeed__01_01")).rotations,
+              read_bvh(bundled_path("games105__walk60")).rotations, arbitrary, arbitrary[0]):
+        flat = q.reshape(-1, 4)
+        expected = Rotation.from_quat(flat, scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
+        assert np.array_equal(quat_to_matrix(q), expected)
+    with pytest.raises(ValueError, match="zero norm"):
+        quat_to_matrix(np.zeros((2, 4)))

@@ -471,12 +471,30 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     -------
     numpy.ndarray, shape (..., 3, 3)
         Rotation matrices (acting on column vectors).
-    """
-    from scipy.spatial.transform import Rotation
 
+    Raises
+    ------
+    ValueError
+        For a quaternion of norm zero.
+
+    Notes
+    -----
+    The same numbers as ``Rotation.from_quat(q, scalar_first=True).as_matrix()`` (scipy 1.17's computation step
+    by step: each quaternion divided by its norm, then the products of its components), without importing
+    ``scipy.spatial``, whose import costs more than a short command's work.
+    """
     q = np.asarray(q, dtype=float)
-    flat = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix()
-    return flat.reshape(q.shape[:-1] + (3, 3))
+    w, x, y, z = (q[..., k] for k in range(4))
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    if np.any(norm == 0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    entries = (x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw),
+               2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw),
+               2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2)
+    return np.stack(entries, axis=-1).reshape(q.shape[:-1] + (3, 3))
 
 
 def quat_from_matrix(m: np.ndarray) -> np.ndarray:
