@@ -16,6 +16,7 @@ import benchmarks
 from benchmarks import __main__ as harness
 from benchmarks import regenerate
 from benchmarks.__main__ import discover, parse_sections, render
+from segue.io.bvh import read_bvh
 
 
 def test_sections_are_found_by_module_name_load_first():
@@ -98,8 +99,8 @@ def test_a_marked_section_of_the_evaluation_is_replaced_in_place_or_appended(tmp
     assert [match.group(1) for match in KEPT_SECTION.finditer(path.read_text())] == ["plots", "balance_eval"]
 
 
-def test_the_start_up_section_reads_importtime_per_package():
-    from benchmarks.bench_import import COMMANDS, package_times, profile_rows
+def test_the_start_up_section_reads_importtime_per_package(tmp_path):
+    from benchmarks.bench_import import INBETWEEN_FRAMES, INBETWEEN_FPS, commands, package_times, profile_rows
 
     output = "\n".join([
         "import time: self [us] | cumulative | imported package",
@@ -114,5 +115,9 @@ def test_the_start_up_section_reads_importtime_per_package():
     rows = profile_rows(times, shown=2)
     assert [name for name, _ in rows] == ["`numpy`", "`segue`", "everything else (1 packages, the standard library among them)", "**all**"]
     assert rows[-1][1] == benchmarks.milliseconds(3550e-6)
-    assert {"python -c 'import numpy'", "python -c 'import segue'", "segue --version"} <= set(COMMANDS)
-    assert any(name.startswith("segue info ") for name in COMMANDS)
+    timed = commands(tmp_path)
+    assert {"python -c 'import numpy'", "python -c 'import segue'", "segue --version", "segue inbetween"} <= set(timed)
+    assert any(name.startswith("segue info ") for name in timed)
+    clip = read_bvh(tmp_path / "walk65.bvh")
+    assert (clip.num_frames, clip.fps) == (INBETWEEN_FRAMES, INBETWEEN_FPS)
+    assert str(tmp_path / "walk65.bvh") in timed["segue inbetween"]
