@@ -44,7 +44,7 @@ MODULE_ORDER = (
     "segue.model", "segue.model.rotation", "segue.model.skeleton", "segue.model.motion", "segue.model.intervals",
     "segue.model.contacts", "segue.io", "segue.io.files", "segue.io.textfiles", "segue.io.bvh", "segue.io.contact_files",
     "segue.kinematics", "segue.kinematics.forward", "segue.kinematics.dofs", "segue.kinematics.com",
-    "segue.kinematics.derivatives",
+    "segue.kinematics.derivatives", "segue.kinematics.smoothing",
     "segue.character", "segue.character.bodymap", "segue.character.scene", "segue.character.segments", "segue.feet",
     "segue.feet.detection", "segue.feet.ik", "segue.feet.planting", "segue.feet.gait", "segue.feet.cleanup",
     "segue.balance",

@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.ndimage import binary_dilation
 
 from ..character.character import Character
 from ..character.sole import SOLE_POINTS
@@ -32,6 +31,7 @@ from ..feet.planting import BLEND_SECONDS
 from ..kinematics.com import BodyModel, center_of_mass
 from ..kinematics.forward import WorldPose
 from ..model.contacts import Contacts
+from ..model.intervals import widen
 from ..model.motion import Motion
 from .acceptance import outside_stats, window_jerk
 from .feet import loose_feet, restore_support_feet_from
@@ -213,7 +213,7 @@ def _follow(
         else contacts
     # the legs the IK moves: the held feet and the frames their corrections blend over
     blend = max(1, round(BLEND_SECONDS * motion.fps))
-    supporting = binary_dilation(held.feet, np.ones((2 * blend + 1, 1), dtype=bool))[inner]
+    supporting = widen(held.feet, blend)[inner]
     taper = _taper(contacts, motion.fps, settings.preview)
     flight = ~contacts.feet[inner].any(axis=1)
     for attempt in range(settings.preview.reach_tries + 1):

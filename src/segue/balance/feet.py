@@ -22,7 +22,9 @@ from ..character.character import Character
 from ..feet.ik import limb_chain, limb_reach
 from ..feet.planting import BLEND_SECONDS, FootTargets, plant_feet, shift_body, smootherstep
 from ..kinematics.forward import WorldPose
+from ..kinematics.smoothing import gaussian_frames, running_extreme
 from ..model.contacts import FEET, Contacts
+from ..model.intervals import widen
 from ..model.motion import Motion
 from .support import as_contacts
 
@@ -175,13 +177,11 @@ def restore_support_feet_from(
     body = character.body("support feet")
     inside = np.zeros(motion.num_frames, dtype=bool)
     inside[start + held[0] : stop + 1 - held[1]] = True
-    from scipy.ndimage import binary_dilation
-
     width = max(1, int(round(spread * motion.fps)))
     ends = smootherstep(_distance_to_held(motion.num_frames, start, stop, held) / max(1.0, taper * motion.fps))
     blend = max(1, int(round(BLEND_SECONDS * motion.fps)))
     # The feet are held on their supporting frames and blend in and out around them: the hips must reach both.
-    held_feet = binary_dilation(contacts.feet, np.ones((2 * blend + 1, 1), dtype=bool)) & inside[:, None]
+    held_feet = widen(contacts.feet, blend) & inside[:, None]
     motion = within_reach(source_pose, motion, held_feet, character, reach_margin, width, ends)
     targets = _source_feet(source_pose, contacts, body, inside, motion.skeleton.num_joints)
     result = plant_feet(motion, character=character, targets=targets, move_root=False)
@@ -226,8 +226,6 @@ def within_reach(source_pose: WorldPose, motion: Motion, supporting: np.ndarray,
         Only the body's translation changes, downwards, by a smooth drop never less than a frame needs (where
         ``taper`` is 1).
     """
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
-
     if character.mover is None or not supporting.any():
         return motion
     pose, up = WorldPose.of(motion), character.scene.up
@@ -242,8 +240,7 @@ def within_reach(source_pose: WorldPose, motion: Motion, supporting: np.ndarray,
     if not drop.any():
         return motion
     # A maximum filter then a Gaussian truncated at its width: smooth, and nowhere below what a frame needs.
-    drop = gaussian_filter1d(maximum_filter1d(drop, 2 * width + 1, mode="nearest"), width / 2.0, mode="nearest",
-                             truncate=2.0)
+    drop = gaussian_frames(running_extreme(drop, width, largest=True), width / 2.0, truncate=2.0)
     if taper is not None:
         drop = drop * taper
     return shift_body(motion, character.mover, -drop[:, None] * up, pose.rotations)
@@ -288,11 +285,9 @@ def _source_feet(
 def _away_from(targets: dict[str, FootTargets], unreachable: np.ndarray, reach: int) -> dict[str, FootTargets]:
     """The targets with the planted frames within ``reach`` frames of where the solver met a goal (planted or
     blending) out of reach ``(F, 2)`` released."""
-    from scipy.ndimage import binary_dilation
-
     released = {}
     for side, foot in enumerate(FEET):
-        out = binary_dilation(unreachable[:, side], iterations=reach)
+        out = widen(unreachable[:, side], reach)
         target = targets[foot]
         released[foot] = FootTargets(target.planted & ~out, target.positions, target.orientations)
     return released

@@ -60,6 +60,7 @@ from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..character.sole import HEEL_PART, TOE_PART
 from ..kinematics.derivatives import savgol_derivative
+from ..kinematics.smoothing import running_extreme
 from ..kinematics.forward import WorldPose
 from ..model.contacts import CONTACT_POINTS, Contacts
 from ..model.intervals import close_gaps, drop_short, hysteresis, keep_touching
@@ -166,8 +167,6 @@ def _points(motion: Motion, pose: WorldPose | None, positions: np.ndarray | None
 def _signals(character: Character, points: np.ndarray, fps: float, settings: ContactSettings,
              breaks: Sequence[int]) -> FootSignals:
     """:func:`foot_signals` of the world points ``(F, J + E, 3)`` of a clip at ``fps`` of ``character``."""
-    from scipy.ndimage import minimum_filter1d
-
     scene = character.scene
     present = np.array([point is not None for point in foot_points(character.body("contact detection")).values()])
     feet = points[:, character.contact_points]
@@ -180,7 +179,7 @@ def _signals(character: Character, points: np.ndarray, fps: float, settings: Con
     # that opens many CMU files, says nothing about the ground); the scene's floor where none is slow.
     window = max(1, int(round(settings.floor_window * fps)))
     resting_heights = np.where(is_slow, heights, np.inf).min(axis=1)
-    floor = minimum_filter1d(resting_heights, size=2 * window + 1, mode="nearest")
+    floor = running_extreme(resting_heights, window)
     floor[~np.isfinite(floor)] = 0.0
     above = heights - floor[:, None]
     resting = np.empty(len(CONTACT_POINTS))

@@ -104,6 +104,7 @@ from ..character.limbs import LIMB_FORMS, LimbChain, chain_of
 from ..io.limits import read_limit_ranges, write_limit_ranges
 from ..kinematics.forward import WorldPose
 from ..model.checks import expect_instance
+from ..model.intervals import label_runs
 from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     AXES,
@@ -1031,13 +1032,11 @@ def _flexion_sides(source: np.ndarray, index: np.ndarray, flex: np.ndarray, slac
     """The signed flexion ``(N,)`` of the solved frames ``index`` from its size ``flex (N,)``, given the source's
     signed flexion ``(F,)`` on every frame (module docstring, *which side*; ``slack``:
     :attr:`LimbSettings.backward_slack`, radians)."""
-    from scipy import ndimage
-
     backward = source < 0.0
     if not backward[index].any():
         return flex
     # Spans: maximal runs of backward frames, labelled 1, 2, … (0 off every span).
-    label, spans = ndimage.label(backward)
+    label, spans = label_runs(backward)
     spans += 1
     forward = source.copy()
     forward[index] = flex

@@ -88,8 +88,9 @@ from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
+from ..kinematics.smoothing import gaussian_frames
 from ..model.contacts import FEET, Contacts, expect_contacts
-from ..model.intervals import intervals
+from ..model.intervals import intervals, label_runs
 from ..model.motion import Motion, expect_motion
 from ..model.rotation import (
     quat_conj,
@@ -806,10 +807,8 @@ def _root_offset(goals: np.ndarray, hips: np.ndarray, weights: np.ndarray, start
         sigma: Gaussian smoothing over frames, in frames.
     """
 
-    from scipy.ndimage import gaussian_filter1d
-
     def smooth(values: np.ndarray) -> np.ndarray:
-        return gaussian_filter1d(values, sigma, axis=0, mode="nearest", truncate=3.0) if sigma > 0 else values
+        return gaussian_frames(values, sigma, truncate=3.0) if sigma > 0 else values
 
     def reach(offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         vectors = goals - hips - weights[..., None] * offset[:, None]
@@ -1017,8 +1016,6 @@ def _follow_body(goals: np.ndarray, hips: np.ndarray, offset: np.ndarray, weight
 def _plant_peaks(moves: np.ndarray, planted: np.ndarray) -> np.ndarray:
     """Per frame ``(F, 1)``: on planted frames the largest length of ``moves (F, 3)`` over the frame's plant (its
     run of planted frames), 0 elsewhere."""
-    from scipy.ndimage import label as label_runs
-
     label, plants = label_runs(planted)
     peaks = np.zeros(plants + 1)
     np.maximum.at(peaks, label, np.linalg.norm(moves, axis=-1))

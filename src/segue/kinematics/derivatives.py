@@ -8,6 +8,8 @@ from math import factorial
 
 import numpy as np
 
+from .smoothing import correlate_frames
+
 
 def joint_differences(positions: np.ndarray, order: int) -> np.ndarray:
     """Norms of the ``order``-th finite difference of joint positions along frames.
@@ -51,8 +53,8 @@ def joint_jerk(positions: np.ndarray, fps: float) -> np.ndarray:
 def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: int, delta: float) -> np.ndarray:
     """The Savitzky–Golay derivative of ``values`` along frames, the same numbers as
     ``scipy.signal.savgol_filter(values, length, polyorder, deriv=deriv, delta=delta, axis=0, mode="interp")``
-    (scipy 1.17's computation step by step), without importing ``scipy.signal``, whose import (it loads
-    ``scipy.stats``) costs more than a command's work.
+    (scipy 1.17's computation step by step), without importing ``scipy.signal`` (its import loads
+    ``scipy.stats``) or ``scipy.ndimage``, whose imports cost more than a command's work.
 
     Inside, the convolution with the least-squares coefficients of a centred window of ``length`` frames; in the
     ``length // 2`` frames at each end, the derivative of the polynomial fitted to the first or last ``length``
@@ -77,7 +79,6 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
         Units of ``values`` per ``delta ** deriv``.
     """
     from scipy.linalg import lstsq
-    from scipy.ndimage import convolve1d
 
     values = np.asarray(values, dtype=np.float64)
     half = length // 2
@@ -88,7 +89,7 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     unit = np.zeros(polyorder + 1)
     unit[deriv] = factorial(deriv) / delta**deriv
     coefficients = lstsq(design, unit)[0]
-    result = convolve1d(values, coefficients, axis=0, mode="constant")
+    result = correlate_frames(values, coefficients[::-1])  # the convolution
     count = values.shape[0]
     for start, first, stop in ((0, 0, half), (count - length, count - half, count)):
         window = values[start:start + length].reshape(length, -1)

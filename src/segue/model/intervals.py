@@ -133,3 +133,48 @@ def drop_short(mask: np.ndarray, shortest: int) -> np.ndarray:
     starts, stops = _runs(mask)
     keep = stops - starts >= shortest
     return mask_from_intervals(zip(starts[keep], stops[keep]), len(mask))
+
+
+def widen(mask: np.ndarray, reach: int) -> np.ndarray:
+    """A mask with each run of True widened by ``reach`` frames at both ends (within the clip), for each column
+    alike: ``scipy.ndimage.binary_dilation`` along frames with a centred line of ``2 reach + 1`` frames, or
+    ``reach`` iterations of the 1-D default, without importing ``scipy.ndimage``.
+
+    Parameters
+    ----------
+    mask : array_like, shape (F, ...)
+        Bool mask over frames (columns after the first axis, widened each on its own).
+    reach : int
+        Frames added before and after each run, ``>= 0``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F, ...)
+        Bool mask.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    count = np.cumsum(np.concatenate((np.zeros((1, *mask.shape[1:]), dtype=np.intp), mask)), axis=0)
+    frames = np.arange(len(mask))
+    first, stop = np.maximum(frames - reach, 0), np.minimum(frames + reach + 1, len(mask))
+    return count[stop] - count[first] > 0
+
+
+def label_runs(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """The runs of True of a mask numbered 1, 2, … in order, 0 off every run: ``scipy.ndimage.label`` of a 1-D
+    mask, without importing ``scipy.ndimage``.
+
+    Parameters
+    ----------
+    mask : array_like, shape (F,)
+        Bool mask.
+
+    Returns
+    -------
+    labels : numpy.ndarray of int32, shape (F,)
+        Each frame's run number.
+    runs : int
+        How many runs.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    starts = mask & ~np.concatenate(([False], mask[:-1]))
+    return np.where(mask, np.cumsum(starts), 0).astype(np.int32), int(starts.sum())
