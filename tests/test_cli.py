@@ -254,6 +254,13 @@ def test_version_and_info_answered_without_typer_as_typer_answers_them(tmp_path)
         (quick_answer, quick_modules), (typer_answer, _) = answer(quick, *args), answer(typer_app, *args)
         assert quick_answer == typer_answer, args
         assert "typer" in quick_modules, args
+    # stdout's reader gone before the table is written: exit code 1 and nothing on stderr, as typer ends
+    closed = ("import os, sys\nread, write = os.pipe()\nos.close(read)\nos.dup2(write, 1)\n"
+              "sys.stdout = open(1, 'w', closefd=False)\nsys.argv[0] = 'segue'\n{code}")
+    for code in ("from segue.cli import run; run()", "from segue.cli.commands import app; app()"):
+        done = subprocess.run([sys.executable, "-c", closed.format(code=code), "info", walk], capture_output=True,
+                              text=True, env=env, timeout=120)
+        assert (done.returncode, done.stderr) == (1, ""), code
 
 
 def test_balance_takes_the_jerk_tolerance_it_is_given(tmp_path):

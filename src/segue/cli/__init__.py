@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -47,7 +48,14 @@ def run() -> None:
         from .output import user_errors
 
         files, as_json = chosen
-        user_errors(show_info)([Path(name) for name in files], as_json)
+        try:
+            user_errors(show_info)([Path(name) for name in files], as_json)
+        except KeyboardInterrupt:
+            raise SystemExit(130) from None  # as typer ends on Ctrl-C
+        except BrokenPipeError:
+            # as typer ends when the reader of stdout has gone: code 1, and nothing more written to the pipe
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            raise SystemExit(1) from None
         return
     from .commands import app
 
