@@ -355,7 +355,7 @@ def _fill(a: Motion, b: Motion, placement: _Placement, seam: int, start: int, co
           facing: Facing, character: Character, settings: Settings) -> tuple[Motion, CarriedContacts | None]:
     """The transition as the method makes it: ``a`` up to the cut, ``count`` new frames, then ``b`` from its
     ``seam`` on, moved by ``placement``; and, for ``match``, the matched segments' contacts (None otherwise).
-    Only the frames of ``b`` that the method reads are moved apart; the rest are moved in the result."""
+    Only the frames of ``b`` that the method reads, and the roots of the rest, are moved apart."""
     roots = a.skeleton.roots
     first = max(0, seam - count)
     placed = placement.apply(Frames(b.rotations, b.translations).take(slice(first, seam + settings.blend.seam_frames)),
@@ -372,9 +372,14 @@ def _fill(a: Motion, b: Motion, placement: _Placement, seam: int, start: int, co
         lead_in = placed.take(slice(0, seam - first))
         frames = fill_gap(before, after, count, a.fps, method, facing.momentum(a.skeleton), settings=settings.blend,
                           lead_out=lead_out, lead_in=lead_in)
+    # b's kept roots are turned apart (small arrays) and written over the copy: turning them in the result
+    # would gather them again from arrays too large for the cache.
+    kept_roots = placement.apply(Frames(b.rotations[seam:, roots], b.translations[seam:, roots]),
+                                 np.arange(len(roots)), copy=False)
     rotations = np.concatenate((a.rotations[: start + 1], frames.rotations, b.rotations[seam:]))
     translations = np.concatenate((a.translations[: start + 1], frames.translations, b.translations[seam:]))
-    placement.apply(Frames(rotations, translations).take(slice(start + count + 1, None)), roots, copy=False)
+    rotations[start + count + 1 :, roots] = kept_roots.rotations
+    translations[start + count + 1 :, roots] = kept_roots.translations
     return Motion(a.skeleton, rotations, translations, a.fps), carried
 
 
