@@ -9,9 +9,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
-from segue.kinematics.forward import end_site_positions, fk, forward_kinematics, joint_world, world_positions
+from segue.kinematics.forward import (WorldPose, end_site_positions, fk, forward_kinematics, joint_world, point_positions,
+                                      world_positions)
 
-from .conftest import shared
+from .conftest import corpus_params, shared
 from .reference import local_transforms, parse_raw, reference_fk
 
 #: skeletons with different conventions: per-joint Euler orders (Mixamo Beta), 6 channels on every joint
@@ -129,3 +130,33 @@ def test_one_joints_world_transform_is_the_same_as_from_the_whole_skeleton(name)
     shared_rot, shared_pos = forward_kinematics(motion.skeleton, motion.rotations, motion.translations[0])
     rotation, position = joint_world(motion.skeleton, motion.rotations, motion.translations[0], 9)
     assert np.array_equal(rotation, shared_rot[:, 9]) and np.array_equal(position, shared_pos[:, 9])
+
+
+@pytest.mark.parametrize("path", corpus_params(humans_only=True))
+def test_a_few_points_world_positions_are_those_of_the_whole_skeleton(path):
+    """point_positions runs the forward kinematics of the joints above the points only: the same values, bit for
+    bit, as the whole skeleton's (what contact detection relies on), on every real clip."""
+    from segue.character import Character
+    from segue.feet.detection import detect_contacts
+
+    motion = read_bvh(path)[:400]
+    skeleton = motion.skeleton
+    pose = WorldPose.of(motion)
+    every = range(skeleton.num_joints + skeleton.num_end_sites)
+    assert np.array_equal(point_positions(skeleton, motion.rotations, motion.translations, every), pose.points)
+    character = Character.of(motion)
+    feet = character.contact_points
+    assert np.array_equal(point_positions(skeleton, motion.rotations, motion.translations, feet), pose.points[:, feet])
+    assert np.array_equal(point_positions(skeleton, motion.rotations[-1], motion.translations[-1], feet[::-1]),
+                          pose.points[-1, feet[::-1]])
+    assert np.array_equal(detect_contacts(motion, character=character).array,
+                          detect_contacts(motion, character=character, pose=pose).array)
+
+
+def test_point_positions_rejects_a_point_the_skeleton_does_not_have():
+    from segue.data import bundled_path
+
+    motion = read_bvh(bundled_path("games105__walk60"))
+    count = motion.skeleton.num_joints + motion.skeleton.num_end_sites
+    with pytest.raises(ValueError, match=f"points must be in 0..{count - 1}, got \\[{count}\\]"):
+        point_positions(motion.skeleton, motion.rotations, motion.translations, [count])

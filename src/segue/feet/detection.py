@@ -55,12 +55,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..character.bodymap import BodyMap, foot_points
+from ..character.bodymap import BodyMap, contact_point_indices, foot_points
 from ..character.character import Character, character_of
 from ..character.scene import Scene
 from ..character.sole import HEEL_PART, TOE_PART
 from ..kinematics.derivatives import savgol_derivative
-from ..kinematics.forward import WorldPose
+from ..kinematics.forward import WorldPose, point_positions
 from ..model.contacts import CONTACT_POINTS, Contacts
 from ..model.intervals import close_gaps, drop_short, hysteresis, keep_touching
 from ..model.motion import Motion
@@ -152,25 +152,28 @@ def foot_signals(
     """
     character = character_of(motion, character, body, scene)
     settings = with_overrides(ContactSettings, settings, speed=slow, floor_window=floor_window, smoothing=smoothing)
-    points = _points(motion, pose, positions)
-    return _signals(character, points, motion.fps, settings, breaks)
+    feet = _contact_positions(motion, character, pose, positions)
+    return _signals(character, feet, motion.fps, settings, breaks)
 
 
-def _points(motion: Motion, pose: WorldPose | None, positions: np.ndarray | None) -> np.ndarray:
-    """World positions ``(F, J + E, 3)`` of the joints and End Sites: given, or computed once."""
-    if positions is not None:
-        return positions
-    return (WorldPose.of(motion) if pose is None else pose).points
+def _contact_positions(motion: Motion, character: Character, pose: WorldPose | None,
+                       positions: np.ndarray | None) -> np.ndarray:
+    """World positions ``(F, 4, 3)`` of the contact points: from the points given, or the forward kinematics of
+    the legs alone (:func:`segue.kinematics.forward.point_positions`, the same values)."""
+    points = contact_point_indices(character.body("contact detection"))
+    if positions is not None or pose is not None:
+        return (pose.points if positions is None else positions)[:, points]
+    return point_positions(motion.skeleton, motion.rotations, motion.translations, points)
 
 
-def _signals(character: Character, points: np.ndarray, fps: float, settings: ContactSettings,
+def _signals(character: Character, feet: np.ndarray, fps: float, settings: ContactSettings,
              breaks: Sequence[int]) -> FootSignals:
-    """:func:`foot_signals` of the world points ``(F, J + E, 3)`` of a clip at ``fps`` of ``character``."""
+    """:func:`foot_signals` of the world positions ``(F, 4, 3)`` of a clip's contact points at ``fps`` of
+    ``character``."""
     from scipy.ndimage import minimum_filter1d
 
     scene = character.scene
     present = np.array([point is not None for point in foot_points(character.body("contact detection")).values()])
-    feet = points[:, character.contact_points]
     heights = scene.height_of(feet) / scene.height
     ground = scene.ground(feet)
     speed = np.concatenate([_ground_speed(ground[a:b], fps, settings.smoothing)
@@ -263,7 +266,8 @@ def detect_contacts(
                               speed_exit=speed_exit, min_duration=min_duration, max_gap=max_gap)
     if signals is None:
         character = character_of(motion, character, body, scene)
-        signals = _signals(character, _points(motion, pose, positions), motion.fps, settings, breaks)
+        signals = _signals(character, _contact_positions(motion, character, pose, positions), motion.fps, settings,
+                           breaks)
     return contacts_from_signals(signals, motion.fps, settings, breaks)
 
 

@@ -6,6 +6,7 @@ over frames; the loop runs over joints in parent order.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,18 @@ def forward_kinematics(
     rotations = expect_array(rotations, (..., joints, 4), "rotations", "(..., joints, 4) quaternions (w, x, y, z)")
     translations = expect_array(translations, (..., joints, 3), "translations", "(..., joints, 3) local positions")
     lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
+    world_rot, world_pos = _world_components(skeleton.parents, rotations, translations, lead)
+    world_rot = np.ascontiguousarray(world_rot.transpose(2, 0, 1)).reshape(lead + (joints, 4))
+    world_pos = np.ascontiguousarray(world_pos.transpose(2, 0, 1)).reshape(lead + (joints, 3))
+    return world_rot, world_pos
+
+
+def _world_components(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+                      lead: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel of :func:`forward_kinematics`: world rotations ``(J, 4, N)`` and positions ``(J, 3, N)``
+    (component-first, joint-major, ``N`` the product of ``lead``) of joints ``(..., J, ·)`` whose parents
+    ``(J,)`` come before them (-1 for a root)."""
+    joints = len(parents)
     # Component-first, joint-major copies (J, 4, N): every component of a joint is one contiguous array, so
     # the loop over joints runs on long vectors. The loop turns them into world values in place (a joint's
     # local value is read only when its own world value is computed, after its parent's), so the only
@@ -53,16 +66,67 @@ def forward_kinematics(
     world_pos = np.array(
         np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3).transpose(1, 2, 0), order="C"
     )
-    for j, parent in enumerate(skeleton.parents):
+    for j, parent in enumerate(parents):
         if parent < 0:
             continue  # a root's world values are its local values
         parent_rot = tuple(world_rot[parent])
         offset = rotate_components(parent_rot, tuple(world_pos[j]))
         world_rot[j] = mul_components(parent_rot, tuple(world_rot[j]))
         np.add(world_pos[parent], offset, out=world_pos[j])
-    world_rot = np.ascontiguousarray(world_rot.transpose(2, 0, 1)).reshape(lead + (joints, 4))
-    world_pos = np.ascontiguousarray(world_pos.transpose(2, 0, 1)).reshape(lead + (joints, 3))
     return world_rot, world_pos
+
+
+def point_positions(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
+                    points: Sequence[int]) -> np.ndarray:
+    """World positions of a few points (joints and End Sites, numbered as :attr:`WorldPose.points`): the forward
+    kinematics of the joints above them only (the same arithmetic as :meth:`WorldPose.compute`, so the same
+    values, without the other joints' work).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        The hierarchy, ``J`` joints and ``E`` End Sites.
+    rotations : array_like, shape (..., J, 4)
+        Local rotations, unit quaternions ``(w, x, y, z)``.
+    translations : array_like, shape (..., J, 3)
+        Local translations, file units.
+    points : sequence of int
+        Point indices, ``0 <= point < J + E`` (``J + e`` is End Site ``e``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., P, 3)
+        File units.
+    """
+    expect_skeleton(skeleton)
+    joints = skeleton.num_joints
+    rotations = expect_array(rotations, (..., joints, 4), "rotations", "(..., joints, 4) quaternions (w, x, y, z)")
+    translations = expect_array(translations, (..., joints, 3), "translations", "(..., joints, 3) local positions")
+    points = np.asarray(points, dtype=np.intp).reshape(-1)
+    if np.any((points < 0) | (points >= joints + skeleton.num_end_sites)):
+        raise ValueError(f"points must be in 0..{joints + skeleton.num_end_sites - 1}, got {points.tolist()}")
+    sites = points[points >= joints] - joints
+    owners = np.concatenate((points[points < joints], skeleton.end_site_parents[sites]))
+    needed = np.zeros(joints, dtype=bool)
+    for joint in owners:
+        while joint >= 0 and not needed[joint]:
+            needed[joint] = True
+            joint = skeleton.parents[joint]
+    chain = np.flatnonzero(needed)  # parents before children: ascending order keeps them so
+    renumbered = np.full(joints, -1)
+    renumbered[chain] = np.arange(len(chain))
+    parents = np.where(skeleton.parents[chain] >= 0, renumbered[skeleton.parents[chain]], -1)
+    lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
+    world_rot, world_pos = _world_components(parents, rotations[..., chain, :], translations[..., chain, :], lead)
+    world_rot = world_rot.transpose(2, 0, 1)
+    world_pos = world_pos.transpose(2, 0, 1)
+    out = np.empty((world_pos.shape[0], len(points), 3))
+    is_joint = points < joints
+    out[:, is_joint] = world_pos[:, renumbered[points[is_joint]]]
+    if len(sites):
+        parent = renumbered[skeleton.end_site_parents[sites]]
+        out[:, ~is_joint] = world_pos[:, parent] + quat_rotate(world_rot[:, parent], skeleton.end_site_offsets[sites])
+    return out.reshape(lead + (len(points), 3))
 
 
 def joint_world(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
