@@ -165,14 +165,15 @@ def channel_axes(dofs: EulerDofs, world_rot: np.ndarray, angles: np.ndarray) -> 
         Columns: the world directions of the translation joint's local X, Y, Z.
     """
     layout = _axis_layout(dofs)
-    columns = np.swapaxes(world_rot, -1, -2)  # columns[f, j, c]: column c of joint j's world matrix
-    axes = columns[:, layout.matrix, layout.column]
+    # The columns gathered from each frame's matrices as one row (contiguous, quicker than from a transposed view).
+    entries = world_rot.reshape(len(world_rot), -1)
+    axes = entries[:, layout.entries]
     # Above a root the parent's rotation is the identity: its columns are the elementary axes.
     axes[:, layout.unrotated] = np.eye(3)[layout.column[layout.unrotated]]
     middle = layout.middle
     if len(middle):
         first = angles[:, middle - 1, None]
-        mixed = columns[:, layout.matrix[middle], layout.other]
+        mixed = entries[:, layout.other_entries]
         mixed[:, layout.unrotated_middle] = np.eye(3)[layout.other[layout.unrotated_middle]]
         axes[:, middle] = np.cos(first) * axes[:, middle] + (np.sin(first) * layout.sign[:, None]) * mixed
     parent = dofs.skeleton.parents[dofs.translation_joint]
@@ -185,7 +186,9 @@ class _AxisLayout:
     """Where each channel's world axis is found (see :func:`channel_axes`): ``matrix (D,)`` the joint whose
     world matrix holds it, ``column (D,)`` its column, ``unrotated`` the channels whose matrix is the identity
     above a root instead; ``middle (M,)`` the middle channels of three, with ``other (M,)`` the second column
-    mixed in, ``sign (M,)`` of ``e_0 × e_1 = sign · e_other``, and ``unrotated_middle`` those of roots."""
+    mixed in, ``sign (M,)`` of ``e_0 × e_1 = sign · e_other``, and ``unrotated_middle`` those of roots;
+    ``entries (D, 3)`` and ``other_entries (M, 3)`` the positions of those columns' entries in a frame's
+    matrices ``(J, 3, 3)`` laid out as one row."""
 
     matrix: np.ndarray
     column: np.ndarray
@@ -194,6 +197,8 @@ class _AxisLayout:
     other: np.ndarray
     sign: np.ndarray
     unrotated_middle: np.ndarray
+    entries: np.ndarray
+    other_entries: np.ndarray
 
 
 @lru_cache(maxsize=64)
@@ -207,8 +212,12 @@ def _axis_layout(dofs: EulerDofs) -> _AxisLayout:
     first_axis = dofs.axis[middle - 1]
     other = 3 - first_axis - dofs.axis[middle]
     sign = np.where((dofs.axis[middle] - first_axis) % 3 == 1, 1.0, -1.0)
+    rows = np.arange(3)
+    entries = matrix[:, None] * 9 + rows * 3 + dofs.axis[:, None]
+    other_entries = matrix[middle][:, None] * 9 + rows * 3 + other[:, None]
     return _AxisLayout(
-        matrix, dofs.axis.copy(), np.flatnonzero(unrotated), middle, other, sign, np.flatnonzero(unrotated[middle])
+        matrix, dofs.axis.copy(), np.flatnonzero(unrotated), middle, other, sign, np.flatnonzero(unrotated[middle]),
+        entries, other_entries,
     )
 
 
