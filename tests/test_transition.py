@@ -661,3 +661,30 @@ def test_the_feet_settings_reach_the_support_feet(walk):
     fewer = transition(idle, walk, 100, 60, 20, settings=stricter)
     assert not np.array_equal(faded.motion.rotations, default.motion.rotations)
     assert fewer.contacts.array.sum() < default.contacts.array.sum()
+
+
+@pytest.mark.parametrize("name", ["cmu-cgspeed__01_01", "games105__walk60"])
+def test_a_clip_already_on_the_skeleton_keeps_its_arrays_and_any_other_is_copied_onto_it(name):
+    """on_skeleton returns a clip whose joints and offsets are already the skeleton's as its own arrays (no copy
+    of a long clip), and those arrays are, bit for bit, what the copying path makes of them; a clip whose fixed
+    joint differs by one bit (-0.0 for 0.0, a changed offset) on one frame is copied and given the offsets."""
+    from segue.data import bundled_path
+
+    motion = read_bvh(bundled_path(name))
+    skeleton = motion.skeleton
+    kept = on_skeleton(skeleton, Motion(skeleton, motion.rotations, motion.translations, motion.fps))
+    assert kept.rotations is motion.rotations and kept.translations is motion.translations
+    fixed = np.array([not skeleton.position_axes(j) for j in range(skeleton.num_joints)])
+    copied = np.where(fixed[:, None], skeleton.offsets, motion.translations)
+    assert np.array_equal(copied.view(np.uint64), kept.translations.view(np.uint64))
+    joint = int(np.flatnonzero(fixed)[0])
+    zero = np.flatnonzero(skeleton.offsets[joint] == 0.0)
+    for change in ("negative zero", "offset"):
+        translations = motion.translations.copy()
+        if change == "negative zero" and len(zero):
+            translations[7, joint, zero[0]] = -0.0
+        else:
+            translations[7, joint, 0] += 1.0
+        moved = on_skeleton(skeleton, Motion(skeleton, motion.rotations, translations, motion.fps))
+        assert moved.translations is not translations
+        assert np.array_equal(moved.translations.view(np.uint64), copied.view(np.uint64))

@@ -69,8 +69,21 @@ def on_skeleton(skeleton: Skeleton, motion: Motion) -> Motion:
     """
     order = joint_order(skeleton, motion.skeleton)
     fixed = np.array([not skeleton.position_axes(j) for j in range(skeleton.num_joints)])
+    if np.array_equal(order, np.arange(skeleton.num_joints)) and _holds_offsets(motion.translations, skeleton.offsets,
+                                                                                fixed):
+        # Already on it, bit for bit: the clip's own arrays, not copies of a long clip.
+        return Motion(skeleton, motion.rotations, motion.translations, motion.fps, motion.source)
     translations = np.where(fixed[:, None], skeleton.offsets, motion.translations[:, order])
     return Motion(skeleton, motion.rotations[:, order], translations, motion.fps, motion.source)
+
+
+def _holds_offsets(translations: np.ndarray, offsets: np.ndarray, fixed: np.ndarray) -> bool:
+    """Whether the translations ``(F, J, 3)`` of the ``fixed`` joints ``(J,)`` are the ``offsets (J, 3)`` on every
+    frame, bit for bit (so that ``-0.0`` is not ``0.0``)."""
+    frames = np.ascontiguousarray(translations, dtype=float).reshape(len(translations), -1).view(np.uint64)
+    same = frames == np.ascontiguousarray(offsets, dtype=float).reshape(-1).view(np.uint64)  # one pass, rows
+    same |= np.repeat(~fixed, 3)  # the joints with position channels may hold anything
+    return bool(same.all())
 
 
 def joint_order(skeleton: Skeleton, theirs: Skeleton) -> np.ndarray:
