@@ -43,29 +43,30 @@ def forward_kinematics(
     rotations = expect_array(rotations, (..., joints, 4), "rotations", "(..., joints, 4) quaternions (w, x, y, z)")
     translations = expect_array(translations, (..., joints, 3), "translations", "(..., joints, 3) local positions")
     lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
-    world_rot, world_pos = _world_components(skeleton.parents, rotations, translations, lead)
+    world_rot, world_pos = _world_components(skeleton.parents, rotations, translations, lead, None)
     world_rot = np.ascontiguousarray(world_rot.transpose(2, 0, 1)).reshape(lead + (joints, 4))
     world_pos = np.ascontiguousarray(world_pos.transpose(2, 0, 1)).reshape(lead + (joints, 3))
     return world_rot, world_pos
 
 
 def _world_components(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
-                      lead: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """The kernel of :func:`forward_kinematics`: world rotations ``(J, 4, N)`` and positions ``(J, 3, N)``
-    (component-first, joint-major, ``N`` the product of ``lead``) of joints ``(..., J, ·)`` whose parents
-    ``(J,)`` come before them (-1 for a root)."""
-    joints = len(parents)
-    # Component-first, joint-major copies (J, 4, N): every component of a joint is one contiguous array, so
+                      lead: tuple[int, ...], chain: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel of :func:`forward_kinematics`: world rotations ``(K, 4, N)`` and positions ``(K, 3, N)``
+    (component-first, joint-major, ``N`` the product of ``lead``) of the joints ``chain`` (all where None) of
+    ``(..., J, ·)`` arrays; ``parents (K,)`` numbers the chain's own joints, each after its parent (-1 for a
+    root)."""
+    joints = rotations.shape[-2]
+    # Component-first, joint-major copies (K, 4, N): every component of a joint is one contiguous array, so
     # the loop over joints runs on long vectors. The loop turns them into world values in place (a joint's
     # local value is read only when its own world value is computed, after its parent's), so the only
     # fresh memory is these copies and the results: each new page costs about a microsecond on first touch.
     # np.array always copies: the inputs are never written to, whatever their layout.
-    world_rot = np.array(
-        np.broadcast_to(rotations, lead + (joints, 4)).reshape(-1, joints, 4).transpose(1, 2, 0), order="C"
-    )
-    world_pos = np.array(
-        np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3).transpose(1, 2, 0), order="C"
-    )
+    rotations = np.broadcast_to(rotations, lead + (joints, 4)).reshape(-1, joints, 4)
+    translations = np.broadcast_to(translations, lead + (joints, 3)).reshape(-1, joints, 3)
+    if chain is not None:  # np.take: a gather along the joints much quicker than fancy indexing here
+        rotations, translations = np.take(rotations, chain, axis=1), np.take(translations, chain, axis=1)
+    world_rot = np.array(rotations.transpose(1, 2, 0), order="C")
+    world_pos = np.array(translations.transpose(1, 2, 0), order="C")
     for j, parent in enumerate(parents):
         if parent < 0:
             continue  # a root's world values are its local values
@@ -117,7 +118,7 @@ def point_positions(skeleton: Skeleton, rotations: np.ndarray, translations: np.
     renumbered[chain] = np.arange(len(chain))
     parents = np.where(skeleton.parents[chain] >= 0, renumbered[skeleton.parents[chain]], -1)
     lead = np.broadcast_shapes(rotations.shape[:-2], translations.shape[:-2])
-    world_rot, world_pos = _world_components(parents, rotations[..., chain, :], translations[..., chain, :], lead)
+    world_rot, world_pos = _world_components(parents, rotations, translations, lead, chain)
     world_rot = world_rot.transpose(2, 0, 1)
     world_pos = world_pos.transpose(2, 0, 1)
     out = np.empty((world_pos.shape[0], len(points), 3))
