@@ -146,7 +146,16 @@ def run() -> str:
         + f"At {longest:,} frames a transition without support takes {best_ms[longest][NO_SUPPORT]:.3g} ms, of which "
         f"{best_ms[longest][ASSEMBLY]:.3g} ms copy the kept frames of the clips into the result (*result assembly*); "
         f"the blend alone takes {', '.join(f'{best_ms[f][BLEND]:.3g}' for f in lengths)} ms at "
-        f"{', '.join(f'{f:,}' for f in lengths)} frames.\n\n"
+        f"{', '.join(f'{f:,}' for f in lengths)} frames. What else grows with the clips: a result is fresh "
+        "memory (about 35 MB at 20,000 frames), and writing it the first time costs more than the *result "
+        "assembly* row shows, which copies into memory just freed; with support feet and balance the frames are "
+        "copied once per stage (the support feet and the balance each return a new motion, the method's frames "
+        "staying in the result's `blend`). With balance, the result's contacts are detected over the whole result "
+        "(the balance reads them on its window): a point's resting height is a percentile over the whole clip "
+        "and a contact runs as far as its hysteresis reaches, so detection on a window would change them; it "
+        "computes the forward kinematics of the legs only (`segue.kinematics.forward.point_positions`, the same "
+        "values). The *first call* rows add the analyses of each new clip, done once per clip: its contacts, "
+        "facing, heading track and floor.\n\n"
         f"![Transition cost against clip length]({plot})\n"
     )
     return text
