@@ -139,7 +139,9 @@ def test_a_few_points_world_positions_are_those_of_the_whole_skeleton(path):
     from segue.character import Character
     from segue.feet.detection import detect_contacts
 
-    motion = read_bvh(path)[:400]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the odd files' own warnings (a frame count that is off)
+        motion = read_bvh(path)[:400]
     skeleton = motion.skeleton
     pose = WorldPose.of(motion)
     every = range(skeleton.num_joints + skeleton.num_end_sites)
