@@ -52,11 +52,14 @@ from segue import read_bvh
 from segue.balance.acceptance import window_jerk
 from segue.balance.settings import BalanceSettings
 from segue.balance.support import SupportPoint
+from segue.balance.zmp import filter_reach
 from segue.character.bodymap import find_body_map
 from segue.character.scene import CM_PER_BODY_HEIGHT, REFERENCE_HEIGHT_M, infer_scene
 from segue.kinematics.derivatives import joint_jerk
 from segue.kinematics.forward import world_positions
 from segue.metrics.measure import balance_signals, prepare, skate_steps
+from segue.metrics.settings import MeasureSettings
+from segue.model.contacts import Contacts
 from segue.model.intervals import intervals
 from segue.synthesis.checks import DEFAULT_BALANCE
 from segue.synthesis.inbetween import inbetween_result
@@ -92,7 +95,14 @@ SITTING = (
      True, True),
     ("stand → sit, no seat (mocapbank)", "mocapbank__test_mocapbank.bvh", (105, 165), False, False),
 )
-METRICS = ("COM outside", "COM cm", "ZMP outside", "ZMP cm", "skate cm/s", "jerk m/s³")
+#: the validated tolerance of the balance measure, body heights (3 % H: its accuracy on clean captures,
+#: docs/balance.md "The measure on captured motion"); the goal's columns count the frames beyond it.
+TOLERANCE = MeasureSettings().balance_tolerance
+METRICS = (f"COM > {100 * TOLERANCE:g} % H", f"ZMP > {100 * TOLERANCE:g} % H", "COM outside", "COM cm", "ZMP outside",
+           "ZMP cm", "skate cm/s", "jerk m/s³")
+#: frames of the clip measured around each LaFAN1 window: the ZMP filter's reach at the protocol's rate, so that
+#: no frame measured reads the filter's edge.
+PAD = filter_reach(lafan.FPS)
 
 
 def seat(motion, body, scene, frame: int) -> list[SupportPoint]:
@@ -111,8 +121,9 @@ class Totals:
     """Sums over windows of what the table shows (pooled: frames, not windows, weigh equally)."""
 
     def __init__(self) -> None:
-        self.values = {key: 0.0 for key in ("com_frames", "com_out", "com_sum", "zmp_frames", "zmp_out", "zmp_sum",
-                                             "skate_sum", "skate_pairs", "jerk_sum", "jerk_frames")}
+        self.values = {key: 0.0 for key in ("com_frames", "com_out", "com_beyond", "com_sum", "zmp_frames", "zmp_out",
+                                             "zmp_beyond", "zmp_sum", "skate_sum", "skate_pairs", "jerk_sum",
+                                             "jerk_frames")}
         self.moved = self.keys = 0
         self.seconds = 0.0
 
@@ -126,6 +137,7 @@ class Totals:
             distance = distance[~np.isnan(distance)]
             v[f"{name}_frames"] += distance.size
             v[f"{name}_out"] += int((distance > 0).sum())
+            v[f"{name}_beyond"] += int((distance > TOLERANCE).sum())
             v[f"{name}_sum"] += float(distance[distance > 0].sum())
         steps, in_contact = skate_steps(clip)
         inside = slice(frames.start, frames.stop - 1)  # step k joins frames k and k + 1
@@ -145,15 +157,16 @@ class Totals:
     def row(self) -> list[str]:
         v = self.values
 
-        def share(name):
-            return f"{v[f'{name}_out'] / v[f'{name}_frames']:.0%}" if v[f"{name}_frames"] else "—"
+        def share(name, what="out"):
+            return f"{v[f'{name}_{what}'] / v[f'{name}_frames']:.0%}" if v[f"{name}_frames"] else "—"
 
         def mean(name):
             return f"{v[f'{name}_sum'] / v[f'{name}_out'] * CM_PER_BODY_HEIGHT:.1f}" if v[f"{name}_out"] else "0.0"
 
         skate = v["skate_sum"] / v["skate_pairs"] * CM_PER_BODY_HEIGHT if v["skate_pairs"] else 0.0
         jerk = v["jerk_sum"] / v["jerk_frames"] * REFERENCE_HEIGHT_M if v["jerk_frames"] else 0.0
-        return [share("com"), mean("com"), share("zmp"), mean("zmp"), f"{skate:.1f}", f"{jerk:.0f}"]
+        return [share("com", "beyond"), share("zmp", "beyond"), share("com"), mean("com"), share("zmp"), mean("zmp"),
+                f"{skate:.1f}", f"{jerk:.0f}"]
 
 
 def _load(shared: Path, name: str):
@@ -228,37 +241,48 @@ def _compare(plain, balanced, frames: slice, body, scene, points, report) -> lis
 def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS, limit: int | None = None) -> list[list[str]]:
     """Rows ``[data set, length, row, metrics..., L2P, seconds]`` over LaFAN1's windows: per data set and length
     the truth (its own detected contacts), balance off and the default (dynamic balance), the generated ones on
-    the contacts the in-betweening used. ``limit``: the first windows of each data set only."""
+    the contacts the in-betweening used; and the truth measured on the window's frames alone (the filter's edge
+    within the frames measured). Each window is measured in its clip: the generated frames are put into the
+    window with :data:`PAD` frames of the clip around it (:func:`segue.metrics.lafan.make_windows`), so truth
+    and methods are measured identically and no measured frame reads the filter's edge. ``limit``: the first
+    windows of each data set only."""
     rows = []
     for name, files in lafan_benchmark.DATASETS.items():
         if not all((shared / f).exists() for f in files):
             continue
-        windows, scene, _ = lafan_benchmark.load(files, shared)
+        padded, scene, _ = lafan_benchmark.load(files, shared, pad=PAD)
+        protocol = slice(PAD, PAD + lafan.WINDOW)
+        windows = replace(padded, rotations=padded.rotations[:, protocol], translations=padded.translations[:, protocol])
         body = find_body_map(windows.skeleton)
         count = len(windows) if limit is None else min(limit, len(windows))
         true_p = lafan.global_transforms(windows.skeleton, windows.rotations, windows.translations)[1]
         stats = lafan.position_stats(true_p)
         for length in lengths:
             totals = {row: Totals() for row in INBETWEEN_ROWS}
-            predicted = {row: [] for row in INBETWEEN_ROWS[1:]}
+            predicted = {row: [] for row in GENERATED_ROWS}
             seconds = {row: 0.0 for row in INBETWEEN_ROWS}
             gap = (lafan.CONTEXT - 1, lafan.CONTEXT + length)
             frames = slice(gap[0], gap[1] + 1)
+            measured = slice(PAD + gap[0], PAD + gap[1] + 1)
             for index in range(count):
                 motion = windows.motion(index, slice(0, lafan.CONTEXT + length + 1))
-                totals["truth"].add(motion, None, frames, body, scene)
+                around = padded.motion(index)
+                totals[WINDOW_ALONE].add(motion, None, frames, body, scene)
+                detected = prepare(around, body=body, scene=scene).contacts
+                totals["truth"].add(around, None, measured, body, scene)
                 used = None
-                for row, balance in (("off", False), ("default (dynamic)", True)):
+                for row, balance in zip(GENERATED_ROWS, (False, True)):
                     begin = time.perf_counter()
                     result = inbetween_result(motion, [gap], scene=scene, balance=balance)
                     seconds[row] += time.perf_counter() - begin
                     used = result.contacts if used is None else used
-                    totals[row].add(result.motion, used, frames, body, scene)
+                    spliced, contacts = _in_clip(around, detected, result.motion, used)
+                    totals[row].add(spliced, contacts, measured, body, scene)
                     predicted[row].append(lafan.global_transforms(windows.skeleton, result.motion.rotations,
                                                                   result.motion.translations)[1])
             new = slice(lafan.CONTEXT, lafan.CONTEXT + length)
             for row in INBETWEEN_ROWS:
-                error = "0" if row == "truth" else f"{_l2p(predicted[row], true_p[:count], new, stats):.3f}"
+                error = f"{_l2p(predicted[row], true_p[:count], new, stats):.3f}" if row in predicted else "0"
                 rows.append([f"{name} ({count} windows)", str(length), row, *totals[row].row(), error,
                              f"{seconds[row]:.1f}"])
             print(f"{name}, {length} frames: " + ", ".join(rows[-1 - k][-1] for k in range(2)) + " s",
@@ -266,8 +290,21 @@ def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS, limit: int | None
     return rows
 
 
+def _in_clip(around, detected, window, contacts):
+    """The frames of ``window`` (the first of ``around``'s protocol window on) put into ``around`` (the window with
+    :data:`PAD` frames of its clip on either side), and ``contacts`` into the ``detected`` contacts likewise."""
+    frames = slice(PAD, PAD + window.num_frames)
+    rotations, translations = around.rotations.copy(), around.translations.copy()
+    rotations[frames], translations[frames] = window.rotations, window.translations
+    array = detected.array.copy()
+    array[frames] = contacts.array
+    return around.with_arrays(rotations=rotations, translations=translations), Contacts.from_array(array)
+
+
 #: the rows of the in-betweening table, per data set and length.
-INBETWEEN_ROWS = ("truth", "off", "default (dynamic)")
+WINDOW_ALONE = "truth, window alone"
+GENERATED_ROWS = ("off", "default (dynamic)")
+INBETWEEN_ROWS = (WINDOW_ALONE, "truth", *GENERATED_ROWS)
 
 
 def _l2p(positions: list, truth: np.ndarray, new: slice, stats) -> float:

@@ -57,7 +57,7 @@ from segue.model.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat
 SECTION = "balance_measure"
 SHARED = shared_folder() or REPO.parent / "shared" / "mocap"
 #: the tolerance (body heights) and the share of supported frames beyond it a balanced clip stays within.
-TOLERANCE, BALANCED_SHARE = 0.03, 0.05
+TOLERANCE, BALANCED_SHARE = MeasureSettings().balance_tolerance, 0.05
 #: the clips of ``odd/`` that are motion (the rest are single poses, templates, synthetic chains, a hand).
 ODD_MOTIONS = ("odd/npybvh__example.bvh", "odd/mixamo-warrok__WarrokRun.bvh",
                "odd/anim_utils__custom_skeleton_walk_example.bvh")

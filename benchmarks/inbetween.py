@@ -105,9 +105,10 @@ KEPT_SECTION = re.compile(r"<!-- (\w+) -->\n.*?<!-- end \1 -->\n", re.DOTALL)
 BLEND_TIMES = (0.15, 0.3, 0.5)
 
 
-def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
+def load(files: list[str], shared: Path, library_only: Sequence[str] = (), pad: int = 0):
     """Windows of the clips of one data set, the scene of the first clip, and the motion library of all clips
-    (``files`` first, in order, then ``library_only``), at the protocol's rate."""
+    (``files`` first, in order, then ``library_only``), at the protocol's rate; ``pad``: the clip's frames kept
+    around each window (:func:`segue.metrics.lafan.make_windows`)."""
     parts, scene, clips = [], None, []
     for name in files:
         motion = lafan.at_protocol_rate(read_bvh(shared / name))
@@ -115,7 +116,7 @@ def load(files: list[str], shared: Path, library_only: Sequence[str] = ()):
         clip_scene = infer_scene(motion, body)
         scene = scene or clip_scene
         character = Character.of(motion, body_map=body, scene=clip_scene)
-        parts.append(lafan.make_windows(motion, placement.find_facing(motion, character), name))
+        parts.append(lafan.make_windows(motion, placement.find_facing(motion, character), name, pad=pad))
         clips.append(motion)
     clips += [lafan.at_protocol_rate(read_bvh(shared / name)) for name in library_only]
     with warnings.catch_warnings():

@@ -109,3 +109,46 @@ def test_joining_windows_of_another_skeleton_names_the_clip():
     windows = [make_windows(first, find_facing(first), "turn"), make_windows(cmu, find_facing(cmu), "cmu walk")]
     with pytest.raises(ValueError, match="cmu walk: the clips have different skeletons"):
         join_windows(windows)
+
+
+def test_padded_windows_keep_the_clip_around_the_protocol_window():
+    """With ``pad`` each window carries the clip's frames around it, turned with it: its middle frames are the
+    protocol's window, its root's steps over the ground are the clip's own (a turn keeps distances), and where
+    the clip has no frames its first one is repeated."""
+    motion = at_protocol_rate(read_bvh(bundled_path("games105__walk_and_turn_left.bvh")))
+    facing = find_facing(motion)
+    plain, padded = make_windows(motion, facing, "turn"), make_windows(motion, facing, "turn", pad=18)
+    assert padded.rotations.shape[1] == 65 + 36 and padded.origins == plain.origins
+    np.testing.assert_allclose(padded.rotations[:, 18:83], plain.rotations, atol=1e-12)
+    np.testing.assert_allclose(padded.translations[:, 18:83], plain.translations, atol=1e-12)
+    scene, root = facing.scene, motion.skeleton.roots[0]
+    start = plain.origins[1][1]
+    clip_steps = np.linalg.norm(np.diff(scene.ground(motion.translations[start - 18 : start + 83, root]), axis=0), axis=-1)
+    window_steps = np.linalg.norm(np.diff(scene.ground(padded.translations[1, :, root]), axis=0), axis=-1)
+    np.testing.assert_allclose(window_steps, clip_steps, atol=1e-9)
+    np.testing.assert_array_equal(padded.translations[0, :18], np.repeat(padded.translations[0, 18:19], 18, axis=0))
+
+
+def test_captured_windows_read_balanced_in_their_clip_at_the_validated_tolerance():
+    """The truth of a clean capture (CMU 01_01's jumps, on its own rig) measured on the 45-frame gaps of LaFAN1
+    windows with the clip around them (the ZMP filter's reach; windows 1-7, which have the clip's frames on both
+    sides): beyond the validated tolerance the ZMP lies on about the clip's own share (5 %, docs/balance.md),
+    while at zero tolerance the same frames read several times as many outside."""
+    from segue.balance.zmp import filter_reach
+    from segue.metrics.measure import balance_signals, prepare
+    from segue.metrics.settings import MeasureSettings
+
+    motion = at_protocol_rate(read_bvh(bundled_path("cmu-cgspeed__01_01.bvh")))
+    pad = filter_reach(motion.fps)
+    facing = find_facing(motion)
+    windows = make_windows(motion, facing, "jumps", pad=pad)
+    distances = []
+    for index in range(1, 8):
+        distance = balance_signals(prepare(windows.motion(index), scene=facing.scene)).distance["zmp"]
+        distances.append(distance[pad + 9 : pad + 56])
+    distance = np.concatenate(distances)
+    distance = distance[~np.isnan(distance)]
+    assert distance.size >= 200
+    beyond = np.mean(distance > MeasureSettings().balance_tolerance)
+    assert beyond <= 0.08
+    assert np.mean(distance > 0) >= 2 * beyond

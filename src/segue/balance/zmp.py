@@ -43,6 +43,21 @@ GRAVITY = 9.80665
 METHODS = ("multibody", "cart-table")
 
 
+def filter_reach(fps: float, settings: ZmpSettings = ZmpSettings()) -> int:
+    """Frames on either side of a frame that its filtered ZMP reads: about the low-pass filter's memory (two
+    periods of the cut-off) and the derivatives' stencil. A window measured with fewer real frames around it
+    reads the filter's edge instead.
+
+    Parameters
+    ----------
+    fps : float
+        Frames per second.
+    settings : ZmpSettings
+        Its ``cutoff`` (Hz).
+    """
+    return 3 + int(np.ceil(2.0 * fps / settings.cutoff))
+
+
 @dataclass(frozen=True, eq=False)
 class ZmpResult:
     """The zero moment point of every frame, and what it was computed from.

@@ -97,6 +97,7 @@ def make_windows(
     window: int = WINDOW,
     stride: int = STRIDE,
     context: int = CONTEXT,
+    pad: int = 0,
 ) -> Windows:
     """The protocol's windows of a motion, centred on the ground and turned (see the module docstring).
 
@@ -111,11 +112,16 @@ def make_windows(
     window, stride, context : int
         Frames of a window, frames between window starts, context frames before the gap (the last one
         faces +X).
+    pad : int
+        Frames of the clip around each window kept with it, before and after, centred and turned with it (the
+        window's own centre and facing); where the clip has none, its first or last frame repeated. A measure
+        whose filter reads frames beyond a window's ends reads the clip's own there.
 
     Returns
     -------
     Windows
-        ``W`` windows of ``window`` frames, starting at ``0, stride, …`` while ``start + window < F``.
+        ``W`` windows of ``window + 2 pad`` frames (the protocol's window from frame ``pad``), starting at
+        ``0, stride, …`` while ``start + window < F``.
     """
     scene = facing.scene
     skeleton = motion.skeleton
@@ -131,14 +137,17 @@ def make_windows(
         trans = motion.translations[start : start + window]
         centre = scene.horizontal(facing.world(skeleton, rot, trans)[1].mean(axis=0))
         heading = facing.headings(skeleton, rot[context - 1 : context], trans[context - 1 : context])[0]
+        if pad:
+            around = np.clip(np.arange(start - pad, start + window + pad), 0, motion.num_frames - 1)
+            rot, trans = motion.rotations[around], motion.translations[around]
         rot, trans = turn_on_ground(rot, trans, roots, target_heading - heading, centre, np.zeros(3), scene)
         rotations.append(rot)
         translations.append(trans)
     joints = skeleton.num_joints
     return Windows(
         skeleton,
-        np.array(rotations).reshape(-1, window, joints, 4),
-        np.array(translations).reshape(-1, window, joints, 3),
+        np.array(rotations).reshape(-1, window + 2 * pad, joints, 4),
+        np.array(translations).reshape(-1, window + 2 * pad, joints, 3),
         motion.fps,
         tuple((name, s) for s in starts),
     )

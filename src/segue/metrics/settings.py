@@ -64,3 +64,9 @@ class MeasureSettings:
     support_reach: float = 0.1
     zmp: ZmpSettings = ZmpSettings()
     sole_contacts: SoleContactSettings = SoleContactSettings()
+
+    @property
+    def balance_tolerance(self) -> float:
+        """The validated tolerance, body heights: the last of :attr:`balance_tolerances` (3 % H), the measure's
+        accuracy on clean captures; goals on the COM and the ZMP count the frames beyond it."""
+        return self.balance_tolerances[-1]
