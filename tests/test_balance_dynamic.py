@@ -10,7 +10,7 @@ import pytest
 
 from segue import read_bvh, transition
 from segue.balance.dynamic import follow_zmp
-from segue.balance.preview import com_path, difference_operator, seam_taper, zmp_reference
+from segue.balance.preview import com_path, difference_operator, hip_drop, seam_taper, zmp_reference
 from segue.balance.settings import BalanceSettings, PreviewSettings
 from segue.character.character import Character
 from segue.data import bundled_path
@@ -175,3 +175,36 @@ def test_preview_settings_are_nested_in_balance_settings():
     assert settings.preview.jerk_weight == 1.0
     with pytest.raises(AttributeError):
         settings.preview.jerk_weight = 2.0
+
+
+def test_the_nearest_point_target_balances_with_a_smaller_move_than_the_reference(walk_to_idle):
+    """A ZMP outside is brought to the nearest point just inside the support (the default) rather than to the
+    heel-to-ball reference: on the demo's window the measured whole-body ZMP (after the limb IK, measured again)
+    ends outside on fewer frames than before, with a smaller move of the body than the reference target makes."""
+    plain = walk_to_idle
+    start, stop = plain.seams
+    character = Character.of(plain.motion)
+    moves = {}
+    for toward in (False, True):
+        settings = replace(BalanceSettings(), preview=replace(PreviewSettings(), toward_reference=toward))
+        report = follow_zmp(plain.motion, plain.contacts, start, stop, character, settings=settings)
+        before, after = report.before["zmp"], report.after["zmp"]
+        assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]
+        shift = report.motion.translations[start + 1 : stop, 0] - plain.motion.translations[start + 1 : stop, 0]
+        moves[toward] = np.linalg.norm(shift, axis=-1).mean()
+    assert 0 < moves[False] < moves[True]
+
+
+def test_hip_drop_lets_a_bent_leg_straighten_up_to_its_reach():
+    """A hip 0.9 of a 1.0 leg above its ankle, shifted 0.3 sideways: within the source's distance the hip must
+    come down to sqrt(0.81 - 0.09); within a reach of 1.0 it need not come down at all; a shift beyond the reach
+    comes down to what the reach allows."""
+    hips = np.array([[[0.0, 0.0, 0.9], [0.0, 0.3, 0.9]]])
+    ankles = np.array([[[0.0, 0.0, 0.0], [0.0, 0.3, 0.0]]])
+    supporting = np.array([[True, False]])
+    shift = np.array([[0.3, 0.0]])
+    np.testing.assert_allclose(hip_drop(hips, ankles, shift, supporting), [0.9 - np.sqrt(0.81 - 0.09)])
+    reach = np.ones((1, 2))
+    np.testing.assert_allclose(hip_drop(hips, ankles, shift, supporting, reach), [0.0], atol=1e-12)
+    far = np.array([[0.6, 0.0]])
+    np.testing.assert_allclose(hip_drop(hips, ankles, far, supporting, reach), [0.9 - np.sqrt(1.0 - 0.36)])

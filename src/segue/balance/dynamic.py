@@ -28,6 +28,7 @@ from scipy.ndimage import binary_dilation
 
 from ..character.character import Character
 from ..character.sole import SOLE_POINTS
+from ..feet.ik import limb_chain, limb_reach
 from ..feet.planting import BLEND_SECONDS
 from ..kinematics.com import BodyModel, center_of_mass
 from ..kinematics.forward import WorldPose
@@ -39,7 +40,7 @@ from .preview import com_path, difference_operator, hip_drop, seam_taper, smooth
 from .report import BalanceReport
 from .settings import BalanceSettings
 from .support import SupportPoint, SupportPolygons, foot_support_points, pose_support_polygons, signed_distance
-from .zmp import GRAVITY, pose_zmp
+from .zmp import GRAVITY, filter_reach, pose_zmp
 
 
 def follow_zmp(
@@ -85,7 +86,7 @@ def follow_zmp(
         raise ValueError(f"window [{start}, {stop}]: expected 0 <= start < stop - 1 and stop <= {frames - 1}")
     body = character.segments() if body is None else body
     # The work is done on the window and the frames the ZMP's derivatives and the jerk read around it.
-    pad = 3 + int(np.ceil(2.0 * motion.fps / settings.zmp.cutoff))  # about the low-pass filter's memory
+    pad = filter_reach(motion.fps, settings.zmp)
     first, last = max(0, start - pad), min(frames, stop + 1 + pad)
     points = [moved for moved in (_shifted(point, first, last) for point in support_points) if moved is not None]
     local = _follow_local(motion[first:last], contacts[first:last], start - first, stop - first, character, body,
@@ -144,8 +145,11 @@ def _follow_local(
     for _ in range(1 + preview.corrections):
         base = zmp_before + error
         outside = _distance(polygons, base, height) > -preview.margin
+        predicted = base
         for _ in range(preview.active_set_passes):
-            displacement = com_path(base, reference, lever, outside, motion.fps, preview, taper)
+            target = reference if preview.toward_reference else _inside(polygons, predicted, reference, height,
+                                                                        preview.margin)
+            displacement = com_path(base, target, lever, outside, motion.fps, preview, taper)
             predicted = base + displacement - lever[:, None] * (acceleration @ displacement)
             outside = outside | (_distance(polygons, predicted, height) > -preview.margin)
         largest = np.linalg.norm(displacement, axis=-1).max()
@@ -182,6 +186,18 @@ def _distance(polygons: SupportPolygons, points: np.ndarray, height: float) -> n
     return np.where(np.isnan(distance), -np.inf, distance)
 
 
+def _inside(polygons: SupportPolygons, points: np.ndarray, reference: np.ndarray, height: float,
+            margin: float) -> np.ndarray:
+    """Where ``points (N, 2)`` (body heights) lie less than ``margin`` inside the polygons, the nearest point
+    ``margin`` inside (along the signed distance's gradient: exact for a convex polygon whose edge is near),
+    elsewhere the points themselves; NaN where ``reference`` is (no reference: flight, an ill-defined ZMP)."""
+    distance, gradient = signed_distance(polygons, points * height)
+    distance = np.nan_to_num(distance / height, nan=-np.inf)
+    step = np.maximum(distance + margin, 0.0)
+    step = np.where(np.isfinite(step), step, 0.0)
+    return np.where(np.isnan(reference), np.nan, points - step[:, None] * gradient)
+
+
 def _stats(polygons: SupportPolygons, com: np.ndarray, zmp: np.ndarray, height: float) -> dict:
     """:func:`segue.balance.acceptance.outside_stats` of the COM and the ZMP (body heights) on the polygons."""
     return {name: outside_stats(signed_distance(polygons, point * height)[0] / height)
@@ -207,6 +223,8 @@ def _follow(
     legs = character.body("support feet").legs
     points = source_pose.points[inner]
     hips, ankles = (_ground_up(points[:, [getattr(leg, name) for leg in legs]], scene) for name in ("upper", "end"))
+    reach = np.stack([(1.0 - settings.reach_margin) * limb_reach(source, limb_chain(source.skeleton, leg, source))
+                      for leg in legs], axis=1)[inner]
     # the feet the limb IK holds: the support feet, or with hold_swing_feet both feet on every frame (the swing
     # feet keep their world paths, lifted as they were, and no correction blends in or out)
     held = Contacts.from_feet(np.ones((stop - start + 1, 2), dtype=bool)) if settings.preview.hold_swing_feet \
@@ -222,7 +240,7 @@ def _follow(
         translations = source.translations.copy()
         for k, axis in enumerate(scene.ground_axes):
             translations[inner, root, axis] += displacement[:, k] * scene.height
-        drop = hip_drop(hips, ankles, displacement * scene.height, supporting)
+        drop = hip_drop(hips, ankles, displacement * scene.height, supporting, reach)
         drop = smooth_envelope(drop, motion.fps, settings.preview.jerk_weight, flight,
                                settings.preview.flight_weight) * taper
         translations[inner, root, scene.up_axis] -= scene.up_sign * drop

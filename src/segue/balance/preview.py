@@ -181,9 +181,11 @@ def seam_taper(count: int, frames: int, hold: tuple[int, int] = (0, 0)) -> np.nd
     return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 
-def hip_drop(hips: np.ndarray, ankles: np.ndarray, shift: np.ndarray, supporting: np.ndarray) -> np.ndarray:
+def hip_drop(hips: np.ndarray, ankles: np.ndarray, shift: np.ndarray, supporting: np.ndarray,
+             reach: np.ndarray | None = None) -> np.ndarray:
     """How far the hips must come down so that a horizontal ``shift`` keeps every support foot within the
-    distance its hip had from it (the legs' reach in the source pose, which the limb IK met).
+    distance its hip had from it (the legs' reach in the source pose, which the limb IK met), or within
+    ``reach`` where that is longer.
 
     Parameters
     ----------
@@ -193,6 +195,9 @@ def hip_drop(hips: np.ndarray, ankles: np.ndarray, shift: np.ndarray, supporting
         The horizontal move of the body, the units of ``hips``.
     supporting : ndarray, shape (N, 2)
         Bool: the leg's foot supports (held where it is).
+    reach : ndarray, shape (N, 2), optional
+        How far each hip may be from its ankle, the units of ``hips`` (the leg's reach less a margin, which the
+        limb IK meets to rounding); the source's own distance where that is longer. None: the source's distance.
 
     Returns
     -------
@@ -202,7 +207,8 @@ def hip_drop(hips: np.ndarray, ankles: np.ndarray, shift: np.ndarray, supporting
         ankle's height (the caller then shortens the shift).
     """
     vector = hips - ankles
-    reach = np.linalg.norm(vector, axis=-1)
+    own = np.linalg.norm(vector, axis=-1)
+    reach = own if reach is None else np.maximum(own, reach)
     across = np.linalg.norm(vector[..., :2] + shift[:, None], axis=-1)
     rise = vector[..., 2]
     allowed = np.sqrt(np.maximum(reach**2 - across**2, 0.0))

@@ -235,12 +235,17 @@ class PreviewSettings:
     corrections : int
         How many times the ZMP is measured again on the displaced motion (legs re-solved, whole body) and the
         path planned again from the measured error.
+    toward_reference : bool
+        A ZMP counted outside is moved towards the planned reference (:func:`segue.balance.preview.zmp_reference`,
+        heel to ball over the stance foot), or, when False, to the nearest point ``margin`` inside the support
+        polygon: the least move of the body that balances the frame, so the generated frames stay nearest the
+        path the method made (LaFAN1's L2P).
     """
 
     outside_weight: float = 1.0
     track_weight: float = 0.0
     jerk_weight: float = 1e-6
-    closeness: float = 1e-3
+    closeness: float = 0.3
     flight_weight: float = 1.0
     margin: float = 0.01
     max_zmp_offset: float = 0.5
@@ -251,6 +256,7 @@ class PreviewSettings:
     reach_tries: int = 3
     active_set_passes: int = 3
     corrections: int = 1
+    toward_reference: bool = False
 
 
 @dataclass(frozen=True)
