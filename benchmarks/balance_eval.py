@@ -6,9 +6,10 @@ Every case is made twice, once with ``balance=False`` and once with ``balance=Tr
 same support feet and the same contacts (those the transition used,
 :func:`segue.synthesis.support.support_contacts`), and measured on the new frames and their seams only:
 
-* **COM / ZMP outside**: among the frames with support, the share whose COM ground projection (or zero
-  moment point) lies outside the support polygon, and the mean distance outside over those frames (cm for a
-  1.7 m person) — :func:`segue.metrics.measure.balance_signals`;
+* **COM / ZMP > 3 % H**: among the frames with support, the share whose COM ground projection (or zero
+  moment point) lies more than the validated tolerance outside the support polygon (:data:`TOLERANCE`,
+  ``MeasureSettings.balance_tolerance``); **COM / ZMP outside**: the same at zero tolerance, and the mean
+  distance outside over those frames (cm for a 1.7 m person) — :func:`segue.metrics.measure.balance_signals`;
 * **skate**: foot skate, the mean horizontal speed (cm/s) of the heels and toes over the steps where they
   are in contact at both ends (:func:`segue.metrics.measure.skate_steps`);
 * **jerk**: the joint-averaged third difference of joint positions times fps³ (m/s³ for a 1.7 m person),
@@ -26,7 +27,9 @@ without the seat, and with the seat and the acceptance's jerk bound taken from t
 In-betweening: the windows of LaFAN1's protocol (``benchmarks.inbetween``: 10 context frames, gaps of 5, 15,
 30, 45 frames, the support feet held), pooled over the windows of each data set, three rows each: the truth
 (the captured frames, on their own detected contacts), balance off and the default (dynamic balance), with
-LaFAN1's L2P.
+LaFAN1's L2P. Each window is measured inside its clip, the frames the ZMP's filter reads around it
+(:data:`PAD`) taken from the clip and the generated frames spliced in, for the truth and the methods alike; a
+fourth row measures the truth on the window's frames alone.
 
 Options: ``--output FILE`` (default ``docs/evaluation.md``), ``--shared DIR`` (default
 ``$SEGUE_SHARED_MOCAP`` or the first ``shared/mocap`` beside the checkout or a folder above it), ``--print`` (also print the section), ``--quick`` (one
@@ -331,15 +334,24 @@ def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening
         "",
         ("Measured on the new frames and their seams with the validated measure "
          "(`segue.metrics.measure.balance_signals`, [balance.md](balance.md#the-measure-on-captured-motion)): "
-         "**COM outside** / **ZMP outside**, the "
-         "share of the supported frames whose COM ground projection (zero moment point) lies outside the support "
-         "polygon; **cm**, the mean distance outside over those frames (1.7 m person); **skate**, foot skate "
-         "during contacts (cm/s); **jerk**, mean joint jerk (m/s³); **L2P**, LaFAN1's global position error."),
+         f"**COM > {100 * TOLERANCE:g} % H** / **ZMP > {100 * TOLERANCE:g} % H**, the goal's columns, the share of "
+         "the supported frames whose COM ground projection (zero moment point) lies more than the validated "
+         f"tolerance outside the support polygon ({100 * TOLERANCE:g} % of the body height, "
+         "`MeasureSettings.balance_tolerance`: the measure's accuracy on clean captures, which read balanced "
+         "there); **COM outside** / **ZMP outside**, the same at zero tolerance, which counts the measure's own "
+         "errors as imbalance; **cm**, the mean distance outside over the frames outside (1.7 m person); "
+         "**skate**, foot skate during contacts (cm/s); **jerk**, mean joint jerk (m/s³); **L2P**, LaFAN1's global "
+         "position error."),
         "",
         "### In-betweening (LaFAN1's windows): the truth, balance off, the default",
         "",
         ("The truth is measured on its own detected contacts, the generated frames on the contacts the "
-         "in-betweening used (the support feet it held); the same windows for all three rows."),
+         "in-betweening used (the support feet it held); the same windows for all rows. Each window is measured "
+         f"inside its clip: with {PAD} frames of the clip on either side (the ZMP filter's reach, "
+         "`segue.balance.zmp.filter_reach`), the generated frames spliced into it, so that no measured frame reads "
+         "the filter's edge and truth and methods are measured identically (the first window of a clip repeats "
+         "its first frame where the clip has none); *truth, window alone* measures the protocol's frames "
+         "alone, the filter's edges inside them."),
         "",
         *inbetween_table(inbetweening),
     ]
