@@ -356,7 +356,7 @@ def test_cli_metrics_shows_the_key_metrics_by_default_and_every_value_on_request
     assert short.exit_code == 0, short.stderr
     rows = [line for line in short.stdout.splitlines() if line.startswith("│")]
     key = key_metric_rows(full)
-    assert len(rows) == len(key) == 16  # one seam bounds no gap: no new-frame rows
+    assert len(rows) == len(key) == 18  # one seam bounds no gap: no new-frame rows
     cells = [[cell.strip() for cell in row.strip("│").split("│")] for row in rows]
     assert [label for label, _, _ in cells] == [row.label for row in key]
     by_label = {label: (value, unit) for label, value, unit in cells}
@@ -364,6 +364,10 @@ def test_cli_metrics_shows_the_key_metrics_by_default_and_every_value_on_request
     assert by_label["foot skate during contacts"] == (f"{skate:.3g}", "cm/s")
     share = full["balance"]["zmp"]["share_outside"]
     assert by_label["share of supported frames with the ZMP outside the support polygon"] == (f"{100 * share:.3g}", "%")
+    beyond = full["balance"]["zmp"]["beyond"]["0.03"]  # the validated tolerance, 3 % H
+    assert beyond < share
+    assert by_label["share of supported frames with the ZMP more than 3 % H outside the support polygon (the "
+                    "validated tolerance)"] == (f"{100 * beyond:.3g}", "%")
     ratio = full["seams"]["90"]["velocity_jump"]["ratio"]
     assert by_label["velocity jump at the seam into frame 90 / typical"] == (f"{ratio:.3g}", "")
     assert by_label["mean jerk"] == (f"{full['jerk']['mean_per_s3_cm']:,.0f}", "cm/s³")

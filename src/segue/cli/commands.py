@@ -593,14 +593,17 @@ def demo(
                f"({result.method}, support feet held by the limb IK, balanced) -> B frame {cut.to_frame}")
     for what, path in made.files.items():
         say(quiet, f"wrote {path} ({what})")
+    tolerance = MeasureSettings().balance_tolerance
     for name, report in made.metrics.items():
         skate = report["foot_skate"]["all"]
         jumps = ", ".join(f"{jump['per_s_cm']:.1f} cm/s (ratio {jump['ratio']:.1f})"
                           for jump in (entry["velocity_jump"] for entry in report["seams"].values()))
+        target = report["balance"][BALANCE_TARGET]
         say(quiet, f"{name}: foot skate {skate['mean_per_s_cm']:.2f} cm/s during contacts; velocity jumps at the seams "
-                   f"{jumps}; {BALANCE_TARGET.upper()} outside the support polygon on "
-                   f"{report['balance'][BALANCE_TARGET]['share_outside']:.0%} of the supported frames (by "
-                   f"{report['balance'][BALANCE_TARGET]['mean_outside_cm']:.1f} cm on average where outside)")
+                   f"{jumps}; {BALANCE_TARGET.upper()} more than {100 * tolerance:g} % of the body height (the "
+                   f"measure's validated tolerance) outside the support polygon on {target['beyond'][f'{tolerance:g}']:.0%} "
+                   f"of the supported frames, outside at all on {target['share_outside']:.0%} (by "
+                   f"{target['mean_outside_cm']:.1f} cm on average where outside)")
     from ..render.edit_report import balance_summary
 
     cm = 100 * REFERENCE_HEIGHT_M

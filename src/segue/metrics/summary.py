@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .settings import MeasureSettings
 from .skating import SKATE_SPEED_M_S, SKATING_HEIGHT_M
 
 #: unit of a share (a fraction in [0, 1] of some frames) and of a ratio (a jump over its typical value).
@@ -66,9 +67,12 @@ def _headlines(report: dict) -> list[tuple[str, str, tuple[str, ...]]]:
             (f"velocity jump at the seam into frame {seam}", "cm/s", ("seams", seam, "velocity_jump", "per_s_cm")),
             (f"velocity jump at the seam into frame {seam} / typical", RATIO, ("seams", seam, "velocity_jump", "ratio")),
         ]
+    tolerance = MeasureSettings().balance_tolerance
     for point in ("com", "zmp"):
         name = point.upper()
         rows += [
+            (f"share of supported frames with the {name} more than {100 * tolerance:g} % H outside the support "
+             "polygon (the validated tolerance)", SHARE, ("balance", point, "beyond", f"{tolerance:g}")),
             (f"share of supported frames with the {name} outside the support polygon", SHARE,
              ("balance", point, "share_outside")),
             (f"mean distance of the {name} outside the support polygon", "cm", ("balance", point, "mean_outside_cm")),
