@@ -130,9 +130,11 @@ class Totals:
         self.moved = self.keys = 0
         self.seconds = 0.0
 
-    def add(self, motion, contacts, frames: slice, body, scene, support_points=(), report=None) -> None:
-        """Add the measures of ``frames`` (the new frames and their seams) of ``motion``."""
-        clip = prepare(motion, contacts=contacts, body=body, scene=scene, support_points=support_points)
+    def add(self, motion, contacts, frames: slice, body, scene, support_points=(), report=None, support=None) -> None:
+        """Add the measures of ``frames`` (the new frames and their seams) of ``motion`` (``support``: the sole
+        contacts of the support polygons, :func:`segue.metrics.measure.prepare`)."""
+        clip = prepare(motion, contacts=contacts, body=body, scene=scene, support_points=support_points,
+                       support=support)
         signals = balance_signals(clip)
         v = self.values
         for name in ("com", "zmp"):
@@ -271,8 +273,12 @@ def evaluate_inbetweening(shared: Path, lengths=lafan.LENGTHS, limit: int | None
                 motion = windows.motion(index, slice(0, lafan.CONTEXT + length + 1))
                 around = padded.motion(index)
                 totals[WINDOW_ALONE].add(motion, None, frames, body, scene)
-                detected = prepare(around, body=body, scene=scene).contacts
-                totals["truth"].add(around, None, measured, body, scene)
+                # the truth on its own contacts, detected on the protocol's window as before (a clip's first
+                # window repeats its first frame in the padding, which no detection should read)
+                own, clip = (prepare(m, body=body, scene=scene) for m in (windows.motion(index), around))
+                detected = _spliced(clip.contacts, own.contacts)
+                totals["truth"].add(around, detected, measured, body, scene,
+                                    support=_spliced(clip.support_contacts, own.support_contacts))
                 used = None
                 for row, balance in zip(GENERATED_ROWS, (False, True)):
                     begin = time.perf_counter()
@@ -299,9 +305,14 @@ def _in_clip(around, detected, window, contacts):
     frames = slice(PAD, PAD + window.num_frames)
     rotations, translations = around.rotations.copy(), around.translations.copy()
     rotations[frames], translations[frames] = window.rotations, window.translations
-    array = detected.array.copy()
-    array[frames] = contacts.array
-    return around.with_arrays(rotations=rotations, translations=translations), Contacts.from_array(array)
+    return around.with_arrays(rotations=rotations, translations=translations), _spliced(detected, contacts)
+
+
+def _spliced(around, window):
+    """Contacts ``around`` (of a padded window) with ``window``'s from frame :data:`PAD` on."""
+    array = around.array.copy()
+    array[PAD : PAD + window.num_frames] = window.array
+    return Contacts.from_array(array)
 
 
 #: the rows of the in-betweening table, per data set and length.
@@ -345,12 +356,12 @@ def section(transitions: list[list[str]], sitting: list[list[str]], inbetweening
         "",
         "### In-betweening (LaFAN1's windows): the truth, balance off, the default",
         "",
-        ("The truth is measured on its own detected contacts, the generated frames on the contacts the "
-         "in-betweening used (the support feet it held); the same windows for all rows. Each window is measured "
-         f"inside its clip: with {PAD} frames of the clip on either side (the ZMP filter's reach, "
-         "`segue.balance.zmp.filter_reach`), the generated frames spliced into it, so that no measured frame reads "
-         "the filter's edge and truth and methods are measured identically (the first window of a clip repeats "
-         "its first frame where the clip has none); *truth, window alone* measures the protocol's frames "
+        ("The truth is measured on its own contacts (detected on the protocol's window), the generated frames on "
+         "the contacts the in-betweening used (the support feet it held); the same windows for all rows. Each "
+         f"window is measured inside its clip: with {PAD} frames of the clip on either side (the ZMP filter's "
+         "reach, `segue.balance.zmp.filter_reach`; a clip's first window repeats its first frame where the clip "
+         "has none), the generated frames spliced into it, so that no measured frame reads the filter's edge and "
+         "truth and methods are measured identically; *truth, window alone* measures the protocol's frames "
          "alone, the filter's edges inside them."),
         "",
         *inbetween_table(inbetweening),
