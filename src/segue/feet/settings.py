@@ -231,3 +231,24 @@ def with_overrides(kind: type[Settings], settings: Settings | None = None, **val
     settings = kind() if settings is None else settings
     given = {name: value for name, value in values.items() if value is not None}
     return replace(settings, **given) if given else settings
+
+
+@dataclass(frozen=True)
+class LiftSettings:
+    """How feet moving fast low over the floor are lifted (:func:`segue.feet.lifting.lift_low_feet`).
+
+    Attributes
+    ----------
+    height : float
+        Clearance of a foot's toe above its resting level below which a fast foot is lifted, and to which, body
+        heights (5.5 cm at 1.7 m: above the skating ratio's 5 cm band, :mod:`segue.metrics.skating`).
+    speed : float
+        Ground speed of a foot's toe above which a low foot is lifted, body heights per second (0.45 m/s at
+        1.7 m: below the skating ratio's 0.5 m/s).
+    rise_seconds : float
+        Time over which a lift rises before the fast frames and comes down after them, seconds.
+    """
+
+    height: float = 0.055 / REFERENCE_HEIGHT_M
+    speed: float = 0.45 / REFERENCE_HEIGHT_M
+    rise_seconds: float = 0.07

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 
 from ..balance.settings import BalanceSettings
-from ..feet.settings import ContactSettings, PlantSettings
+from ..feet.settings import ContactSettings, LiftSettings, PlantSettings
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,11 @@ class SupportSettings:
         Where a support-foot plant ends, make up its correction across the swing as the new frames' foot lifts
         and moves (the cleanup's rule: :func:`segue.feet.planting.swing_clock`), never as a low fast slide;
         False fades it over the blend in plain time.
+    lift_low_feet : bool
+        Lift a foot of the new frames where it still moves fast low over the floor once the support feet are held
+        (:func:`segue.synthesis.support.lift_gap_feet`) ...
+    lift : LiftSettings
+        ... this high, from this speed (:class:`segue.feet.settings.LiftSettings`).
     """
 
     seam_rest_speed: float = 0.3
@@ -97,6 +102,8 @@ class SupportSettings:
     seam_contact_s: float = 0.25
     contact_evidence: float = 0.5
     release_in_air: bool = True
+    lift_low_feet: bool = True
+    lift: LiftSettings = field(default_factory=LiftSettings)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,7 @@ from ..feet.planting import (
     smootherstep,
     swing_clock,
 )
+from ..feet.lifting import lift_low_feet
 from ..feet.settings import ContactSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
@@ -191,7 +192,47 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         carried = carried if carried is not None else CarriedContacts.nothing_known(gap.count)
         plan = plan_detected_support(motion, gap, context, carried, settings.support, settings.contacts)
         result, held = hold_detected_support(gap, plan, settings.support)
-    return gap.spliced(motion, result.motion), Contacts.from_feet(held)
+    filled = gap.spliced(motion, result.motion)
+    if settings.support.lift_low_feet:
+        filled = lift_gap_feet(filled, start, end, character, context, settings)
+    return filled, Contacts.from_feet(held)
+
+
+def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, context: tuple[int, int],
+                  settings: Settings) -> Motion:
+    """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they move fast low over
+    the floor (:func:`segue.feet.lifting.lift_low_feet`), measured on the known frames ``context`` (inclusive)
+    around them too, so that a foot's resting level and its speed at a seam are the clip's.
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion with the gap filled and its support feet held.
+    start, end : int
+        The seams ``A`` and ``B``.
+    character : Character
+        The motion's character.
+    context : tuple of int
+        Frames ``(lo, hi)`` of ``motion`` around the gap (``lo ≤ start``, ``hi ≥ end``).
+    settings : Settings
+        ``support.lift`` (how), ``contacts`` (the clearances) and ``planting`` (the legs).
+
+    Returns
+    -------
+    Motion
+        ``motion`` with only the frames strictly inside the gap changed.
+    """
+    lo, hi = min(context[0], start), max(context[1], end)
+    window = motion[lo : hi + 1]
+    frame = np.arange(lo, hi + 1)
+    liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
+    lifted = lift_low_feet(window, character, liftable, settings.support.lift, settings.contacts, settings.planting)
+    if lifted is window:
+        return motion
+    rotations, translations = motion.rotations.copy(), motion.translations.copy()
+    rotations[start + 1 : end] = lifted.rotations[start + 1 - lo : end - lo]
+    translations[start + 1 : end] = lifted.translations[start + 1 - lo : end - lo]
+    return motion.with_arrays(rotations, translations)
 
 
 def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],

@@ -1,0 +1,111 @@
+"""Lifting feet that move fast low over the floor: the new frames' feet leave and meet the ground as captured
+feet do, rising before they travel (``docs/transitions.md``, *Support feet*).
+
+A blend drags a foot from one place to the next over the floor, and a support foot let go at the end of its plant
+catches up with the body: both move fast a few centimetres above the floor, which is what Guided Motion
+Diffusion's skating ratio counts (:mod:`segue.metrics.skating`) and a viewer sees as a skid. A captured foot moves
+fast only once it is off the floor (toe-off is vertical first, landing comes down onto a still spot).
+
+:func:`lift_low_feet` finds, per foot, the frames where its toe (the skating ratio's point) moves faster than
+:attr:`~segue.feet.settings.LiftSettings.speed` below :attr:`~segue.feet.settings.LiftSettings.height` above its
+resting level (:func:`segue.feet.detection.foot_signals`), and raises the whole foot there to that height: the
+lift needed at each such frame spreads to the frames around it under a smootherstep bump
+:attr:`~segue.feet.settings.LiftSettings.rise_seconds` wide on either side (the envelope of the bumps, so the
+foot rises quickly before the fast frames and comes down after them with no jump in velocity), and the legs follow
+through the limb IK (:func:`segue.feet.planting.plant_feet`, the ankle's world orientation kept, the body left
+where it is).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..character.character import Character
+from ..kinematics.forward import WorldPose
+from ..model.motion import Motion
+from .detection import foot_signals
+from .planting import FootTargets, plant_feet, smootherstep
+from .settings import ContactSettings, LiftSettings, PlantSettings
+
+
+def lift_envelope(need: np.ndarray, width: int) -> np.ndarray:
+    """The smallest smooth lift over every frame's need: the upper envelope of smootherstep bumps.
+
+    Parameters
+    ----------
+    need : numpy.ndarray, shape (F,)
+        The lift each frame needs (≥ 0, any unit).
+    width : int
+        Frames over which a bump falls from its frame's need to zero on either side (≥ 1).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        ``max_g need[g] · S(1 − |f − g| / width)`` at every frame ``f`` (``S`` the smootherstep): at least
+        ``need`` everywhere, zero farther than ``width`` frames from every frame that needs a lift.
+    """
+    frames = np.arange(len(need))
+    bumps = smootherstep(1.0 - np.abs(frames[:, None] - frames[None, :]) / width)
+    return (need[None, :] * bumps).max(axis=1) if len(need) else need.copy()
+
+
+def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
+                  contacts: ContactSettings, planting: PlantSettings) -> Motion:
+    """Raise each foot where it moves fast low over the floor (module docstring).
+
+    Parameters
+    ----------
+    motion : Motion
+        The clip, ``F`` frames.
+    character : Character
+        Its character (legs with toe points, scene).
+    liftable : numpy.ndarray, shape (F, 2)
+        Bool, per foot (left, right): the frames that may change; a lift fades to zero within them (it never
+        reaches a frame that may not change).
+    settings : LiftSettings
+        The height, speed and rise time.
+    contacts : ContactSettings
+        How the clearances and speeds are measured (:func:`segue.feet.detection.foot_signals`).
+    planting : PlantSettings
+        How the legs are solved.
+
+    Returns
+    -------
+    Motion
+        ``motion`` with the legs (hip, knee, ankle rotations) changed on the lifted frames only; ``motion`` itself
+        where no foot needs a lift.
+    """
+    pose = WorldPose.of(motion)
+    signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
+    scene = character.scene
+    width = max(1, round(settings.rise_seconds * motion.fps))
+    targets = {}
+    for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
+        toe = 2 * side + 1  # the toe's column (CONTACT_POINTS): the skating ratio's point
+        fast = signals.speed[:, toe] > settings.speed
+        need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
+        # The lift never reaches a frame that may not change: it is capped by the distance from one.
+        distance = _distance_to_fixed(liftable[:, side])
+        lift = np.minimum(lift_envelope(need, width), settings.height * smootherstep(distance / width))
+        positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
+        orientations = None if leg.end >= pose.num_joints else pose.rotations[:, leg.end]
+        targets[foot] = FootTargets(lift > 0.0, positions, orientations)
+    if not any(goal.planted.any() for goal in targets.values()):
+        return motion
+    solved = plant_feet(motion, targets=targets, blend_frames=1, move_root=False, character=character, pose=pose,
+                        settings=planting).motion
+    # The solver's blends reach a frame or two beyond the lifted ones: frames that may not change keep theirs.
+    fixed = ~liftable.any(axis=1)
+    rotations = solved.rotations.copy()
+    rotations[fixed] = motion.rotations[fixed]
+    return motion.with_arrays(rotations, motion.translations)
+
+
+def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:
+    """Frames ``(F,)`` from each frame to the nearest one that may not change (0 there; the clip's length where
+    every frame may)."""
+    fixed = np.flatnonzero(~liftable)
+    frames = np.arange(len(liftable))
+    if not len(fixed):
+        return np.full(len(liftable), float(len(liftable)))
+    return np.abs(frames[:, None] - fixed[None, :]).min(axis=1).astype(float)

@@ -1,0 +1,85 @@
+"""Lifting feet that move fast low over the floor (issue 14, :mod:`segue.feet.lifting`): the new frames of a
+filled walk gap have no more low fast toe steps than the truth's on the same frames, and fewer than without the
+lift; the envelope covers every frame's need and fades to zero."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from segue import read_bvh
+from segue.character.character import Character
+from segue.data import bundled_path
+from segue.feet.lifting import lift_envelope, lift_low_feet
+from segue.feet.settings import ContactSettings, LiftSettings, PlantSettings
+from segue.kinematics.forward import WorldPose
+from segue.metrics.measure import prepare, toe_skating_steps
+from segue.synthesis.inbetween import inbetween
+from segue.synthesis.settings import Settings, SupportSettings
+
+NO_LIFT = Settings(support=SupportSettings(lift_low_feet=False))
+
+
+def quiet(function, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return function(*args, **kwargs)
+
+
+def test_the_envelope_covers_each_need_and_fades_within_its_width():
+    need = np.zeros(21)
+    need[10], need[12] = 1.0, 0.5
+    lift = lift_envelope(need, 3)
+    assert np.all(lift >= need)
+    assert np.all(lift[:8] == 0.0) and np.all(lift[16:] == 0.0)  # farther than 3 frames from every need
+    assert lift[10] == 1.0 and 0.0 < lift[8] < lift[9] < 1.0  # it rises before the fast frames
+    assert np.abs(np.diff(lift, 2)).max() < 1.0  # no jump
+
+
+def low_fast_steps(motion, first: int, stop: int, character: Character) -> int:
+    """One-frame steps ``first .. stop - 1`` in which a toe, below 5 cm (at 1.7 m) above its resting level at
+    both frames, moves faster than 0.5 m/s: computed here from the toes' world positions."""
+    clip = prepare(motion, character=character)
+    scene, toes = clip.scene, [1, 3]
+    points = WorldPose.of(motion).points[:, [character.contact_points[k] for k in toes]]
+    speed = np.linalg.norm(np.diff(scene.horizontal(points), axis=0), axis=-1) * motion.fps / scene.height
+    low = clip.signals.clearance[:, toes] < 0.05 / 1.7
+    skid = (low[1:] & low[:-1]) & (speed > 0.5 / 1.7)
+    return int(skid[first:stop].any(axis=1).sum())
+
+
+def test_a_filled_walk_gap_has_no_more_low_fast_toes_than_the_truth():
+    """Two gaps of a turning walk and one of a straight walk, filled by the default in-betweening: over the steps
+    into, through and out of the new frames, the toes skid low and fast on no more steps than the captured walk's
+    on the same frames, and on fewer than without the lift; the known frames are the source's."""
+    for name, gaps in (("games105__walk_and_turn_left", [(100, 150), (200, 230)]),
+                       ("cmu-cgspeed__walk", [(60, 100)])):
+        walk = read_bvh(bundled_path(name))
+        character = Character.of(walk)
+        lifted = quiet(inbetween, walk, gaps)
+        unlifted = quiet(inbetween, walk, gaps, settings=NO_LIFT)
+        for start, end in gaps:
+            counts = [low_fast_steps(m, start, end, character) for m in (walk, lifted, unlifted)]
+            assert counts[1] <= counts[0], f"{name} {start}-{end}: {counts[1]} low fast steps, truth {counts[0]}"
+            assert counts[1] <= counts[2]
+        known = np.ones(walk.num_frames, dtype=bool)
+        for start, end in gaps:
+            known[start + 1 : end] = False
+        assert np.array_equal(lifted.rotations[known], walk.rotations[known])
+
+
+def test_lifting_changes_only_liftable_frames_and_clears_the_skating_steps():
+    """A walk's own frames lifted wherever its toes skid (all frames but the first and last 10 liftable): GMD's
+    skating ratio over the liftable frames falls, the frames that may not change stay, the bones stay."""
+    walk = read_bvh(bundled_path("cmu-cgspeed__walk"))[:200]
+    character = Character.of(walk)
+    liftable = np.zeros((walk.num_frames, 2), dtype=bool)
+    liftable[10:-10] = True
+    lifted = lift_low_feet(walk, character, liftable, LiftSettings(), ContactSettings(), PlantSettings())
+    assert np.array_equal(lifted.rotations[:10], walk.rotations[:10])
+    assert np.array_equal(lifted.rotations[-10:], walk.rotations[-10:])
+    assert np.array_equal(lifted.translations, walk.translations)  # the body stays where it is
+    before = toe_skating_steps(prepare(walk, character=character))[15:-15].any(axis=1).mean()
+    after = toe_skating_steps(prepare(lifted, character=character))[15:-15].any(axis=1).mean()
+    assert before > 0.05 and after < 0.5 * before, (before, after)
