@@ -8,17 +8,20 @@ fast only once it is off the floor (toe-off is vertical first, landing comes dow
 
 :func:`lift_low_feet` finds, per foot, the frames where its toe (the skating ratio's point) moves faster than
 :attr:`~segue.feet.settings.LiftSettings.speed` below :attr:`~segue.feet.settings.LiftSettings.height` above its
-resting level (:func:`segue.feet.detection.foot_signals`), and raises the whole foot there to that height: the
+resting level (:func:`segue.feet.detection.foot_signals`), that speed's moving average over
+:attr:`~segue.feet.settings.LiftSettings.average_seconds` too (as the skating ratio reads it), and raises the whole foot there to that height: the
 lift needed at each such frame spreads to the frames around it under a smootherstep bump
 :attr:`~segue.feet.settings.LiftSettings.rise_seconds` wide on either side (the envelope of the bumps, so the
 foot rises quickly before the fast frames and comes down after them with no jump in velocity), and the legs follow
 through the limb IK (:func:`segue.feet.planting.plant_feet`, the ankle's world orientation kept, the body left
-where it is).
+where it is). A lift changes the clearances it is measured by (a raised slow frame raises the resting level), so
+it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from ..character.character import Character
 from ..kinematics.forward import WorldPose
@@ -75,30 +78,43 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
         ``motion`` with the legs (hip, knee, ankle rotations) changed on the lifted frames only; ``motion`` itself
         where no foot needs a lift.
     """
+    lifted = motion
+    for _ in range(settings.passes):
+        targets = _lift_targets(lifted, character, liftable, settings, contacts)
+        if targets is None:
+            break
+        lifted = plant_feet(lifted, targets=targets, blend_frames=1, move_root=False, character=character,
+                            settings=planting).motion
+    if lifted is motion:
+        return motion
+    # The solver's blends reach a frame or two beyond the lifted ones: frames that may not change keep theirs.
+    fixed = ~liftable.any(axis=1)
+    rotations = lifted.rotations.copy()
+    rotations[fixed] = motion.rotations[fixed]
+    return motion.with_arrays(rotations, motion.translations)
+
+
+def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
+                  contacts: ContactSettings) -> dict[str, FootTargets] | None:
+    """The ankle goals of one lifting pass (:func:`lift_low_feet`), None where no foot needs a lift."""
     pose = WorldPose.of(motion)
     signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
     scene = character.scene
     width = max(1, round(settings.rise_seconds * motion.fps))
+    average = 2 * round(0.5 * settings.average_seconds * motion.fps) + 1  # odd: centred
     targets = {}
     for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
         toe = 2 * side + 1  # the toe's column (CONTACT_POINTS): the skating ratio's point
         fast = signals.speed[:, toe] > settings.speed
+        fast &= uniform_filter1d(signals.speed[:, toe], average, mode="constant") > settings.speed
         need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
         # The lift never reaches a frame that may not change: it is capped by the distance from one.
-        distance = _distance_to_fixed(liftable[:, side])
-        lift = np.minimum(lift_envelope(need, width), settings.height * smootherstep(distance / width))
+        cap = need.max(initial=0.0) * smootherstep(_distance_to_fixed(liftable[:, side]) / width)
+        lift = np.minimum(lift_envelope(need, width), cap)
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
         orientations = None if leg.end >= pose.num_joints else pose.rotations[:, leg.end]
         targets[foot] = FootTargets(lift > 0.0, positions, orientations)
-    if not any(goal.planted.any() for goal in targets.values()):
-        return motion
-    solved = plant_feet(motion, targets=targets, blend_frames=1, move_root=False, character=character, pose=pose,
-                        settings=planting).motion
-    # The solver's blends reach a frame or two beyond the lifted ones: frames that may not change keep theirs.
-    fixed = ~liftable.any(axis=1)
-    rotations = solved.rotations.copy()
-    rotations[fixed] = motion.rotations[fixed]
-    return motion.with_arrays(rotations, motion.translations)
+    return targets if any(goal.planted.any() for goal in targets.values()) else None
 
 
 def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:

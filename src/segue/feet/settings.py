@@ -244,11 +244,19 @@ class LiftSettings:
         heights (5.5 cm at 1.7 m: above the skating ratio's 5 cm band, :mod:`segue.metrics.skating`).
     speed : float
         Ground speed of a foot's toe above which a low foot is lifted, body heights per second (0.45 m/s at
-        1.7 m: below the skating ratio's 0.5 m/s).
+        1.7 m: below the skating ratio's 0.5 m/s) ...
+    average_seconds : float
+        ... where its moving average over this time is too (the skating ratio's 0.25 s): a brief shuffle of the
+        toe stays.
     rise_seconds : float
         Time over which a lift rises before the fast frames and comes down after them, seconds.
+    passes : int
+        Most lifting passes, each measuring the result of the one before (the first that finds nothing to lift
+        ends them).
     """
 
     height: float = 0.055 / REFERENCE_HEIGHT_M
     speed: float = 0.45 / REFERENCE_HEIGHT_M
+    average_seconds: float = 0.25
     rise_seconds: float = 0.07
+    passes: int = 3

@@ -25,7 +25,7 @@ from .matching import GapFill, GapMatcher, MatchFallback
 from .placement import Momentum
 from .seams import Side, fill_gap, known_frames
 from .settings import Settings
-from .support import hold_gap_support, parse_support, support_contacts, support_masks
+from .support import hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
 
 
 def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | None = None, support=None,
@@ -149,7 +149,22 @@ def inbetween_result(
     if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
+        filled = _lift_balanced(filled, gaps, held, character, settings)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
+
+
+def _lift_balanced(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], character: Character,
+                   settings: Settings) -> Motion:
+    """The feet of the gaps whose support feet were held lifted once more after balance, which moves the body
+    and the swinging feet with it (:func:`segue.synthesis.support.lift_gap_feet`)."""
+    if not settings.support.lift_low_feet:
+        return motion
+    for index, ((start, end), gap_held) in enumerate(zip(gaps, held)):
+        if gap_held is not None:
+            first = gaps[index - 1][1] if index else 0
+            last = gaps[index + 1][0] if index + 1 < len(gaps) else motion.num_frames - 1
+            motion = lift_gap_feet(motion, start, end, character, (first, last), settings)
+    return motion
 
 
 def _matcher(motion: Motion, gaps: list[tuple[int, int]], method: str, library, character: Character,
