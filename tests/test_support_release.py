@@ -27,7 +27,10 @@ from segue.synthesis.transition import transition
 
 from .conftest import shared
 
-WITHOUT = Settings(support=SupportSettings(release_in_air=False))
+#: the rule alone, and without it: both without the lift of low fast feet that follows (tests/test_lifting.py),
+#: which would hide what the rule does.
+RULE = Settings(support=SupportSettings(lift_low_feet=False))
+WITHOUT = Settings(support=SupportSettings(release_in_air=False, lift_low_feet=False))
 TOES = [CONTACT_POINTS.index("left_toe"), CONTACT_POINTS.index("right_toe")]
 #: LaFAN1-protocol windows of captured walks the subset below reads (four per clip, two gap lengths).
 WALKS = ("bandai__dataset-2_walk_normal_001.bvh", "cmu-cgspeed__walk.bvh", "iclone-cmu__002_01.bvh")
@@ -64,11 +67,11 @@ def test_walk_gaps_release_their_plants_in_the_air():
     walk = clip("games105__walk_and_turn_left")
     character = Character.of(walk)
     gaps = [(100, 150), (200, 230)]
-    with_rule = quiet(inbetween, walk, gaps)
+    with_rule = quiet(inbetween, walk, gaps, settings=RULE)
     without = quiet(inbetween, walk, gaps, settings=WITHOUT)
     assert not np.array_equal(with_rule.rotations, without.rotations)  # the rule acts on these gaps
     stepped = clip("games105__walk60")
-    assert np.array_equal(quiet(inbetween, stepped, [(40, 70)]).rotations,
+    assert np.array_equal(quiet(inbetween, stepped, [(40, 70)], settings=RULE).rotations,
                           quiet(inbetween, stepped, [(40, 70)], settings=WITHOUT).rotations)
     for gap in gaps:
         seams = (gap[0] + 1, gap[1])
@@ -87,7 +90,7 @@ def new_frames_of(motion, seams: list[tuple[int, int]], character: Character) ->
 
 def test_a_walk_to_idle_transition_releases_its_plants_in_the_air():
     walk, idle = clip("games105__walk60"), clip("games105__idle")
-    with_rule = quiet(transition, walk, idle)
+    with_rule = quiet(transition, walk, idle, settings=RULE)
     without = quiet(transition, walk, idle, settings=WITHOUT)
     assert with_rule.seams == without.seams
     seams = (with_rule.seams[0] + 1, with_rule.seams[1])
@@ -104,7 +107,7 @@ def test_the_demo_transition_leaves_its_seams_without_a_jolt():
     walk, idle = clip("games105__walk60"), clip("games105__idle")
     length = round(LENGTH_SECONDS * walk.fps)
     jolts = []
-    for settings in (Settings(), WITHOUT):
+    for settings in (RULE, WITHOUT):
         result = quiet(transition, walk, idle, length=length, settings=settings)
         points = WorldPose.of(result.motion).points
         acceleration = np.linalg.norm(points[2:] - 2.0 * points[1:-1] + points[:-2], axis=-1)  # frame k + 1
@@ -126,7 +129,7 @@ def test_lafan_windows_of_captured_walks_skate_no_more_with_the_rule():
                 gap = [(lafan.CONTEXT - 1, lafan.CONTEXT + length)]
                 seams = (lafan.CONTEXT, lafan.CONTEXT + length)
                 row = [new_frames(visible, seams, Character.of(visible, scene=character.scene))[0]]
-                for settings in (WITHOUT, Settings()):
+                for settings in (WITHOUT, RULE):
                     filled = quiet(inbetween, visible, gap, scene=character.scene, settings=settings)
                     row.append(new_frames(filled, seams, Character.of(filled, scene=character.scene))[0])
                 ratios.append(row)

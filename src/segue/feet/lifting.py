@@ -78,11 +78,13 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
         ``motion`` with the legs (hip, knee, ankle rotations) changed on the lifted frames only; ``motion`` itself
         where no foot needs a lift.
     """
-    lifted = motion
+    lifted, raised = motion, np.zeros(liftable.shape)
     for _ in range(settings.passes):
-        targets = _lift_targets(lifted, character, liftable, settings, contacts)
-        if targets is None:
+        goals = _lift_targets(lifted, character, liftable, raised, settings, contacts)
+        if goals is None:
             break
+        targets, added = goals
+        raised += added
         lifted = plant_feet(lifted, targets=targets, blend_frames=1, move_root=False, character=character,
                             settings=planting).motion
     if lifted is motion:
@@ -94,27 +96,31 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
     return motion.with_arrays(rotations, motion.translations)
 
 
-def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
-                  contacts: ContactSettings) -> dict[str, FootTargets] | None:
-    """The ankle goals of one lifting pass (:func:`lift_low_feet`), None where no foot needs a lift."""
+def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, raised: np.ndarray,
+                  settings: LiftSettings, contacts: ContactSettings) -> tuple[dict[str, FootTargets], np.ndarray] | None:
+    """The ankle goals of one lifting pass (:func:`lift_low_feet`) and the lift ``(F, 2)`` they add (H), the feet
+    lifted ``raised`` (H) by the passes before; None where no foot needs a lift."""
     pose = WorldPose.of(motion)
     signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
     scene = character.scene
     width = max(1, round(settings.rise_seconds * motion.fps))
+    seam = max(1.0, settings.seam_seconds * motion.fps)
     average = 2 * round(0.5 * settings.average_seconds * motion.fps) + 1  # odd: centred
-    targets = {}
+    targets, added = {}, np.zeros(liftable.shape)
     for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
         toe = 2 * side + 1  # the toe's column (CONTACT_POINTS): the skating ratio's point
         fast = signals.speed[:, toe] > settings.speed
         fast &= uniform_filter1d(signals.speed[:, toe], average, mode="constant") > settings.speed
         need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
-        # The lift never reaches a frame that may not change: it is capped by the distance from one.
-        cap = need.max(initial=0.0) * smootherstep(_distance_to_fixed(liftable[:, side]) / width)
-        lift = np.minimum(lift_envelope(need, width), cap)
+        # The lift never reaches a frame that may not change: all passes together are capped by the distance
+        # from one, eased in over seam_seconds so that the frames next to a seam join it without a jolt.
+        cap = 2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side]) / seam)
+        lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
+        added[:, side] = lift
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
         orientations = None if leg.end >= pose.num_joints else pose.rotations[:, leg.end]
         targets[foot] = FootTargets(lift > 0.0, positions, orientations)
-    return targets if any(goal.planted.any() for goal in targets.values()) else None
+    return (targets, added) if any(goal.planted.any() for goal in targets.values()) else None
 
 
 def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:

@@ -250,6 +250,8 @@ class LiftSettings:
         toe stays.
     rise_seconds : float
         Time over which a lift rises before the fast frames and comes down after them, seconds.
+    seam_seconds : float
+        Time over which the largest lift allowed grows from zero at a frame that may not change (a seam).
     passes : int
         Most lifting passes, each measuring the result of the one before (the first that finds nothing to lift
         ends them).
@@ -259,4 +261,5 @@ class LiftSettings:
     speed: float = 0.45 / REFERENCE_HEIGHT_M
     average_seconds: float = 0.25
     rise_seconds: float = 0.07
+    seam_seconds: float = 0.25
     passes: int = 3

@@ -149,14 +149,14 @@ def inbetween_result(
     if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
-        filled = _lift_balanced(filled, gaps, held, character, settings)
+    filled = _lift_held(filled, gaps, held, character, settings)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
 
 
-def _lift_balanced(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], character: Character,
-                   settings: Settings) -> Motion:
-    """The feet of the gaps whose support feet were held lifted once more after balance, which moves the body
-    and the swinging feet with it (:func:`segue.synthesis.support.lift_gap_feet`)."""
+def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], character: Character,
+               settings: Settings) -> Motion:
+    """The feet of the gaps whose support feet were held lifted where they still move fast low over the floor,
+    last, after balance, which moves the swinging feet with the body (:func:`segue.synthesis.support.lift_gap_feet`)."""
     if not settings.support.lift_low_feet:
         return motion
     for index, ((start, end), gap_held) in enumerate(zip(gaps, held)):

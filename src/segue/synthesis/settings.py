@@ -80,6 +80,7 @@ class SupportSettings:
         False fades it over the blend in plain time.
     lift_low_feet : bool
         Lift a foot of the new frames where it still moves fast low over the floor once the support feet are held
+        and the body balanced
         (:func:`segue.synthesis.support.lift_gap_feet`) ...
     lift : LiftSettings
         ... this high, from this speed (:class:`segue.feet.settings.LiftSettings`).

@@ -192,16 +192,13 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         carried = carried if carried is not None else CarriedContacts.nothing_known(gap.count)
         plan = plan_detected_support(motion, gap, context, carried, settings.support, settings.contacts)
         result, held = hold_detected_support(gap, plan, settings.support)
-    filled = gap.spliced(motion, result.motion)
-    if settings.support.lift_low_feet:
-        filled = lift_gap_feet(filled, start, end, character, context, settings)
-    return filled, Contacts.from_feet(held)
+    return gap.spliced(motion, result.motion), Contacts.from_feet(held)
 
 
 def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, context: tuple[int, int],
                   settings: Settings) -> Motion:
-    """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they move fast low over
-    the floor (:func:`segue.feet.lifting.lift_low_feet`), measured on the known frames ``context`` (inclusive)
+    """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
+    over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`), measured on the known frames ``context`` (inclusive)
     around them too, so that a foot's resting level and its speed at a seam are the clip's.
 
     Parameters
