@@ -88,6 +88,7 @@ API
   data's ranges, widened), ``JointLimits.read(path, skeleton, base=None)`` (a JSON file overriding ``base``),
   ``.write(path, skeleton)``, ``.violation(motion) -> (F, J, 3)`` degrees.
 * ``swivel_angle(motion, chain) -> (F,)``, ``hinge_axis(motion, chain) -> (3,)``,
+  ``limb_flexion(motion, chain) -> (F,)`` (signed, radians),
   ``swivel_reference(motion, chain) -> (n_ref, u_ref)``: what the solver measures.
 """
 
@@ -309,6 +310,25 @@ def hinge_axis(motion: Motion, chain: LimbChain) -> np.ndarray:
         Unit axis in the frame of the middle joint's parent.
     """
     return _model(motion, chain)[1]
+
+
+def limb_flexion(motion: Motion, chain: LimbChain) -> np.ndarray:
+    """The limb's signed flexion at every frame, from its straightest pose about its hinge axis.
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion, ``F`` frames.
+    chain : LimbChain
+        The limb (its hinge axis, else the one :func:`hinge_axis` estimates from ``motion``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        Radians: positive bends the anatomical way, negative backwards (a hyperextended knee).
+    """
+    pose, hinge = _model(motion, chain)[:2]
+    return _source_flexion(pose, hinge)
 
 
 def _bend_direction(axis: np.ndarray, hinge: np.ndarray, knee: np.ndarray) -> np.ndarray:

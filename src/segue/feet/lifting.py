@@ -15,7 +15,9 @@ lift needed at each such frame spreads to the frames around it under a smoothers
 foot rises quickly before the fast frames and comes down after them with no jump in velocity), and the legs follow
 through the limb IK (:func:`segue.feet.planting.plant_feet`, the ankle's world orientation kept, the body left
 where it is). A lift changes the clearances it is measured by (a raised slow frame raises the resting level), so
-it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times.
+it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times. A leg whose knee the
+source bends backwards (more than the solver's backward slack, :class:`~segue.feet.settings.LimbSettings`) is not
+lifted on those frames: the knee would turn to the anatomical side there and back where the lift ends.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ..character.character import Character
 from ..kinematics.forward import WorldPose
 from ..model.motion import Motion
 from .detection import foot_signals
+from .ik import limb_chain, limb_flexion
 from .planting import FootTargets, plant_feet, smootherstep
 from .settings import ContactSettings, LiftSettings, PlantSettings
 
@@ -78,6 +81,12 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
         ``motion`` with the legs (hip, knee, ankle rotations) changed on the lifted frames only; ``motion`` itself
         where no foot needs a lift.
     """
+    # A knee the source bends backwards would turn to the anatomical side to lift the foot, and back where the
+    # lift ends (a pop): such frames keep theirs.
+    legs = character.body("lifting feet").legs
+    slack = planting.limb.backward_slack
+    liftable = liftable & np.stack([limb_flexion(motion, limb_chain(motion.skeleton, leg, motion)) >= -slack
+                                    for leg in legs], axis=1)
     lifted, raised = motion, np.zeros(liftable.shape)
     for _ in range(settings.passes):
         goals = _lift_targets(lifted, character, liftable, raised, settings, contacts)
@@ -118,8 +127,7 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, ra
         lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
         added[:, side] = lift
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
-        orientations = None if leg.end >= pose.num_joints else pose.rotations[:, leg.end]
-        targets[foot] = FootTargets(lift > 0.0, positions, orientations)
+        targets[foot] = FootTargets(lift > 0.0, positions, None)
     return (targets, added) if any(goal.planted.any() for goal in targets.values()) else None
 
 

@@ -261,5 +261,5 @@ class LiftSettings:
     speed: float = 0.45 / REFERENCE_HEIGHT_M
     average_seconds: float = 0.25
     rise_seconds: float = 0.07
-    seam_seconds: float = 0.25
+    seam_seconds: float = 0.3
     passes: int = 3

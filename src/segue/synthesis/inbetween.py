@@ -159,11 +159,9 @@ def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts 
     last, after balance, which moves the swinging feet with the body (:func:`segue.synthesis.support.lift_gap_feet`)."""
     if not settings.support.lift_low_feet:
         return motion
-    for index, ((start, end), gap_held) in enumerate(zip(gaps, held)):
+    for (start, end), gap_held in zip(gaps, held):
         if gap_held is not None:
-            first = gaps[index - 1][1] if index else 0
-            last = gaps[index + 1][0] if index + 1 < len(gaps) else motion.num_frames - 1
-            motion = lift_gap_feet(motion, start, end, character, (first, last), settings)
+            motion = lift_gap_feet(motion, start, end, character, settings)
     return motion
 
 

@@ -195,11 +195,11 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
     return gap.spliced(motion, result.motion), Contacts.from_feet(held)
 
 
-def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, context: tuple[int, int],
-                  settings: Settings) -> Motion:
+def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, settings: Settings) -> Motion:
     """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
-    over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`), measured on the known frames ``context`` (inclusive)
-    around them too, so that a foot's resting level and its speed at a seam are the clip's.
+    over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`),
+    measured on the whole motion, so that a foot's resting level, its speed at a seam and the legs' hinge axes are
+    the clip's.
 
     Parameters
     ----------
@@ -209,8 +209,6 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, co
         The seams ``A`` and ``B``.
     character : Character
         The motion's character.
-    context : tuple of int
-        Frames ``(lo, hi)`` of ``motion`` around the gap (``lo ≤ start``, ``hi ≥ end``).
     settings : Settings
         ``support.lift`` (how), ``contacts`` (the clearances) and ``planting`` (the legs).
 
@@ -219,17 +217,9 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, co
     Motion
         ``motion`` with only the frames strictly inside the gap changed.
     """
-    lo, hi = min(context[0], start), max(context[1], end)
-    window = motion[lo : hi + 1]
-    frame = np.arange(lo, hi + 1)
+    frame = np.arange(motion.num_frames)
     liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
-    lifted = lift_low_feet(window, character, liftable, settings.support.lift, settings.contacts, settings.planting)
-    if lifted is window:
-        return motion
-    rotations, translations = motion.rotations.copy(), motion.translations.copy()
-    rotations[start + 1 : end] = lifted.rotations[start + 1 - lo : end - lo]
-    translations[start + 1 : end] = lifted.translations[start + 1 - lo : end - lo]
-    return motion.with_arrays(rotations, translations)
+    return lift_low_feet(motion, character, liftable, settings.support.lift, settings.contacts, settings.planting)
 
 
 def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],

@@ -278,9 +278,7 @@ def transition(
         motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
     if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
-        margin = round(motion.fps)
-        motion = lift_gap_feet(motion, start, end, character,
-                               (max(0, start - margin), min(motion.num_frames - 1, end + margin)), settings)
+        motion = lift_gap_feet(motion, start, end, character, settings)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
