@@ -13,7 +13,6 @@ from segue.character.character import Character
 from segue.data import bundled_path
 from segue.feet.lifting import lift_envelope, lift_low_feet
 from segue.feet.settings import ContactSettings, LiftSettings, PlantSettings
-from segue.kinematics.forward import WorldPose
 from segue.metrics.measure import prepare, toe_skating_steps
 from segue.synthesis.inbetween import inbetween
 from segue.synthesis.settings import Settings, SupportSettings
@@ -38,21 +37,17 @@ def test_the_envelope_covers_each_need_and_fades_within_its_width():
 
 
 def low_fast_steps(motion, first: int, stop: int, character: Character) -> int:
-    """One-frame steps ``first .. stop - 1`` in which a toe, below 5 cm (at 1.7 m) above its resting level at
-    both frames, moves faster than 0.5 m/s: computed here from the toes' world positions."""
-    clip = prepare(motion, character=character)
-    scene, toes = clip.scene, [1, 3]
-    points = WorldPose.of(motion).points[:, [character.contact_points[k] for k in toes]]
-    speed = np.linalg.norm(np.diff(scene.horizontal(points), axis=0), axis=-1) * motion.fps / scene.height
-    low = clip.signals.clearance[:, toes] < 0.05 / 1.7
-    skid = (low[1:] & low[:-1]) & (speed > 0.5 / 1.7)
-    return int(skid[first:stop].any(axis=1).sum())
+    """The steps starting at frames ``first .. stop - 1`` that GMD's skating ratio counts (a toe below 5 cm at 1.7 m
+    moving faster than 0.5 m/s over 0.05 s, its 0.25 s average too; :func:`toe_skating_steps`), each motion's
+    contacts and resting levels its own: the issue's measure, read on the truth's frames for the reference."""
+    return int(toe_skating_steps(prepare(motion, character=character)).any(axis=1)[first:stop].sum())
 
 
 def test_a_filled_walk_gap_has_no_more_low_fast_toes_than_the_truth():
     """Two gaps of a turning walk and one of a straight walk, filled by the default in-betweening: over the steps
-    into, through and out of the new frames, the toes skid low and fast on no more steps than the captured walk's
-    on the same frames, and on fewer than without the lift; the known frames are the source's."""
+    starting in the gap, the toes skid low and fast on no more steps than the captured walk's on the same frames
+    (GMD's reading: 0.02 / 0.23 / 0 of the steps against the truth's 0.08 / 0.27 / 0.10) and on no more than
+    without the lift (0.22 / 0.27 / 0); the known frames are the source's."""
     for name, gaps in (("games105__walk_and_turn_left", [(100, 150), (200, 230)]),
                        ("cmu-cgspeed__walk", [(60, 100)])):
         walk = read_bvh(bundled_path(name))

@@ -56,7 +56,7 @@ def lift_envelope(need: np.ndarray, width: int) -> np.ndarray:
 
 
 def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
-                  contacts: ContactSettings, planting: PlantSettings) -> Motion:
+                  contacts: ContactSettings, planting: PlantSettings, held: np.ndarray | None = None) -> Motion:
     """Raise each foot where it moves fast low over the floor (module docstring).
 
     Parameters
@@ -74,6 +74,9 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
         How the clearances and speeds are measured (:func:`segue.feet.detection.foot_signals`).
     planting : PlantSettings
         How the legs are solved.
+    held : numpy.ndarray, shape (F, 2), optional
+        Bool, per foot: the frames it is held still on (support feet): never lifted, the lift fading to zero next
+        to them over :attr:`~segue.feet.settings.LiftSettings.rise_seconds`, the leg's rotations kept exactly.
 
     Returns
     -------
@@ -87,9 +90,10 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
     slack = planting.limb.backward_slack
     liftable = liftable & np.stack([limb_flexion(motion, limb_chain(motion.skeleton, leg, motion)) >= -slack
                                     for leg in legs], axis=1)
+    held = np.zeros(liftable.shape, dtype=bool) if held is None else np.asarray(held, dtype=bool)
     lifted, raised = motion, np.zeros(liftable.shape)
     for _ in range(settings.passes):
-        goals = _lift_targets(lifted, character, liftable, raised, settings, contacts)
+        goals = _lift_targets(lifted, character, liftable & ~held, held, raised, settings, contacts)
         if goals is None:
             break
         targets, added = goals
@@ -102,13 +106,16 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
     fixed = ~liftable.any(axis=1)
     rotations = lifted.rotations.copy()
     rotations[fixed] = motion.rotations[fixed]
+    for side, leg in enumerate(legs):  # a held foot's leg stays exactly as it was
+        joints = [j for j in (leg.upper, leg.middle, leg.end) if j < motion.skeleton.num_joints]
+        rotations[np.ix_(held[:, side], joints)] = motion.rotations[np.ix_(held[:, side], joints)]
     return motion.with_arrays(rotations, motion.translations)
 
 
-def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, raised: np.ndarray,
+def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, held: np.ndarray, raised: np.ndarray,
                   settings: LiftSettings, contacts: ContactSettings) -> tuple[dict[str, FootTargets], np.ndarray] | None:
     """The ankle goals of one lifting pass (:func:`lift_low_feet`) and the lift ``(F, 2)`` they add (H), the feet
-    lifted ``raised`` (H) by the passes before; None where no foot needs a lift."""
+    lifted ``raised`` (H) by the passes before and ``held`` still where given; None where no foot needs a lift."""
     pose = WorldPose.of(motion)
     signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
     scene = character.scene
@@ -123,7 +130,8 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, ra
         need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
         # The lift never reaches a frame that may not change: all passes together are capped by the distance
         # from one, eased in over seam_seconds so that the frames next to a seam join it without a jolt.
-        cap = 2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side]) / seam)
+        cap = (2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side] | held[:, side]) / seam)
+               * smootherstep(_distance_to_fixed(~held[:, side]) / width))
         lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
         added[:, side] = lift
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up

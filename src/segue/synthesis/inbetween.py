@@ -149,19 +149,19 @@ def inbetween_result(
     if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
-    filled = _lift_held(filled, gaps, held, character, settings)
+    filled = _lift_held(filled, gaps, held, contacts, character, settings)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
 
 
-def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], character: Character,
-               settings: Settings) -> Motion:
+def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], contacts: Contacts | None,
+               character: Character, settings: Settings) -> Motion:
     """The feet of the gaps whose support feet were held lifted where they still move fast low over the floor,
     last, after balance, which moves the swinging feet with the body (:func:`segue.synthesis.support.lift_gap_feet`)."""
     if not settings.support.lift_low_feet:
         return motion
     for (start, end), gap_held in zip(gaps, held):
-        if gap_held is not None:
-            motion = lift_gap_feet(motion, start, end, character, settings)
+        if gap_held is not None and contacts is not None:
+            motion = lift_gap_feet(motion, start, end, character, contacts, settings)
     return motion
 
 

@@ -195,7 +195,8 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
     return gap.spliced(motion, result.motion), Contacts.from_feet(held)
 
 
-def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, settings: Settings) -> Motion:
+def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, contacts: Contacts,
+                  settings: Settings) -> Motion:
     """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
     over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`),
     measured on the whole motion, so that a foot's resting level, its speed at a seam and the legs' hinge axes are
@@ -209,17 +210,21 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, se
         The seams ``A`` and ``B``.
     character : Character
         The motion's character.
+    contacts : Contacts
+        The motion's contacts with its support feet held (:func:`support_contacts`): a foot in contact is never
+        lifted.
     settings : Settings
         ``support.lift`` (how), ``contacts`` (the clearances) and ``planting`` (the legs).
 
     Returns
     -------
     Motion
-        ``motion`` with only the frames strictly inside the gap changed.
+        ``motion`` with only the frames strictly inside the gap changed, the feet in contact exactly where they were.
     """
     frame = np.arange(motion.num_frames)
     liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
-    return lift_low_feet(motion, character, liftable, settings.support.lift, settings.contacts, settings.planting)
+    return lift_low_feet(motion, character, liftable, settings.support.lift, settings.contacts, settings.planting,
+                         held=contacts.feet)
 
 
 def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],

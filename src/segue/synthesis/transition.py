@@ -278,7 +278,7 @@ def transition(
         motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
     if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
-        motion = lift_gap_feet(motion, start, end, character, settings)
+        motion = lift_gap_feet(motion, start, end, character, find_contacts(), settings)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
