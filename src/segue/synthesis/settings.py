@@ -79,8 +79,9 @@ class SupportSettings:
         and moves (the cleanup's rule: :func:`segue.feet.planting.swing_clock`), never as a low fast slide;
         False fades it over the blend in plain time.
     lift_low_feet : bool
-        Lift a foot of the new frames where it still moves fast low over the floor once the support feet are held
-        and the body balanced
+        In-betweening: lift a foot of the new frames where it still moves fast low over the floor once the support
+        feet are held and the body balanced (not yet in :func:`segue.synthesis.transition.transition`, where it
+        made pops on real transitions)
         (:func:`segue.synthesis.support.lift_gap_feet`) ...
     lift : LiftSettings
         ... this high, from this speed (:class:`segue.feet.settings.LiftSettings`).

@@ -132,7 +132,7 @@ from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
 from .seams import Frames, Side, fill_gap
 from .settings import CutSettings, Settings
-from .support import hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
+from .support import hold_gap_support, parse_support, support_contacts, support_masks
 
 
 @dataclass(frozen=True)
@@ -277,8 +277,6 @@ def transition(
     if balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None):
         motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
-    if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
-        motion = lift_gap_feet(motion, start, end, character, find_contacts(), settings)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
