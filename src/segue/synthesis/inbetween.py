@@ -25,7 +25,7 @@ from .matching import GapFill, GapMatcher, MatchFallback
 from .placement import Momentum
 from .seams import Side, fill_gap, known_frames
 from .settings import Settings
-from .support import hold_gap_support, parse_support, support_contacts, support_masks
+from .support import hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
 
 
 def inbetween(motion: Motion, gaps: Sequence[tuple[int, int]], method: str | None = None, support=None,
@@ -149,7 +149,20 @@ def inbetween_result(
     if balance or (balance is None and DEFAULT_BALANCE and contacts is not None):
         filled, reports = balance_gaps(filled, gaps, contacts, character, target=balance_target,
                                        support_points=support_points, settings=settings.balance)
+    filled = _lift_held(filled, gaps, held, contacts, character, settings)
     return InbetweenResult(filled, tuple(gaps), contacts, reports)
+
+
+def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts | None], contacts: Contacts | None,
+               character: Character, settings: Settings) -> Motion:
+    """The feet of the gaps whose support feet were held lifted where they still move fast low over the floor,
+    last, after balance, which moves the swinging feet with the body (:func:`segue.synthesis.support.lift_gap_feet`)."""
+    if not settings.support.lift_low_feet:
+        return motion
+    for (start, end), gap_held in zip(gaps, held):
+        if gap_held is not None and contacts is not None:
+            motion = lift_gap_feet(motion, start, end, character, contacts, settings)
+    return motion
 
 
 def _matcher(motion: Motion, gaps: list[tuple[int, int]], method: str, library, character: Character,

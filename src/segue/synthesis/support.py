@@ -40,6 +40,7 @@ from ..feet.planting import (
     smootherstep,
     swing_clock,
 )
+from ..feet.lifting import lift_low_feet
 from ..feet.settings import ContactSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
@@ -192,6 +193,38 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         plan = plan_detected_support(motion, gap, context, carried, settings.support, settings.contacts)
         result, held = hold_detected_support(gap, plan, settings.support)
     return gap.spliced(motion, result.motion), Contacts.from_feet(held)
+
+
+def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, contacts: Contacts,
+                  settings: Settings) -> Motion:
+    """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
+    over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`),
+    measured on the whole motion, so that a foot's resting level, its speed at a seam and the legs' hinge axes are
+    the clip's.
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion with the gap filled and its support feet held.
+    start, end : int
+        The seams ``A`` and ``B``.
+    character : Character
+        The motion's character.
+    contacts : Contacts
+        The motion's contacts with its support feet held (:func:`support_contacts`): a foot in contact is never
+        lifted.
+    settings : Settings
+        ``support.lift`` (how), ``contacts`` (the clearances) and ``planting`` (the legs).
+
+    Returns
+    -------
+    Motion
+        ``motion`` with only the frames strictly inside the gap changed, the feet in contact exactly where they were.
+    """
+    frame = np.arange(motion.num_frames)
+    liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
+    return lift_low_feet(motion, character, liftable, settings.support.lift, settings.contacts, settings.planting,
+                         held=contacts.feet)
 
 
 def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],

@@ -1,0 +1,149 @@
+"""Lifting feet that move fast low over the floor: the new frames' feet leave and meet the ground as captured
+feet do, rising before they travel (``docs/transitions.md``, *Support feet*).
+
+A blend drags a foot from one place to the next over the floor, and a support foot let go at the end of its plant
+catches up with the body: both move fast a few centimetres above the floor, which is what Guided Motion
+Diffusion's skating ratio counts (:mod:`segue.metrics.skating`) and a viewer sees as a skid. A captured foot moves
+fast only once it is off the floor (toe-off is vertical first, landing comes down onto a still spot).
+
+:func:`lift_low_feet` finds, per foot, the frames where its toe (the skating ratio's point) moves faster than
+:attr:`~segue.feet.settings.LiftSettings.speed` below :attr:`~segue.feet.settings.LiftSettings.height` above its
+resting level (:func:`segue.feet.detection.foot_signals`), that speed's moving average over
+:attr:`~segue.feet.settings.LiftSettings.average_seconds` too (as the skating ratio reads it), and raises the whole foot there to that height: the
+lift needed at each such frame spreads to the frames around it under a smootherstep bump
+:attr:`~segue.feet.settings.LiftSettings.rise_seconds` wide on either side (the envelope of the bumps, so the
+foot rises quickly before the fast frames and comes down after them with no jump in velocity), and the legs follow
+through the limb IK (:func:`segue.feet.planting.plant_feet`, the ankle's world orientation kept, the body left
+where it is). A lift changes the clearances it is measured by (a raised slow frame raises the resting level), so
+it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times. A leg whose knee the
+source bends backwards (more than the solver's backward slack, :class:`~segue.feet.settings.LimbSettings`) is not
+lifted on those frames: the knee would turn to the anatomical side there and back where the lift ends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from ..character.character import Character
+from ..kinematics.forward import WorldPose
+from ..model.motion import Motion
+from .detection import foot_signals
+from .ik import limb_chain, limb_flexion
+from .planting import FootTargets, plant_feet, smootherstep
+from .settings import ContactSettings, LiftSettings, PlantSettings
+
+
+def lift_envelope(need: np.ndarray, width: int) -> np.ndarray:
+    """The smallest smooth lift over every frame's need: the upper envelope of smootherstep bumps.
+
+    Parameters
+    ----------
+    need : numpy.ndarray, shape (F,)
+        The lift each frame needs (≥ 0, any unit).
+    width : int
+        Frames over which a bump falls from its frame's need to zero on either side (≥ 1).
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        ``max_g need[g] · S(1 − |f − g| / width)`` at every frame ``f`` (``S`` the smootherstep): at least
+        ``need`` everywhere, zero farther than ``width`` frames from every frame that needs a lift.
+    """
+    frames = np.arange(len(need))
+    bumps = smootherstep(1.0 - np.abs(frames[:, None] - frames[None, :]) / width)
+    return (need[None, :] * bumps).max(axis=1) if len(need) else need.copy()
+
+
+def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
+                  contacts: ContactSettings, planting: PlantSettings, held: np.ndarray | None = None) -> Motion:
+    """Raise each foot where it moves fast low over the floor (module docstring).
+
+    Parameters
+    ----------
+    motion : Motion
+        The clip, ``F`` frames.
+    character : Character
+        Its character (legs with toe points, scene).
+    liftable : numpy.ndarray, shape (F, 2)
+        Bool, per foot (left, right): the frames that may change; a lift fades to zero within them (it never
+        reaches a frame that may not change).
+    settings : LiftSettings
+        The height, speed and rise time.
+    contacts : ContactSettings
+        How the clearances and speeds are measured (:func:`segue.feet.detection.foot_signals`).
+    planting : PlantSettings
+        How the legs are solved.
+    held : numpy.ndarray, shape (F, 2), optional
+        Bool, per foot: the frames it is held still on (support feet): never lifted, the lift fading to zero next
+        to them over :attr:`~segue.feet.settings.LiftSettings.rise_seconds`, the leg's rotations kept exactly.
+
+    Returns
+    -------
+    Motion
+        ``motion`` with the legs (hip, knee, ankle rotations) changed on the lifted frames only; ``motion`` itself
+        where no foot needs a lift.
+    """
+    # A knee the source bends backwards would turn to the anatomical side to lift the foot, and back where the
+    # lift ends (a pop): such frames keep theirs.
+    legs = character.body("lifting feet").legs
+    slack = planting.limb.backward_slack
+    liftable = liftable & np.stack([limb_flexion(motion, limb_chain(motion.skeleton, leg, motion)) >= -slack
+                                    for leg in legs], axis=1)
+    held = np.zeros(liftable.shape, dtype=bool) if held is None else np.asarray(held, dtype=bool)
+    lifted, raised = motion, np.zeros(liftable.shape)
+    for _ in range(settings.passes):
+        goals = _lift_targets(lifted, character, liftable & ~held, held, raised, settings, contacts)
+        if goals is None:
+            break
+        targets, added = goals
+        raised += added
+        lifted = plant_feet(lifted, targets=targets, blend_frames=1, move_root=False, character=character,
+                            settings=planting).motion
+    if lifted is motion:
+        return motion
+    # The solver's blends reach a frame or two beyond the lifted ones: frames that may not change keep theirs.
+    fixed = ~liftable.any(axis=1)
+    rotations = lifted.rotations.copy()
+    rotations[fixed] = motion.rotations[fixed]
+    for side, leg in enumerate(legs):  # a held foot's leg stays exactly as it was
+        joints = [j for j in (leg.upper, leg.middle, leg.end) if j < motion.skeleton.num_joints]
+        rotations[np.ix_(held[:, side], joints)] = motion.rotations[np.ix_(held[:, side], joints)]
+    return motion.with_arrays(rotations, motion.translations)
+
+
+def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, held: np.ndarray, raised: np.ndarray,
+                  settings: LiftSettings, contacts: ContactSettings) -> tuple[dict[str, FootTargets], np.ndarray] | None:
+    """The ankle goals of one lifting pass (:func:`lift_low_feet`) and the lift ``(F, 2)`` they add (H), the feet
+    lifted ``raised`` (H) by the passes before and ``held`` still where given; None where no foot needs a lift."""
+    pose = WorldPose.of(motion)
+    signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
+    scene = character.scene
+    width = max(1, round(settings.rise_seconds * motion.fps))
+    seam = max(1.0, settings.seam_seconds * motion.fps)
+    average = 2 * round(0.5 * settings.average_seconds * motion.fps) + 1  # odd: centred
+    targets, added = {}, np.zeros(liftable.shape)
+    for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
+        toe = 2 * side + 1  # the toe's column (CONTACT_POINTS): the skating ratio's point
+        fast = signals.speed[:, toe] > settings.speed
+        fast &= uniform_filter1d(signals.speed[:, toe], average, mode="constant") > settings.speed
+        need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
+        # The lift never reaches a frame that may not change: all passes together are capped by the distance
+        # from one, eased in over seam_seconds so that the frames next to a seam join it without a jolt.
+        cap = (2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side] | held[:, side]) / seam)
+               * smootherstep(_distance_to_fixed(~held[:, side]) / width))
+        lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
+        added[:, side] = lift
+        positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
+        targets[foot] = FootTargets(lift > 0.0, positions, None)
+    return (targets, added) if any(goal.planted.any() for goal in targets.values()) else None
+
+
+def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:
+    """Frames ``(F,)`` from each frame to the nearest one that may not change (0 there; the clip's length where
+    every frame may)."""
+    fixed = np.flatnonzero(~liftable)
+    frames = np.arange(len(liftable))
+    if not len(fixed):
+        return np.full(len(liftable), float(len(liftable)))
+    return np.abs(frames[:, None] - fixed[None, :]).min(axis=1).astype(float)
