@@ -68,6 +68,25 @@ def test_joined_libraries_hold_the_arrays_of_one_build(clips):
         assert np.array_equal(getattr(joined, name), getattr(whole, name)), name
 
 
+def test_features_computed_over_many_clips_at_once_are_each_clips_own(clips):
+    """MotionLibrary.build computes the per-frame features of consecutive clips together (chunks of whole clips):
+    every array equals that of the clips' libraries built one clip at a time and joined, exactly, across chunk
+    boundaries, for clips of one, two and three frames and for a clip resampled to the library's rate."""
+    from segue.model.motion import resample
+    from segue.synthesis.matching import _CHUNK_FRAMES
+
+    walk = clips[2]
+    short = [walk[10:11], walk[20:22], walk[30:33], resample(clips[1], 50.0)]
+    many = (clips + short) * (2 * _CHUNK_FRAMES // sum(c.num_frames for c in clips + short) + 1)
+    first = MotionLibrary.build(clips[:1])
+    together = first.alike(many)
+    alone = MotionLibrary.join([first.alike([clip]) for clip in many])
+    assert len(together) > 2 * _CHUNK_FRAMES
+    for name in PER_FRAME + ("origins", "bounds"):
+        assert np.array_equal(getattr(together, name), getattr(alone, name)), name
+        assert getattr(together, name).dtype == getattr(alone, name).dtype, name
+
+
 def test_a_library_built_on_a_local_cluster_is_the_one_process_build(clips):
     """Each clip's features computed on a worker of a real local cluster, the parts joined: the arrays of one
     build in this process, exactly (a clip given twice, the first clip's conventions for all)."""

@@ -196,17 +196,29 @@ class _Conventions:
         """The scene lengths are measured in."""
         return self.character.scene
 
-    def frames(self, rotations: np.ndarray, translations: np.ndarray, world: WorldPose | None = None):
+    def prepared(self, clip: Motion) -> Motion:
+        """``clip`` on the query's skeleton (:func:`segue.synthesis.checks.on_skeleton`) and frame rate
+        (resampled where it differs)."""
+        clip = on_skeleton(self.skeleton, clip)
+        return resample(clip, self.fps) if abs(clip.fps - self.fps) > SAME_RATE * self.fps else clip
+
+    def frames(self, rotations: np.ndarray, translations: np.ndarray):
         """Per frame of ``(F, J, ·)`` arrays: the compared points in world space ``(F, P, 3)``, the heading
         ``(F,)`` (unwrapped), the root's ground point ``(F, 3)`` (up component zero), file units, and the
         joints' world rotations in the heading frame as the first two columns of their matrices ``(F, J, 6)``
-        (a Euclidean form of the orientations: twists move no point). ``world``: the arrays' forward
-        kinematics, if already computed."""
-        world = WorldPose.compute(self.skeleton, rotations, translations) if world is None else world
-        heading = self.facing.headings(self.skeleton, rotations, translations)
+        (a Euclidean form of the orientations: twists move no point)."""
+        world = WorldPose.compute(self.skeleton, rotations, translations)
+        heading = self.facing.pose_headings(world.rotations)
+        points, root, axes = self.placed(world, heading)
+        return points, heading, root, axes
+
+    def placed(self, world: WorldPose, heading: np.ndarray):
+        """Of the forward kinematics ``world`` of ``F`` frames and their headings ``(F,)``: the compared points
+        ``(F, P, 3)``, the root's ground point ``(F, 3)`` and the orientations ``(F, J, 6)`` of
+        :meth:`frames`."""
         turned = quat_mul(yaw(-heading, self.scene)[:, None], world.rotations)
         axes = quat_to_matrix(turned)[..., :2].reshape(len(heading), -1, 6)
-        return world.points[:, self.points], heading, self.scene.horizontal(world.positions[:, self.facing.joint]), axes
+        return world.points[:, self.points], self.scene.horizontal(world.positions[:, self.facing.joint]), axes
 
     def scaled(self, pose: np.ndarray, velocity: np.ndarray | None, axes: np.ndarray,
                turn_rate: np.ndarray | None = None):
@@ -358,17 +370,26 @@ class MotionLibrary:
         facing = facing or find_facing(first, Character.of(first, scene=character.scene))
         conventions = _Conventions.of(character, facing, fps, settings)
         names = tuple(names) if names is not None else tuple(c.source or f"clip {k}" for k, c in enumerate(clips))
-        parts = [cls._features(conventions, clip, contacts) for clip in clips]
-        bounds = np.concatenate(([0], np.cumsum([len(p[0]) for p in parts]))).astype(np.intp)
-        joints = character.skeleton.num_joints
-        width = 3 * len(conventions.points)
-        shapes = ((joints, 4), (joints, 3), (width,), (width + 1,), (width + 1,), (6 * joints,), (2,), (), (2,))
-        joined = [np.concatenate([p[k] for p in parts]) if parts else np.zeros((0,) + shape)
-                  for k, shape in enumerate(shapes)]
-        norms = np.stack([np.sum(x**2, axis=-1) for x in joined[2:6]], axis=-1)
-        origins = np.asarray(origins if origins is not None else np.zeros(len(parts)), dtype=np.intp)
-        return cls(conventions, names, origins, bounds, *joined[:6], norms, *joined[6:8],
-                   np.ones(bounds[-1], dtype=bool), joined[8].astype(bool))
+        prepared = [conventions.prepared(clip) for clip in clips]
+        bounds = np.concatenate(([0], np.cumsum([clip.num_frames for clip in prepared]))).astype(np.intp)
+        joints, width = character.skeleton.num_joints, 3 * len(conventions.points)
+        shapes = {"rotations": (joints, 4), "translations": (joints, 3), "pose": (width,), "behind": (width + 1,),
+                  "ahead": (width + 1,), "axes": (6 * joints,), "norms": (4,), "ground": (2,), "heading": (),
+                  "feet": (2,)}
+        arrays = {name: np.empty((bounds[-1],) + shape, dtype=bool if name == "feet" else float)
+                  for name, shape in shapes.items()}
+        begin = 0
+        while begin < len(prepared):  # chunks of whole clips of at most _CHUNK_FRAMES frames (or one clip)
+            stop = begin + 1
+            while stop < len(prepared) and bounds[stop + 1] - bounds[begin] <= _CHUNK_FRAMES:
+                stop += 1
+            chunk = slice(bounds[begin], bounds[stop])
+            cls._fill(conventions, prepared[begin:stop], bounds[begin:stop + 1] - bounds[begin],
+                      {name: array[chunk] for name, array in arrays.items()}, contacts)
+            prepared[begin:stop] = [None] * (stop - begin)  # their frames are in the arrays now
+            begin = stop
+        origins = np.asarray(origins if origins is not None else np.zeros(len(clips)), dtype=np.intp)
+        return cls(conventions, names, origins, bounds, allowed=np.ones(bounds[-1], dtype=bool), **arrays)
 
     @classmethod
     def restore(cls, skeleton: Skeleton, scene: Scene, facing: Facing, fps: float, settings: MatchSettings,
@@ -388,7 +409,7 @@ class MotionLibrary:
         """
         conventions = _Conventions.of(_library_character(skeleton, scene), facing, float(fps), settings)
         return cls(conventions, tuple(names), np.asarray(origins, dtype=np.intp), np.asarray(bounds, dtype=np.intp),
-                   **{name: np.asarray(arrays[name]) for name in _PER_FRAME})
+                   **{name: np.asarray(arrays[name]) for name in PER_FRAME})
 
     def alike(self, clips: Sequence[Motion], *, names: Sequence[str] | None = None,
               contacts: ContactSettings = ContactSettings()) -> MotionLibrary:
@@ -427,22 +448,26 @@ class MotionLibrary:
         starts = np.cumsum([0] + [len(library) for library in libraries])
         bounds = np.concatenate([library.bounds[:-1] + start for library, start in zip(libraries, starts)]
                                 + [starts[-1:]]).astype(np.intp)
-        arrays = {name: np.concatenate([getattr(library, name) for library in libraries]) for name in _PER_FRAME}
+        arrays = {name: np.concatenate([getattr(library, name) for library in libraries]) for name in PER_FRAME}
         return cls(first, sum((library.names for library in libraries), ()),
                    np.concatenate([library.origins for library in libraries]), bounds, **arrays)
 
     @staticmethod
-    def _features(conventions: _Conventions, clip: Motion, contacts: ContactSettings) -> tuple[np.ndarray, ...]:
-        """Per frame of ``clip`` (brought onto the conventions' skeleton and rate): its local rotations and
-        translations, the features of the search and its foot contacts (class docstring)."""
-        clip = on_skeleton(conventions.skeleton, clip)
-        fps = conventions.fps
-        if abs(clip.fps - fps) > SAME_RATE * fps:
-            clip = resample(clip, fps)
-        world = WorldPose.of(clip)
-        feet = (np.zeros((clip.num_frames, 2), dtype=bool) if conventions.character.body_map is None
-                else detect_contacts(clip, character=conventions.character, pose=world, settings=contacts).feet)
-        points, heading, root, axes = conventions.frames(clip.rotations, clip.translations, world)
+    def _fill(conventions: _Conventions, clips: Sequence[Motion], bounds: np.ndarray, out: dict,
+              contacts: ContactSettings) -> None:
+        """Write the per-frame arrays of consecutive clips (on the conventions' skeleton and rate, their first
+        frames ``bounds[:-1]`` in ``out``) into ``out`` (arrays by attribute name, a row per frame): local
+        rotations and translations, the features of the search and the foot contacts (class docstring). What
+        is computed per frame (forward kinematics, orientations, the heading frames) runs over all the clips at
+        once; what spans frames (headings unwrapped, velocities, contacts) runs per clip, within it."""
+        fps, rotations, translations = conventions.fps, out["rotations"], out["translations"]
+        for clip, start, stop in zip(clips, bounds[:-1], bounds[1:]):
+            rotations[start:stop], translations[start:stop] = clip.rotations, clip.translations
+        world = WorldPose.compute(conventions.skeleton, rotations, translations)
+        heading = out["heading"]
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            heading[start:stop] = conventions.facing.pose_headings(world.rotations[start:stop])
+        points, root, axes = conventions.placed(world, heading)
         behind, ahead = np.zeros(points.shape), np.zeros(points.shape)
         behind_rate, ahead_rate = np.zeros(len(points)), np.zeros(len(points))
         if len(points) >= 3:
@@ -450,11 +475,23 @@ class MotionLibrary:
             ahead[:-2] = _seam_velocity(points[:-2], points[1:-1], points[2:], 1, fps)
             behind_rate[2:] = _seam_velocity(heading[2:], heading[1:-1], heading[:-2], -1, fps)
             ahead_rate[:-2] = _seam_velocity(heading[:-2], heading[1:-1], heading[2:], 1, fps)
+        for start, stop in zip(bounds[:-1], bounds[1:]):  # a clip's first and last two frames lack them
+            behind[start:min(stop, start + 2)], behind_rate[start:min(stop, start + 2)] = 0.0, 0.0
+            ahead[max(start, stop - 2):stop], ahead_rate[max(start, stop - 2):stop] = 0.0, 0.0
         local = conventions.local(points - root[:, None], heading)
-        pose, behind, scaled_axes = conventions.scaled(local, conventions.local(behind, heading), axes, behind_rate)
-        ahead = conventions.scaled(local, conventions.local(ahead, heading), axes, ahead_rate)[1]
-        return (clip.rotations, clip.translations, pose, behind, ahead, scaled_axes, conventions.ground(root), heading,
-                feet)
+        out["pose"][:], out["behind"][:], out["axes"][:] = conventions.scaled(
+            local, conventions.local(behind, heading), axes, behind_rate)
+        out["ahead"][:] = conventions.scaled(local, conventions.local(ahead, heading), axes, ahead_rate)[1]
+        out["ground"][:] = conventions.ground(root)
+        for k, name in enumerate(("pose", "behind", "ahead", "axes")):
+            out["norms"][:, k] = np.sum(out[name] ** 2, axis=-1)
+        for clip, start, stop in zip(clips, bounds[:-1], bounds[1:]):
+            if conventions.character.body_map is None:
+                out["feet"][start:stop] = False
+                continue
+            pose = WorldPose(world.rotations[start:stop], world.positions[start:stop], world.points[start:stop])
+            out["feet"][start:stop] = detect_contacts(clip, character=conventions.character, pose=pose,
+                                                      settings=contacts).feet
 
     def __len__(self) -> int:
         return int(self.bounds[-1])
@@ -496,8 +533,11 @@ class MotionLibrary:
         return self.names[clip], int(self.origins[clip] + frame - self.bounds[clip])
 
 
+#: the most frames :meth:`MotionLibrary.build` computes the per-frame features of at once (clips are never
+#: split; the features are the same for any value: it bounds the temporaries, about 5 kB a frame).
+_CHUNK_FRAMES = 1 << 12
 #: the arrays of a :class:`MotionLibrary` with a row per frame.
-_PER_FRAME = ("rotations", "translations", "pose", "behind", "ahead", "axes", "norms", "ground", "heading", "allowed",
+PER_FRAME = ("rotations", "translations", "pose", "behind", "ahead", "axes", "norms", "ground", "heading", "allowed",
               "feet")
 
 
