@@ -108,6 +108,25 @@ def test_a_library_built_on_a_local_cluster_is_the_one_process_build(clips):
     assert np.array_equal(joined.conventions.facing.axis, whole.conventions.facing.axis)
 
 
+def test_a_worker_that_cannot_see_the_scratch_folder_sends_its_part_back(clips, tmp_path: Path):
+    """The workers of a local cluster write their parts into the client's scratch folder; a worker on another
+    machine (the folder absent) returns the part itself: the same arrays either way."""
+    from segue.cli.batch import _library_part, _read_part
+
+    first = MotionLibrary.build(clips[:1])
+    paths = [str(bundled_path(name)) for name in CLIPS[1:]]
+    whole = MotionLibrary.join([first, first.alike(clips[1:])])
+    tmp_path.joinpath("seen").mkdir()
+    for folder in (tmp_path / "seen", tmp_path / "absent"):
+        returned = _library_part(first, paths, str(folder), "part-0")
+        assert isinstance(returned, tuple) == folder.is_dir()
+        joined = MotionLibrary.join([first, _read_part(first, str(folder), "part-0", returned)])
+        for name in PER_FRAME + ("origins", "bounds"):
+            assert np.array_equal(getattr(joined, name), getattr(whole, name)), name
+            assert getattr(joined, name).dtype == getattr(whole, name).dtype, name
+        assert joined.names == whole.names
+
+
 def test_cli_build_and_match_with_the_saved_library(clips, tmp_path: Path):
     """segue library build, then segue inbetween --library LIB: the bytes of in-betweening with the library
     built in memory from the same clips (the CLI's own steps)."""

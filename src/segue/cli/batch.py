@@ -45,8 +45,7 @@ COMMANDS = ("cleanup", "balance", "convert", "metrics", "transition")
 RECORD, TABLE = "batch.json", "metrics.csv"
 #: seconds between two writes of the record while a batch runs (it is written at the end too).
 RECORD_INTERVAL = 5.0
-#: tasks per worker of a library build (clips of about equal bytes each): few, as each task's result crosses
-#: to the client, yet enough to even out the workers.
+#: tasks per worker of a library build (clips of about equal bytes each): enough to even out the workers.
 LIBRARY_PARTS = 4
 #: seconds to wait for a scheduler given by address.
 CONNECT_TIMEOUT = 10
@@ -652,11 +651,38 @@ def _run_on_dask(batch: Batch, todo: list[Job], workers: int | None, scheduler: 
                 written = time.perf_counter()
 
 
-def _library_part(template, paths: Sequence[str]):
-    """The library of clip files made with the conventions of ``template`` (a dask task)."""
-    from ..io.bvh import read_bvh
+def _library_part(template, paths: Sequence[str], folder: str, stem: str):
+    """The library of clip files made with the conventions of ``template`` (a dask task). Where the worker sees
+    ``folder`` (the client's scratch folder: a worker on the client's machine), its per-frame arrays are written
+    there as ``STEM.NAME.npy`` and only its clips' names, origins and bounds are returned (a local socket
+    carries about 100 MB/s, a file in the page cache ten times that); else the library itself is returned."""
+    import numpy as np
 
-    return template.alike([read_bvh(path) for path in paths])
+    from ..io.bvh import read_bvh
+    from ..synthesis.matching import PER_FRAME
+
+    part = template.alike([read_bvh(path) for path in paths])
+    if not os.path.isdir(folder):
+        return part
+    for name in PER_FRAME:
+        np.save(os.path.join(folder, f"{stem}.{name}.npy"), getattr(part, name))
+    return part.names, part.origins, part.bounds
+
+
+def _read_part(template, folder: str, stem: str, clips):
+    """The part :func:`_library_part` wrote into ``folder`` (its arrays mapped from the files), or ``clips``
+    itself where it returned the library."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ..synthesis.matching import PER_FRAME
+
+    if not isinstance(clips, tuple):
+        return clips
+    names, origins, bounds = clips
+    arrays = {name: np.load(os.path.join(folder, f"{stem}.{name}.npy"), mmap_mode="r") for name in PER_FRAME}
+    return replace(template, names=names, origins=origins, bounds=bounds, indexes={}, **arrays)
 
 
 def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
@@ -665,7 +691,9 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     (:func:`dask_client`) with the conventions of the first clip (read here:
     :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
     (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
-    clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes.
+    clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes;
+    workers on this machine write their parts into a scratch folder here, others send them back
+    (:func:`_library_part`).
 
     Parameters
     ----------
@@ -681,6 +709,8 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     ValueError
         Without paths, for a malformed file or a clip of another skeleton (as a single-process build raises).
     """
+    import tempfile
+
     from dask.distributed import as_completed
 
     from ..io.bvh import read_bvh
@@ -692,14 +722,18 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
     rest = [str(path) for path in paths[1:]]
     parts = {-1: first}
-    with dask_client(workers, scheduler) as client:
+    with tempfile.TemporaryDirectory(prefix="segue-library-") as folder, dask_client(workers, scheduler) as client:
         count = max(1, LIBRARY_PARTS * len(client.scheduler_info()["workers"]))
         sizes = [0, *itertools.accumulate(os.path.getsize(path) for path in rest)]
         cuts = [bisect.bisect_left(sizes, sizes[-1] * k / count) for k in range(count)] + [len(rest)]
         template = client.scatter(first, broadcast=True)
-        futures = {client.submit(_library_part, template, rest[start:stop], key=f"segue-library-{k}", pure=False): k
+        futures = {client.submit(_library_part, template, rest[start:stop], folder, f"part-{k}",
+                                 key=f"segue-library-{k}", pure=False): k
                    for k, (start, stop) in enumerate(zip(cuts, cuts[1:])) if stop > start}
         for future in as_completed(futures):
-            parts[futures.pop(future)] = future.result()
+            k = futures.pop(future)
+            parts[k] = _read_part(first, folder, f"part-{k}", future.result())
             future.release()
-    return MotionLibrary.join([parts[k] for k in sorted(parts)])
+        joined = MotionLibrary.join([parts[k] for k in sorted(parts)])
+        parts.clear()  # the files' maps closed before the folder goes
+    return joined
