@@ -4,9 +4,10 @@
 The libraries repeat the shared GAMES-105 clips (the bundled ones without the corpus) until they hold the frames
 wanted, each copy's features computed as any clip's (:meth:`segue.synthesis.matching.MotionLibrary.build`, on
 one process); the largest is built again from the files on a local dask cluster of :data:`WORKERS` workers
-(:func:`segue.cli.batch.library_on_dask`, what ``segue library build`` runs). The build of the largest is timed
-with its save (:func:`segue.synthesis.library_files.save_library`)
-and its load. A search is one :meth:`segue.synthesis.matching.GapMatcher.fill` of a gap of the walk (its frames
+(:func:`segue.cli.batch.library_on_dask`, what ``segue library build --workers 2`` runs) and on one process
+from the files (each file read, as ``segue library build`` does: a user's library does not repeat its clips, so
+its files are all read). The build of the largest is timed with its save
+(:func:`segue.synthesis.library_files.save_library`) and its load. A search is one :meth:`segue.synthesis.matching.GapMatcher.fill` of a gap of the walk (its frames
 around the gap, another clip's library: the search, the warp and the blend), over gaps of 20 to 60 frames; the
 library's frame index (a k-d tree) is built first, timed apart. The indexed search (``exhaustive_frames`` 0:
 through the index at every size; by default libraries under ``exhaustive_frames`` are searched exhaustively)
@@ -19,6 +20,7 @@ against the exhaustive search (``exhaustive_frames`` above the library's frames)
 from __future__ import annotations
 
 import gc
+import os
 import statistics
 import tempfile
 import time
@@ -91,6 +93,7 @@ def fills(library: MotionLibrary, walk, settings: Settings) -> list[float]:
 
 def run() -> str:
     """Build the libraries and time their searches; the markdown section."""
+    load = os.getloadavg()[0]
     takes, origin = clips()
     walk = next(take for take in takes if "walk60" in (take.source or "")) if any(
         "walk60" in (take.source or "") for take in takes) else takes[0]
@@ -103,10 +106,16 @@ def run() -> str:
         library = library_of(takes, walk, frames)
         built = time.perf_counter() - begin
         if frames == sizes[-1]:
+            paths = [take.source for take in repeated(takes, walk, frames)]
             del library
             gc.collect()
             begin = time.perf_counter()
-            library = library_on_dask([take.source for take in repeated(takes, walk, frames)], workers=WORKERS)
+            library = MotionLibrary.build([read_bvh(path) for path in paths])
+            from_files = time.perf_counter() - begin
+            del library
+            gc.collect()
+            begin = time.perf_counter()
+            library = library_on_dask(paths, workers=WORKERS)
             on_dask = time.perf_counter() - begin
             with tempfile.TemporaryDirectory(prefix="segue-bench-library-") as scratch:
                 begin = time.perf_counter()
@@ -117,7 +126,8 @@ def run() -> str:
                 begin = time.perf_counter()
                 library = load_library(Path(scratch) / "lib")
                 loaded = time.perf_counter() - begin
-            build = {"frames": frames, "build": built, "dask": on_dask, "save": saved, "load": loaded}
+            build = {"frames": frames, "build": built, "files": from_files, "dask": on_dask, "save": saved,
+                     "load": loaded, "load average": os.getloadavg()[0]}
         begin = time.perf_counter()
         library.frame_index(settings.match.index_dimensions)
         indexed = time.perf_counter() - begin
@@ -144,12 +154,15 @@ def run() -> str:
         markdown_table(["frames", "build (s)", "frame index (s)", "search per gap, indexed (ms)",
                         "search per gap, exhaustive (ms)"], rows),
         "",
-        (f"The {build['frames']:,}-frame library: built in {build['build']:.1f} s on one process (from clips in "
-         f"memory), in **{build['dask']:.1f} s** on a local dask cluster of {WORKERS} workers as `segue library "
-         f"build --workers {WORKERS}` builds it (cluster start, each clip read and its features computed on a "
-         f"worker, the parts joined: {build['build'] / build['dask']:.2f}× the speed of the one process, which reads "
-         f"each clip file once; goal: within a minute on 2 "
-         f"cores), saved in {build['save']:.1f} s, loaded in {build['load']:.1f} s.{growth}"),
+        (f"The {build['frames']:,}-frame library ({len(paths):,} clip files): its features computed in "
+         f"{build['build']:.1f} s on one process from clips in memory (the table's *build*); from the files as "
+         f"`segue library build` builds it, each file read: **{build['files']:.1f} s** on one process, "
+         f"**{build['dask']:.1f} s** on a local dask cluster of {WORKERS} workers (`--workers {WORKERS}`: the "
+         f"cluster's start, each clip read and its features computed on a worker, each part written into a scratch "
+         f"folder and the parts joined here), {build['files'] / build['dask']:.2f}× the speed of the one process "
+         f"(goal: within a minute on 2 cores); saved in {build['save']:.1f} s, loaded in {build['load']:.1f} s. The "
+         f"load average (1 minute) was {load:.1f} at the start and {build['load average']:.1f} after the dask "
+         f"build, on {os.cpu_count()} cores.{growth}"),
     ]
     return "\n".join(lines) + "\n"
 

@@ -692,8 +692,8 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
     (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
     clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes;
-    workers on this machine write their parts into a scratch folder here, others send them back
-    (:func:`_library_part`).
+    the workers on this machine write their parts into a scratch folder here (a file in the page cache is read
+    ten times faster than a local socket carries it), the others send them back.
 
     Parameters
     ----------
