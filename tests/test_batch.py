@@ -255,10 +255,21 @@ def trim_threshold() -> str | None:
     return os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
-def test_the_local_cluster_keeps_glibcs_malloc_and_runs_one_thread_per_worker():
-    """dask's MALLOC_TRIM_THRESHOLD_ is left out of the local workers' environment (docs/batch.md)."""
+def test_the_local_cluster_keeps_glibcs_malloc_runs_one_thread_per_worker_and_wakes_seldom():
+    """dask's MALLOC_TRIM_THRESHOLD_ is left out of the local workers' environment, and the servers' health checks and
+    memory monitors run once a second, work stealing off (docs/batch.md)."""
     from segue.cli.batch import dask_client
 
     with dask_client(2) as client:
         assert list(client.run(trim_threshold).values()) == [os.environ.get("MALLOC_TRIM_THRESHOLD_")] * 2
         assert list(client.nthreads().values()) == [1, 1]
+        assert set(client.run(quiet_loops).values()) == {("1s", "1s", False)}
+        assert client.run_on_scheduler(quiet_loops) == ("1s", "1s", False)
+
+
+def quiet_loops() -> tuple:
+    """The intervals of a server's event loop health checks and memory monitor, and whether work is stolen."""
+    import dask
+
+    return (dask.config.get("distributed.admin.tick.interval"), dask.config.get("distributed.worker.memory.monitor-interval"),
+            dask.config.get("distributed.scheduler.work-stealing"))

@@ -561,9 +561,15 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     # threshold: every large NumPy temporary is then mapped and unmapped afresh, page faults and all (a fifth
     # more CPU time for cleanup). The commands free their memory when a job ends; the default is kept. The
     # workers' statistical profiler takes the GIL from the job every 10 ms: on a busy machine the job then
-    # waits for a thread that waits for a core (jobs took up to twice as long); it is off.
+    # waits for a thread that waits for a core (jobs took up to twice as long); it is off. The event loops of the
+    # scheduler, nannies and workers wake 50 times a second to check their own health, the system and memory
+    # monitors 10 and 2 times, work stealing 10 times (nothing to steal from tasks queued on the scheduler): on
+    # two cores the client's process alone (client and scheduler) took 2.9 CPU seconds of a 26-file batch with
+    # them, 0.6 s with these once a second or less (work stealing off).
     unhurried = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-                 "distributed.worker.profile.enabled": False}
+                 "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.scheduler.work-stealing": False}
     with dask.config.set(unhurried), \
             LocalCluster(n_workers=workers or cpu_count(), threads_per_worker=1, processes=True, host="127.0.0.1",
                          scheduler_port=0, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
