@@ -1,5 +1,5 @@
 """The numpy stand-ins for scipy.ndimage on the command line's path (widening and numbering runs of frames, the
-correlation, Gaussian and running minimum and maximum along frames of segue.kinematics.smoothing), against
+correlation, Gaussian, running mean and running minimum and maximum along frames of segue.kinematics.smoothing), against
 scipy.ndimage bit for bit, on the contacts, joint tracks and foot heights of real clips and on random masks."""
 
 from __future__ import annotations
@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.ndimage import (binary_dilation, convolve1d, correlate1d, gaussian_filter1d, label, maximum_filter1d,
-                           minimum_filter1d)
+                           minimum_filter1d, uniform_filter1d)
 
 from segue import read_bvh
 from segue.data import bundled_path
 from segue.feet.detection import detect_contacts
 from segue.kinematics.forward import world_positions
-from segue.kinematics.smoothing import correlate_frames, gaussian_frames, running_extreme
+from segue.kinematics.smoothing import correlate_frames, gaussian_frames, running_extreme, running_mean
 from segue.model.intervals import label_runs, widen
 
 CLIPS = ("cmu-cgspeed__01_01", "games105__walk60", "games105__idle", "games105__run_forward")
@@ -75,3 +75,15 @@ def test_gaussian_and_correlation_of_joint_tracks_are_scipys(clip):
                                                                                      mode="constant"))
     with pytest.raises(ValueError, match="ends 'wrap'"):
         correlate_frames(tracks, antisymmetric, "wrap")
+
+
+@pytest.mark.parametrize("ends", ["constant", "nearest"])
+def test_running_mean_is_uniform_filter(ends):
+    """Odd and even sizes, shorter and longer than the clip, on joint tracks of real clips and random values."""
+    rng = np.random.default_rng(16)
+    tracks = [world_positions(read_bvh(bundled_path(clip)))[:, :6].reshape(-1, 18) for clip in CLIPS]
+    tracks += [rng.normal(size=(length, 3)) * scale for length in (1, 2, 7, 300) for scale in (1e-3, 1.0, 1e3)]
+    for values in tracks:
+        for size in (1, 2, 5, 6, 31, 400):
+            expected = uniform_filter1d(values, size, axis=0, mode=ends)
+            assert np.array_equal(running_mean(values, size, ends), expected), (values.shape, size)

@@ -23,10 +23,9 @@ lifted on those frames: the knee would turn to the anatomical side there and bac
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
-
 from ..character.character import Character
 from ..kinematics.forward import WorldPose
+from ..kinematics.smoothing import running_mean
 from ..model.motion import Motion
 from .detection import foot_signals
 from .ik import limb_chain, limb_flexion
@@ -126,7 +125,7 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, he
     for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
         toe = 2 * side + 1  # the toe's column (CONTACT_POINTS): the skating ratio's point
         fast = signals.speed[:, toe] > settings.speed
-        fast &= uniform_filter1d(signals.speed[:, toe], average, mode="constant") > settings.speed
+        fast &= running_mean(signals.speed[:, toe], average) > settings.speed
         need = np.where(fast & liftable[:, side], np.maximum(settings.height - signals.clearance[:, toe], 0.0), 0.0)
         # The lift never reaches a frame that may not change: all passes together are capped by the distance
         # from one, eased in over seam_seconds so that the frames next to a seam join it without a jolt.

@@ -1,6 +1,6 @@
 """Filters along frames with the numbers of scipy.ndimage's (scipy 1.17's computations step by step), without
 importing ``scipy.ndimage``, whose import costs more than a short command's work: the correlation with a
-kernel, the Gaussian filter, and the running minimum and maximum. Values ``(F, ...)`` are filtered along the
+kernel, the Gaussian filter, the running mean, and the running minimum and maximum. Values ``(F, ...)`` are filtered along the
 first axis, each column on its own; the ends are extended with zeros (``"constant"``) or the end values
 (``"nearest"``)."""
 
@@ -91,6 +91,35 @@ def gaussian_frames(values: np.ndarray, sigma: float, truncate: float = 4.0, end
     steps = np.arange(-radius, radius + 1)
     weights = np.exp(-0.5 / (sigma * sigma) * steps ** 2)
     return correlate_frames(values, (weights / weights.sum())[::-1], ends)
+
+
+def running_mean(values: np.ndarray, size: int, ends: str = "constant") -> np.ndarray:
+    """The mean of the ``size`` frames around each frame: ``scipy.ndimage.uniform_filter1d(values, size, axis=0,
+    mode=ends)``, the same numbers (scipy's running sum: the first window's sum, then each frame's entering value
+    added and leaving value subtracted, every sum divided by ``size``).
+
+    Parameters
+    ----------
+    values : numpy.ndarray, shape (F, ...)
+        Float samples.
+    size : int
+        Frames averaged, ``>= 1``: frame ``i`` averages frames ``i - size // 2`` to ``i + (size - 1) // 2``.
+    ends : str
+        :data:`ENDS`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F, ...)
+    """
+    values = np.asarray(values, dtype=float)
+    frames = len(values)
+    if not frames:
+        return values.copy()
+    before = size // 2
+    extended = _extended(values, before, size - before - 1, ends)
+    first = np.cumsum(extended[:size], axis=0)[-1:]
+    changes = extended[size : size + frames - 1] - extended[: frames - 1]
+    return np.cumsum(np.concatenate((first, changes)), axis=0) / size
 
 
 def running_extreme(values: np.ndarray, reach: int, largest: bool = False) -> np.ndarray:

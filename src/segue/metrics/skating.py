@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..character.scene import REFERENCE_HEIGHT_M
+from ..kinematics.smoothing import running_mean
 
 #: the skating ratio's height band, metres for a person of REFERENCE_HEIGHT_M (GMD's 5 cm).
 SKATING_HEIGHT_M = 0.05
@@ -133,9 +134,7 @@ def skating_steps(clearance: np.ndarray, ground: np.ndarray, fps: float, *, aver
     low = (ahead(clearance, step * fps) < height) & (clearance[: len(speed)] < height)
     fast = speed > limit
     if average and len(speed):
-        from scipy.ndimage import uniform_filter1d
-
-        fast &= uniform_filter1d(speed, window_frames(fps, SKATING_WINDOW_S), axis=0, mode="constant") > limit
+        fast &= running_mean(speed, window_frames(fps, SKATING_WINDOW_S)) > limit
     return low & fast
 
 

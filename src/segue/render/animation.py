@@ -23,6 +23,7 @@ import numpy as np
 
 from ..character.scene import Scene
 from ..io.files import atomic_write
+from ..kinematics.smoothing import running_mean
 from .camera import make_camera
 from .drawing import (
     MARGIN_FRACTION,
@@ -185,11 +186,9 @@ class Animation:
 
     def _following_limits(self, screens: list[np.ndarray], panel: tuple[float, float], margin: float) -> list[list]:
         """Per panel and step, limits that follow the root's screen position, smoothed over about a second."""
-        from scipy.ndimage import uniform_filter1d
-
         relative_boxes, centres = [], []
         for screen, subject in zip(screens, self.subjects):
-            root = uniform_filter1d(screen[:, subject.root], size=max(1, int(round(self.fps))), axis=0, mode="nearest")
+            root = running_mean(screen[:, subject.root], max(1, int(round(self.fps))), ends="nearest")
             box = bounds(screen - root[:, None])
             relative_boxes.append(box + np.array([-1.0, 1.0, 0.0, 0.0]) * 4 * margin)
             centres.append(root)
