@@ -40,7 +40,7 @@ import numpy as np
 from PIL import Image
 
 from benchmarks import REPO, shared_folder
-from benchmarks.balance_eval import Totals, seat
+from benchmarks.balance_eval import METRICS, Totals, seat
 from benchmarks.balance_measure import raise_leg
 from segue import read_bvh, transition, world_positions
 from segue.balance.acceptance import window_jerk
@@ -320,7 +320,9 @@ def walk_gap_lines(walk_gap, images: str) -> list[str]:
         "",
         "Over the new frames: the share of them each foot is in contact, the touchdowns, and GMD's skating ratio of "
         "the toes (as in `docs/evaluation.md`); the last row is the same fill without footsteps (`--no-steps`, the "
-        "support feet before issue 14: the body glides over the blend). segue's joints lie "
+        "support feet before issue 14: the body glides over the blend; its skating ratio is low only because the "
+        "new frames' low fast toes are lifted off the floor, `segue.feet.lifting` — the feet then glide in the "
+        "air, which its contact share shows). segue's joints lie "
         f"{w['error_cm']:.1f} cm from the truth's on average (1.7 m person).",
         "",
     ]
@@ -417,16 +419,17 @@ def document(support, pose, sitting, walk_gap, images: str) -> str:
             "",
             f"![Fig. 9]({images}/{name})",
             "",
-            "| | COM outside | COM cm | ZMP outside | ZMP cm | skate cm/s | jerk m/s³ | key frames |",
-            "|---|---|---|---|---|---|---|---|",
+            "| | " + " | ".join(METRICS) + " | key frames |",
+            "|---" * (len(METRICS) + 2) + "|",
             f"| {plain_label} | " + " | ".join(plain_row) + " | — |",
             *[f"| {label} | " + " | ".join(row) + f" | {p['moved']} of {len(p['keys'])} |"
               for (label, row), p in zip(balanced_rows, q["passes"].values())],
             f"| {truth_label} | " + " | ".join(truth_row) + " | — |",
             "",
             "Measured on the regenerated frames as in `docs/evaluation.md` (section Balance): share of the "
-            "supported frames whose COM (ZMP) lies outside the support polygon and mean distance outside (1.7 m "
-            "person), foot skate during contacts, mean joint jerk.",
+            "supported frames whose COM (ZMP) lies more than the validated tolerance outside the support polygon, "
+            "the same at zero tolerance and the mean distance outside (1.7 m person), foot skate during contacts, "
+            "mean joint jerk.",
             "",
         ]
     lines += walk_gap_lines(walk_gap, images)
