@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from segue import read_bvh, transition
-from segue.balance.dynamic import follow_zmp
+from segue.balance.dynamic import balance_span, follow_zmp
 from segue.balance.preview import com_path, difference_operator, hip_drop, seam_taper, zmp_reference
 from segue.balance.settings import BalanceSettings, PreviewSettings
 from segue.character.character import Character
 from segue.data import bundled_path
 from segue.kinematics.forward import WorldPose
 from segue.model.contacts import Contacts
+from segue.model.motion import Motion
 
 SETTINGS = PreviewSettings()
 
@@ -208,3 +209,66 @@ def test_hip_drop_lets_a_bent_leg_straighten_up_to_its_reach():
     np.testing.assert_allclose(hip_drop(hips, ankles, shift, supporting, reach), [0.0], atol=1e-12)
     far = np.array([[0.6, 0.0]])
     np.testing.assert_allclose(hip_drop(hips, ankles, far, supporting, reach), [0.9 - np.sqrt(1.0 - 0.36)])
+
+
+def _tiled(motion: Motion, frames: int, first: int = 0) -> Motion:
+    """``frames`` frames of ``motion`` repeated end to end, from its frame ``first``."""
+    index = (first + np.arange(frames)) % motion.num_frames
+    return Motion(motion.skeleton, motion.rotations[index], motion.translations[index], motion.fps)
+
+
+def test_the_balance_of_a_transition_reads_only_its_window_of_a_long_clip():
+    """The default transition's balance, done on its window and written into the result's arrays, equals the
+    whole-motion computation bit for bit on a 20,000-frame tiling of CMU 01_01, and the same frames cut out
+    short give the same frames."""
+    clip = read_bvh(bundled_path("cmu-cgspeed__01_01"))
+    a, b = _tiled(clip, 20000), _tiled(clip, 20000, 700)
+    character = Character.of(a)
+    cut = 10000, 10040, 30
+    result = transition(a, b, *cut, character=character)
+    held = transition(a, b, *cut, character=character, balance=False)
+    start, end = result.seams
+    whole = follow_zmp(held.motion, held.contacts, start, end, character)  # a copy of the whole motion
+    for name in ("rotations", "translations"):
+        balanced = getattr(result.motion, name)
+        assert np.array_equal(balanced, getattr(whole.motion, name))
+        assert np.array_equal(getattr(result.blend, name), getattr(held.blend, name))  # the blend is kept
+        assert np.array_equal(balanced[: start + 1], getattr(held.motion, name)[: start + 1])
+        assert np.array_equal(balanced[end:], getattr(held.motion, name)[end:])
+    assert not np.array_equal(result.motion.rotations, held.motion.rotations)  # the balance moved the new frames
+    assert np.array_equal(result.contacts.array, held.contacts.array)  # found before the balance, once
+    # the frames the balance reads, and a margin, cut out of the long motion: the same balanced frames
+    first, last = balance_span(held.motion.num_frames, start, end, held.motion.fps)
+    assert 0 < first < start and end < last < held.motion.num_frames
+    low, high = first - 40, last + 40
+    short = follow_zmp(held.motion[low:high], held.contacts[low:high], start - low, end - low, character)
+    assert np.array_equal(short.motion.rotations, result.motion.rotations[low:high])
+    assert np.array_equal(short.motion.translations, result.motion.translations[low:high])
+    assert short.after == result.balance.after and short.before == result.balance.before
+    assert [frame + low for frame, _ in short.skipped] == [frame for frame, _ in result.balance.skipped]
+
+
+def test_follow_zmp_in_place_writes_the_same_frames_into_the_motion(walk_to_idle):
+    plain = walk_to_idle
+    start, stop = plain.seams
+    character = Character.of(plain.motion)
+    before = plain.motion.rotations.copy(), plain.motion.translations.copy()
+    copied = follow_zmp(plain.motion, plain.contacts, start, stop, character)
+    assert np.array_equal(plain.motion.rotations, before[0]) and np.array_equal(plain.motion.translations, before[1])
+    owned = plain.motion.with_arrays(before[0].copy(), before[1].copy())
+    written = follow_zmp(owned, plain.contacts, start, stop, character, in_place=True)
+    assert written.motion is owned
+    assert np.array_equal(owned.rotations, copied.motion.rotations)
+    assert np.array_equal(owned.translations, copied.motion.translations)
+
+
+def test_a_transition_balanced_without_support_feet_keeps_its_blend(walk_to_idle):
+    walk, idle = read_bvh(bundled_path("games105__walk60")), read_bvh(bundled_path("games105__idle"))
+    cut = walk_to_idle.cut
+    frames = cut.from_frame, cut.to_frame, cut.length
+    blend = transition(walk, idle, *frames, support=False, balance=False).motion
+    balanced = transition(walk, idle, *frames, support=False)
+    assert np.array_equal(balanced.blend.rotations, blend.rotations)
+    assert np.array_equal(balanced.blend.translations, blend.translations)
+    for name in ("rotations", "translations"):  # balanced in arrays of its own
+        assert not np.shares_memory(getattr(balanced.motion, name), getattr(balanced.blend, name))

@@ -53,8 +53,12 @@ def follow_zmp(
     *,
     support_points=(),
     settings: BalanceSettings = BalanceSettings(),
+    in_place: bool = False,
 ) -> BalanceReport:
     """Balance the frames strictly between ``start`` and ``stop`` dynamically (module docstring).
+
+    The work is done on the frames it reads (:func:`balance_span`: the window and the padding the ZMP's filter
+    and the jerk read around it), so its cost grows with the window, not with the motion.
 
     Parameters
     ----------
@@ -73,6 +77,9 @@ def follow_zmp(
     settings : BalanceSettings
         :attr:`~segue.balance.settings.BalanceSettings.preview` (weights), ``zmp`` (the ZMP) and
         ``foot_exact``.
+    in_place : bool
+        Write the balanced frames into ``motion``'s own arrays (a caller's copy that nothing else shares) instead
+        of copying the whole motion; the report's motion is then ``motion`` itself.
 
     Returns
     -------
@@ -85,17 +92,35 @@ def follow_zmp(
     if not 0 <= start < stop - 1 < frames - 1:
         raise ValueError(f"window [{start}, {stop}]: expected 0 <= start < stop - 1 and stop <= {frames - 1}")
     body = character.segments() if body is None else body
-    # The work is done on the window and the frames the ZMP's derivatives and the jerk read around it.
-    pad = filter_reach(motion.fps, settings.zmp)
-    first, last = max(0, start - pad), min(frames, stop + 1 + pad)
+    first, last = balance_span(frames, start, stop, motion.fps, settings)
     points = [moved for moved in (_shifted(point, first, last) for point in support_points) if moved is not None]
     local = _follow_local(motion[first:last], contacts[first:last], start - first, stop - first, character, body,
                           points, settings)
-    rotations, translations = motion.rotations.copy(), motion.translations.copy()
-    rotations[first:last], translations[first:last] = local.motion.rotations, local.motion.translations
-    return replace(local, motion=motion.with_arrays(rotations=rotations, translations=translations), start=start,
-                   stop=stop, skipped=tuple((frame + first, reason) for frame, reason in local.skipped),
+    rotations, translations = ((motion.rotations, motion.translations) if in_place
+                               else (motion.rotations.copy(), motion.translations.copy()))
+    # only the frames strictly inside the window change (the padding keeps its values)
+    inner = slice(start + 1 - first, stop - first)
+    rotations[start + 1 : stop], translations[start + 1 : stop] = (local.motion.rotations[inner],
+                                                                   local.motion.translations[inner])
+    balanced = motion if in_place else motion.with_arrays(rotations=rotations, translations=translations)
+    return replace(local, motion=balanced, start=start, stop=stop,
+                   skipped=tuple((frame + first, reason) for frame, reason in local.skipped),
                    loose_feet=tuple((frame + first, side, distance) for frame, side, distance in local.loose_feet))
+
+
+def balance_span(frames: int, start: int, stop: int, fps: float, settings: BalanceSettings = BalanceSettings(),
+                 ) -> tuple[int, int]:
+    """The frames ``first..last - 1`` of a motion that :func:`follow_zmp` reads to balance its window
+    ``[start, stop]``: the window and, on either side, the frames the filtered ZMP's derivatives and the jerk read
+    (:func:`segue.balance.zmp.filter_reach`), within the motion's ``frames``.
+
+    Returns
+    -------
+    first, last : int
+        The span's first frame and the one after its last.
+    """
+    pad = filter_reach(fps, settings.zmp)
+    return max(0, start - pad), min(frames, stop + 1 + pad)
 
 
 def _shifted(point: SupportPoint, first: int, last: int) -> SupportPoint | None:

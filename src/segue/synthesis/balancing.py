@@ -28,6 +28,7 @@ def balance_gaps(
     target: str = DEFAULT_BALANCE_TARGET,
     support_points: Sequence[SupportPoint] = (),
     settings: BalanceSettings = BalanceSettings(),
+    in_place: bool = False,
 ) -> tuple[Motion, tuple[BalanceReport, ...]]:
     """Balance the frames ``A..B`` of each gap (paper §2).
 
@@ -58,6 +59,10 @@ def balance_gaps(
         Extra support points (frames of the motion).
     settings : BalanceSettings
         Passes, acceptance, key frames and the balance pose (:mod:`segue.balance.settings`).
+    in_place : bool
+        With ``target='zmp'``: write the balanced frames into ``motion``'s own arrays (a caller's copy that nothing
+        else shares) instead of copying the whole motion per gap (``follow_zmp``'s ``in_place``); the static
+        balance always returns new arrays.
 
     Returns
     -------
@@ -69,7 +74,7 @@ def balance_gaps(
     if contacts is None or character.body_map is None:
         raise ValueError("balance needs a body map (legs and spine) of the skeleton")
     if target == "zmp":
-        return _follow_gaps(motion, gaps, contacts, character, support_points, settings)
+        return _follow_gaps(motion, gaps, contacts, character, support_points, settings, in_place)
     model = balance_model(motion, character.body_map, character.scene)
     reports = []
     for start, end in gaps:
@@ -89,6 +94,7 @@ def _follow_gaps(
     character: Character,
     support_points: Sequence[SupportPoint],
     settings: BalanceSettings,
+    in_place: bool,
 ) -> tuple[Motion, tuple[BalanceReport, ...]]:
     """:func:`balance_gaps` with the ZMP target: :func:`segue.balance.dynamic.follow_zmp` on each gap with new
     frames, the segment masses placed once."""
@@ -98,7 +104,7 @@ def _follow_gaps(
         if end - start < 2:
             continue
         report = follow_zmp(motion, contacts, start, end, character, body, support_points=list(support_points),
-                            settings=settings)
+                            settings=settings, in_place=in_place)
         reports.append(report)
         motion = report.motion
     return motion, tuple(reports)

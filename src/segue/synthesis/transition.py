@@ -275,8 +275,12 @@ def transition(
 
     report = None
     if balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None):
-        motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
-                                         support_points=support_points, settings=settings.balance)
+        contacts = find_contacts()  # found on the held frames before the balance writes over them
+        # The balance writes its frames into the result's arrays: the support feet's own copy, or one made here
+        # where the result is still the method's (kept as the blend).
+        owned = motion.with_arrays(motion.rotations.copy(), motion.translations.copy()) if motion is blend else motion
+        motion, (report,) = balance_gaps(owned, [(start, end)], contacts, character, target=balance_target,
+                                         support_points=support_points, settings=settings.balance, in_place=True)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
