@@ -17,6 +17,7 @@ from segue.character.character import Character
 from segue.character.scene import infer_scene
 from segue.cli import app
 from segue.data import bundled_path
+from segue.feet.ik import limb_chain, limb_flexion
 from segue.feet.planting import FootTargets
 from segue.feet.settings import ContactSettings, PlantSettings
 from segue.kinematics.forward import WorldPose
@@ -688,3 +689,22 @@ def test_a_clip_already_on_the_skeleton_keeps_its_arrays_and_any_other_is_copied
         moved = on_skeleton(skeleton, Motion(skeleton, motion.rotations, translations, motion.fps))
         assert moved.translations is not translations
         assert np.array_equal(moved.translations.view(np.uint64), copied.view(np.uint64))
+
+
+@pytest.mark.parametrize("first,second", [("games105__idle.bvh", "games105__walk60.bvh"),
+                                          ("games105__walk60.bvh", "games105__idle.bvh")])
+def test_support_feet_keep_the_knees_on_the_side_the_sources_bend_them(first, second):
+    # Idle into walk: the gap's own frames hold the idle's nearly straight knees, and where the blend overshoots
+    # the left knee bends backwards (10.6° about the walk's hinge). The legs are solved about the hinges of the
+    # known frames around the gap, never the window's (which pointed the left knee's hinge 172° the wrong way and
+    # bent that knee 31° backwards to hold the foot). The new frames bend no knee backwards beyond the sources.
+    a, b = read_bvh(bundled_path(first)), read_bvh(bundled_path(second))
+    result = transition(a, b)
+    low, high = result.seams
+    motion = result.motion
+    known = motion[np.r_[: low + 1, high : motion.num_frames]]  # the sources' frames
+    for side, leg in zip(("left", "right"), find_body_map(motion.skeleton).legs):
+        chain = limb_chain(motion.skeleton, leg, known)
+        source = np.degrees(limb_flexion(known, chain)).min()
+        new = np.degrees(limb_flexion(motion[low + 1 : high], chain))
+        assert new.min() >= min(source, 0.0) - 1.0, f"{side} knee: {new.min():.1f}° against the sources' {source:.1f}°"

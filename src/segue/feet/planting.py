@@ -80,12 +80,14 @@ since the goals arrive eased).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character, character_of
+from ..character.limbs import LimbChain
 from ..character.scene import Scene
 from ..kinematics.forward import WorldPose
 from ..kinematics.smoothing import gaussian_frames
@@ -843,6 +845,7 @@ def plant_feet(
     character: Character | None = None,
     pose: WorldPose | None = None,
     signals: FootSignals | None = None,
+    chains: Sequence[LimbChain] | None = None,
     settings: PlantSettings | None = None,
 ) -> PlantResult:
     """Hold the feet at world goals on their planted frames, blending in and out (module docstring).
@@ -875,6 +878,10 @@ def plant_feet(
         The clearances of ``motion``'s contact points (:func:`segue.feet.detection.foot_signals`, computed
         when left out), on which the plants of ``contacts`` hold what slides and release in the air
         (:func:`pin_targets`).
+    chains : sequence of LimbChain, optional
+        The left and the right leg with their hinge axes and swivel references (:func:`segue.feet.ik.limb_chain`
+        from frames where the knees bend: a motion whose knees are straight gives a hinge that points anywhere);
+        estimated from ``motion`` when left out.
     settings : PlantSettings, optional
         Blend time, reach margin and softness, straight margin, the leg solver's settings, what a plant holds
         and how it is released (default :class:`segue.feet.settings.PlantSettings`).
@@ -908,7 +915,8 @@ def plant_feet(
         offset = _root_offset(goals, hips, weights, start, limit, blend_frames / 2.0)
         solved = solved | np.any(offset != 0.0, axis=1)[:, None]
         goals = _follow_body(goals, hips, offset, weights, (start, limit), solved, character.scene)
-    chains = [limb_chain(motion.skeleton, leg, motion, pose=pose) for leg in legs]
+    if chains is None:
+        chains = [limb_chain(motion.skeleton, leg, motion, pose=pose) for leg in legs]
     body_moved = shift_body(motion, mover, offset, pose.rotations) if np.any(offset) else motion
     moved, unreachable = _solve_legs(body_moved, chains, goals, orientations, solved, limits, settings.limb)
     return PlantResult(moved, solved, offset, unreachable)

@@ -182,7 +182,7 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
         Over frames ``start..end``: the frames each foot is held still on (without the steps), heel and toe
         alike.
     """
-    gap = GapWindow.of(motion, start, end, character, settings)
+    gap = GapWindow.of(motion, start, end, character, settings, context)
     stepped = hold_planned_steps(motion, gap, context, settings) if support is None and steps else None
     if support is not None:
         result, held = hold_given_support(gap, support.feet)
@@ -812,13 +812,13 @@ def solve_support(gap: GapWindow, targets: dict[str, FootTargets]) -> PlantResul
     window, character, count, blend_frames = gap.motion, gap.character, gap.count, gap.blend_frames
     targets = released_in_the_air(gap, targets)
     solved = plant_feet(window, targets=targets, blend_frames=blend_frames, character=character, pose=gap.pose,
-                        settings=gap.planting)
+                        chains=gap.chains, settings=gap.planting)
     if np.abs(solved.root_offset[[0, -1]]).max() > 1e-9 * gap.scene.height:
         frame = np.arange(count)
         taper = smootherstep(np.minimum(frame, count - 1 - frame) / max(1, blend_frames))
         shifted = shift_body(window, character.mover, solved.root_offset * taper[:, None], gap.pose.rotations)
         solved = plant_feet(shifted, targets=targets, blend_frames=blend_frames, move_root=False, character=character,
-                            settings=gap.planting)
+                            chains=gap.chains, settings=gap.planting)
     return solved
 
 

@@ -8,7 +8,9 @@ import numpy as np
 
 from ..character.bodymap import BodyMap, Limb
 from ..character.character import Character
+from ..character.limbs import LimbChain
 from ..character.scene import Scene
+from ..feet.ik import limb_chain
 from ..feet.planting import shift_body
 from ..feet.settings import ContactSettings, PlantSettings
 from ..kinematics.forward import WorldPose
@@ -43,6 +45,10 @@ class GapWindow:
     contacts : ContactSettings or None
         How the new frames' foot clearances are measured for the swing clocks of released plants
         (:attr:`SupportSettings.release_in_air`); None: plants fade over the blend in plain time.
+    chains : tuple of LimbChain or None
+        The left and the right leg, their hinge axes and swivel references estimated on the known frames around
+        the gap (:meth:`of`), so that the legs are solved about the sources' knee hinges; None: estimated on the
+        window at each solve.
     """
 
     motion: Motion
@@ -54,10 +60,17 @@ class GapWindow:
     blend_frames: int
     planting: PlantSettings = PlantSettings()
     contacts: ContactSettings | None = None
+    chains: tuple[LimbChain, LimbChain] | None = None
 
     @classmethod
-    def of(cls, motion: Motion, start: int, end: int, character: Character, settings: Settings) -> GapWindow:
+    def of(cls, motion: Motion, start: int, end: int, character: Character, settings: Settings,
+           context: tuple[int, int] | None = None) -> GapWindow:
         """The window of seams ``start`` and ``end`` of ``motion``.
+
+        The legs' hinge axes are estimated on the known frames of ``context`` (the seams and the frames outside
+        the gap), never on the window alone: a window's knees may be nearly straight or, where a blend
+        overshoots, bent backwards (an idle's straight legs blended into a walk's stride), and the hinge the
+        window gives then points anywhere, even the wrong way, so the solver would bend the knee backwards.
 
         Parameters
         ----------
@@ -71,6 +84,9 @@ class GapWindow:
             ``support.plant_reach``, ``support.plant_shift``, ``support.release_in_air`` (with ``contacts``) and
             ``planting`` (its ``blend_seconds``: how fast the
             corrections fade).
+        context : tuple of int, optional
+            Frames ``(lo, hi)`` of ``motion`` (inclusive) around the gap whose known frames (``lo..start`` and
+            ``end..hi``) the legs' hinge axes and swivel references are estimated on; None: the window's.
 
         Returns
         -------
@@ -80,9 +96,14 @@ class GapWindow:
         pose = WorldPose.of(window)
         legs = character.body("support feet").legs
         reach = np.stack([_leg_reach(pose, leg, settings.support) for leg in legs], axis=1)
+        chains = None
+        if context is not None:
+            known = motion[np.r_[context[0] : start + 1, end : context[1] + 1]]
+            left, right = (limb_chain(motion.skeleton, leg, known) for leg in legs)
+            chains = (left, right)
         return cls(window, start, character, pose, reach, settings.support.plant_shift * character.scene.height,
                    max(1, round(settings.planting.blend_seconds * motion.fps)), settings.planting,
-                   settings.contacts if settings.support.release_in_air else None)
+                   settings.contacts if settings.support.release_in_air else None, chains)
 
     @property
     def count(self) -> int:
