@@ -75,7 +75,7 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
         How the legs are solved.
     held : numpy.ndarray, shape (F, 2), optional
         Bool, per foot: the frames it is held still on (support feet): never lifted, the lift fading to zero next
-        to them over :attr:`~segue.feet.settings.LiftSettings.rise_seconds`, the leg's rotations kept exactly.
+        to them over :attr:`~segue.feet.settings.LiftSettings.release_seconds`, the leg's rotations kept exactly.
 
     Returns
     -------
@@ -120,6 +120,7 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, he
     scene = character.scene
     width = max(1, round(settings.rise_seconds * motion.fps))
     seam = max(1.0, settings.seam_seconds * motion.fps)
+    release = max(1, round(settings.release_seconds * motion.fps))
     average = 2 * round(0.5 * settings.average_seconds * motion.fps) + 1  # odd: centred
     targets, added = {}, np.zeros(liftable.shape)
     for side, (foot, leg) in enumerate(zip(("left", "right"), character.body("lifting feet").legs)):
@@ -130,7 +131,7 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, he
         # The lift never reaches a frame that may not change: all passes together are capped by the distance
         # from one, eased in over seam_seconds so that the frames next to a seam join it without a jolt.
         cap = (2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side] | held[:, side]) / seam)
-               * smootherstep(_distance_to_fixed(~held[:, side]) / width))
+               * smootherstep(_distance_to_fixed(~held[:, side]) / release))
         lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
         added[:, side] = lift
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up

@@ -252,6 +252,9 @@ class LiftSettings:
         Time over which a lift rises before the fast frames and comes down after them, seconds.
     seam_seconds : float
         Time over which the largest lift allowed grows from zero at a frame that may not change (a seam).
+    release_seconds : float
+        Time over which the largest lift allowed grows from zero next to a frame a foot is held on (a plant's
+        release).
     passes : int
         Most lifting passes, each measuring the result of the one before (the first that finds nothing to lift
         ends them).
@@ -262,4 +265,5 @@ class LiftSettings:
     average_seconds: float = 0.25
     rise_seconds: float = 0.07
     seam_seconds: float = 0.3
+    release_seconds: float = 0.07
     passes: int = 3

@@ -161,7 +161,7 @@ def _lift_held(motion: Motion, gaps: list[tuple[int, int]], held: list[Contacts 
         return motion
     for (start, end), gap_held in zip(gaps, held):
         if gap_held is not None and contacts is not None:
-            motion = lift_gap_feet(motion, start, end, character, contacts, settings)
+            motion = lift_gap_feet(motion, start, end, character, contacts, settings, settings.support.lift)
     return motion
 
 

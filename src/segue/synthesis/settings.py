@@ -79,12 +79,15 @@ class SupportSettings:
         and moves (the cleanup's rule: :func:`segue.feet.planting.swing_clock`), never as a low fast slide;
         False fades it over the blend in plain time.
     lift_low_feet : bool
-        In-betweening: lift a foot of the new frames where it still moves fast low over the floor once the support
-        feet are held and the body balanced (not yet in :func:`segue.synthesis.transition.transition`, where it
-        made pops on real transitions)
-        (:func:`segue.synthesis.support.lift_gap_feet`) ...
+        Lift a foot of the new frames where it still moves fast low over the floor once the support feet are held
+        and the body balanced (:func:`segue.synthesis.support.lift_gap_feet`) ...
     lift : LiftSettings
-        ... this high, from this speed (:class:`segue.feet.settings.LiftSettings`).
+        ... in in-betweening this high, from this speed (:class:`segue.feet.settings.LiftSettings`) ...
+    transition_lift : LiftSettings
+        ... and in transitions, whose lift grows slower off a released plant (``release_seconds`` 0.2 s, not
+        0.07 s): a transition from a standing clip starts its first step from a held foot, where the quick
+        release turned the hips and knees twice as fast as the sources do (``tests/test_transition.py``'s pops),
+        while in-betweening's walks need it to lift their toe-offs (``tests/test_lifting.py``).
     """
 
     seam_rest_speed: float = 0.3
@@ -106,6 +109,7 @@ class SupportSettings:
     release_in_air: bool = True
     lift_low_feet: bool = True
     lift: LiftSettings = field(default_factory=LiftSettings)
+    transition_lift: LiftSettings = field(default_factory=lambda: LiftSettings(release_seconds=0.2))
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ from ..feet.planting import (
     swing_clock,
 )
 from ..feet.lifting import lift_low_feet
-from ..feet.settings import ContactSettings
+from ..feet.settings import ContactSettings, LiftSettings
 from ..kinematics.forward import WorldPose
 from ..model.contacts import FEET, Contacts
 from ..model.intervals import intervals
@@ -196,7 +196,7 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
 
 
 def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, contacts: Contacts,
-                  settings: Settings) -> Motion:
+                  settings: Settings, lift: LiftSettings) -> Motion:
     """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
     over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`),
     measured on the whole motion, so that a foot's resting level, its speed at a seam and the legs' hinge axes are
@@ -214,7 +214,9 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, co
         The motion's contacts with its support feet held (:func:`support_contacts`): a foot in contact is never
         lifted.
     settings : Settings
-        ``support.lift`` (how), ``contacts`` (the clearances) and ``planting`` (the legs).
+        ``contacts`` (the clearances) and ``planting`` (the legs).
+    lift : LiftSettings
+        How (``settings.support.lift`` in in-betweening, ``settings.support.transition_lift`` in transitions).
 
     Returns
     -------
@@ -223,7 +225,7 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, co
     """
     frame = np.arange(motion.num_frames)
     liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
-    return lift_low_feet(motion, character, liftable, settings.support.lift, settings.contacts, settings.planting,
+    return lift_low_feet(motion, character, liftable, lift, settings.contacts, settings.planting,
                          held=contacts.feet)
 
 

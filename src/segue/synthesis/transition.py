@@ -71,6 +71,9 @@ from its seam pose, and one the body walks away from splits into steps), and a s
 floor (a blend of a standing and a walking clip shuffles its feet, too fast for a contact) becomes a step from
 plant to plant (:func:`segue.synthesis.support.step_path`). The seams are held at their own poses, so the seams
 stay continuous and only the new frames change.
+Last, after balance (which moves the swinging feet with the body), a foot of the new frames that still moves
+fast low over the floor is lifted (:func:`segue.synthesis.support.lift_gap_feet`, as in in-betweening, with
+:attr:`segue.synthesis.settings.SupportSettings.transition_lift`).
 
 Where the body travels over a blend (every method but a ``match`` that found real motion, whose segments keep their
 own contacts), footsteps are planned instead (``steps=True``, the default; :mod:`segue.synthesis.steps`): the gait
@@ -132,7 +135,7 @@ from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
 from .seams import Frames, Side, fill_gap
 from .settings import CutSettings, Settings
-from .support import hold_gap_support, parse_support, support_contacts, support_masks
+from .support import hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
 
 
 @dataclass(frozen=True)
@@ -277,6 +280,9 @@ def transition(
     if balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None):
         motion, (report,) = balance_gaps(motion, [(start, end)], find_contacts(), character, target=balance_target,
                                          support_points=support_points, settings=settings.balance)
+    if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
+        motion = lift_gap_feet(motion, start, end, character, find_contacts(), settings,
+                               settings.support.transition_lift)
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
