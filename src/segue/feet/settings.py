@@ -263,7 +263,7 @@ class LiftSettings:
     height: float = 0.055 / REFERENCE_HEIGHT_M
     speed: float = 0.45 / REFERENCE_HEIGHT_M
     average_seconds: float = 0.25
-    rise_seconds: float = 0.07
+    rise_seconds: float = 0.25
     seam_seconds: float = 0.3
     release_seconds: float = 0.07
     passes: int = 3
