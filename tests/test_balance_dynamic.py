@@ -17,6 +17,7 @@ from segue.data import bundled_path
 from segue.kinematics.forward import WorldPose
 from segue.model.contacts import Contacts
 from segue.model.motion import Motion
+from segue.synthesis.settings import Settings
 
 SETTINGS = PreviewSettings()
 
@@ -220,13 +221,15 @@ def _tiled(motion: Motion, frames: int, first: int = 0) -> Motion:
 def test_the_balance_of_a_transition_reads_only_its_window_of_a_long_clip():
     """The default transition's balance, done on its window and written into the result's arrays, equals the
     whole-motion computation bit for bit on a 20,000-frame tiling of CMU 01_01, and the same frames cut out
-    short give the same frames."""
+    short give the same frames (the lift of low fast feet, which runs after the balance, left out)."""
     clip = read_bvh(bundled_path("cmu-cgspeed__01_01"))
     a, b = _tiled(clip, 20000), _tiled(clip, 20000, 700)
     character = Character.of(a)
     cut = 10000, 10040, 30
-    result = transition(a, b, *cut, character=character)
-    held = transition(a, b, *cut, character=character, balance=False)
+    settings = Settings()
+    settings = replace(settings, support=replace(settings.support, lift_low_feet=False))
+    result = transition(a, b, *cut, character=character, settings=settings)
+    held = transition(a, b, *cut, character=character, balance=False, settings=settings)
     start, end = result.seams
     whole = follow_zmp(held.motion, held.contacts, start, end, character)  # a copy of the whole motion
     for name in ("rotations", "translations"):
