@@ -320,9 +320,9 @@ def walk_gap_lines(walk_gap, images: str) -> list[str]:
         "",
         "Over the new frames: the share of them each foot is in contact, the touchdowns, and GMD's skating ratio of "
         "the toes (as in `docs/evaluation.md`); the last row is the same fill without footsteps (`--no-steps`, the "
-        "support feet before issue 14: the body glides over the blend; its skating ratio is low only because the "
-        "new frames' low fast toes are lifted off the floor, `segue.feet.lifting` — the feet then glide in the "
-        "air, which its contact share shows). segue's joints lie "
+        "support feet before issue 14: the body glides over the blend, its feet in contact on few frames; where "
+        "its toes move fast low they are lifted, `segue.feet.lifting`, so its skating ratio understates the "
+        "glide and its contact share shows it). segue's joints lie "
         f"{w['error_cm']:.1f} cm from the truth's on average (1.7 m person).",
         "",
     ]
