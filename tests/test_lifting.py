@@ -78,3 +78,16 @@ def test_lifting_changes_only_liftable_frames_and_clears_the_skating_steps():
     before = toe_skating_steps(prepare(walk, character=character))[15:-15].any(axis=1).mean()
     after = toe_skating_steps(prepare(lifted, character=character))[15:-15].any(axis=1).mean()
     assert before > 0.05 and after < 0.5 * before, (before, after)
+
+
+def test_lift_envelope_is_the_upper_envelope_of_its_bumps():
+    """The windowed envelope equals its definition, max over every frame g of need[g] · S(1 − |f − g| / width)."""
+    from segue.feet.lifting import lift_envelope
+    from segue.feet.planting import smootherstep
+
+    rng = np.random.default_rng(14)
+    for frames, width in ((1, 3), (2, 1), (7, 9), (60, 4), (200, 21)):
+        need = np.where(rng.random(frames) < 0.3, rng.random(frames), 0.0)
+        index = np.arange(frames)
+        expected = (need[None, :] * smootherstep(1.0 - np.abs(index[:, None] - index[None, :]) / width)).max(axis=1)
+        assert np.array_equal(lift_envelope(need, width), expected)

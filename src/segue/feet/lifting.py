@@ -49,9 +49,14 @@ def lift_envelope(need: np.ndarray, width: int) -> np.ndarray:
         ``max_g need[g] · S(1 − |f − g| / width)`` at every frame ``f`` (``S`` the smootherstep): at least
         ``need`` everywhere, zero farther than ``width`` frames from every frame that needs a lift.
     """
-    frames = np.arange(len(need))
-    bumps = smootherstep(1.0 - np.abs(frames[:, None] - frames[None, :]) / width)
-    return (need[None, :] * bumps).max(axis=1) if len(need) else need.copy()
+    # Only the frames within ``width`` of a frame reach it (the bump is zero beyond): O(F · width), not O(F²).
+    envelope = np.zeros(len(need))
+    for offset in range(-min(width, len(need) - 1), min(width, len(need) - 1) + 1):
+        bump = smootherstep(1.0 - abs(offset) / width)
+        target = slice(max(0, -offset), len(need) - max(0, offset))
+        source = slice(max(0, offset), len(need) - max(0, -offset))
+        np.maximum(envelope[target], need[source] * bump, out=envelope[target])
+    return envelope
 
 
 def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, settings: LiftSettings,
@@ -142,8 +147,10 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, he
 def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:
     """Frames ``(F,)`` from each frame to the nearest one that may not change (0 there; the clip's length where
     every frame may)."""
-    fixed = np.flatnonzero(~liftable)
     frames = np.arange(len(liftable))
-    if not len(fixed):
+    if liftable.all():
         return np.full(len(liftable), float(len(liftable)))
-    return np.abs(frames[:, None] - fixed[None, :]).min(axis=1).astype(float)
+    # The nearest fixed frame before and after each frame, by running extremes (linear in the frames).
+    before = np.maximum.accumulate(np.where(~liftable, frames, -len(liftable) - 1))
+    after = np.minimum.accumulate(np.where(~liftable, frames, 3 * len(liftable) + 1)[::-1])[::-1]
+    return np.minimum(frames - before, after - frames).astype(float)
