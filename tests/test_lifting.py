@@ -14,8 +14,9 @@ from segue.data import bundled_path
 from segue.feet.lifting import lift_envelope, lift_low_feet
 from segue.feet.settings import ContactSettings, LiftSettings, PlantSettings
 from segue.metrics.measure import prepare, toe_skating_steps
-from segue.synthesis.inbetween import inbetween
+from segue.synthesis.inbetween import inbetween, inbetween_result
 from segue.synthesis.settings import Settings, SupportSettings
+from segue.synthesis.support import lift_gap_feet
 
 NO_LIFT = Settings(support=SupportSettings(lift_low_feet=False))
 
@@ -91,3 +92,28 @@ def test_lift_envelope_is_the_upper_envelope_of_its_bumps():
         index = np.arange(frames)
         expected = (need[None, :] * smootherstep(1.0 - np.abs(index[:, None] - index[None, :]) / width)).max(axis=1)
         assert np.array_equal(lift_envelope(need, width), expected)
+
+
+def test_the_lift_of_a_gap_reads_only_the_frames_around_it():
+    """A gap's lift measures the gap and ``context_seconds`` of the clip on either side (its cost grows with the
+    new frames, not with the clip): frames farther away replaced by a still pose change nothing it does, and it
+    changes only the gap's frames, in place where asked."""
+    walk = read_bvh(bundled_path("games105__walk_and_turn_left"))
+    character = Character.of(walk)
+    start, end = 200, 230
+    filled = quiet(inbetween_result, walk, [(start, end)], "inertialize", settings=NO_LIFT, character=character)
+    lift = Settings().support.lift
+    reach = round(lift.context_seconds * walk.fps)
+    lifted = quiet(lift_gap_feet, filled.motion, start, end, character, filled.contacts, Settings(), lift)
+    assert not np.array_equal(lifted.rotations[start + 1 : end], filled.motion.rotations[start + 1 : end])
+    outside = np.ones(walk.num_frames, dtype=bool)
+    outside[start + 1 : end] = False
+    assert np.array_equal(lifted.rotations[outside], filled.motion.rotations[outside])
+    far = np.ones(walk.num_frames, dtype=bool)
+    far[start - reach : end + reach + 1] = False
+    rotations, translations = filled.motion.rotations.copy(), filled.motion.translations.copy()
+    rotations[far], translations[far] = rotations[0], translations[0]
+    altered = filled.motion.with_arrays(rotations, translations)
+    again = quiet(lift_gap_feet, altered, start, end, character, filled.contacts, Settings(), lift, in_place=True)
+    assert np.array_equal(again.rotations[start + 1 : end], lifted.rotations[start + 1 : end])
+    assert again.rotations is rotations  # written into the motion given

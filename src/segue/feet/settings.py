@@ -258,6 +258,11 @@ class LiftSettings:
     passes : int
         Most lifting passes, each measuring the result of the one before (the first that finds nothing to lift
         ends them).
+    context_seconds : float
+        Time on either side of the new frames of a gap that its lift measures, seconds
+        (:func:`segue.synthesis.support.lift_gap_feet`): the feet's floor, resting levels and speeds at the seams
+        are read on these frames (the contact detection's floor window), so the lift's cost grows with the new
+        frames, not with the clip.
     """
 
     height: float = 0.055 / REFERENCE_HEIGHT_M
@@ -267,3 +272,4 @@ class LiftSettings:
     seam_seconds: float = 0.3
     release_seconds: float = 0.07
     passes: int = 3
+    context_seconds: float = 1.0

@@ -196,11 +196,11 @@ def hold_gap_support(motion: Motion, start: int, end: int, support: Contacts | N
 
 
 def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, contacts: Contacts,
-                  settings: Settings, lift: LiftSettings) -> Motion:
+                  settings: Settings, lift: LiftSettings, in_place: bool = False) -> Motion:
     """Lift the feet of the new frames strictly between seams ``start`` and ``end`` where they still move fast low
     over the floor once the support feet are held and the body balanced (:func:`segue.feet.lifting.lift_low_feet`),
-    measured on the whole motion, so that a foot's resting level, its speed at a seam and the legs' hinge axes are
-    the clip's.
+    measured on the gap and :attr:`~segue.feet.settings.LiftSettings.context_seconds` of the clip on either side,
+    so that a foot's resting level, its speed at a seam and the legs' hinge axes are the clip's there.
 
     Parameters
     ----------
@@ -217,16 +217,26 @@ def lift_gap_feet(motion: Motion, start: int, end: int, character: Character, co
         ``contacts`` (the clearances) and ``planting`` (the legs).
     lift : LiftSettings
         How (``settings.support.lift`` in in-betweening, ``settings.support.transition_lift`` in transitions).
+    in_place : bool
+        Write the lifted frames into ``motion``'s rotations (a motion the caller owns) instead of a copy.
 
     Returns
     -------
     Motion
         ``motion`` with only the frames strictly inside the gap changed, the feet in contact exactly where they were.
     """
-    frame = np.arange(motion.num_frames)
+    reach = round(lift.context_seconds * motion.fps)
+    first, stop = max(0, start - reach), min(motion.num_frames, end + reach + 1)
+    frame = np.arange(first, stop)
     liftable = np.repeat(((frame > start) & (frame < end))[:, None], len(FEET), axis=1)
-    return lift_low_feet(motion, character, liftable, lift, settings.contacts, settings.planting,
-                         held=contacts.feet)
+    part = motion[first:stop]
+    lifted = lift_low_feet(part, character, liftable, lift, settings.contacts, settings.planting,
+                           held=contacts.feet[first:stop])
+    if lifted is part:
+        return motion
+    rotations = motion.rotations if in_place else motion.rotations.copy()
+    rotations[first:stop] = lifted.rotations
+    return motion.with_arrays(rotations, motion.translations)
 
 
 def hold_planned_steps(motion: Motion, gap: GapWindow, context: tuple[int, int],

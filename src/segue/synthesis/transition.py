@@ -286,7 +286,7 @@ def transition(
                                          support_points=support_points, settings=settings.balance, in_place=True)
     if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
         motion = lift_gap_feet(motion, start, end, character, find_contacts(), settings,
-                               settings.support.transition_lift)
+                               settings.support.transition_lift, in_place=True)  # the support feet's own copy
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
