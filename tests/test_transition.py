@@ -30,7 +30,7 @@ from segue.synthesis.inbetween import inbetween_result
 from segue.synthesis.matching import MatchFallback
 from segue.synthesis.placement import find_facing, yaw
 from segue.synthesis.settings import BlendSettings, CutSettings, Settings, SupportSettings
-from segue.synthesis.support import _clear_near_seams, _step_over_slides, step_path
+from segue.synthesis.support import _clear_near_seams, _step_over_slides, gap_contacts, step_path, support_contacts
 from segue.synthesis.window import GapWindow
 
 from .conftest import shared
@@ -708,3 +708,29 @@ def test_support_feet_keep_the_knees_on_the_side_the_sources_bend_them(first, se
         source = np.degrees(limb_flexion(known, chain)).min()
         new = np.degrees(limb_flexion(motion[low + 1 : high], chain))
         assert new.min() >= min(source, 0.0) - 1.0, f"{side} knee: {new.min():.1f}° against the sources' {source:.1f}°"
+
+
+def test_a_transitions_contacts_are_its_held_frames_and_its_balance_reads_only_the_frames_around_them():
+    """Between clips long enough that the frames the balance and the lift read (:func:`gap_contacts`) are a small
+    part of them: the result's contacts are those of the motion with its support feet held (found when read, over
+    every frame), whatever balance and lift did after; the contacts the balance and lift read agree with them
+    around the gap and say nothing farther away."""
+    walk = read_bvh(bundled_path("cmu-cgspeed__01_01"))
+    index = np.arange(1500) % walk.num_frames
+    a = Motion(walk.skeleton, walk.rotations[index], walk.translations[index], walk.fps)
+    character = Character.of(a)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        held = transition(a, a, 700, 760, 30, character=character, balance=False,
+                          settings=Settings(support=SupportSettings(lift_low_feet=False)))
+        full = transition(a, a, 700, 760, 30, character=character)
+    start, end = full.seams
+    assert not np.array_equal(full.motion.rotations[start + 1 : end], held.motion.rotations[start + 1 : end])
+    expected = support_contacts(held.motion, [(start, end)], [None], character, ContactSettings())
+    assert np.array_equal(full.contacts.array, held.contacts.array)
+    assert np.array_equal(held.contacts.array[: start + 1], expected.array[: start + 1])
+    reach = 40
+    local = gap_contacts(held.motion, start, end, None, character, reach, ContactSettings())
+    near = slice(start - reach, end + reach + 1)
+    assert not local.array[: start - reach].any() and not local.array[end + reach + 1 :].any()
+    assert np.mean(local.array[near] == held.contacts.array[near]) > 0.95

@@ -873,6 +873,28 @@ def released_in_the_air(gap: GapWindow, targets: dict[str, FootTargets]) -> dict
     return released
 
 
+def gap_contacts(motion: Motion, start: int, end: int, held: Contacts | None, character: Character, reach: int,
+                 settings: ContactSettings = ContactSettings()) -> Contacts:
+    """:func:`support_contacts` of a motion with one filled gap ``(start, end)``, on the frames a caller reads:
+    the gap and ``reach`` frames on either side, detected on those and the detection's floor window
+    (:attr:`~segue.feet.settings.ContactSettings.floor_window`) beyond them, so that a transition's balance and
+    lift cost what its new frames cost, not what the clips do.
+
+    Returns
+    -------
+    Contacts
+        Over the motion's frames: the detected contacts within ``reach`` frames of the gap's seams, no contact
+        farther away (frames these callers never read).
+    """
+    margin = reach + round(settings.floor_window * motion.fps)
+    first, stop = max(0, start - margin), min(motion.num_frames, end + margin + 1)
+    local = support_contacts(motion[first:stop], [(start - first, end - first)], [held], character, settings).array
+    shown = np.zeros((motion.num_frames, local.shape[1]), dtype=bool)
+    lo, hi = max(0, start - reach), min(motion.num_frames, end + reach + 1)
+    shown[lo:hi] = local[lo - first : hi - first]
+    return Contacts.from_array(shown)
+
+
 def support_contacts(motion: Motion, gaps: Sequence[tuple[int, int]], held: Sequence[Contacts | None],
                      character: Character, settings: ContactSettings = ContactSettings()) -> Contacts:
     """The foot contacts of a motion with filled gaps.

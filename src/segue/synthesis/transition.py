@@ -117,6 +117,7 @@ from functools import cache, cached_property
 
 import numpy as np
 
+from ..balance.dynamic import balance_span
 from ..balance.settings import check_target
 from ..balance.support import SupportPoint
 from ..balance.window import BalanceReport
@@ -135,7 +136,7 @@ from .matching import GapMatcher
 from .placement import Facing, at_rate, clip_progress, find_facing, same_rate, turn_on_ground, yaw
 from .seams import Frames, Side, fill_gap
 from .settings import CutSettings, Settings
-from .support import hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
+from .support import gap_contacts, hold_gap_support, lift_gap_feet, parse_support, support_contacts, support_masks
 
 
 @dataclass(frozen=True)
@@ -162,9 +163,10 @@ class TransitionResult:
         along the up axis (``b`` stands on ``a``'s floor).
     contacts : Contacts or None
         The foot contacts of ``motion`` (:func:`segue.synthesis.support.support_contacts`: detected on the
-        sources, the support feet held on the new frames); None for a skeleton without legs. Detected over the
-        whole of ``motion`` when first read (unless balance needed them), so a transition costs what its new
-        frames cost, not what the clips do.
+        sources, the support feet held on the new frames, before balance and the lift); None for a skeleton
+        without legs. Detected over the whole of ``motion`` when first read (the dynamic balance and the lift read
+        their own, on the frames around the new ones: :func:`segue.synthesis.support.gap_contacts`), so a
+        transition costs what its new frames cost, not what the clips do.
     balance : BalanceReport or None
         What balancing the new frames did (:func:`segue.balance.window.balance_window`), None when not asked
         for.
@@ -267,26 +269,43 @@ def transition(
     placement = _place(a, b, start, seam, count, facing, character)
     blend, carried = _fill(a, b, placement, seam, start, count, method, library, facing, character, settings)
     motion, held = _hold_support(blend, a, b, start, seam, count, support, carried, character, settings, steps)
-    held_motion = motion
-
-    @cache
-    def find_contacts() -> Contacts | None:
-        """The contacts of the motion with its support feet held (before balance), found once."""
-        if character.body_map is None:
-            return None
-        return support_contacts(held_motion, [(start, end)], [held], character, settings.contacts)
+    # The balance and the lift write over the new frames only: the held ones are kept to find the result's
+    # contacts from when they are read.
+    new_frames = slice(start + 1, end)
+    held_rotations, held_translations = motion.rotations[new_frames].copy(), motion.translations[new_frames].copy()
+    zmp = balance_target == "zmp"
+    balanced = balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None)
+    lifted = held is not None and settings.support.lift_low_feet
+    local = None
+    if character.body_map is not None and (lifted or (balanced and zmp)):
+        # The frames the dynamic balance and the lift read, and no more (issue 15: the cost of the new frames).
+        first, last = balance_span(motion.num_frames, start, end, motion.fps, settings.balance)
+        reach = max(start - first, last - 1 - end, round(settings.support.transition_lift.context_seconds * a.fps))
+        local = gap_contacts(motion, start, end, held, character, reach, settings.contacts)
 
     report = None
-    if balance or (balance is None and DEFAULT_BALANCE and character.body_map is not None):
-        contacts = find_contacts()  # found on the held frames before the balance writes over them
+    if balanced:
+        contacts = local if zmp else support_contacts(motion, [(start, end)], [held], character, settings.contacts)
         # The balance writes its frames into the result's arrays: the support feet's own copy, or one made here
         # where the result is still the method's (kept as the blend).
         owned = motion.with_arrays(motion.rotations.copy(), motion.translations.copy()) if motion is blend else motion
         motion, (report,) = balance_gaps(owned, [(start, end)], contacts, character, target=balance_target,
                                          support_points=support_points, settings=settings.balance, in_place=True)
-    if held is not None and settings.support.lift_low_feet:  # last: balance moves the swinging feet with the body
-        motion = lift_gap_feet(motion, start, end, character, find_contacts(), settings,
-                               settings.support.transition_lift, in_place=True)  # the support feet's own copy
+    if lifted:  # last: balance moves the swinging feet with the body
+        motion = lift_gap_feet(motion, start, end, character, local, settings, settings.support.transition_lift,
+                               in_place=True)  # the support feet's own copy
+    result = motion
+
+    @cache
+    def find_contacts() -> Contacts | None:
+        """The contacts of the motion with its support feet held (before balance and lift), over all its frames."""
+        if character.body_map is None:
+            return None
+        rotations, translations = result.rotations.copy(), result.translations.copy()
+        rotations[new_frames], translations[new_frames] = held_rotations, held_translations
+        return support_contacts(result.with_arrays(rotations, translations), [(start, end)], [held], character,
+                                settings.contacts)
+
     return TransitionResult(motion, cut, method, (start, end), range(start + 1, end), placement.turn,
                             placement.shift, report, blend, find_contacts)
 
