@@ -313,7 +313,7 @@ def hinge_axis(motion: Motion, chain: LimbChain) -> np.ndarray:
     return _model(motion, chain)[1]
 
 
-def limb_flexion(motion: Motion, chain: LimbChain) -> np.ndarray:
+def limb_flexion(motion: Motion, chain: LimbChain, pose: WorldPose | None = None) -> np.ndarray:
     """The limb's signed flexion at every frame, from its straightest pose about its hinge axis.
 
     Parameters
@@ -322,14 +322,16 @@ def limb_flexion(motion: Motion, chain: LimbChain) -> np.ndarray:
         The motion, ``F`` frames.
     chain : LimbChain
         The limb (its hinge axis, else the one :func:`hinge_axis` estimates from ``motion``).
+    pose : WorldPose, optional
+        ``motion``'s world pose (computed here if None).
 
     Returns
     -------
     numpy.ndarray, shape (F,)
         Radians: positive bends the anatomical way, negative backwards (a hyperextended knee).
     """
-    pose, hinge = _model(motion, chain)[:2]
-    return _source_flexion(pose, hinge)
+    limb, hinge = _model(motion, chain, pose)[:2]
+    return _source_flexion(limb, hinge)
 
 
 def _bend_direction(axis: np.ndarray, hinge: np.ndarray, knee: np.ndarray) -> np.ndarray:

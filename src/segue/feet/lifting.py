@@ -92,18 +92,21 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
     # lift ends (a pop): such frames keep theirs.
     legs = character.body("lifting feet").legs
     slack = planting.limb.backward_slack
-    liftable = liftable & np.stack([limb_flexion(motion, limb_chain(motion.skeleton, leg, motion)) >= -slack
-                                    for leg in legs], axis=1)
+    pose = WorldPose.of(motion)
+    liftable = liftable & np.stack([limb_flexion(motion, limb_chain(motion.skeleton, leg, motion, pose=pose), pose)
+                                    >= -slack for leg in legs], axis=1)
     held = np.zeros(liftable.shape, dtype=bool) if held is None else np.asarray(held, dtype=bool)
     lifted, raised = motion, np.zeros(liftable.shape)
-    for _ in range(settings.passes):
-        goals = _lift_targets(lifted, character, liftable & ~held, held, raised, settings, contacts)
+    for index in range(settings.passes):
+        if index:  # each pass measures the one before
+            pose = WorldPose.of(lifted)
+        goals = _lift_targets(lifted, pose, character, liftable & ~held, held, raised, settings, contacts)
         if goals is None:
             break
         targets, added = goals
         raised += added
         lifted = plant_feet(lifted, targets=targets, blend_frames=1, move_root=False, character=character,
-                            settings=planting).motion
+                            settings=planting, pose=pose).motion
     if lifted is motion:
         return motion
     # The solver's blends reach a frame or two beyond the lifted ones: frames that may not change keep theirs.
@@ -116,11 +119,12 @@ def lift_low_feet(motion: Motion, character: Character, liftable: np.ndarray, se
     return motion.with_arrays(rotations, motion.translations)
 
 
-def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, held: np.ndarray, raised: np.ndarray,
-                  settings: LiftSettings, contacts: ContactSettings) -> tuple[dict[str, FootTargets], np.ndarray] | None:
-    """The ankle goals of one lifting pass (:func:`lift_low_feet`) and the lift ``(F, 2)`` they add (H), the feet
-    lifted ``raised`` (H) by the passes before and ``held`` still where given; None where no foot needs a lift."""
-    pose = WorldPose.of(motion)
+def _lift_targets(motion: Motion, pose: WorldPose, character: Character, liftable: np.ndarray, held: np.ndarray,
+                  raised: np.ndarray, settings: LiftSettings,
+                  contacts: ContactSettings) -> tuple[dict[str, FootTargets], np.ndarray] | None:
+    """The ankle goals of one lifting pass (:func:`lift_low_feet`) on ``motion`` of world pose ``pose`` and the
+    lift ``(F, 2)`` they add (H), the feet lifted ``raised`` (H) by the passes before and ``held`` still where
+    given; None where no foot needs a lift."""
     signals = foot_signals(motion, character=character, pose=pose, settings=contacts)
     scene = character.scene
     width = max(1, round(settings.rise_seconds * motion.fps))
