@@ -16,9 +16,11 @@ from scipy.spatial.transform import Rotation
 
 from segue import read_bvh
 from segue.character.bodymap import LIMBS, Limb, find_body_map
+from segue.character.character import Character
+from segue.data import bundled_path
 from segue.feet.ik import JointLimits, hinge_axis, limb_chain, solve_limb, swivel_angle, swivel_reference
 from segue.io.limits import LimitFileError, read_limit_ranges, write_limit_ranges
-from segue.kinematics.forward import forward_kinematics
+from segue.kinematics.forward import WorldPose, forward_kinematics
 from segue.model.intervals import intervals
 from segue.model.motion import Motion
 from segue.model.skeleton import Skeleton
@@ -815,3 +817,20 @@ def test_limit_files_round_trip_as_plain_ranges(tmp_path):
     path.write_text(json.dumps({"joints": {"lHip": [0, 1]}}))
     with pytest.raises(LimitFileError, match="limits.json, line 1: joint 'lHip': expected an object of axis ranges"):
         read_limit_ranges(path)
+
+
+def test_a_pose_given_to_the_solver_is_one_limb_solved_before_it():
+    """solve_limb given the world pose of a motion whose other leg was solved since gives exactly what it gives
+    when it computes the pose itself (the legs share no joint)."""
+    walk = read_bvh(bundled_path("cmu-cgspeed__walk"))[:120]
+    left, right = (limb_chain(walk.skeleton, name, walk) for name in ("left_leg", "right_leg"))
+    pose = WorldPose.of(walk)
+    up = Character.of(walk).scene.up
+    lowered = pose.points[:, [left.end, right.end]] - 0.01 * Character.of(walk).scene.height * up
+    first = solve_limb(walk, left, lowered[:, 0]).motion
+    assert not np.array_equal(first.rotations, walk.rotations)
+    computed = solve_limb(first, right, lowered[:, 1])
+    given = solve_limb(first, right, lowered[:, 1], pose=pose)
+    assert np.array_equal(given.motion.rotations, computed.motion.rotations)
+    assert np.array_equal(given.swivel, computed.swivel)
+    assert np.array_equal(given.reached, computed.reached)

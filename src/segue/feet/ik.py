@@ -1093,6 +1093,7 @@ def solve_limb(
     reach_margin: float | None = None,
     softness: float | None = None,
     settings: LimbSettings | None = None,
+    pose: WorldPose | None = None,
 ) -> IKResult:
     """Put the end of ``chain`` on ``targets`` in every solved frame of ``motion``, in closed form.
 
@@ -1121,6 +1122,9 @@ def solve_limb(
         the soft zone ``s`` before it (targets farther than ``(1 − m − s)·reach`` and than the source's own
         hip–end distance are pulled back smoothly; 0: a hard stop at ``(1 − m)·reach``, where the knee pops
         when a target sweeps through full extension), the backward slack and the continuity weight.
+    pose : WorldPose, optional
+        The world pose of ``motion``, or of any motion with the same rotations and translations on the chain's
+        joints and their ancestors (another limb solved before changes nothing here), if the caller has it.
 
     Returns
     -------
@@ -1149,7 +1153,7 @@ def solve_limb(
     if limits is not None:
         limits._check(motion.skeleton)
 
-    everywhere, hinge, reference_axis, reference = _model(motion, chain)
+    everywhere, hinge, reference_axis, reference = _model(motion, chain, pose)
     swivel_used = wrap_angle(_swivel_of(*_source_frame(everywhere, hinge), reference_axis, reference))
     reached = everywhere.upper_pos + quat_rotate(
         quat_mul(everywhere.parent_rot, everywhere.upper_rot), everywhere.thigh + everywhere.shin_in_upper()

@@ -918,7 +918,8 @@ def plant_feet(
     if chains is None:
         chains = [limb_chain(motion.skeleton, leg, motion, pose=pose) for leg in legs]
     body_moved = shift_body(motion, mover, offset, pose.rotations) if np.any(offset) else motion
-    moved, unreachable = _solve_legs(body_moved, chains, goals, orientations, solved, limits, settings.limb)
+    moved, unreachable = _solve_legs(body_moved, chains, goals, orientations, solved, limits, settings.limb,
+                                     pose if body_moved is motion else None)
     return PlantResult(moved, solved, offset, unreachable)
 
 
@@ -1032,12 +1033,13 @@ def _plant_peaks(moves: np.ndarray, planted: np.ndarray) -> np.ndarray:
 
 
 def _solve_legs(motion: Motion, chains: list, goals: np.ndarray, orientations: list[np.ndarray | None],
-                solved: np.ndarray, limits: JointLimits | None,
-                settings: LimbSettings) -> tuple[Motion, np.ndarray]:
-    """Solve both legs of ``motion`` for their goals ``(F, 2, 3)`` on their solved frames ``(F, 2)``: the motion
-    and the unreachable frames ``(F, 2)``.
+                solved: np.ndarray, limits: JointLimits | None, settings: LimbSettings,
+                pose: WorldPose | None = None) -> tuple[Motion, np.ndarray]:
+    """Solve both legs of ``motion`` (of world pose ``pose``, if known) for their goals ``(F, 2, 3)`` on their
+    solved frames ``(F, 2)``: the motion and the unreachable frames ``(F, 2)``.
 
-    The solver's own soft limit is off (``softness=0``): goals come here already eased into reach.
+    The solver's own soft limit is off (``softness=0``): goals come here already eased into reach. One leg's
+    solve leaves the other leg's joints and the body where they are, so ``motion``'s pose serves both.
     """
     current = motion
     unreachable = np.zeros(solved.shape, dtype=bool)
@@ -1045,7 +1047,7 @@ def _solve_legs(motion: Motion, chains: list, goals: np.ndarray, orientations: l
         if not solved[:, k].any():
             continue
         result = solve_limb(current, chain, goals[:, k], orientations[k], frames=solved[:, k], limits=limits,
-                            softness=0.0, settings=settings)
+                            softness=0.0, settings=settings, pose=pose)
         current = result.motion
         unreachable[:, k] = result.unreachable
     return current, unreachable
