@@ -36,14 +36,15 @@ from segue.feet.planting import (
     smootherstep,
     spread_corrections,
     spread_over_swing,
+    turns_on_toe,
 )
 from segue.feet.settings import LimbSettings, PlantSettings
 from segue.io.contact_files import write_contacts
-from segue.kinematics.forward import fk
+from segue.kinematics.forward import WorldPose, fk
 from segue.metrics.measure import bone_joints, measure, measure_before_after, prepare
 from segue.model.contacts import Contacts
 from segue.model.intervals import intervals
-from segue.model.rotation import quat_conj, quat_mul
+from segue.model.rotation import quat_conj, quat_mul, quat_rotate
 
 from .conftest import corpus_params, shared
 
@@ -321,6 +322,51 @@ def test_plants_hold_the_ground_position_and_the_foot_only_where_it_lies_flat():
                     assert np.ptp(scene.height_of(goal.positions[middle][flat])) < 1e-9 * scene.height
 
 
+def test_a_foot_turning_on_its_toe_holds_the_toe_and_turns_as_captured():
+    """LaFAN1's test2 turns its left foot about 180° on the ball (frames 3113-3194), the heel hovering 1-4 cm up
+    and its contact flickering: the plant holds the toe, not a heel spot the foot swings about, and its goal's
+    heading stays within the eased turn of the source's however the flat hold varies (it once swung the heel
+    by 5-7 cm per frame). A walk's plants hold their heels as before."""
+    motion = read_bvh(shared("lafan1-skeleton__bvhTools_test2.bvh"))
+    character = Character.of(motion)
+    scene, leg = character.scene, character.body("test").legs[0]
+    contacts = detect_contacts(motion, character=character)
+    signals = foot_signals(motion, character=character)
+    pose = WorldPose.of(motion)
+    settings = PlantSettings()
+    heel, toe = contacts.foot_points(0).T
+    start, stop = next((a, b) for a, b in intervals(heel | toe) if a <= 3150 < b)
+    span = slice(start, stop)
+    ankle, tip = pose.points[span, leg.end], pose.points[span, leg.tip]
+    clearance = signals.clearance[span, :2]
+    held_heel = heel[span] & ~on_toe(clearance, settings.roll_clearance)
+    assert turns_on_toe(ankle, tip, (held_heel, toe[span]), scene, settings)
+    goal = pin_targets(motion, contacts, character=character, signals=signals)["left"]
+    goal_tip = goal.positions[span] + quat_rotate(goal.orientations[span],
+                                                  quat_rotate(quat_conj(pose.rotations[span, leg.end]), tip - ankle))
+    toe_frames = toe[span]
+    assert np.ptp(scene.ground(goal_tip[toe_frames]), axis=0).max() < 1e-6 * scene.height  # the toe is held
+    source_heading = scene.headings(tip - ankle)
+    goal_heading = scene.headings(goal_tip - goal.positions[span])
+    turn = np.angle(np.exp(1j * (goal_heading - source_heading)))
+    assert np.abs(turn).max() <= settings.max_turn + 1e-9
+    cleaned = segue.cleanup(motion, contacts, character=character)
+    heel_point = character.contact_points[0]
+    steps = [np.linalg.norm(np.diff(scene.ground(p[span, heel_point]), axis=0), axis=-1).max()
+             for p in (pose.points, WorldPose.of(cleaned).points)]
+    assert steps[1] <= steps[0] + 0.005 * scene.height  # the heel swings as captured, with no jumps of its own
+    walk = read_bvh(shared("bandai__dataset-1_walk_normal_001.bvh"))
+    walk_character = Character.of(walk)
+    walk_contacts = detect_contacts(walk, character=walk_character)
+    walk_pose, walk_leg = WorldPose.of(walk), walk_character.body("test").legs[0]
+    walk_signals = foot_signals(walk, character=walk_character)
+    heel, toe = walk_contacts.foot_points(0).T
+    for a, b in intervals(heel | toe):
+        held_heel = heel[a:b] & ~on_toe(walk_signals.clearance[a:b, :2], settings.roll_clearance)
+        assert not turns_on_toe(walk_pose.points[a:b, walk_leg.end], walk_pose.points[a:b, walk_leg.tip],
+                                (held_heel, toe[a:b]), walk_character.scene, settings)
+
+
 def test_plants_without_foot_signals_hold_the_whole_foot():
     """Without the clearances of a captured foot (the support feet of new frames) a plant holds the ankle's
     position and the foot's orientation constant over all its frames, and its targets carry no swing clock."""
@@ -359,10 +405,10 @@ def test_bad_targets_are_refused():
 
 # Clips on which the cleanup leaves more than a quarter of the input's foot skate during all contact frames, with
 # the share it does leave (docs/contacts.md, *Where the quarter is missed*): the rest lies on contact frames whose
-# point is lifting off or landing, which the cleanup leaves as captured; on resting points all three are within
-# the quarter.
+# point is lifting off or landing, which the cleanup leaves as captured (Mixamo's heel point is the ankle joint,
+# 11 cm above the toe: a heel rolling off about the resting toe moves it forward); on resting points both are
+# within the quarter.
 ALL_CONTACTS_EXCEPTIONS = {
-    "lafan1-skeleton__bvhTools_test2.bvh": 0.32,
     "mixamo-beta__jump.bvh": 0.36,
     "mixamo-beta__left_turn_90.bvh": 0.41,
 }

@@ -21,12 +21,13 @@ their resting levels), a plant holds what slides and lets the rest be as capture
   floor goes on pivoting. The held pose is the source's a share ``α`` along the foot's path over the plant
   (:func:`anchor_fractions`): the plant's slide has to be made up in the swings around it, ``α`` of it before
   and ``1 − α`` after, as they travel in the air (a shuffling swing gets less, one reaching the clip's edge,
-  where nothing is released, all).
+  where nothing is released, all). A plant that turns on its toe (:func:`turns_on_toe`: the heel, hovering with a
+  flickering contact, travels far more than the toe) holds the toe on every frame and lets the heel swing.
 * **Height, pitch and roll** are held only as far as the foot lies flat: a hold ``w`` (:func:`flat_weights`,
   1 below ``flat_clearance[0]``, 0 above ``flat_clearance[1]``, faded in and out over ``tilt_taper`` at the
   plant's released ends) slerps the orientation towards the plant's steady pose and moves the ankle's height
-  as far towards its median. At a plant's released ends the foot is as captured but for its ground position
-  and heading, so a release lowers nothing.
+  as far towards its median, each frame keeping its eased heading. At a plant's released ends the foot is as
+  captured but for its ground position and heading, so a release lowers nothing.
 
 Without foot signals — the support feet of new frames, whose blend has no captured foot under it — a plant
 holds the whole foot pose over its frames: the ankle at the **median** of its positions (the point nearest
@@ -686,9 +687,41 @@ def _held_foot(pose: WorldPose, leg: Limb, points: tuple[np.ndarray, np.ndarray]
         until = inside[::-1] if stop < count else np.full(stop - start, taper)
         hold = flat[span] * smootherstep(np.minimum(since, until) / max(taper, 1))
         on_heel = heel[span] & ~on_toe(clearance[span], settings.roll_clearance)
+        if turns_on_toe(ankle[span], tip[span], (on_heel, toe[span]), scene, settings):
+            on_heel = np.zeros_like(on_heel)
         positions[span], orientations[span] = _hold_plant(ankle[span], rotation[span], tip[span], (on_heel, toe[span]),
                                                           hold, alpha, scene, settings.max_turn)
     return FootTargets(planted, positions, orientations, clock)
+
+
+def turns_on_toe(ankle: np.ndarray, tip: np.ndarray, points: tuple[np.ndarray, np.ndarray], scene: Scene,
+                 settings: PlantSettings) -> bool:
+    """Whether a plant pivots on its toe while its heel counts as held: over the frames where both are held, the
+    source heel's ground path is ``pivot_ratio`` times the toe's and longer than ``pivot_travel`` (a foot turning
+    far on its ball with the heel hovering near the floor, its contact flickering between heel and toe frames).
+    Such a plant holds its toe on every frame and lets the heel swing about it, as captured.
+
+    Parameters
+    ----------
+    ankle, tip : numpy.ndarray, shape (N, 3)
+        The source ankle and toe over the plant, file units.
+    points : tuple of numpy.ndarray, shape (N,) each
+        The frames where the heel is held and where the toe touches.
+    scene : Scene
+        The up axis and body height.
+    settings : PlantSettings
+        ``pivot_ratio`` and ``pivot_travel``.
+
+    Returns
+    -------
+    bool
+    """
+    both = points[0] & points[1]
+    if both.sum() < 2:
+        return False
+    paths = [np.linalg.norm(np.diff(scene.horizontal(track[both]), axis=0), axis=-1).sum() / scene.height
+             for track in (ankle, tip)]
+    return bool(paths[0] > settings.pivot_travel and paths[0] > settings.pivot_ratio * paths[1])
 
 
 def _hold_plant(ankle: np.ndarray, rotation: np.ndarray, tip: np.ndarray, points: tuple[np.ndarray, np.ndarray],
@@ -707,8 +740,8 @@ def _hold_plant(ankle: np.ndarray, rotation: np.ndarray, tip: np.ndarray, points
     ground = scene.horizontal((ankle if heel.any() else tip)[chosen])
     anchor = path_point(ground, alpha)
     spot = _at(ground, anchor)
-    orientations, height = _held_tilt(rotation, np.unwrap(scene.headings(tip - ankle)), (chosen, anchor), hold,
-                                      scene.vertical(ankle), scene, max_turn)
+    orientations, height = _held_tilt(rotation, local_toe, (chosen, anchor), hold, scene.vertical(ankle), scene,
+                                      max_turn)
     foot = quat_rotate(orientations, local_toe)  # ankle to toe
     if not heel.any():
         return spot - scene.horizontal(foot) + scene.vertical(tip - foot), orientations
@@ -733,22 +766,28 @@ def _pivot_toe(foot: np.ndarray, heel: np.ndarray) -> np.ndarray:
     return foot[before] + share[:, None] * (foot[after] - foot[before])
 
 
-def _held_tilt(rotation: np.ndarray, heading: np.ndarray, anchor: tuple[np.ndarray, float], hold: np.ndarray,
+def _held_tilt(rotation: np.ndarray, local_toe: np.ndarray, anchor: tuple[np.ndarray, float], hold: np.ndarray,
                height: np.ndarray, scene: Scene, max_turn: float) -> tuple[np.ndarray, np.ndarray]:
     """The orientations ``(N, 4)`` and the ankle's up components ``(N, 3)`` a plant holds.
 
-    The source's ``rotation (N, 4)`` turned about up to the heading (``heading (N,)``, radians, unwrapped) at the
-    plant's anchor (``anchor``: the frames its path runs over, the fractional index along them), the turn eased
-    to at most ``max_turn`` (``tanh``); then slerped by ``hold (N,)`` towards the mean of those turned
-    orientations where the hold is at least half its peak, and the source's ``height (N, 3)`` moved as far
-    towards their median.
+    The source's ``rotation (N, 4)`` turned about up to the foot's heading (the ground direction of the toe,
+    ``local_toe (N, 3)`` in the ankle's frame) at the plant's anchor (``anchor``: the frames its path runs over,
+    the fractional index along them), the turn eased to at most ``max_turn`` (``tanh``); then slerped by ``hold
+    (N,)`` towards the mean of those turned orientations where the hold is at least half its peak, turned about
+    up to each frame's heading — the hold levels the foot, it does not turn it (a foot pivoting farther than
+    ``max_turn`` keeps its eased heading however its hold varies) — and the source's ``height (N, 3)`` moved as
+    far towards their median.
     """
     chosen, index = anchor
-    turned = quat_mul(scene.yaw(max_turn * np.tanh((_at(heading[chosen], index) - heading) / max_turn)), rotation)
+    heading = np.unwrap(scene.headings(quat_rotate(rotation, local_toe)))
+    turn = max_turn * np.tanh((_at(heading[chosen], index) - heading) / max_turn)
+    turned = quat_mul(scene.yaw(turn), rotation)
     if hold.max() <= 1e-6:
         return turned, height
     steady = hold >= 0.5 * hold.max()
-    held = np.broadcast_to(quat_mean(turned[steady]), turned.shape)
+    mean = quat_mean(turned[steady])
+    mean_heading = scene.headings(quat_rotate(mean, local_toe[steady].mean(axis=0)))
+    held = quat_mul(scene.yaw(heading + turn - mean_heading), np.broadcast_to(mean, turned.shape))
     level = np.median(height[steady], axis=0)
     return quat_slerp(turned, held, hold), hold[:, None] * level + (1.0 - hold)[:, None] * height
 

@@ -174,6 +174,10 @@ class PlantSettings:
         How much higher than the toe (relative to their resting levels) the heel must be, body heights (1 cm at
         1.7 m), for the foot to stand on its toe (rolling off at a plant's end, or turning on the toe): the toe is
         held then, the heel rises.
+    pivot_ratio, pivot_travel : float
+        A plant whose source heel travels on the ground more than ``pivot_ratio`` times as far as its toe, and
+        more than ``pivot_travel`` body heights (5 cm at 1.7 m), over the frames where both are held turns on
+        its toe (:func:`segue.feet.planting.turns_on_toe`): it holds the toe and lets the heel swing.
     swing_seconds : float
         Longest time over which a released correction is made up (across the swing to the foot's next plant,
         where that is nearer), seconds.
@@ -193,6 +197,8 @@ class PlantSettings:
     tilt_taper: float = 0.2
     max_turn: float = float(np.radians(30.0))
     roll_clearance: float = 0.006
+    pivot_ratio: float = 2.0
+    pivot_travel: float = 0.03
     swing_seconds: float = 0.5
     lifted: float = 0.1 / REFERENCE_HEIGHT_M
     floor_rate: float = 0.05
