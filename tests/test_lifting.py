@@ -11,7 +11,8 @@ import numpy as np
 from segue import read_bvh
 from segue.character.character import Character
 from segue.data import bundled_path
-from segue.feet.lifting import lift_envelope, lift_low_feet
+from segue.metrics import lafan
+from segue.feet.lifting import lift_envelope, lift_low_feet, seam_heights
 from segue.feet.settings import ContactSettings, LiftSettings, PlantSettings
 from segue.metrics.measure import prepare, toe_skating_steps
 from segue.synthesis.inbetween import inbetween
@@ -91,3 +92,38 @@ def test_lift_envelope_is_the_upper_envelope_of_its_bumps():
         index = np.arange(frames)
         expected = (need[None, :] * smootherstep(1.0 - np.abs(index[:, None] - index[None, :]) / width)).max(axis=1)
         assert np.array_equal(lift_envelope(need, width), expected)
+
+
+def test_seam_heights_join_the_seams_with_their_slopes():
+    """The curve between two fixed frames is the cubic Hermite of their values and one-sided slopes: a height
+    changing at a constant rate is reproduced exactly, a run reaching the clip's edge keeps its own values, and
+    fixed frames keep theirs."""
+    frames = np.arange(20, dtype=float)
+    liftable = (frames > 5) & (frames < 12)
+    linear = 0.3 + 0.02 * frames
+    assert np.allclose(seam_heights(linear + np.where(liftable, 1.0, 0.0), liftable), linear)
+    wiggly = np.sin(frames)
+    edge = frames > 15
+    assert np.array_equal(seam_heights(wiggly, edge), wiggly)
+    curve = seam_heights(wiggly, liftable)
+    assert np.array_equal(curve[~liftable], wiggly[~liftable])
+    # value and slope continuous at both seams: second differences across them stay small
+    assert np.abs(np.diff(curve[4:14], 2)).max() < 2.0
+
+
+def test_short_gaps_of_walks_have_no_more_low_fast_toes_than_the_truth():
+    """The LaFAN1 protocol's shortest gap (5 new frames at 30 fps) every 0.3 s of three walks, filled by the
+    default in-betweening: summed over the gaps, the toes skid low and fast (GMD's reading) on no more steps than
+    the captured walks' on the same frames, and on fewer than without the lift (18 against the truth's 27 and 29
+    unlifted: the lift follows the seams' own toe heights where a seam cap keeps its bump low)."""
+    counts = np.zeros(3, dtype=int)
+    for name in ("games105__walk_and_turn_left", "games105__walk60", "cmu-cgspeed__walk"):
+        walk = lafan.at_protocol_rate(read_bvh(bundled_path(name)))
+        character = Character.of(walk)
+        gaps = [(start, start + 6) for start in range(12, walk.num_frames - 12, 9)]
+        filled = [walk, quiet(inbetween, walk, gaps), quiet(inbetween, walk, gaps, settings=NO_LIFT)]
+        for k, motion in enumerate(filled):
+            skating = toe_skating_steps(prepare(motion, character=character)).any(axis=1)
+            counts[k] += sum(int(skating[start:end].sum()) for start, end in gaps)
+    truth, lifted, unlifted = counts
+    assert lifted <= truth and lifted < unlifted, counts

@@ -14,8 +14,11 @@ lift needed at each such frame spreads to the frames around it under a smoothers
 :attr:`~segue.feet.settings.LiftSettings.rise_seconds` wide on either side (the envelope of the bumps, so the
 foot rises quickly before the fast frames and comes down after them with no jump in velocity), and the legs follow
 through the limb IK (:func:`segue.feet.planting.plant_feet`, the ankle's world orientation kept, the body left
-where it is). A lift changes the clearances it is measured by (a raised slow frame raises the resting level), so
-it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times. A leg whose knee the
+where it is). Near those frames the foot also rises at least to the height the seams around the liftable
+frames ask for (:func:`seam_heights`, capped at the lift's height): a blend's toe leaves and meets the floor more
+slowly than its seams say, and that curve joins the seams without a jolt where the lift's own cap (zero at a seam) keeps a
+short gap's bump low. A lift changes the clearances it is measured by (a raised slow frame raises the resting
+level), so it runs again on its result, up to :attr:`~segue.feet.settings.LiftSettings.passes` times. A leg whose knee the
 source bends backwards (more than the solver's backward slack, :class:`~segue.feet.settings.LimbSettings`) is not
 lifted on those frames: the knee would turn to the anatomical side there and back where the lift ends.
 """
@@ -138,10 +141,54 @@ def _lift_targets(motion: Motion, character: Character, liftable: np.ndarray, he
         cap = (2.0 * settings.height * smootherstep(_distance_to_fixed(liftable[:, side] | held[:, side]) / seam)
                * smootherstep(_distance_to_fixed(~held[:, side]) / release))
         lift = np.clip(np.minimum(lift_envelope(need, width), cap - raised[:, side]), 0.0, None)
+        # Between two seams the foot rises at least as the seams' own heights and vertical speeds say (up to the
+        # lift's height), near the fast frames: that curve joins the seams without a jolt, so it needs no cap.
+        near_fast = lift_envelope((fast & liftable[:, side]).astype(float), width)
+        seam_curve = np.minimum(seam_heights(signals.clearance[:, toe], liftable[:, side]), settings.height)
+        release_fade = smootherstep(_distance_to_fixed(~held[:, side]) / release)
+        follow = np.where(liftable[:, side] & ~held[:, side],
+                          near_fast * release_fade * np.maximum(seam_curve - signals.clearance[:, toe], 0.0), 0.0)
+        lift = np.maximum(lift, follow)
         added[:, side] = lift
         positions = pose.points[:, leg.end] + (lift * scene.height)[:, None] * scene.up
         targets[foot] = FootTargets(lift > 0.0, positions, None)
     return (targets, added) if any(goal.planted.any() for goal in targets.values()) else None
+
+
+def seam_heights(clearance: np.ndarray, liftable: np.ndarray) -> np.ndarray:
+    """The heights the seams of each run of liftable frames ask for: the cubic Hermite curve from the clearance
+    and its slope at the fixed frame before the run to those at the fixed frame after it.
+
+    Parameters
+    ----------
+    clearance : numpy.ndarray, shape (F,)
+        A point's clearance, any unit.
+    liftable : numpy.ndarray, shape (F,)
+        Bool: the frames that may change.
+
+    Returns
+    -------
+    numpy.ndarray, shape (F,)
+        The curve on the liftable frames between two fixed frames (slopes one-sided across each seam, on the
+        fixed side where it has two frames); the clearance itself elsewhere (a run reaching the clip's edge
+        has no curve).
+    """
+    curve = np.array(clearance, dtype=float)
+    count = len(clearance)
+    runs = np.flatnonzero(np.diff(np.concatenate(([0], liftable.astype(int), [0]))))
+    for start, stop in zip(runs[::2], runs[1::2]):
+        before, after = start - 1, stop  # the fixed frames around the run
+        if before < 0 or after >= count:
+            continue
+        slope_before = clearance[before] - clearance[before - 1] if before >= 1 and not liftable[before - 1] else 0.0
+        slope_after = clearance[after + 1] - clearance[after] if after + 1 < count and not liftable[after + 1] else 0.0
+        span = after - before
+        t = (np.arange(start, stop) - before) / span
+        h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
+        h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+        curve[start:stop] = (h00 * clearance[before] + h10 * span * slope_before + h01 * clearance[after]
+                             + h11 * span * slope_after)
+    return curve
 
 
 def _distance_to_fixed(liftable: np.ndarray) -> np.ndarray:
