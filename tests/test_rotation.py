@@ -10,7 +10,9 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from segue.model.rotation import (
     EULER_JUMP,
+    SCIPY_EULER_FROM,
     check_order,
+    principal_euler,
     quat_angle,
     quat_between,
     quat_conj,
@@ -285,3 +287,35 @@ def test_quat_to_matrix_is_scipys_bit_for_bit():
         assert np.array_equal(quat_to_matrix(q), expected)
     with pytest.raises(ValueError, match="zero norm"):
         quat_to_matrix(np.zeros((2, 4)))
+
+
+@pytest.mark.parametrize("order", TAIT_BRYAN + PROPER_EULER + ["zxy", "xyz", "zyz", "yxy"])
+def test_principal_euler_is_scipys_bit_for_bit(order):
+    """The NumPy computation of Euler angles gives scipy's ``as_euler`` to the last bit: on every joint rotation
+    of two bundled clips, on quaternions of any norm and sign, and at and next to gimbal lock (the middle angle
+    at 0, ±90° or 180°, exactly and within 1e-7 rad), where scipy sets the third angle to zero; from
+    :data:`SCIPY_EULER_FROM` quaternions on it is scipy's own loop."""
+    import warnings
+
+    from segue import read_bvh
+    from segue.data import bundled_path
+
+    rng = np.random.default_rng(21)
+    angles = rng.uniform(-np.pi, np.pi, size=(3000, 3))
+    angles[:1000, 1] = rng.choice([0.0, np.pi / 2, -np.pi / 2, np.pi], size=1000)
+    angles[1000:2000, 1] = angles[:1000, 1] + rng.normal(size=1000) * 1e-7
+    locked = Rotation.from_euler(order, angles).as_quat(scalar_first=True)
+    arbitrary = rng.normal(size=(3000, 4)) * rng.uniform(1e-3, 1e3, size=(3000, 1))
+    identities = np.vstack([np.eye(4), -np.eye(4)])
+    clips = [read_bvh(bundled_path(name)).rotations.reshape(-1, 4) for name in ("cmu-cgspeed__01_01",
+                                                                                 "games105__walk60")]
+    for q in (locked, arbitrary, identities, *clips):
+        assert len(q) < SCIPY_EULER_FROM
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # scipy's "Gimbal lock detected"
+            expected = Rotation.from_quat(q, scalar_first=True).as_euler(order)
+        assert np.array_equal(principal_euler(q, order), expected)
+    many = np.tile(arbitrary, (SCIPY_EULER_FROM // len(arbitrary) + 1, 1))
+    assert np.array_equal(principal_euler(many, order), Rotation.from_quat(many, scalar_first=True).as_euler(order))
+    with pytest.raises(ValueError, match="zero norm"):
+        principal_euler(np.zeros((2, 4)), order)

@@ -16,6 +16,7 @@ All functions are pure and broadcast over leading dimensions.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -309,15 +310,84 @@ def euler_components(angles: list[np.ndarray], order: str, degrees: bool = True)
     return (w, *(zero if x is None else x for x in v))
 
 
+#: from this many quaternions on, :func:`principal_euler` calls scipy's compiled loop, whose import is then
+#: worth its cost; below, its computation in NumPy (the same numbers), without importing ``scipy.spatial``.
+SCIPY_EULER_FROM = 100_000
+#: the C library's ``atan2``, element by element: scipy's compiled code calls it, where ``np.arctan2`` takes
+#: a vectorised approximation that differs from it in the last bit on some inputs.
+_C_ATAN2 = np.frompyfunc(math.atan2, 2, 1)
+
+
+def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``atan2`` of arrays, element by element with the C library's function (:data:`_C_ATAN2`)."""
+    return _C_ATAN2(y, x).astype(np.float64)
+
+
+def principal_euler(q: np.ndarray, order: str) -> np.ndarray:
+    """scipy's Euler angles of quaternions: ``Rotation.from_quat(q, scalar_first=True).as_euler(order)``, to the
+    last bit.
+
+    Below :data:`SCIPY_EULER_FROM` quaternions, scipy 1.17's computation step by step (each quaternion divided
+    by its norm, then Bernardes & Viollet 2022, "Quaternion to Euler angles conversion: a direct, general and
+    computationally efficient method", with the C library's ``atan2`` and ``hypot``), without importing
+    ``scipy.spatial``, whose import costs more than a short command's work; from there on, scipy's own.
+
+    Parameters
+    ----------
+    q : numpy.ndarray, shape (N, 4)
+        Quaternions ``(w, x, y, z)``, of any norm but zero.
+    order : str
+        Three axes, scipy's convention (upper case intrinsic, lower case extrinsic).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 3)
+        Radians, each in ``[-π, π]``, the middle one in ``[-π/2, π/2]`` (Tait-Bryan orders) or ``[0, π]``
+        (proper Euler); at gimbal lock the third is zero (scipy warns there; this does not).
+    """
+    if len(q) >= SCIPY_EULER_FROM:
+        from scipy.spatial.transform import Rotation
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            return Rotation.from_quat(q, scalar_first=True).as_euler(order, degrees=False)
+    w, x, y, z = (q[:, k] for k in range(4))
+    norm = np.sqrt((x * x + y * y + z * z) + w * w)
+    if np.any(norm == 0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    quat = (x / norm, y / norm, z / norm, w / norm)  # scipy's order, scalar last
+    extrinsic = order.islower()
+    # The method is stated for extrinsic sequences: an intrinsic one is the reversed extrinsic one.
+    i, j, k = ("xyz".index(axis) for axis in (order.lower() if extrinsic else order.lower()[::-1]))
+    symmetric = i == k
+    if symmetric:
+        k = 3 - i - j
+    sign = (i - j) * (j - k) * (k - i) // 2  # +1 for an even permutation, -1 for an odd one
+    if symmetric:
+        a, b, c, d = quat[3], quat[i], quat[j], quat[k] * sign
+    else:
+        a, b, c, d = quat[3] - quat[j], quat[i] + quat[k] * sign, quat[j] + quat[3], quat[k] * sign - quat[i]
+    first, third = (0, 2) if extrinsic else (2, 0)
+    angles = np.empty((len(q), 3))
+    angles[:, 1] = 2 * _atan2(np.hypot(c, d), np.hypot(a, b))
+    at_zero = np.abs(angles[:, 1]) <= 1e-7
+    at_pi = ~at_zero & (np.abs(angles[:, 1] - np.pi) <= 1e-7)
+    half_sum, half_diff = _atan2(b, a), _atan2(d, c)
+    angles[:, first] = half_sum - half_diff
+    angles[:, third] = half_sum + half_diff
+    angles[at_zero | at_pi, 2] = 0.0
+    angles[at_zero, 0] = 2 * half_sum[at_zero]
+    angles[at_pi, 0] = 2 * half_diff[at_pi] * (-1 if extrinsic else 1)
+    if not symmetric:
+        angles[:, third] *= sign
+        angles[:, 1] -= np.pi / 2
+    return np.where(angles < -np.pi, angles + 2 * np.pi, np.where(angles > np.pi, angles - 2 * np.pi, angles))
+
+
 def _euler_pair(q: np.ndarray, order: str) -> tuple[np.ndarray, np.ndarray]:
     """The two Euler solutions ``(F, ..., 3)`` (radians) of a three-axis order for quaternions ``(F, ..., 4)``."""
-    from scipy.spatial.transform import Rotation
-
-    flat = np.asarray(q, dtype=float).reshape(-1, 4)
-    with warnings.catch_warnings():
-        # At gimbal lock scipy sets the third angle to zero: a valid solution, continuity is handled below.
-        warnings.simplefilter("ignore", UserWarning)
-        first = Rotation.from_quat(flat, scalar_first=True).as_euler(order, degrees=False)
+    # At gimbal lock the principal solution has the third angle zero: valid, continuity is handled below.
+    first = principal_euler(np.asarray(q, dtype=float).reshape(-1, 4), order)
     first = _through_gimbal_lock(first.reshape(np.shape(q)[:-1] + (3,)), q, order)
     second = first + np.pi
     # Tait-Bryan orders (three distinct axes): (a + pi, pi - b, c + pi); proper Euler (i, j, i): (a + pi, -b, c + pi).
