@@ -17,6 +17,7 @@ from segue.kinematics.forward import world_positions
 @pytest.mark.parametrize(("frames", "length", "polyorder", "deriv", "shape"), [
     (65, 15, 2, 1, (2, 2)), (300, 31, 2, 1, (5, 2)), (40, 5, 3, 1, (3,)), (40, 5, 3, 2, (3, 3)),
     (7, 7, 2, 1, (2, 2)), (50, 9, 3, 0, (4,)), (20, 3, 2, 1, (1, 2)), (20, 5, 1, 2, (2,)),
+    (400, 25, 2, 1, (22, 2)), (1000, 61, 4, 2, (3,)), (90, 11, 5, 3, (31, 2)),
 ])
 def test_savgol_derivative_is_scipys_bit_for_bit(frames, length, polyorder, deriv, shape):
     values = np.random.default_rng(frames + length).normal(size=(frames, *shape)) * 100.0

@@ -54,7 +54,9 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     """The Savitzky–Golay derivative of ``values`` along frames, the same numbers as
     ``scipy.signal.savgol_filter(values, length, polyorder, deriv=deriv, delta=delta, axis=0, mode="interp")``
     (scipy 1.17's computation step by step), without importing ``scipy.signal`` (its import loads
-    ``scipy.stats``) or ``scipy.ndimage``, whose imports cost more than a command's work.
+    ``scipy.stats``), ``scipy.ndimage`` or ``scipy.linalg``, whose imports cost more than a command's work: its
+    least-squares fits are NumPy's ``lstsq``, the same LAPACK driver (``gelsd``) as scipy's, given scipy's
+    cut-off of small singular values.
 
     Inside, the convolution with the least-squares coefficients of a centred window of ``length`` frames; in the
     ``length // 2`` frames at each end, the derivative of the polynomial fitted to the first or last ``length``
@@ -78,8 +80,6 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     numpy.ndarray, shape (F, ...)
         Units of ``values`` per ``delta ** deriv``.
     """
-    from scipy.linalg import lstsq
-
     values = np.asarray(values, dtype=np.float64)
     half = length // 2
     if deriv > polyorder:
@@ -88,7 +88,7 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     design = steps ** np.arange(polyorder + 1, dtype=np.float64).reshape(-1, 1)
     unit = np.zeros(polyorder + 1)
     unit[deriv] = factorial(deriv) / delta**deriv
-    coefficients = lstsq(design, unit)[0]
+    coefficients = np.linalg.lstsq(design, unit, rcond=np.finfo(np.float64).eps)[0]  # scipy's default cond
     result = correlate_frames(values, coefficients[::-1])  # the convolution
     count = values.shape[0]
     for start, first, stop in ((0, 0, half), (count - length, count - half, count)):
@@ -102,13 +102,11 @@ def _edge_fit(window: np.ndarray, polyorder: int, deriv: int, first: int, stop: 
     """The ``deriv``-th derivative, at frames ``first .. stop - 1`` of ``window (L, C)``, of each column's
     least-squares polynomial of degree ``polyorder`` (columns scaled as ``np.polyfit`` does), per
     ``delta ** deriv``: ``(stop - first, C)``."""
-    from scipy.linalg import lstsq
-
     frames = np.arange(window.shape[0], dtype=np.float64)
     vander = frames[:, None] ** np.flip(np.arange(polyorder + 1, dtype=np.float64))[None, :]
     scale = np.sqrt(np.sum(vander * vander, axis=0))
     vander /= scale
-    polynomial = (lstsq(vander, window, cond=window.shape[0] * np.finfo(np.float64).eps)[0].T / scale).T
+    polynomial = (np.linalg.lstsq(vander, window, rcond=window.shape[0] * np.finfo(np.float64).eps)[0].T / scale).T
     degree = polynomial.shape[0]
     if deriv >= degree:
         polynomial = np.zeros_like(polynomial[:1])
