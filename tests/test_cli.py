@@ -219,6 +219,16 @@ def test_the_heavy_libraries_load_only_where_they_are_used():
     assert loaded(", segue.cli.commands") == {"typer"}
 
 
+def _entry_points(libraries: str) -> tuple[str, str]:
+    """Programs for ``python -c``: the command line through :func:`segue.cli.run` and through the typer
+    application, each printing last on stderr which of ``libraries`` (Python literals, comma-separated) it
+    loaded."""
+    probe = ("import sys\ntry:\n    {code}\nfinally:\n    print(sorted({{m.split('.')[0] for m in sys.modules}} & "
+             f"{{{{{libraries}}}}}), file=sys.stderr)")
+    return (probe.format(code="sys.argv[0] = 'segue'; from segue.cli import run; run()"),
+            probe.format(code="sys.argv[0] = 'segue'; from segue.cli.commands import app; app()"))
+
+
 def test_version_and_info_answered_without_typer_as_typer_answers_them(tmp_path):
     """``segue --version`` and ``segue info FILE ... [--json]`` are answered without the typer application (its
     parsing imports pydantic): the same stdout, stderr and exit code, byte for byte, as the typer application
@@ -231,10 +241,7 @@ def test_version_and_info_answered_without_typer_as_typer_answers_them(tmp_path)
     mapping = tmp_path / "map.json"
     mapping.write_text("{}")
     env = dict(os.environ, PYTHONPATH=str(SRC), COLUMNS="100")
-    probe = ("import sys\ntry:\n    {code}\nfinally:\n    print(sorted({{m.split('.')[0] for m in sys.modules}} & "
-             "{{'typer', 'pydantic'}}), file=sys.stderr)")
-    quick = probe.format(code="sys.argv[0] = 'segue'; from segue.cli import run; run()")
-    typer_app = probe.format(code="sys.argv[0] = 'segue'; from segue.cli.commands import app; app()")
+    quick, typer_app = _entry_points("'typer', 'pydantic'")
 
     def answer(code: str, *args: str) -> tuple:
         done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
@@ -261,6 +268,38 @@ def test_version_and_info_answered_without_typer_as_typer_answers_them(tmp_path)
         done = subprocess.run([sys.executable, "-c", closed.format(code=code), "info", walk], capture_output=True,
                               text=True, env=env, timeout=120)
         assert (done.returncode, done.stderr) == (1, ""), code
+
+
+
+def test_inbetween_answered_without_typers_parsing_as_typer_answers_it(tmp_path):
+    """``segue inbetween FILE -o OUT --gap A B ... [-q]`` calls the command without typer's parsing (which
+    imports pydantic): the same stdout, stderr, exit code and output file, byte for byte, as the typer
+    application gives, also for bad input; command lines with other options go to typer."""
+    clip = tmp_path / "walk.bvh"
+    write_bvh(read_bvh(bundled_path("games105__walk60"))[:70], clip)
+    env = dict(os.environ, PYTHONPATH=str(SRC), COLUMNS="100")
+    quick, typer_app = _entry_points("'pydantic'")
+
+    def answer(code: str, *args: str) -> tuple:
+        output = tmp_path / "filled.bvh"
+        output.unlink(missing_ok=True)
+        done = subprocess.run([sys.executable, "-c", code, "inbetween", str(clip), *args], capture_output=True,
+                              text=True, env=env, timeout=300)
+        *said, modules = done.stderr.splitlines() or [""]
+        written = output.read_bytes() if output.exists() else None
+        return (done.returncode, done.stdout.replace(str(tmp_path), "TMP"), said, written), modules
+
+    out, answers = str(tmp_path / "filled.bvh"), []
+    for args, modules in ((["--gap", "9", "30", "-o", out], "[]"), (["-q", "--gap", "9", "20", "--gap", "30", "45",
+                                                                      "--output", out], "[]"),
+                          (["--gap", "9", "300", "-o", out], "[]"), (["--gap", "9", "30", "-o", str(clip)], "[]"),
+                          (["--gap", "9", "30", "-o", out, "--method", "interp"], "['pydantic']")):
+        (quick_answer, quick_modules), (typer_answer, _) = answer(quick, *args), answer(typer_app, *args)
+        assert quick_answer == typer_answer, args
+        assert quick_modules == modules, args
+        answers.append(quick_answer)
+    assert [code for code, *_ in answers] == [0, 0, 2, 2, 0]
+    assert answers[0][3] is not None and answers[2][3] is None
 
 
 def test_balance_takes_the_jerk_tolerance_it_is_given(tmp_path):
