@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -159,3 +160,32 @@ class BalanceReport:
             "after": self.after,
             "limited": self.limited,
         }
+
+
+def balance_summary(reports: Sequence[BalanceReport], cm_per_height: float) -> str:
+    """One line about balance reports: key frames moved, and the balanced target (COM or ZMP) outside the
+    support polygon before -> after (share of the supported frames, and mean distance outside over the frames
+    outside).
+
+    Parameters
+    ----------
+    reports : sequence of BalanceReport
+        The windows balanced by one edit (one target).
+    cm_per_height : float
+        Centimetres per body height of the person the distances are given for (170 at 1.7 m).
+    """
+    keys = sum(len(r.key_frames) for r in reports)
+    moved = sum(r.displacement is not None and res.accepted for r in reports for res in r.results)
+    target = reports[0].target if reports else "com"
+    frames = sum(r.before[target]["frames"] for r in reports)
+    parts = []
+    for when in ("before", "after"):
+        stats = [getattr(r, when)[target] for r in reports]
+        outside = sum(s["share_outside"] * s["frames"] for s in stats)
+        mean = sum(s["mean_outside"] * s["share_outside"] * s["frames"] for s in stats) / outside if outside else 0.0
+        parts.append((outside / frames if frames else 0.0, mean * cm_per_height))
+    (share0, mean0), (share1, mean1) = parts
+    how = f"{moved} of {keys} key frames moved" if keys else "the COM path planned for a ZMP reference (no key frames)"
+    return (f"balance: {how}; {target.upper()} outside the support polygon on "
+            f"{share0:.0%} -> {share1:.0%} of {frames} supported frames, by {mean0:.1f} -> {mean1:.1f} cm on "
+            "average where outside (1.7 m person)")

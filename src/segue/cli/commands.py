@@ -448,7 +448,7 @@ def demo(
                    f"measure's validated tolerance) outside the support polygon on {target['beyond'][f'{tolerance:g}']:.0%} "
                    f"of the supported frames, outside at all on {target['share_outside']:.0%} (by "
                    f"{target['mean_outside_cm']:.1f} cm on average where outside)")
-    from ..render.edit_report import balance_summary
+    from ..balance.report import balance_summary
 
     cm = 100 * REFERENCE_HEIGHT_M
     say(quiet, f"new frames, {balance_summary([result.balance], cm)}")
@@ -565,7 +565,7 @@ def transition(
     say(quiet, f"wrote {output}: {result.motion.num_frames} frames at {result.motion.fps:.6g} fps, "
                f"new frames {result.generated.start}-{result.generated.stop - 1}")
     if result.balance is not None:
-        from ..render.edit_report import balance_summary
+        from ..balance.report import balance_summary
 
         say(quiet, balance_summary([result.balance], 100 * REFERENCE_HEIGHT_M))
     if report is not None:
@@ -627,7 +627,7 @@ def inbetween(
     write_bvh(result.motion, output, inputs=(source,))
     say(quiet, f"wrote {output}: {len(gaps)} gap(s) filled ({method}), {result.motion.num_frames} frames")
     if result.balance:
-        from ..render.edit_report import balance_summary
+        from ..balance.report import balance_summary
 
         say(quiet, balance_summary(result.balance, 100 * REFERENCE_HEIGHT_M))
     if report is not None:
