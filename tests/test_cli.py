@@ -359,3 +359,25 @@ def test_import_segue_loads_the_layers_above_balance_on_first_use():
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120,
                           env=dict(os.environ, PYTHONPATH=str(SRC)))
     assert done.stdout.split() == ["[]", "True", "True", "segue.synthesis", "True", "True"]
+
+
+@pytest.mark.parametrize("stderr", [False, True])
+def test_print_line_prints_as_the_rich_console_prints_plain_text(capsys, stderr):
+    """A plain line is printed as the commands' rich console prints it (no markup, highlighting, emoji or
+    wrapping), with ``print`` where rich would leave it unchanged and by rich itself where it would not (tabs,
+    control characters)."""
+    import io
+
+    from rich.console import Console
+
+    from segue.cli.output import print_line
+
+    lines = ["plain", "x" * 300, "[bold]not markup[/bold] :smile: http://a.b 1.5 cm", "  spaces  ", "é µ → 中文", "",
+             "tab\there", "carriage\rreturn", "bell\x07"]
+    for text in lines:
+        expected = io.StringIO()
+        Console(file=expected).print(text, markup=False, highlight=False, emoji=False, soft_wrap=True)
+        print_line(text, stderr=stderr)
+        printed = capsys.readouterr()
+        assert (printed.err if stderr else printed.out) == expected.getvalue(), text
+        assert (printed.out if stderr else printed.err) == ""

@@ -27,7 +27,7 @@ from ..version import __version__
 from .info import show_info
 from .jobs import (balance_clip, clean_up, convert_clip, measure_clip, motion_library, parse_frames, report_text,
                    support_option, support_points_of, transition_clips)
-from .output import console, errors, fail, user_errors
+from .output import console, errors, fail, print_line, user_errors
 
 app = typer.Typer(
     name="segue",
@@ -240,7 +240,7 @@ def _check_report(report: Path | None, inputs: tuple[Path, ...]) -> None:
 def say(quiet: bool, text: str) -> None:
     """Print one plain line unless ``quiet``."""
     if not quiet:
-        console().print(text, markup=False, highlight=False, emoji=False, soft_wrap=True)
+        print_line(text)
 
 
 @app.command("render")

@@ -8,6 +8,7 @@ line on stderr.
 from __future__ import annotations
 
 import functools
+import sys
 import warnings
 from typing import TYPE_CHECKING, Callable
 
@@ -42,6 +43,24 @@ def errors() -> Console:
     return _console(True)
 
 
+def print_line(text: str, stderr: bool = False) -> None:
+    """Print one line of plain text as the rich consoles print it without markup, highlighting, emoji or
+    wrapping: with ``print`` itself where rich would write it unchanged (printable characters only: rich
+    expands tabs and drops control characters), which spares rich's import to a command that prints no more.
+
+    Parameters
+    ----------
+    text : str
+        The line, without its newline.
+    stderr : bool
+        Print on stderr (:func:`errors`), else on stdout (:func:`console`).
+    """
+    if text.isprintable():
+        print(text, file=sys.stderr if stderr else sys.stdout, flush=True)
+    else:
+        _console(stderr).print(text, markup=False, highlight=False, emoji=False, soft_wrap=True)
+
+
 def fail(message: str) -> None:
     """Print ``segue: error: MESSAGE`` as one line on stderr and exit with code 2.
 
@@ -51,7 +70,7 @@ def fail(message: str) -> None:
         Always, with code 2 (under typer as from a command's ``typer.Exit(2)``: the process ends with it, and
         typer's ``CliRunner`` records it as the exit code).
     """
-    errors().print(f"segue: error: {message}", markup=False, highlight=False, emoji=False, soft_wrap=True)
+    print_line(f"segue: error: {message}", stderr=True)
     raise SystemExit(USER_ERROR_CODE)
 
 
@@ -80,7 +99,6 @@ def user_errors(command: Callable) -> Callable:
                 fail(message)
             finally:
                 for warning in caught:
-                    errors().print(f"segue: warning: {warning.message}", markup=False, highlight=False, emoji=False,
-                                   soft_wrap=True)
+                    print_line(f"segue: warning: {warning.message}", stderr=True)
 
     return wrapper
