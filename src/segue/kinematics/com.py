@@ -19,10 +19,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..model.motion import Motion
-from ..model.rotation import quat_rotate, quat_to_matrix
+from ..model.motion import Motion, expect_motion
+from ..model.rotation import quat_rotate
 from .dofs import DofKinematics, EulerDofs, euler_angles
-from .forward import fk
+from .forward import fk, world_components
 
 
 def motion_com(motion: Motion, body: BodyModel) -> np.ndarray:
@@ -108,9 +108,11 @@ def motion_com_jacobian(
 
     The columns are derivatives by the channel angles of the motion's rotations. An Euler rotation has two sets
     of angles, and the middle channel's column changes sign between them: pass the angles one works with (which
-    also saves converting them). Vectorised over frames without products of rotation matrices: the world
-    transforms come from the quaternion forward kinematics (:func:`segue.kinematics.forward.fk`), and the world
-    axis of every channel from the columns of the world rotation matrices (:func:`channel_axes`).
+    also saves converting them). Vectorised over frames without products of rotation matrices, in the layout of
+    the forward kinematics' kernel (component-first, joint-major: every step runs on long contiguous rows of
+    frames, and nothing is transposed until the Jacobian is written): the world quaternions
+    (:func:`segue.kinematics.forward.world_components`), the entries of their rotation matrices, and the world
+    axis of every channel gathered from the matrices' columns (:func:`_channel_axes`).
 
     Parameters
     ----------
@@ -131,64 +133,85 @@ def motion_com_jacobian(
     jacobian : numpy.ndarray, shape (F, 3, D + 3)
         Columns as :func:`com_jacobian`.
     """
-    world_rot, world_pos = fk(motion)
-    matrices = quat_to_matrix(world_rot)
-    segments = segment_positions(body, matrices, world_pos)
+    expect_motion(motion)
+    world_rot, world_pos = world_components(motion.skeleton, motion.rotations, motion.translations)
     angles = euler_angles(dofs, motion.rotations) if angles is None else np.asarray(angles, dtype=float)
-    axes, translation_axes = channel_axes(dofs, matrices, angles)
-    return _com_jacobian(body, dofs, segments, world_pos, axes, translation_axes)
+    matrices = _matrix_entries(world_rot)
+    total = body.total_mass
+    weights, mass = _mass_layout(body, dofs)
+    # Segment COMs x_s = p_j + R_j o_s, (3, S, F).
+    # (np.take: a gather much quicker than fancy indexing here)
+    rot, offset = np.take(matrices, body.joint, axis=2), body.offset[:, :, None]
+    segments = np.take(world_pos, body.joint, axis=0).transpose(1, 0, 2) + (rot[:, 0] * offset[:, 0] + rot[:, 1] * offset[:, 1]
+                                                          + rot[:, 2] * offset[:, 2])
+    com = (body.mass / total) @ segments
+    # (M_j / M) μ × (c_j − p_j) = μ × (M_j c_j − M_j p_j) / M: the arm per joint (3, J, F), then per channel.
+    arm = np.take((weights @ segments - mass[:, None] * world_pos.transpose(1, 0, 2)) * (1.0 / total), dofs.joint,
+                  axis=1)
+    mu = _channel_axes(dofs, matrices, angles)
+    rotations = dofs.num_rotations
+    jacobian = np.empty((world_rot.shape[-1], 3, rotations + 3))
+    rows = jacobian.transpose(1, 2, 0)  # (3, D + 3, F): μ × arm, component by component, straight into it
+    np.subtract(mu[1] * arm[2], mu[2] * arm[1], out=rows[0, :rotations])
+    np.subtract(mu[2] * arm[0], mu[0] * arm[2], out=rows[1, :rotations])
+    np.subtract(mu[0] * arm[1], mu[1] * arm[0], out=rows[2, :rotations])
+    # A root translation moves the translation joint's subtree along its parent's axes: (M_t / M) R_parent.
+    parent = dofs.skeleton.parents[dofs.translation_joint]
+    rows[:, rotations:] = (matrices[:, :, parent] if parent >= 0 else np.eye(3)[:, :, None]) * (
+        mass[dofs.translation_joint] / total)
+    return np.ascontiguousarray(com.T), jacobian
 
 
-def channel_axes(dofs: EulerDofs, world_rot: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World axes of every rotation channel, and the translation axes, from world rotation matrices.
+def _matrix_entries(world_rot: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(3, 3, J, F)`` (row, column, joint, frame) of unit quaternions ``(J, 4, F)``."""
+    w, x, y, z = world_rot[:, 0], world_rot[:, 1], world_rot[:, 2], world_rot[:, 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    matrices = np.empty((3, 3) + w.shape)
+    np.subtract(1.0, 2.0 * (yy + zz), out=matrices[0, 0])
+    np.multiply(2.0, xy - zw, out=matrices[0, 1])
+    np.multiply(2.0, xz + yw, out=matrices[0, 2])
+    np.multiply(2.0, xy + zw, out=matrices[1, 0])
+    np.subtract(1.0, 2.0 * (xx + zz), out=matrices[1, 1])
+    np.multiply(2.0, yz - xw, out=matrices[1, 2])
+    np.multiply(2.0, xz - yw, out=matrices[2, 0])
+    np.multiply(2.0, yz + xw, out=matrices[2, 1])
+    np.subtract(1.0, 2.0 * (xx + yy), out=matrices[2, 2])
+    return matrices
+
+
+def _channel_axes(dofs: EulerDofs, matrices: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """World axes ``(3, D, F)`` of every rotation channel from the world rotation matrices ``(3, 3, J, F)``
+    (:func:`_matrix_entries`) and the channel angles ``(F, D)``, radians.
 
     Channel ``k`` of a joint turns about its parent's rotation times the joint's channels before ``k``, applied
     to the channel's elementary axis ``e_k`` (eq. 13). For the first channel that is a column of the parent's
     matrix; for the last, a column of the joint's own matrix (the rotations after it leave ``e_k`` alone); for
     the middle one of three, ``R_0(θ_0) e_1 = cos θ_0 e_1 + sin θ_0 (e_0 × e_1)``, a mix of two of the
-    parent's columns.
-
-    Parameters
-    ----------
-    dofs : EulerDofs
-        The channels.
-    world_rot : numpy.ndarray, shape (F, J, 3, 3)
-        World rotation matrices of a pose whose local rotations are the products of their channels.
-    angles : numpy.ndarray, shape (F, D)
-        Its channel angles, radians.
-
-    Returns
-    -------
-    axes : numpy.ndarray, shape (F, D, 3)
-        Unit world axes of the rotation channels.
-    translation_axes : numpy.ndarray, shape (F, 3, 3)
-        Columns: the world directions of the translation joint's local X, Y, Z.
+    parent's columns. Above a root the parent's rotation is the identity: its columns are the elementary axes.
     """
     layout = _axis_layout(dofs)
-    # The columns gathered from each frame's matrices as one row (contiguous, quicker than from a transposed view).
-    entries = world_rot.reshape(len(world_rot), -1)
-    axes = entries[:, layout.entries]
-    # Above a root the parent's rotation is the identity: its columns are the elementary axes.
-    axes[:, layout.unrotated] = np.eye(3)[layout.column[layout.unrotated]]
+    identity = np.eye(3)[:, :, None]
+    columns = matrices.reshape(3, -1, matrices.shape[-1])  # (3, 3 J, F): column c of joint j at c J + j
+    axes = np.take(columns, layout.entries, axis=1)
+    axes[:, layout.unrotated] = identity[:, layout.column[layout.unrotated]]
     middle = layout.middle
     if len(middle):
-        first = angles[:, middle - 1, None]
-        mixed = entries[:, layout.other_entries]
-        mixed[:, layout.unrotated_middle] = np.eye(3)[layout.other[layout.unrotated_middle]]
+        first = angles[:, middle - 1].T
+        mixed = np.take(columns, layout.other_entries, axis=1)
+        mixed[:, layout.unrotated_middle] = identity[:, layout.other[layout.unrotated_middle]]
         axes[:, middle] = np.cos(first) * axes[:, middle] + (np.sin(first) * layout.sign[:, None]) * mixed
-    parent = dofs.skeleton.parents[dofs.translation_joint]
-    translation_axes = world_rot[:, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (len(world_rot), 3, 3))
-    return axes, translation_axes
+    return axes
 
 
 @dataclass(frozen=True)
 class _AxisLayout:
-    """Where each channel's world axis is found (see :func:`channel_axes`): ``matrix (D,)`` the joint whose
+    """Where each channel's world axis is found (see :func:`_channel_axes`): ``matrix (D,)`` the joint whose
     world matrix holds it, ``column (D,)`` its column, ``unrotated`` the channels whose matrix is the identity
     above a root instead; ``middle (M,)`` the middle channels of three, with ``other (M,)`` the second column
     mixed in, ``sign (M,)`` of ``e_0 × e_1 = sign · e_other``, and ``unrotated_middle`` those of roots;
-    ``entries (D, 3)`` and ``other_entries (M, 3)`` the positions of those columns' entries in a frame's
-    matrices ``(J, 3, 3)`` laid out as one row."""
+    ``entries (D,)`` and ``other_entries (M,)`` those columns' places among a frame's ``3 J`` columns,
+    ``column · J + joint``."""
 
     matrix: np.ndarray
     column: np.ndarray
@@ -212,13 +235,9 @@ def _axis_layout(dofs: EulerDofs) -> _AxisLayout:
     first_axis = dofs.axis[middle - 1]
     other = 3 - first_axis - dofs.axis[middle]
     sign = np.where((dofs.axis[middle] - first_axis) % 3 == 1, 1.0, -1.0)
-    rows = np.arange(3)
-    entries = matrix[:, None] * 9 + rows * 3 + dofs.axis[:, None]
-    other_entries = matrix[middle][:, None] * 9 + rows * 3 + other[:, None]
-    return _AxisLayout(
-        matrix, dofs.axis.copy(), np.flatnonzero(unrotated), middle, other, sign, np.flatnonzero(unrotated[middle]),
-        entries, other_entries,
-    )
+    joints = dofs.skeleton.num_joints
+    return _AxisLayout(matrix, dofs.axis.copy(), np.flatnonzero(unrotated), middle, other, sign,
+                       np.flatnonzero(unrotated[middle]), dofs.axis * joints + matrix, other * joints + matrix[middle])
 
 
 def pinocchio_model(body: BodyModel, dofs: EulerDofs, translations: np.ndarray):

@@ -1,13 +1,14 @@
 """Forward kinematics: world rotations and positions of every joint (and End Site) at every frame.
 
 Quaternions are ``(w, x, y, z)`` (:mod:`segue.model.rotation`); lengths in file units. Everything is vectorised
-over frames; the loop runs over joints in parent order.
+over frames; the loop runs over the depths of the tree (the joints of one depth together).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -49,6 +50,30 @@ def forward_kinematics(
     return world_rot, world_pos
 
 
+def world_components(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`forward_kinematics` of frames ``(F, J, ·)`` in its kernel's layout, component-first and joint-major:
+    the same values, without turning them back into frames-first arrays (for code that goes on in that layout).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+        The hierarchy, ``J`` joints.
+    rotations : numpy.ndarray, shape (F, J, 4)
+        Local rotations, unit quaternions ``(w, x, y, z)``.
+    translations : numpy.ndarray, shape (F, J, 3)
+        Local translations, file units.
+
+    Returns
+    -------
+    world_rot : numpy.ndarray, shape (J, 4, F)
+        World rotations: ``world_rot[j, :, f]`` is joint ``j``'s quaternion at frame ``f``.
+    world_pos : numpy.ndarray, shape (J, 3, F)
+        World positions, file units.
+    """
+    return _world_components(skeleton.parents, rotations, translations, (len(rotations),), None)
+
+
 def _world_components(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
                       lead: tuple[int, ...], chain: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """The kernel of :func:`forward_kinematics`: world rotations ``(K, 4, N)`` and positions ``(K, 3, N)``
@@ -67,14 +92,28 @@ def _world_components(parents: np.ndarray, rotations: np.ndarray, translations: 
         rotations, translations = np.take(rotations, chain, axis=1), np.take(translations, chain, axis=1)
     world_rot = np.array(rotations.transpose(1, 2, 0), order="C")
     world_pos = np.array(translations.transpose(1, 2, 0), order="C")
-    for j, parent in enumerate(parents):
-        if parent < 0:
-            continue  # a root's world values are its local values
-        parent_rot = tuple(world_rot[parent])
-        offset = rotate_components(parent_rot, tuple(world_pos[j]))
-        world_rot[j] = mul_components(parent_rot, tuple(world_rot[j]))
-        np.add(world_pos[parent], offset, out=world_pos[j])
+    # One depth at a time, all its joints together (a root's world values are its local values): the same
+    # arithmetic per element as joint by joint, in as many steps as the tree is deep.
+    for joints_at, parents_at in _depth_levels(np.asarray(parents, dtype=np.intp).tobytes()):
+        parent_rot = world_rot[parents_at]
+        local_rot, local_pos = world_rot[joints_at], world_pos[joints_at]
+        rot = tuple(parent_rot[:, k] for k in range(4))
+        offset = rotate_components(rot, tuple(local_pos[:, k] for k in range(3)))
+        world_rot[joints_at] = np.stack(mul_components(rot, tuple(local_rot[:, k] for k in range(4))), axis=1)
+        world_pos[joints_at] = world_pos[parents_at] + np.stack(offset, axis=1)
     return world_rot, world_pos
+
+
+@lru_cache(maxsize=256)
+def _depth_levels(parents: bytes) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """The joints below the roots by depth, ``(joints, their parents)`` for depth 1, 2, …, of the parents
+    array ``(K,)`` of :func:`_world_components` (as bytes of ``intp``, for the cache)."""
+    parents = np.frombuffer(parents, dtype=np.intp)
+    depth = np.zeros(len(parents), dtype=np.intp)
+    for j, parent in enumerate(parents.tolist()):
+        if parent >= 0:
+            depth[j] = depth[parent] + 1
+    return tuple((np.flatnonzero(depth == level), parents[depth == level]) for level in range(1, depth.max(initial=0) + 1))
 
 
 def point_positions(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
