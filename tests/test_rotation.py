@@ -12,6 +12,7 @@ from segue.model.rotation import (
     EULER_JUMP,
     SCIPY_EULER_FROM,
     check_order,
+    numpy_principal_euler,
     principal_euler,
     quat_angle,
     quat_between,
@@ -290,11 +291,11 @@ def test_quat_to_matrix_is_scipys_bit_for_bit():
 
 
 @pytest.mark.parametrize("order", TAIT_BRYAN + PROPER_EULER + ["zxy", "xyz", "zyz", "yxy"])
-def test_principal_euler_is_scipys_bit_for_bit(order):
+def test_numpy_principal_euler_is_scipys_bit_for_bit(order):
     """The NumPy computation of Euler angles gives scipy's ``as_euler`` to the last bit: on every joint rotation
     of two bundled clips, on quaternions of any norm and sign, and at and next to gimbal lock (the middle angle
-    at 0, ±90° or 180°, exactly and within 1e-7 rad), where scipy sets the third angle to zero; from
-    :data:`SCIPY_EULER_FROM` quaternions on it is scipy's own loop."""
+    at 0, ±90° or 180°, exactly and within 1e-7 rad), where scipy sets the third angle to zero; principal_euler
+    (scipy's own here, where scipy.spatial is imported) gives the same."""
     import warnings
 
     from segue import read_bvh
@@ -310,12 +311,27 @@ def test_principal_euler_is_scipys_bit_for_bit(order):
     clips = [read_bvh(bundled_path(name)).rotations.reshape(-1, 4) for name in ("cmu-cgspeed__01_01",
                                                                                  "games105__walk60")]
     for q in (locked, arbitrary, identities, *clips):
-        assert len(q) < SCIPY_EULER_FROM
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # scipy's "Gimbal lock detected"
             expected = Rotation.from_quat(q, scalar_first=True).as_euler(order)
+        assert np.array_equal(numpy_principal_euler(q, order), expected)
         assert np.array_equal(principal_euler(q, order), expected)
-    many = np.tile(arbitrary, (SCIPY_EULER_FROM // len(arbitrary) + 1, 1))
-    assert np.array_equal(principal_euler(many, order), Rotation.from_quat(many, scalar_first=True).as_euler(order))
     with pytest.raises(ValueError, match="zero norm"):
-        principal_euler(np.zeros((2, 4)), order)
+        numpy_principal_euler(np.zeros((2, 4)), order)
+
+
+def test_principal_euler_spares_the_import_of_scipy_spatial_to_short_arrays():
+    """In a fresh interpreter, writing Euler angles of a short clip leaves scipy unimported; of
+    SCIPY_EULER_FROM quaternions or more, it imports scipy's loop."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    code = ("import sys, numpy as np\nfrom segue.model.rotation import SCIPY_EULER_FROM, quat_to_euler\n"
+            "q = np.tile([0.6, 0.0, 0.8, 0.0], ({n}, 1))\nquat_to_euler(q, 'ZXY')\n"
+            "print('scipy.spatial' in sys.modules)")
+    answers = [subprocess.run([sys.executable, "-c", code.format(n=n)], capture_output=True, text=True,
+                              check=True, env=env).stdout.strip() for n in (100, SCIPY_EULER_FROM)]
+    assert answers == ["False", "True"]

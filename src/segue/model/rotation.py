@@ -17,6 +17,7 @@ All functions are pure and broadcast over leading dimensions.
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 
 import numpy as np
@@ -310,9 +311,9 @@ def euler_components(angles: list[np.ndarray], order: str, degrees: bool = True)
     return (w, *(zero if x is None else x for x in v))
 
 
-#: from this many quaternions on, :func:`principal_euler` calls scipy's compiled loop, whose import is then
-#: worth its cost; below, its computation in NumPy (the same numbers), without importing ``scipy.spatial``.
-SCIPY_EULER_FROM = 100_000
+#: from this many quaternions on, :func:`principal_euler` calls scipy's compiled loop (imported then if it is
+#: not yet, as its import costs about what :func:`numpy_principal_euler` spends on this many).
+SCIPY_EULER_FROM = 20_000
 #: the C library's ``atan2``, element by element: scipy's compiled code calls it, where ``np.arctan2`` takes
 #: a vectorised approximation that differs from it in the last bit on some inputs.
 _C_ATAN2 = np.frompyfunc(math.atan2, 2, 1)
@@ -325,12 +326,26 @@ def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def principal_euler(q: np.ndarray, order: str) -> np.ndarray:
     """scipy's Euler angles of quaternions: ``Rotation.from_quat(q, scalar_first=True).as_euler(order)``, to the
-    last bit.
+    last bit: scipy's own where ``scipy.spatial`` is imported already or from :data:`SCIPY_EULER_FROM`
+    quaternions on, else :func:`numpy_principal_euler` (the same numbers), which spares a short command the
+    import of ``scipy.spatial``, longer than its work. Arguments, result and errors as
+    :func:`numpy_principal_euler`'s.
+    """
+    if len(q) < SCIPY_EULER_FROM and "scipy.spatial.transform" not in sys.modules:
+        return numpy_principal_euler(q, order)
+    from scipy.spatial.transform import Rotation
 
-    Below :data:`SCIPY_EULER_FROM` quaternions, scipy 1.17's computation step by step (each quaternion divided
-    by its norm, then Bernardes & Viollet 2022, "Quaternion to Euler angles conversion: a direct, general and
-    computationally efficient method", with the C library's ``atan2`` and ``hypot``), without importing
-    ``scipy.spatial``, whose import costs more than a short command's work; from there on, scipy's own.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "Gimbal lock detected": the third angle is set to zero
+        return Rotation.from_quat(q, scalar_first=True).as_euler(order, degrees=False)
+
+
+def numpy_principal_euler(q: np.ndarray, order: str) -> np.ndarray:
+    """scipy 1.17's computation of ``Rotation.from_quat(q, scalar_first=True).as_euler(order)`` step by step
+    in NumPy, the same numbers to the last bit: each quaternion divided by its norm, then Bernardes & Viollet
+    2022 ("Quaternion to Euler angles conversion: a direct, general and computationally efficient method"),
+    with the C library's ``atan2`` and ``hypot`` as scipy's compiled loop calls them (so about 1 µs a
+    quaternion: :func:`principal_euler` chooses).
 
     Parameters
     ----------
@@ -344,13 +359,12 @@ def principal_euler(q: np.ndarray, order: str) -> np.ndarray:
     numpy.ndarray, shape (N, 3)
         Radians, each in ``[-π, π]``, the middle one in ``[-π/2, π/2]`` (Tait-Bryan orders) or ``[0, π]``
         (proper Euler); at gimbal lock the third is zero (scipy warns there; this does not).
-    """
-    if len(q) >= SCIPY_EULER_FROM:
-        from scipy.spatial.transform import Rotation
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            return Rotation.from_quat(q, scalar_first=True).as_euler(order, degrees=False)
+    Raises
+    ------
+    ValueError
+        For a quaternion of norm zero, as scipy.
+    """
     w, x, y, z = (q[:, k] for k in range(4))
     norm = np.sqrt((x * x + y * y + z * z) + w * w)
     if np.any(norm == 0):
