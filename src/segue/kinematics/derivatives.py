@@ -4,6 +4,7 @@ moment point's)."""
 
 from __future__ import annotations
 
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
@@ -78,18 +79,11 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     numpy.ndarray, shape (F, ...)
         Units of ``values`` per ``delta ** deriv``.
     """
-    from scipy.linalg import lstsq
-
     values = np.asarray(values, dtype=np.float64)
     half = length // 2
     if deriv > polyorder:
         return np.zeros_like(values)
-    steps = np.flip(np.arange(-half, length - half, dtype=np.float64))
-    design = steps ** np.arange(polyorder + 1, dtype=np.float64).reshape(-1, 1)
-    unit = np.zeros(polyorder + 1)
-    unit[deriv] = factorial(deriv) / delta**deriv
-    coefficients = lstsq(design, unit)[0]
-    result = correlate_frames(values, coefficients[::-1])  # the convolution
+    result = correlate_frames(values, _savgol_coefficients(length, polyorder, deriv, delta)[::-1])  # the convolution
     count = values.shape[0]
     for start, first, stop in ((0, 0, half), (count - length, count - half, count)):
         window = values[start:start + length].reshape(length, -1)
@@ -98,16 +92,41 @@ def savgol_derivative(values: np.ndarray, length: int, polyorder: int, deriv: in
     return result
 
 
+@lru_cache(maxsize=64)
+def _savgol_coefficients(length: int, polyorder: int, deriv: int, delta: float) -> np.ndarray:
+    """The least-squares weights ``(length,)`` of the ``deriv``-th derivative at the centre of a window of
+    ``length`` frames (read-only: shared by every call with the same window)."""
+    from scipy.linalg import lstsq
+
+    half = length // 2
+    steps = np.flip(np.arange(-half, length - half, dtype=np.float64))
+    design = steps ** np.arange(polyorder + 1, dtype=np.float64).reshape(-1, 1)
+    unit = np.zeros(polyorder + 1)
+    unit[deriv] = factorial(deriv) / delta**deriv
+    coefficients = lstsq(design, unit)[0]
+    coefficients.flags.writeable = False
+    return coefficients
+
+
+@lru_cache(maxsize=64)
+def _scaled_vander(length: int, polyorder: int) -> tuple[np.ndarray, np.ndarray]:
+    """The Vandermonde matrix ``(length, polyorder + 1)`` of frames ``0 .. length - 1``, its columns divided by
+    their norms, and those norms (as ``np.polyfit`` scales them; read-only)."""
+    frames = np.arange(length, dtype=np.float64)
+    vander = frames[:, None] ** np.flip(np.arange(polyorder + 1, dtype=np.float64))[None, :]
+    scale = np.sqrt(np.sum(vander * vander, axis=0))
+    vander /= scale
+    vander.flags.writeable = scale.flags.writeable = False
+    return vander, scale
+
+
 def _edge_fit(window: np.ndarray, polyorder: int, deriv: int, first: int, stop: int, delta: float) -> np.ndarray:
     """The ``deriv``-th derivative, at frames ``first .. stop - 1`` of ``window (L, C)``, of each column's
     least-squares polynomial of degree ``polyorder`` (columns scaled as ``np.polyfit`` does), per
     ``delta ** deriv``: ``(stop - first, C)``."""
     from scipy.linalg import lstsq
 
-    frames = np.arange(window.shape[0], dtype=np.float64)
-    vander = frames[:, None] ** np.flip(np.arange(polyorder + 1, dtype=np.float64))[None, :]
-    scale = np.sqrt(np.sum(vander * vander, axis=0))
-    vander /= scale
+    vander, scale = _scaled_vander(window.shape[0], polyorder)
     polynomial = (lstsq(vander, window, cond=window.shape[0] * np.finfo(np.float64).eps)[0].T / scale).T
     degree = polynomial.shape[0]
     if deriv >= degree:

@@ -230,9 +230,15 @@ class _Conventions:
         settings = self.settings
         root = np.sqrt(self.weights)[:, None]
         if velocity is not None:
-            velocity = np.concatenate((_flat(velocity * (settings.velocity_time * root)),
-                                       (settings.velocity_time * settings.turn_lever * turn_rate)[:, None]), axis=1)
+            velocity = self.scaled_velocity(velocity, turn_rate)
         return _flat(pose * root), velocity, _flat(axes * (settings.twist_lever / np.sqrt(axes.shape[1])))
+
+    def scaled_velocity(self, velocity: np.ndarray, turn_rate: np.ndarray) -> np.ndarray:
+        """The velocity features ``(F, 3P + 1)`` of :meth:`scaled` alone."""
+        settings = self.settings
+        root = np.sqrt(self.weights)[:, None]
+        return np.concatenate((_flat(velocity * (settings.velocity_time * root)),
+                               (settings.velocity_time * settings.turn_lever * turn_rate)[:, None]), axis=1)
 
     def local(self, vectors: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """World vectors ``(F, P, 3)`` in the heading frames ``(F,)``, in body heights."""
@@ -481,7 +487,7 @@ class MotionLibrary:
         local = conventions.local(points - root[:, None], heading)
         out["pose"][:], out["behind"][:], out["axes"][:] = conventions.scaled(
             local, conventions.local(behind, heading), axes, behind_rate)
-        out["ahead"][:] = conventions.scaled(local, conventions.local(ahead, heading), axes, ahead_rate)[1]
+        out["ahead"][:] = conventions.scaled_velocity(conventions.local(ahead, heading), ahead_rate)
         out["ground"][:] = conventions.ground(root)
         for k, name in enumerate(("pose", "behind", "ahead", "axes")):
             out["norms"][:, k] = np.sum(out[name] ** 2, axis=-1)
