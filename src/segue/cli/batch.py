@@ -565,8 +565,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     # scheduler, nannies and workers wake 50 times a second to check their own health, the system and memory
     # monitors 10 and 2 times, work stealing 10 times (nothing to steal from tasks queued on the scheduler): on
     # two cores the client's process alone (client and scheduler) took 2.9 CPU seconds of a 26-file batch with
-    # them, 0.6 s with these once a second or less (work stealing off).
+    # them, 0.6 s with these once a second or less (work stealing off). The scheduler sends a worker of one
+    # thread its next task only when it is free (worker saturation 1: by default 1.1, two tasks, one waiting on
+    # the worker): the jobs, submitted longest first, then go to whichever worker is free, and a long job is
+    # never kept waiting behind another on a worker while the other worker is idle.
     unhurried = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.scheduler.worker-saturation": 1.0,
                  "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s",
                  "distributed.scheduler.work-stealing": False}
