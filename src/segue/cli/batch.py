@@ -565,8 +565,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     # scheduler, nannies and workers wake 50 times a second to check their own health, the system and memory
     # monitors 10 and 2 times, work stealing 10 times (nothing to steal from tasks queued on the scheduler): on
     # two cores the client's process alone (client and scheduler) took 2.9 CPU seconds of a 26-file batch with
-    # them, 0.6 s with these once a second or less (work stealing off).
+    # them, 0.6 s with these once a second or less (work stealing off). The scheduler sends a worker of one
+    # thread its next task only when it is free (worker saturation 1: by default 1.1, two tasks, one waiting on
+    # the worker): the jobs, submitted longest first, then go to whichever worker is free, and a long job is
+    # never kept waiting behind another on a worker while the other worker is idle.
     unhurried = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.scheduler.worker-saturation": 1.0,
                  "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
                  "distributed.admin.system-monitor.interval": "5s", "distributed.worker.memory.monitor-interval": "1s",
                  "distributed.scheduler.work-stealing": False}
@@ -691,6 +695,14 @@ def _read_part(template, folder: str, stem: str, clips):
     return replace(template, names=names, origins=origins, bounds=bounds, indexes={}, **arrays)
 
 
+def scratch_root() -> str | None:
+    """Where a library build keeps the parts its workers write: the shared memory folder ``/dev/shm`` (a memory
+    file system on Linux) where there is one, else the system's temporary folder (None): parts written into a
+    folder on a disk are also written back to the disk, at its speed, though they are read back at once."""
+    shared = "/dev/shm"
+    return shared if os.path.isdir(shared) and os.access(shared, os.W_OK | os.X_OK) else None
+
+
 def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
                     settings=None):
     """``segue library build``: the motion library of clip files, the clips' features computed on dask workers
@@ -698,8 +710,8 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
     (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
     clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes;
-    the workers on this machine write their parts into a scratch folder here (a file in the page cache is read
-    ten times faster than a local socket carries it), the others send them back.
+    the workers on this machine write their parts into a scratch folder here (:func:`scratch_root`: a file in
+    memory is read ten times faster than a local socket carries it), the others send them back.
 
     Parameters
     ----------
@@ -728,7 +740,8 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
     rest = [str(path) for path in paths[1:]]
     parts = {-1: first}
-    with tempfile.TemporaryDirectory(prefix="segue-library-") as folder, dask_client(workers, scheduler) as client:
+    with tempfile.TemporaryDirectory(prefix="segue-library-", dir=scratch_root()) as folder, \
+            dask_client(workers, scheduler) as client:
         count = max(1, LIBRARY_PARTS * len(client.scheduler_info()["workers"]))
         sizes = [0, *itertools.accumulate(os.path.getsize(path) for path in rest)]
         cuts = [bisect.bisect_left(sizes, sizes[-1] * k / count) for k in range(count)] + [len(rest)]
