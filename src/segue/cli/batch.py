@@ -695,14 +695,6 @@ def _read_part(template, folder: str, stem: str, clips):
     return replace(template, names=names, origins=origins, bounds=bounds, indexes={}, **arrays)
 
 
-def scratch_root() -> str | None:
-    """Where a library build keeps the parts its workers write: the shared memory folder ``/dev/shm`` (a memory
-    file system on Linux) where there is one, else the system's temporary folder (None): parts written into a
-    folder on a disk are also written back to the disk, at its speed, though they are read back at once."""
-    shared = "/dev/shm"
-    return shared if os.path.isdir(shared) and os.access(shared, os.W_OK | os.X_OK) else None
-
-
 def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, scheduler: str | None = None,
                     settings=None):
     """``segue library build``: the motion library of clip files, the clips' features computed on dask workers
@@ -710,8 +702,8 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     :meth:`~segue.synthesis.matching.MotionLibrary.build`), the parts joined in the order of ``paths``
     (:meth:`~segue.synthesis.matching.MotionLibrary.join`): the arrays :meth:`MotionLibrary.build` makes of all the
     clips in one process, exactly. The clips go to :data:`LIBRARY_PARTS` tasks per worker, of about equal bytes;
-    the workers on this machine write their parts into a scratch folder here (:func:`scratch_root`: a file in
-    memory is read ten times faster than a local socket carries it), the others send them back.
+    the workers on this machine write their parts into a scratch folder here (a file in the page cache is read
+    ten times faster than a local socket carries it), the others send them back.
 
     Parameters
     ----------
@@ -740,8 +732,7 @@ def library_on_dask(paths: Sequence[Path], *, workers: int | None = None, schedu
     first = MotionLibrary.build([read_bvh(paths[0])], settings=settings or MatchSettings())
     rest = [str(path) for path in paths[1:]]
     parts = {-1: first}
-    with tempfile.TemporaryDirectory(prefix="segue-library-", dir=scratch_root()) as folder, \
-            dask_client(workers, scheduler) as client:
+    with tempfile.TemporaryDirectory(prefix="segue-library-") as folder, dask_client(workers, scheduler) as client:
         count = max(1, LIBRARY_PARTS * len(client.scheduler_info()["workers"]))
         sizes = [0, *itertools.accumulate(os.path.getsize(path) for path in rest)]
         cuts = [bisect.bisect_left(sizes, sizes[-1] * k / count) for k in range(count)] + [len(rest)]
