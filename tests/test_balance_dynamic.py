@@ -11,10 +11,13 @@ import pytest
 from segue import read_bvh, transition
 from segue.balance.dynamic import balance_span, follow_zmp
 from segue.balance.preview import com_path, difference_operator, hip_drop, seam_taper, zmp_reference
-from segue.balance.settings import BalanceSettings, PreviewSettings
+from segue.balance.settings import BalanceSettings, PreviewSettings, ZmpSettings
+from segue.balance.zmp import GRAVITY, pose_zmp
 from segue.character.character import Character
 from segue.data import bundled_path
 from segue.kinematics.forward import WorldPose
+from segue.metrics.measure import balance_signals, prepare
+from segue.metrics.settings import MeasureSettings
 from segue.model.contacts import Contacts
 from segue.model.motion import Motion
 from segue.synthesis.settings import Settings
@@ -53,17 +56,18 @@ def test_zmp_reference_heel_only_and_toe_only():
     np.testing.assert_allclose(reference[:, 0], [0.0, 0.0, 0.2, 0.2])
 
 
-def _objective(d, zmp, reference, lever, outside, fps, settings):
+def _objective(d, zmp, reference, lever, outside, fps, settings, airborne=None):
     """The least-squares objective of com_path written out frame by frame, with the zero padding explicit."""
     padded = np.concatenate((np.zeros((3, 2)), d, np.zeros((3, 2))))
     total = 0.0
     flight = np.isnan(reference).any(axis=1)
+    airborne = flight if airborne is None else airborne
     for t in range(len(d)):
         k = t + 3
         acceleration = (padded[k - 1] - 2 * padded[k] + padded[k + 1]) * fps**2
-        if flight[t]:
+        if airborne[t]:
             total += settings.flight_weight * acceleration @ acceleration
-        else:
+        if not flight[t]:
             weight = settings.outside_weight if outside[t] else settings.track_weight
             error = zmp[t] + d[t] - lever[t] * acceleration - reference[t]
             total += weight * error @ error
@@ -74,26 +78,34 @@ def _objective(d, zmp, reference, lever, outside, fps, settings):
     return total
 
 
-def test_com_path_minimises_its_objective():
+@pytest.mark.parametrize("airborne", [None, slice(12, 14)], ids=["no reference", "airborne"])
+def test_com_path_minimises_its_objective(airborne):
+    """With and without the airborne frames given apart from those without a reference (frame 14: no
+    reference, carried: no acceleration kept)."""
     rng = np.random.default_rng(3)
     count, fps = 20, 30.0
     zmp = rng.normal(0.0, 0.05, (count, 2))
     reference = np.zeros((count, 2))
-    reference[12:15] = np.nan  # flight
+    reference[12:15] = np.nan  # no support
+    if airborne is not None:
+        airborne = np.isin(np.arange(count), np.arange(count)[airborne])
     lever = np.full(count, 0.055)
     outside = rng.random(count) < 0.5
     settings = replace(SETTINGS, track_weight=0.1)
-    d = com_path(zmp, reference, lever, outside, fps, settings)
-    best = _objective(d, zmp, reference, lever, outside, fps, settings)
-    assert best < _objective(np.zeros_like(d), zmp, reference, lever, outside, fps, settings)
+    d = com_path(zmp, reference, lever, outside, fps, settings, airborne=airborne)
+
+    def objective(value):
+        return _objective(value, zmp, reference, lever, outside, fps, settings, airborne)
+
+    best = objective(d)
+    assert best < objective(np.zeros_like(d))
     # a minimum: central finite differences of the objective vanish (relative to its scale)
     step = 1e-6
     gradient = np.zeros_like(d)
     for index in np.ndindex(d.shape):
         e = np.zeros_like(d)
         e[index] = step
-        gradient[index] = (_objective(d + e, zmp, reference, lever, outside, fps, settings)
-                           - _objective(d - e, zmp, reference, lever, outside, fps, settings)) / (2 * step)
+        gradient[index] = (objective(d + e) - objective(d - e)) / (2 * step)
     assert np.abs(gradient).max() < 1e-6 * max(1.0, best / step)
 
 
@@ -146,24 +158,63 @@ def test_follow_zmp_keeps_the_support_feet_exact_and_the_rest_unchanged(walk_to_
             < report.before["zmp"]["share_outside"] * report.before["zmp"]["mean_outside"])
 
 
+def _jump(plain, frames: int = 20):
+    """The transition's motion with a jump over ``frames`` frames in the middle of its new frames: the root rises
+    on a ballistic arc (its height's second derivative ``−g``) and no foot is on the ground; the frames of the
+    jump and the contacts."""
+    start, stop = plain.seams
+    middle = (start + stop) // 2
+    flight = np.arange(middle - frames // 2, middle + frames // 2)
+    scene = Character.of(plain.motion).scene
+    t = np.arange(1, frames + 1) / plain.motion.fps
+    duration = (frames + 1) / plain.motion.fps
+    translations = plain.motion.translations.copy()
+    translations[flight, 0, scene.up_axis] += scene.up_sign * 0.5 * GRAVITY / scene.metres_per_unit * t * (duration - t)
+    array = plain.contacts.array.copy()
+    array[flight] = False
+    return plain.motion.with_arrays(translations=translations), Contacts.from_array(array), flight
+
+
 def test_follow_zmp_leaves_a_flight_phase_to_its_dynamics(walk_to_idle):
-    """A jump: no foot on the ground for ten frames. Nothing can move its ZMP (there is none), so the COM keeps
-    its acceleration there: the root's displacement is a straight line in time (second differences ~0)."""
+    """A jump: no foot on the ground, the body in free fall. Nothing can move its ZMP (there is none: the vertical
+    load is under ZmpSettings.min_load), so the COM keeps its acceleration there: the root's displacement is a
+    straight line in time (second differences ~0)."""
     plain = walk_to_idle
     start, stop = plain.seams
-    array = plain.contacts.array.copy()
-    middle = (start + stop) // 2
-    flight = slice(middle - 5, middle + 5)  # away from the seams' ramps
-    array[flight] = False
-    contacts = Contacts.from_array(array)
-    character = Character.of(plain.motion)
-    report = follow_zmp(plain.motion, contacts, start, stop, character)
+    motion, contacts, flight = _jump(plain)
+    character = Character.of(motion)
+    load = pose_zmp(WorldPose.of(motion), motion.fps, character.segments(), character.scene).load
+    airborne = flight[load[flight] < ZmpSettings().min_load]
+    assert len(airborne) >= 8
+    report = follow_zmp(motion, contacts, start, stop, character)
     assert any("flight" in reason and "dynamics" in reason for _, reason in report.skipped)
-    shift = report.motion.translations[:, 0] - plain.motion.translations[:, 0]
-    bend = np.abs(np.diff(shift[flight.start - 1 : flight.stop + 1], 2, axis=0)).max()
+    shift = report.motion.translations[:, 0] - motion.translations[:, 0]
+    bend = np.abs(np.diff(shift[airborne[0] - 1 : airborne[-1] + 2], 2, axis=0)).max()
     elsewhere = np.abs(np.diff(shift[start : stop + 1], 2, axis=0)).max()
     assert elsewhere > 0
     assert bend < 0.2 * elsewhere
+
+
+def test_frames_without_a_foot_down_but_carried_are_free(walk_to_idle):
+    """Frames the support plan leaves without a foot on the ground while the measured load carries the body (the
+    demo's walk → idle: load 0.9–1.0 body weights) are no flight: the COM path may accelerate through them, so
+    that the single support before them is balanced; the demo's supported new frames then read their ZMP beyond the
+    validated tolerance no more often than the captured walk's (issue 13's goal; 20 % against 16 % when the
+    path kept the acceleration of every frame without a foot down)."""
+    plain = walk_to_idle
+    start, stop = plain.seams
+    character = Character.of(plain.motion)
+    unsupported = np.flatnonzero(~plain.contacts.feet[start + 1 : stop].any(axis=1)) + start + 1
+    load = pose_zmp(WorldPose.of(plain.motion), plain.motion.fps, character.segments(), character.scene).load
+    assert len(unsupported) >= 10 and load[unsupported].min() > ZmpSettings().min_load
+    walk, idle = read_bvh(bundled_path("games105__walk60")), read_bvh(bundled_path("games105__idle"))
+    result = transition(walk, idle, length=60)  # the demo: balanced by default
+    assert result.seams == plain.seams and np.array_equal(result.contacts.feet, plain.contacts.feet)
+    tolerance = MeasureSettings().balance_tolerance
+    captured = balance_signals(prepare(walk)).distance["zmp"]
+    new = balance_signals(prepare(result.motion, contacts=result.contacts)).distance["zmp"][start + 1 : stop]
+    share = {name: np.mean(d[~np.isnan(d)] > tolerance) for name, d in (("walk", captured), ("new", new))}
+    assert share["new"] <= share["walk"]
 
 
 def test_follow_zmp_checks_its_window(walk_to_idle):
@@ -275,3 +326,25 @@ def test_a_transition_balanced_without_support_feet_keeps_its_blend(walk_to_idle
     assert np.array_equal(balanced.blend.translations, blend.translations)
     for name in ("rotations", "translations"):  # balanced in arrays of its own
         assert not np.shares_memory(getattr(balanced.motion, name), getattr(balanced.blend, name))
+
+
+def test_a_seam_hold_is_tried_where_the_feet_would_not_stay_exact_without():
+    """GAMES-105 idle → walk: a support foot lifts nine frames after the first seam. Without a hold there the limb
+    IK cannot keep it exact (its correction would blend out past the seam), and the path is dropped; the default
+    then plans again with the next hold of PreviewSettings.seam_holds, which balances the window at full size."""
+    idle, walk = read_bvh(bundled_path("games105__idle")), read_bvh(bundled_path("games105__walk60"))
+    plain = transition(idle, walk, length=60, balance=False)
+    start, stop = plain.seams
+    character = Character.of(plain.motion)
+    holds = PreviewSettings().seam_holds
+    assert holds[0] == 0.0 and len(holds) > 1
+    reports = {}
+    for tried in ((0.0,), holds[1:2], holds):
+        settings = replace(BalanceSettings(), preview=replace(PreviewSettings(), seam_holds=tried))
+        reports[tried] = follow_zmp(plain.motion, plain.contacts, start, stop, character, settings=settings)
+    assert any("scaled by 0 " in reason for _, reason in reports[(0.0,)].skipped)
+    report = reports[holds]
+    assert not any("scaled" in reason for _, reason in report.skipped) and report.loose_feet == ()
+    np.testing.assert_array_equal(report.motion.translations, reports[holds[1:2]].motion.translations)
+    before, after = report.before["zmp"], report.after["zmp"]
+    assert after["share_outside"] * after["mean_outside"] < before["share_outside"] * before["mean_outside"]

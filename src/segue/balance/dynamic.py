@@ -14,9 +14,13 @@ over its support (:mod:`segue.balance.preview`), the support feet held exactly.
 4. **Correct**: the ZMP of the displaced motion is measured again (the legs changed, and the whole body is not
    a cart on a table), and the displacement is planned again with the measured error, ``corrections`` times.
 
-Frames without support (flight, a jump) get no reference: the displacement keeps their acceleration
-(:attr:`segue.balance.settings.PreviewSettings.flight_weight`), so a ballistic COM stays ballistic, and the
-report names them.
+Frames without support get no reference. Where the body is in flight by its dynamics (a jump: the measured
+vertical load under :attr:`segue.balance.settings.ZmpSettings.min_load`, or a ZMP farther than
+:attr:`~segue.balance.settings.PreviewSettings.max_zmp_offset` from the COM's projection) the displacement keeps
+their acceleration (:attr:`~segue.balance.settings.PreviewSettings.flight_weight`), so a ballistic COM stays
+ballistic. Frames that the support plan leaves without a foot on the ground while the measured load carries the
+body are no flight: the path is free there (smooth by its jerk term), so that it can balance the supports on
+either side of them (the demo's walk coming to a stop). The report names both.
 """
 
 from __future__ import annotations
@@ -162,39 +166,52 @@ def _follow_local(
     ill = ~(np.linalg.norm(zmp_before - projection, axis=-1) <= preview.max_zmp_offset)
     reference[ill] = np.nan
     undefined = np.isnan(zmp_before).any(axis=1)
+    # the COM keeps its acceleration where the body is (nearly) in free fall, the ill frames: a flight by the
+    # measured load, not by the contacts (a frame the plan leaves without a foot down, the body carried, is free)
+    airborne = ill
     zmp_before = np.where(undefined[:, None], projection, zmp_before)
-    taper = _taper(contacts[start : stop + 1], motion.fps, preview)
-    error = np.zeros_like(zmp_before)  # the measured ZMP minus the prediction of the last plan
-    current, displacement = motion, np.zeros_like(zmp_before)
-    scale = 1.0
-    for _ in range(1 + preview.corrections):
-        base = zmp_before + error
-        outside = _distance(polygons, base, height) > -preview.margin
-        predicted = base
-        for _ in range(preview.active_set_passes):
-            target = reference if preview.toward_reference else _inside(polygons, predicted, reference, height,
-                                                                        preview.margin)
-            displacement = com_path(base, target, lever, outside, motion.fps, preview, taper)
-            predicted = base + displacement - lever[:, None] * (acceleration @ displacement)
-            outside = outside | (_distance(polygons, predicted, height) > -preview.margin)
-        largest = np.linalg.norm(displacement, axis=-1).max()
-        displacement *= min(1.0, preview.max_shift / largest) if largest > 0 else 1.0
-        planned = np.abs(displacement).max()
-        current, after_pose, displacement = _follow(motion, source_pose, contacts, character, start, stop,
-                                                    displacement, settings)
-        scale = np.abs(displacement).max() / planned if planned > 0 else 1.0
-        zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp).zmp[inner] / height
-        predicted = zmp_before + displacement - lever[:, None] * (acceleration @ displacement)
-        error = np.nan_to_num(zmp_after - predicted)
+    # the seam holds in turn, the next one only where the support feet would not stay exact (the path scaled down)
+    tapers = []
+    for hold in preview.seam_holds:
+        taper = _taper(contacts[start : stop + 1], motion.fps, preview, hold)
+        if any(np.array_equal(taper, tried) for tried in tapers):
+            continue  # no seam with a contact change near it: every hold is the same
+        tapers.append(taper)
+        error = np.zeros_like(zmp_before)  # the measured ZMP minus the prediction of the last plan
+        scale = 1.0
+        for _ in range(1 + preview.corrections):
+            base = zmp_before + error
+            outside = _distance(polygons, base, height) > -preview.margin
+            predicted = base
+            for _ in range(preview.active_set_passes):
+                target = reference if preview.toward_reference else _inside(polygons, predicted, reference, height,
+                                                                            preview.margin)
+                displacement = com_path(base, target, lever, outside, motion.fps, preview, taper, airborne)
+                predicted = base + displacement - lever[:, None] * (acceleration @ displacement)
+                outside = outside | (_distance(polygons, predicted, height) > -preview.margin)
+            largest = np.linalg.norm(displacement, axis=-1).max()
+            displacement *= min(1.0, preview.max_shift / largest) if largest > 0 else 1.0
+            planned = np.abs(displacement).max()
+            current, after_pose, displacement = _follow(motion, source_pose, contacts, character, start, stop,
+                                                        displacement, taper, settings)
+            scale = min(scale, np.abs(displacement).max() / planned if planned > 0 else 1.0)
+            zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp).zmp[inner] / height
+            predicted = zmp_before + displacement - lever[:, None] * (acceleration @ displacement)
+            error = np.nan_to_num(zmp_after - predicted)
+        if scale == 1.0:
+            break
     com_after = center_of_mass(body, after_pose.rotations, after_pose.positions)
     before = _stats(polygons, projection, np.where(undefined[:, None], np.nan, zmp_before), height)
     after = _stats(polygons, scene.ground(com_after[inner]) / height, zmp_after, height)
     skipped = ()
-    if flight.any():
-        first = int(np.flatnonzero(flight)[0]) + start + 1
-        reason = (f"{int(flight.sum())} frames of the window have no support (flight): no ZMP reference, their COM "
-                  "keeps its acceleration (the dynamics they have)")
-        skipped = ((first, reason),)
+    for frames, reason in (
+        (flight & airborne, "have no support and a vertical load under ZmpSettings.min_load (flight): no ZMP "
+                            "reference, their COM keeps its acceleration (the dynamics they have)"),
+        (flight & ~airborne, "have no foot on the ground while the measured load carries the body: no ZMP "
+                             "reference, the COM path is free there")):
+        if frames.any():
+            skipped += ((int(np.flatnonzero(frames)[0]) + start + 1,
+                         f"{int(frames.sum())} frames of the window {reason}"),)
     loose = loose_feet(character, source_pose, after_pose, contacts, inner, settings.foot_exact)
     if scale < 1.0:
         reason = f"the planned COM path was scaled by {scale:g} to keep the support feet within the legs' reach"
@@ -231,13 +248,14 @@ def _stats(polygons: SupportPolygons, com: np.ndarray, zmp: np.ndarray, height: 
 
 def _follow(
     motion: Motion, source_pose: WorldPose, contacts: Contacts, character: Character, start: int, stop: int,
-    displacement: np.ndarray, settings: BalanceSettings,
+    displacement: np.ndarray, taper: np.ndarray, settings: BalanceSettings,
 ) -> tuple[Motion, WorldPose, np.ndarray]:
     """``motion`` with its root moved by ``displacement (N, 2)`` (ground plane, body heights) on the frames
     strictly inside ``[start, stop]``, the support feet put back by the limb IK, and its world transforms. Where
     a support foot is then off its place (out of the displaced hip's reach), the displacement is halved, up to
     :attr:`segue.balance.settings.PreviewSettings.reach_tries` times, then dropped: the support feet are a hard
-    constraint. Returns the motion, its world transforms and the displacement applied."""
+    constraint; the hips' drop is tapered by ``taper (N,)`` at the seams as the displacement is. Returns the
+    motion, its world transforms and the displacement applied."""
     scene = character.scene
     root = int(motion.skeleton.roots[0])
     window = slice(start, stop + 1)
@@ -257,7 +275,6 @@ def _follow(
     # the legs the IK moves: the held feet and the frames their corrections blend over
     blend = max(1, round(BLEND_SECONDS * motion.fps))
     supporting = widen(held.feet, blend)[inner]
-    taper = _taper(contacts, motion.fps, settings.preview)
     flight = ~contacts.feet[inner].any(axis=1)
     for attempt in range(settings.preview.reach_tries + 1):
         if attempt == settings.preview.reach_tries:
@@ -290,15 +307,15 @@ def _ground_up(points: np.ndarray, scene) -> np.ndarray:
     return np.concatenate((scene.ground(points), scene.height_of(points)[..., None]), axis=-1)
 
 
-def _taper(contacts: Contacts, fps: float, preview) -> np.ndarray:
+def _taper(contacts: Contacts, fps: float, preview, hold_seconds: float) -> np.ndarray:
     """:func:`segue.balance.preview.seam_taper` of the frames strictly inside the window whose ``contacts``
-    (held ends included) are given, with the ramp of ``preview``; the hold of
-    :attr:`segue.balance.settings.PreviewSettings.seam_hold_seconds` only at a seam with a foot contact starting
-    or ending within the limb IK's blend time of it (a foot correction blending out there is not cut), none at
-    the others (the ramp alone joins them C2)."""
+    (held ends included) are given, with the ramp of ``preview``; a hold of ``hold_seconds`` (one of
+    :attr:`segue.balance.settings.PreviewSettings.seam_holds`) only at a seam with a foot contact starting or
+    ending within the limb IK's blend time of it (a foot correction blending out there is not cut), none at the
+    others (the ramp alone joins them C2)."""
     feet = contacts.feet
     blend = max(1, round(BLEND_SECONDS * fps))
     changes = np.flatnonzero((feet[1:] != feet[:-1]).any(axis=1)) + 1  # frames where a contact starts or ends
     near = (bool(np.any(changes <= blend)), bool(np.any(changes >= len(feet) - blend)))
-    hold = round(preview.seam_hold_seconds * fps)
+    hold = round(hold_seconds * fps)
     return seam_taper(len(feet) - 2, round(preview.seam_seconds * fps), tuple(hold * n for n in near))

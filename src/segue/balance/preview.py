@@ -17,8 +17,9 @@ predicted as ``p + d − k d̈`` from the measured ``p``. The displacement minim
 with ``r`` the reference, ``w_t`` the tracking weight (larger where the predicted ZMP is outside the support
 polygon shrunk by a margin: an active set re-chosen a few times), the jerk ``d⃛`` over the frames that touch
 the window (so ``d`` and ``ḋ`` meet zero at the seams), the closeness ``μ`` and, on flight frames, ``ρ``
-keeping the COM's acceleration (a ballistic path stays ballistic). Derivatives are finite differences, so the
-normal equations are banded (half-bandwidth 3) and solved by :func:`scipy.linalg.solveh_banded`.
+keeping the COM's acceleration (a ballistic path stays ballistic; the caller says which frames are in flight).
+Derivatives are finite differences, so the normal equations are banded (half-bandwidth 3) and solved by
+:func:`scipy.linalg.solveh_banded`.
 """
 
 from __future__ import annotations
@@ -106,6 +107,7 @@ def com_path(
     fps: float,
     settings: PreviewSettings = PreviewSettings(),
     taper: np.ndarray | None = None,
+    airborne: np.ndarray | None = None,
 ) -> np.ndarray:
     """The COM displacement that moves the ZMP towards the reference (module docstring), for one active set.
 
@@ -127,6 +129,9 @@ def com_path(
     taper : ndarray, shape (N,), optional
         ``d = taper · u`` with ``u`` solved for, its jerk penalised as well (:func:`seam_taper`: ``d`` then meets
         the seams with zero velocity and acceleration); ``d = u`` when None.
+    airborne : ndarray, shape (N,), optional
+        Bool: the frames whose acceleration is kept (weighted :attr:`PreviewSettings.flight_weight`); the
+        frames without a reference when None.
 
     Returns
     -------
@@ -137,6 +142,7 @@ def com_path(
 
     count = len(zmp)
     flight = np.isnan(reference).any(axis=1)
+    airborne = flight if airborne is None else np.asarray(airborne, dtype=bool)
     weight = np.where(outside, settings.outside_weight, settings.track_weight) * ~flight
     acceleration = difference_operator(count, 2, fps)
     jerk = difference_operator(count, 3, fps)
@@ -149,7 +155,7 @@ def com_path(
     model = scale - lever[:, None] * acceleration  # u ↦ d − k d̈
     normal = (model.T * weight) @ model + settings.jerk_weight * (jerk.T @ jerk + own_jerk)
     normal += settings.closeness * (scale**2 + tapered * 1e-6 * np.eye(count))
-    normal += settings.flight_weight * (acceleration.T * flight) @ acceleration
+    normal += settings.flight_weight * (acceleration.T * airborne) @ acceleration
     error = np.where(flight[:, None], 0.0, reference - zmp)
     right = (model.T * weight) @ error
     bands = np.stack([np.pad(np.diagonal(normal, 3 - row), (3 - row, 0)) for row in range(4)])

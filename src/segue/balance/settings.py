@@ -209,8 +209,10 @@ class PreviewSettings:
     closeness : float
         μ, the weight of the squared displacement (squared body heights).
     flight_weight : float
-        ρ, the weight of the displacement's squared acceleration on flight frames ((body heights / s²)²): a
-        flight phase keeps the dynamics it has.
+        ρ, the weight of the displacement's squared acceleration on flight frames ((body heights / s²)²): the
+        frames whose ZMP is undefined (a vertical load under :attr:`ZmpSettings.min_load`) or farther than
+        ``max_zmp_offset`` from the COM's projection; a flight phase keeps the dynamics it has. (Frames with no
+        foot on the ground whose load carries the body are no flight, and free.)
     margin : float
         The support polygon is shrunk by this much for the active set, body heights.
     max_zmp_offset : float
@@ -221,10 +223,14 @@ class PreviewSettings:
     seam_seconds : float
         The displacement rises from each seam over this time, seconds, as a quintic smoothstep (0: no ramp; the
         jerk term over the stencils that reach into the held ends then joins the seams smoothly).
-    seam_hold_seconds : float
-        The displacement is zero over this time next to a seam with a foot contact starting or ending within the
-        limb IK's blend time of it, seconds (before its ramp), so that no foot correction the limb IK blends out
-        is cut at that seam; the other seams have the ramp alone.
+    seam_holds : tuple of float
+        The holds tried in turn, seconds: the displacement is zero over this time next to a seam with a foot
+        contact starting or ending within the limb IK's blend time of it (before its ramp), so that no foot
+        correction the limb IK blends out is cut at that seam; the other seams have the ramp alone. The next
+        hold is tried only where the support feet would not stay exact with this one (the path scaled down for
+        the legs' reach). First no hold: the displacement starts at the seam with zero value, velocity and
+        acceleration anyway (the jerk term), and the frames next to a seam are the ones a hold leaves
+        unbalanced (``docs/balance.md``).
     hold_swing_feet : bool
         The limb IK holds the swing feet on their world paths too (else they move with the body).
     reach_tries : int
@@ -251,7 +257,7 @@ class PreviewSettings:
     max_zmp_offset: float = 0.5
     max_shift: float = 0.1
     seam_seconds: float = 0.0
-    seam_hold_seconds: float = 0.15
+    seam_holds: tuple[float, ...] = (0.0, 0.15)
     hold_swing_feet: bool = False
     reach_tries: int = 3
     active_set_passes: int = 3
