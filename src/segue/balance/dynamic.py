@@ -171,6 +171,7 @@ def _follow_local(
     airborne = ill
     zmp_before = np.where(undefined[:, None], projection, zmp_before)
     # the seam holds in turn, the next one only where the support feet would not stay exact (the path scaled down)
+    # or a seam pops (a leg re-solved next to it)
     tapers = []
     for hold in preview.seam_holds:
         taper = _taper(contacts[start : stop + 1], motion.fps, preview, hold)
@@ -198,7 +199,7 @@ def _follow_local(
             zmp_after = pose_zmp(after_pose, motion.fps, body, scene, settings=settings.zmp).zmp[inner] / height
             predicted = zmp_before + displacement - lever[:, None] * (acceleration @ displacement)
             error = np.nan_to_num(zmp_after - predicted)
-        if scale == 1.0:
+        if scale == 1.0 and _seam_pop(source_pose, after_pose, start, stop) <= preview.seam_pop * height:
             break
     com_after = center_of_mass(body, after_pose.rotations, after_pose.positions)
     before = _stats(polygons, projection, np.where(undefined[:, None], np.nan, zmp_before), height)
@@ -219,6 +220,20 @@ def _follow_local(
     return BalanceReport(current, start, stop, "zmp", np.zeros(0, dtype=np.intp), (), skipped, (),
                          np.zeros(0, dtype=np.intp), before, after, window_jerk(motion, window, scene),
                          window_jerk(current, window, scene), loose)
+
+
+def _seam_pop(source: WorldPose, pose: WorldPose, start: int, stop: int) -> float:
+    """How much the largest joint second difference over the stencils that cross the seams ``start`` and ``stop``
+    grew beyond 1.5 times the source's, file units per frame² (0 where it did not)."""
+    worst = 0.0
+    for low, high in ((start - 1, start + 3), (stop - 2, stop + 2)):
+        low, high = max(low, 0), min(high, len(pose.positions))
+        if high - low < 3:
+            continue
+        before, after = (np.linalg.norm(np.diff(p.positions[low:high], 2, axis=0), axis=-1).max()
+                         for p in (source, pose))
+        worst = max(worst, after - 1.5 * before)
+    return worst
 
 
 def _distance(polygons: SupportPolygons, points: np.ndarray, height: float) -> np.ndarray:

@@ -228,9 +228,13 @@ class PreviewSettings:
         contact starting or ending within the limb IK's blend time of it (before its ramp), so that no foot
         correction the limb IK blends out is cut at that seam; the other seams have the ramp alone. The next
         hold is tried only where the support feet would not stay exact with this one (the path scaled down for
-        the legs' reach). First no hold: the displacement starts at the seam with zero value, velocity and
+        the legs' reach) or a seam would pop (see ``seam_pop``). First no hold: the displacement starts at the seam with zero value, velocity and
         acceleration anyway (the jerk term), and the frames next to a seam are the ones a hold leaves
         unbalanced (``docs/balance.md``).
+    seam_pop : float
+        The next of ``seam_holds`` is also tried where the largest joint second difference over the stencils
+        that cross a seam grows beyond 1.5 times the input's plus this, body heights per frame² (a leg re-solved
+        next to a seam makes its knee pop there).
     hold_swing_feet : bool
         The limb IK holds the swing feet on their world paths too (else they move with the body).
     reach_tries : int
@@ -258,6 +262,7 @@ class PreviewSettings:
     max_shift: float = 0.1
     seam_seconds: float = 0.0
     seam_holds: tuple[float, ...] = (0.0, 0.15)
+    seam_pop: float = 1e-3
     hold_swing_feet: bool = False
     reach_tries: int = 3
     active_set_passes: int = 3
