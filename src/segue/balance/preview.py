@@ -18,8 +18,9 @@ with ``r`` the reference, ``w_t`` the tracking weight (larger where the predicte
 polygon shrunk by a margin: an active set re-chosen a few times), the jerk ``d⃛`` over the frames that touch
 the window (so ``d`` and ``ḋ`` meet zero at the seams), the closeness ``μ`` and, on flight frames, ``ρ``
 keeping the COM's acceleration (a ballistic path stays ballistic; the caller says which frames are in flight).
-Derivatives are finite differences, so the normal equations are banded (half-bandwidth 3) and solved by
-:func:`scipy.linalg.solveh_banded`.
+Derivatives are finite differences, so the normal equations are banded (half-bandwidth 3); they are solved
+densely by :func:`numpy.linalg.solve` (a window's frames make a small system, and NumPy's LAPACK spares the
+in-betweening command the import of ``scipy.linalg``, which costs more than the command's work).
 """
 
 from __future__ import annotations
@@ -138,8 +139,6 @@ def com_path(
     ndarray, shape (N, 2)
         The displacement ``d``, body heights (zero at and beyond the held ends).
     """
-    from scipy.linalg import solveh_banded
-
     count = len(zmp)
     flight = np.isnan(reference).any(axis=1)
     airborne = flight if airborne is None else np.asarray(airborne, dtype=bool)
@@ -158,8 +157,7 @@ def com_path(
     normal += settings.flight_weight * (acceleration.T * airborne) @ acceleration
     error = np.where(flight[:, None], 0.0, reference - zmp)
     right = (model.T * weight) @ error
-    bands = np.stack([np.pad(np.diagonal(normal, 3 - row), (3 - row, 0)) for row in range(4)])
-    return taper[:, None] * solveh_banded(bands, right)
+    return taper[:, None] * np.linalg.solve(normal, right)
 
 
 def seam_taper(count: int, frames: int, hold: tuple[int, int] = (0, 0)) -> np.ndarray:
@@ -248,8 +246,6 @@ def smooth_envelope(
     -------
     ndarray, shape (N,)
     """
-    from scipy.linalg import solveh_banded
-
     count = len(values)
     if not np.any(values > 0):
         return np.zeros(count)
@@ -258,9 +254,8 @@ def smooth_envelope(
     if flight is not None:
         acceleration = difference_operator(count, 2, fps)
         normal += flight_weight * (acceleration.T * flight) @ acceleration
-    bands = np.stack([np.pad(np.diagonal(normal, 3 - row), (3 - row, 0)) for row in range(4)])
     goal, fitted = values.copy(), np.zeros(count)
     for _ in range(passes):
-        fitted = solveh_banded(bands, goal)
+        fitted = np.linalg.solve(normal, goal)
         goal = goal + np.maximum(values - fitted, 0.0)
     return np.maximum(fitted, values)
