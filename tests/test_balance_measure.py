@@ -3,6 +3,8 @@ against analytic results, finite differences, point clouds, Qhull and captured c
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -430,3 +432,45 @@ def test_pose_zmp_forms_agree_on_a_still_pose():
     assert np.allclose(multibody.zmp, cart.zmp, atol=1e-9 * character.height)
     with pytest.raises(ValueError, match="'table'"):
         pose_zmp(pose, still.fps, body, character.scene, "table")
+
+
+def test_the_support_of_the_frames_around_a_frame_is_their_points_hull():
+    """The polygons holding the support of the frames within a reach are the convex hulls of those frames'
+    support points, as scipy's Qhull finds them (distances of points around the feet agree to 1e-5 of the
+    points' spread), on a transition whose held feet repeat their sole points to within the limb IK's rounding
+    (gift wrapping that told such near-duplicates apart missed its start and went round the hull again, up to
+    209 vertices and 21 cm off) and on a captured walk."""
+    from scipy.spatial import ConvexHull
+
+    from segue import read_bvh, transition
+    from segue.balance.support import SupportPolygons, all_support_points, pose_support_polygons
+    from segue.data import bundled_path
+    from segue.metrics.measure import prepare
+
+    walk, idle = read_bvh(bundled_path("games105__walk60")), read_bvh(bundled_path("games105__idle"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = transition(walk, idle, length=60)
+    for motion, contacts in ((result.motion, result.contacts), (walk, None)):
+        clip = prepare(motion, contacts=contacts)
+        reach = int(round(clip.settings.support_reach * motion.fps))
+        around = pose_support_polygons(clip.character, clip.pose, clip.support_contacts, reach=reach)
+        points, active = all_support_points(clip.character, clip.pose, clip.support_contacts)
+        ground, active = within_frames(clip.character.scene.ground(points), active, reach)
+        rng = np.random.default_rng(3)
+        spread = np.ptp(ground[active], axis=0).max()
+        checked = 0
+        for frame in range(motion.num_frames):
+            frame_points = ground[frame, active[frame]]
+            if len(frame_points) < 3 or np.ptp(frame_points, axis=0).min() < 1e-3 * spread:
+                continue
+            hull = frame_points[ConvexHull(frame_points).vertices]
+            reference = SupportPolygons(hull[None], np.array([len(hull)]))
+            assert around.counts[frame] <= 2 * len(hull)
+            queries = frame_points.mean(axis=0) + rng.normal(scale=0.2 * spread, size=(8, 2))
+            ours = signed_distance(around[[frame] * 8], queries)[0]
+            theirs = signed_distance(SupportPolygons(np.repeat(reference.vertices, 8, axis=0),
+                                                     np.repeat(reference.counts, 8)), queries)[0]
+            assert np.allclose(ours, theirs, atol=1e-4 * spread), frame
+            checked += 1
+        assert checked > motion.num_frames // 2

@@ -107,9 +107,10 @@ def convex_polygons(points: np.ndarray, active: np.ndarray) -> SupportPolygons:
 
     Gift wrapping vectorised over frames: each frame starts at its leftmost (then lowest) active point heading
     down, and each step takes the active point reached by the smallest counter-clockwise turn (the farthest of
-    equal turns, so points on an edge are skipped), until it is back at the start: as many steps as the
-    largest hull has vertices. Coincident points give one vertex and collinear ones the segment between the
-    extremes.
+    equal turns, so points on an edge are skipped), until it is back at the start or its heading has turned
+    once round; each step works on the frames still wrapping, as many steps as the largest hull has vertices.
+    Points within 1e-5 of the points' spread of each other count as one (a held foot repeats its sole points
+    over the frames around a frame to within rounding), collinear ones give the segment between the extremes.
 
     Parameters
     ----------
@@ -126,34 +127,49 @@ def convex_polygons(points: np.ndarray, active: np.ndarray) -> SupportPolygons:
     active = np.asarray(active, dtype=bool)
     frames, count = active.shape
     rows = np.arange(frames)
-    tolerance = 1e-9 * max(float(np.abs(points[active]).max()) if active.any() else 1.0, 1.0)
+    # points this close count as one (told apart, a held foot's repeated sole points made the wrap miss its start
+    # and go round again); relative to the points' spread, so that turning and moving a clip changes nothing
+    spread = np.linalg.norm(points[active] - points[active].mean(axis=0), axis=1).max() if active.any() else 1.0
+    tolerance = 1e-5 * max(float(spread), 1e-300)
     x = np.where(active, points[..., 0], np.inf)
     leftmost = active & (x <= x.min(axis=1, keepdims=True) + tolerance)
     start = np.argmin(np.where(leftmost, points[..., 1], np.inf), axis=1)
     vertices = np.zeros((frames, max(count, 1) + 1, 2))
     vertices[:, 0] = points[rows, start]
     counts = active.any(axis=1).astype(np.intp)
-    current, heading, open_ = start.copy(), np.broadcast_to([0.0, -1.0], (frames, 2)), counts > 0
+    current, heading, turned = start.copy(), np.tile([0.0, -1.0], (frames, 1)), np.zeros(frames)
+    wrapping = np.flatnonzero(counts > 0)  # the frames whose hull is not closed yet: each step works on them only
     for _ in range(count):
-        if not open_.any():
+        if not len(wrapping):
             break
-        step = points - points[rows, current][:, None]
-        along = heading[:, :1] * step[..., 0] + heading[:, 1:] * step[..., 1]
-        left = heading[:, :1] * step[..., 1] - heading[:, 1:] * step[..., 0]
-        length = np.abs(along) + np.abs(left)
+        here = np.arange(len(wrapping))
+        step = points[wrapping] - points[wrapping, current[wrapping]][:, None]
+        direction = heading[wrapping]
+        along = direction[:, :1] * step[..., 0] + direction[:, 1:] * step[..., 1]
+        left = direction[:, :1] * step[..., 1] - direction[:, 1:] * step[..., 0]
+        length = np.abs(along) + np.abs(left)  # the step's length times the heading's
         # A pseudo-angle of the turn, increasing with the counter-clockwise angle from the heading: 0 ahead,
         # 1 a quarter turn left, 2 behind, up to 4 (a turn just short of all the way round counts as none).
         cosine = along / np.maximum(length, 1e-300)
         turn = np.where(left >= 0.0, 1.0 - cosine, 3.0 + cosine)
         turn = np.where(turn > 4.0 - 1e-12, 0.0, turn)
-        turn = np.where(active & (length > tolerance), turn, np.inf)
+        apart = length > tolerance * np.abs(direction).sum(axis=1, keepdims=True)  # not the current point
+        turn = np.where(active[wrapping] & apart, turn, np.inf)
         least = turn.min(axis=1, keepdims=True)
         following = np.argmax(np.where(turn <= least + 1e-12, length, -1.0), axis=1)
-        open_ &= np.isfinite(least[:, 0]) & (following != start)
-        vertices[rows[open_], counts[open_]] = points[rows[open_], following[open_]]
-        heading = np.where(open_[:, None], step[rows, following], heading)
-        current = np.where(open_, following, current)
-        counts += open_
+        back = np.linalg.norm(points[wrapping, following] - points[wrapping, start[wrapping]], axis=1) <= tolerance
+        # the heading turns once round a convex hull: a step beyond that full turn has come back past the start
+        # (to a point that repeats it a little apart)
+        ahead = step[here, following]
+        turned[wrapping] += np.maximum(np.arctan2(direction[:, 0] * ahead[:, 1] - direction[:, 1] * ahead[:, 0],
+                                                  direction[:, 0] * ahead[:, 0] + direction[:, 1] * ahead[:, 1]), 0.0)
+        going = np.isfinite(least[:, 0]) & ~back & (turned[wrapping] < 2.0 * np.pi + 1e-9)
+        moved, onto = wrapping[going], following[going]
+        vertices[moved, counts[moved]] = points[moved, onto]
+        heading[moved] = step[here[going], onto]
+        current[moved] = onto
+        counts[moved] += 1
+        wrapping = moved
     size = max(int(counts.max(initial=1)), 1)
     vertices = vertices[:, :size]
     pad = np.arange(size)[None, :] >= np.maximum(counts, 1)[:, None]
@@ -441,7 +457,9 @@ def pose_support_polygons(
     points, active = all_support_points(character, pose, contacts, support_points)
     ground = character.scene.ground(points)
     if reach:
-        ground, active = within_frames(ground, active, reach)
+        # the hull of the frames around a frame is that of their own hulls' vertices: fewer points to wrap
+        own = convex_polygons(ground, active)
+        ground, active = within_frames(own.vertices, np.arange(own.vertices.shape[1]) < own.counts[:, None], reach)
     return convex_polygons(ground[frames], active[frames])
 
 
