@@ -162,3 +162,18 @@ def test_point_positions_rejects_a_point_the_skeleton_does_not_have():
     count = motion.skeleton.num_joints + motion.skeleton.num_end_sites
     with pytest.raises(ValueError, match=f"points must be in 0..{count - 1}, got \\[{count}\\]"):
         point_positions(motion.skeleton, motion.rotations, motion.translations, [count])
+
+
+@pytest.mark.parametrize("path", corpus_params())
+def test_joint_depths_count_the_ancestors(path):
+    """Each joint's depth is the number of steps up its parent chain to a root, on every real skeleton."""
+    from segue.model.skeleton import joint_depths
+
+    skeleton = read_bvh(path).skeleton
+    expected = []
+    for joint in range(skeleton.num_joints):
+        steps, parent = 0, skeleton.parents[joint]
+        while parent >= 0:
+            steps, parent = steps + 1, skeleton.parents[parent]
+        expected.append(steps)
+    assert joint_depths(skeleton.parents).tolist() == expected

@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from ..model.rotation import quat_from_euler, quat_to_euler, quat_to_matrix
-from ..model.skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
+from ..model.skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton, joint_depths
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,9 +118,7 @@ class EulerDofs:
     @cached_property
     def levels(self) -> tuple[np.ndarray, ...]:
         """Joints grouped by depth in the tree (roots first): each group's parents lie in the group before."""
-        depth = np.zeros(self.skeleton.num_joints, dtype=np.intp)
-        for j, parent in enumerate(self.skeleton.parents):
-            depth[j] = 0 if parent < 0 else depth[parent] + 1
+        depth = joint_depths(self.skeleton.parents)
         return tuple(np.flatnonzero(depth == d) for d in range(depth.max() + 1))
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from ..model.checks import expect_array, expect_flag
 from ..model.motion import Motion, expect_motion
 from ..model.rotation import mul_components, quat_rotate, rotate_components
-from ..model.skeleton import Skeleton, expect_skeleton
+from ..model.skeleton import Skeleton, expect_skeleton, joint_depths
 
 
 def forward_kinematics(
@@ -109,10 +109,7 @@ def _depth_levels(parents: bytes) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
     """The joints below the roots by depth, ``(joints, their parents)`` for depth 1, 2, …, of the parents
     array ``(K,)`` of :func:`_world_components` (as bytes of ``intp``, for the cache)."""
     parents = np.frombuffer(parents, dtype=np.intp)
-    depth = np.zeros(len(parents), dtype=np.intp)
-    for j, parent in enumerate(parents.tolist()):
-        if parent >= 0:
-            depth[j] = depth[parent] + 1
+    depth = joint_depths(parents)
     return tuple((np.flatnonzero(depth == level), parents[depth == level]) for level in range(1, depth.max(initial=0) + 1))
 
 

@@ -261,6 +261,27 @@ class Skeleton:
         return self.names == other.names and np.array_equal(self.parents, other.parents)
 
 
+def joint_depths(parents: np.ndarray) -> np.ndarray:
+    """The depth of each joint in its tree: 0 for a root, its parent's + 1 below.
+
+    Parameters
+    ----------
+    parents : array_like, shape (J,)
+        Each joint's parent, -1 for a root, parents before children.
+
+    Returns
+    -------
+    numpy.ndarray, shape (J,)
+        Integers.
+    """
+    parents = np.asarray(parents, dtype=np.intp)
+    depth = np.zeros(len(parents), dtype=np.intp)
+    for joint, parent in enumerate(parents.tolist()):
+        if parent >= 0:
+            depth[joint] = depth[parent] + 1
+    return depth
+
+
 def expect_skeleton(value: object, name: str = "skeleton") -> Skeleton:
     """``value`` when it is a :class:`~segue.model.skeleton.Skeleton` (else TypeError naming ``name``)."""
     return expect_instance(value, Skeleton, name, "a Skeleton (motion.skeleton)")
