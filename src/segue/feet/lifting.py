@@ -29,6 +29,7 @@ import numpy as np
 from ..character.character import Character
 from ..kinematics.forward import WorldPose
 from ..kinematics.smoothing import running_mean
+from ..model.intervals import intervals
 from ..model.motion import Motion
 from .detection import foot_signals
 from .ik import limb_chain, limb_flexion
@@ -179,8 +180,7 @@ def seam_heights(clearance: np.ndarray, liftable: np.ndarray) -> np.ndarray:
     """
     curve = np.array(clearance, dtype=float)
     count = len(clearance)
-    runs = np.flatnonzero(np.diff(np.concatenate(([0], liftable.astype(int), [0]))))
-    for start, stop in zip(runs[::2], runs[1::2]):
+    for start, stop in intervals(liftable):
         before, after = start - 1, stop  # the fixed frames around the run
         if before < 0 or after >= count:
             continue
