@@ -169,7 +169,9 @@ def test_joint_depths_count_the_ancestors(path):
     """Each joint's depth is the number of steps up its parent chain to a root, on every real skeleton."""
     from segue.model.skeleton import joint_depths
 
-    skeleton = read_bvh(path).skeleton
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a truncated file's BVHWarning is not this test's
+        skeleton = read_bvh(path).skeleton
     expected = []
     for joint in range(skeleton.num_joints):
         steps, parent = 0, skeleton.parents[joint]
